@@ -1,0 +1,42 @@
+# meshmark: the two commands are `make demo` and `make test`.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+export MESHMARK_CORPUS ?= $(abspath ../shared/corpus)
+
+.PHONY: all deps build demo test test-cpp test-python test-wasm test-web bench clean
+
+all: build
+
+deps:
+	@scripts/setup-deps.sh
+
+$(BUILD)/build.ninja: CMakeLists.txt | deps
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: deps $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS)
+
+demo: build
+	@scripts/demo.sh $(BUILD)
+
+# Every suite; each prints its runner's summary line.
+test: test-cpp test-python test-wasm test-web
+
+test-cpp: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+test-python: build
+	@if [ -x tests/run-python.sh ]; then tests/run-python.sh $(BUILD); else echo "python suite: not present"; fi
+
+test-wasm: build
+	@if [ -x tests/run-wasm.sh ]; then tests/run-wasm.sh $(BUILD); else echo "wasm suite: not present"; fi
+
+test-web: build
+	@if [ -x tests/run-web.sh ]; then tests/run-web.sh $(BUILD); else echo "web suite: not present"; fi
+
+bench: build
+	$(BUILD)/bin/meshmark-bench
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,44 @@
+// File I/O at the edge of the library: OBJ, PLY, OFF, STL through OpenMesh.
+// A Document keeps what the file had besides positions (normals, colours,
+// texture coordinates as OpenMesh reads them) so that writing back changes
+// only the positions.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "meshmark/meshmark.hpp"
+
+namespace meshmark {
+namespace io {
+
+class Document {
+public:
+    Document();
+    ~Document();
+    Document(Document&&) noexcept;
+    Document& operator=(Document&&) noexcept;
+
+    // Throws Error(io_error) if the file cannot be opened, Error(invalid_mesh)
+    // if it is not a readable triangle mesh.
+    static Document read(const std::string& path);
+
+    const Mesh& mesh() const;
+    // Writes the document with new positions (vertex_count*3 doubles) to path,
+    // through a temporary file renamed into place: no partial output.
+    void write(const std::string& path, const double* positions) const;
+
+    // True if path's extension is one of the formats handled here.
+    static bool handles(const std::string& path);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// Writes bytes to path through a temporary file in the same folder and a rename.
+void write_file_atomic(const std::string& path, const std::string& bytes);
+std::string read_file(const std::string& path);  // throws Error(io_error)
+
+}  // namespace io
+}  // namespace meshmark

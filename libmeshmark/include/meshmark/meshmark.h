@@ -1,0 +1,147 @@
+/* meshmark: robust, invisible ownership watermarks for triangle meshes.
+ *
+ * The stable C ABI. Pure C99: no C++ types, nothing from OpenMesh or Eigen.
+ *
+ * Conventions
+ *  - Every fallible call returns a meshmark_status; MESHMARK_OK is 0.
+ *  - Results come back through out-pointers. Library-owned objects
+ *    (meshmark_record, meshmark_report, meshmark_buffer) are freed by their
+ *    destroy call; destroy(NULL) is a no-op.
+ *  - Inputs are borrowed: read only during the call, never kept.
+ *  - meshmark_last_error() returns the human-readable reason of the last
+ *    failed call on the calling thread (empty string if none).
+ *  - No C++ exception ever crosses this boundary.
+ *  - Options structs are zero-initialised to mean "defaults"; their leading
+ *    `size` field must be set to sizeof(the struct) (or 0 for defaults).
+ */
+#ifndef MESHMARK_H
+#define MESHMARK_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "meshmark/version.h"
+
+#if defined(_WIN32) && !defined(MESHMARK_STATIC)
+#  if defined(MESHMARK_BUILDING)
+#    define MESHMARK_API __declspec(dllexport)
+#  else
+#    define MESHMARK_API __declspec(dllimport)
+#  endif
+#elif defined(__GNUC__) || defined(__clang__)
+#  define MESHMARK_API __attribute__((visibility("default")))
+#else
+#  define MESHMARK_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum meshmark_status {
+    MESHMARK_OK = 0,
+    MESHMARK_INVALID_ARGUMENT = 1,
+    MESHMARK_INVALID_MESH = 2,
+    MESHMARK_INVALID_RECORD = 3,
+    MESHMARK_CAPACITY = 4,
+    MESHMARK_IO_ERROR = 5,
+    MESHMARK_NOT_DETECTED = 6,
+    MESHMARK_INTERNAL = 7,
+    MESHMARK_OUT_OF_MEMORY = 8,
+    MESHMARK_STATUS_MAX_ENUM = 0x7fffffff
+} meshmark_status;
+
+/* Runtime version: (major << 16) | (minor << 8) | patch, and as a string. */
+MESHMARK_API uint32_t meshmark_version(void);
+MESHMARK_API const char* meshmark_version_string(void);
+
+/* Reason for the last failure on this thread; never NULL. */
+MESHMARK_API const char* meshmark_last_error(void);
+MESHMARK_API const char* meshmark_status_string(meshmark_status status);
+
+/* A borrowed mesh: positions as doubles with a byte stride (0 = tightly packed,
+ * 3 doubles), triangle indices as uint32. */
+typedef struct meshmark_mesh_desc {
+    const double* positions;
+    size_t vertex_count;
+    size_t position_stride; /* bytes between consecutive vertices; 0 means 3*sizeof(double) */
+    const uint32_t* indices;
+    size_t face_count;      /* triangles: indices has 3*face_count entries */
+} meshmark_mesh_desc;
+
+/* Parameters: zero means "default" for every field. */
+typedef struct meshmark_params {
+    size_t size;             /* sizeof(meshmark_params), or 0 */
+    double sigma;            /* Gaussian filter scale, fraction of bbox diagonal (default 0.015) */
+    double growing_fraction; /* top curvature fraction forming the growing area (0.30) */
+    double min_patch;        /* minimum patch size, fraction of the mesh (0.005) */
+    double h;                /* embedding amplitude (see docs/method.md) */
+    double alpha;            /* edge-constraint weight (0.1) */
+    double beta;             /* vertex-constraint weight (1.0) */
+    double min_psnr;         /* refuse marks below this PSNR in dB (70) */
+    double alpha_detect;     /* p-value threshold for "detected" (1e-3) */
+} meshmark_params;
+
+typedef struct meshmark_embed_options {
+    size_t size;          /* sizeof(meshmark_embed_options), or 0 */
+    const char* bits;     /* NUL-terminated '0'/'1' string, or NULL for random bits */
+    uint32_t nbits;       /* length of random payload when bits is NULL (default 12) */
+    uint64_t seed;        /* 0: seed from the clock (stored in the record) */
+    const meshmark_params* params; /* NULL: defaults */
+} meshmark_embed_options;
+
+typedef struct meshmark_record meshmark_record;
+typedef struct meshmark_report meshmark_report;
+
+/* ---- records ------------------------------------------------------------ */
+MESHMARK_API meshmark_status meshmark_record_from_json(const char* json, size_t length,
+                                                       meshmark_record** out);
+/* JSON text owned by the record; valid until the record is destroyed. */
+MESHMARK_API const char* meshmark_record_json(const meshmark_record* record);
+MESHMARK_API size_t meshmark_record_bit_count(const meshmark_record* record);
+MESHMARK_API void meshmark_record_destroy(meshmark_record* record);
+
+/* ---- embedding ----------------------------------------------------------- */
+/* Writes vertex_count*3 doubles (tightly packed) to out_positions, which the
+ * caller allocates: the marked positions, same vertex order as the input. */
+MESHMARK_API meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh,
+                                            const meshmark_embed_options* options,
+                                            double* out_positions,
+                                            meshmark_record** out_record);
+
+/* ---- detection ------------------------------------------------------------ */
+MESHMARK_API meshmark_status meshmark_detect(const meshmark_mesh_desc* mesh,
+                                             const meshmark_record* record,
+                                             meshmark_report** out_report);
+MESHMARK_API int meshmark_report_detected(const meshmark_report* report);
+MESHMARK_API double meshmark_report_ber(const meshmark_report* report);
+MESHMARK_API double meshmark_report_p_value(const meshmark_report* report);
+MESHMARK_API size_t meshmark_report_patches(const meshmark_report* report);
+/* NUL-terminated strings owned by the report. */
+MESHMARK_API const char* meshmark_report_bits(const meshmark_report* report);
+MESHMARK_API const char* meshmark_report_expected_bits(const meshmark_report* report);
+MESHMARK_API const char* meshmark_report_json(const meshmark_report* report);
+MESHMARK_API void meshmark_report_destroy(meshmark_report* report);
+
+/* ---- recovery ------------------------------------------------------------- */
+/* Writes vertex_count*3 doubles to out_positions (caller-allocated).
+ * Fails with MESHMARK_NOT_DETECTED when the record's mark is not on the mesh. */
+MESHMARK_API meshmark_status meshmark_recover(const meshmark_mesh_desc* mesh,
+                                              const meshmark_record* record,
+                                              double* out_positions);
+
+/* ---- analysis --------------------------------------------------------------- */
+/* Number of bits the mesh can carry with these parameters (NULL: defaults). */
+MESHMARK_API meshmark_status meshmark_capacity(const meshmark_mesh_desc* mesh,
+                                               const meshmark_params* params,
+                                               size_t* out_bits);
+
+/* PSNR (dB) of `positions` against the mesh's own positions; +inf if equal. */
+MESHMARK_API meshmark_status meshmark_psnr(const meshmark_mesh_desc* original,
+                                           const double* positions, double* out_db);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MESHMARK_H */

@@ -1,0 +1,191 @@
+// meshmark C++ API: the interface the CLI, the Python module and the WASM
+// module are built on. Every stage is a pure function of its inputs; no I/O
+// happens here except in the functions of io.hpp / gltf.hpp.
+//
+// Errors are reported by throwing meshmark::Error (a code and a message).
+// Every boundary (C ABI, Python, WASM, CLI) catches it; nothing else is thrown
+// on purpose (std::bad_alloc may still escape and is caught at the boundaries).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "meshmark/version.h"
+
+namespace meshmark {
+
+// ---------------------------------------------------------------- errors
+enum class Status : int {
+    ok = 0,
+    invalid_argument = 1,  // bad parameter or bad usage of the API
+    invalid_mesh = 2,      // the mesh is unreadable or unusable
+    invalid_record = 3,    // the record is malformed, damaged or of an unknown version
+    capacity = 4,          // the mesh cannot carry the payload
+    io_error = 5,          // a file could not be read or written
+    not_detected = 6,      // (recover) no watermark of this record on this mesh
+    internal = 7,
+};
+
+const char* status_name(Status s) noexcept;
+
+class Error : public std::runtime_error {
+public:
+    Error(Status code, const std::string& message) : std::runtime_error(message), code_(code) {}
+    Status code() const noexcept { return code_; }
+
+private:
+    Status code_;
+};
+
+// ---------------------------------------------------------------- meshes
+// A triangle mesh as flat arrays: positions x0 y0 z0 x1 ..., faces i0 j0 k0 ...
+struct Mesh {
+    std::vector<double> positions;
+    std::vector<std::uint32_t> faces;
+    std::size_t vertex_count() const { return positions.size() / 3; }
+    std::size_t face_count() const { return faces.size() / 3; }
+};
+
+// A borrowed view of caller-owned arrays (read only during a call).
+struct MeshView {
+    const double* positions = nullptr;  // vertex_count * 3
+    std::size_t vertex_count = 0;
+    const std::uint32_t* faces = nullptr;  // face_count * 3
+    std::size_t face_count = 0;
+
+    MeshView() = default;
+    MeshView(const double* p, std::size_t nv, const std::uint32_t* f, std::size_t nf)
+        : positions(p), vertex_count(nv), faces(f), face_count(nf) {}
+    MeshView(const Mesh& m)  // NOLINT: implicit on purpose
+        : positions(m.positions.data()), vertex_count(m.vertex_count()),
+          faces(m.faces.data()), face_count(m.face_count()) {}
+};
+
+// ---------------------------------------------------------------- parameters
+// Defaults are the paper's where they serve (sigma, growing area, minimum patch
+// size, alpha, beta); the others are ours and documented in docs/method.md.
+struct Params {
+    double sigma = 0.015;          // Gaussian filter scale, fraction of the bounding-box diagonal
+    double growing_fraction = 0.30; // top fraction of curvature forming the growing area
+    double min_patch = 0.005;      // patches smaller than this fraction of the mesh are dropped
+    double h = 0.1;                // embedding amplitude: target relative change of a 1-patch's salient value
+    double alpha = 0.1;            // edge-constraint weight (eq. 4)
+    double beta = 1.0;             // vertex-constraint weight (eq. 4)
+    int max_iterations = 12;       // closed-loop embedding iterations
+    double min_psnr = 70.0;        // the embedder refuses to write a mark below this PSNR (dB)
+    double alpha_detect = 1e-3;    // detection threshold on the p-value
+};
+
+// ---------------------------------------------------------------- record
+struct RecordPatch {
+    double salient = 0;      // S_i: mean curvature of the patch on the original mesh
+    double salient_marked = 0; // S_i on the marked mesh (measured by the detector)
+    double gain = 0;         // g_i: the Laplacian gain the closed loop chose (0 for held patches)
+    double area = 0;         // patch area / mesh area
+    double dist[3] = {0, 0, 0};  // geodesic distances to the three anchor patches / reference length
+    int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
+};
+
+struct Record {
+    int format_version = 1;
+    Params params;
+    std::string bits;        // the payload, '0'/'1' characters, in embedding order
+    std::string mask;        // keyed mask: embedded pattern = bits xor mask (balanced on purpose)
+    std::uint64_t seed = 0;
+    int anchors[3] = {0, 1, 2};  // indices (into patches) of the three anchor patches
+    double diag_over_sqrt_area = 0;  // bbox diagonal / sqrt(area) of the original, to rebuild sigma
+    double anchor_length = 0;    // sum of the three anchor-pair distances / sqrt(area)
+    std::size_t vertex_count = 0;   // of the original (informative)
+    std::size_t face_count = 0;
+    double psnr = 0;             // watermarked PSNR measured at embedding
+    std::vector<RecordPatch> patches;  // one per bit, in embedding order
+
+    std::string to_json() const;                      // with checksum
+    static Record from_json(const std::string& text); // throws Error(invalid_record)
+};
+
+// ---------------------------------------------------------------- analysis
+// Intermediate results, for info, plots and debugging.
+struct Patch {
+    std::vector<std::uint32_t> vertices;  // welded-vertex indices
+    double salient = 0;
+    double area = 0;                      // fraction of mesh area
+    std::uint32_t representative = 0;     // max-curvature vertex
+};
+
+struct Analysis {
+    std::size_t vertex_count = 0;         // input vertices
+    std::size_t face_count = 0;           // input faces
+    std::size_t welded_vertex_count = 0;  // after welding by position
+    std::size_t used_face_count = 0;      // after dropping degenerate/duplicate faces
+    std::size_t components = 0;
+    std::size_t boundary_edges = 0;
+    std::size_t nonmanifold_edges = 0;
+    std::vector<double> curvature;        // per input vertex
+    std::vector<int> patch_label;         // per input vertex: -1, or index into patches (embedding order)
+    std::vector<Patch> patches;           // significant patches, in embedding (geodesic) order
+    std::size_t capacity = 0;             // bits this mesh can carry
+    std::vector<std::string> warnings;
+};
+
+Analysis analyze(const MeshView& mesh, const Params& params = Params());
+
+// ---------------------------------------------------------------- embed / detect / recover
+struct EmbedOptions {
+    std::string bits;           // empty: random bits of length nbits from seed
+    int nbits = 12;
+    std::uint64_t seed = 0;     // 0: take one from the system clock (recorded)
+    Params params;
+};
+
+struct EmbedResult {
+    std::vector<double> positions;  // same vertex count and order as the input
+    Record record;
+    double psnr = 0;                // watermarked PSNR (dB, paper's definition)
+    int iterations = 0;
+    std::vector<std::string> warnings;
+};
+
+EmbedResult embed(const MeshView& mesh, const EmbedOptions& options);
+
+struct PatchReport {
+    int record_index = 0;       // position in the record
+    int found_patch = -1;       // index of the matched significant patch on the suspect, -1 if none
+    double salient_record = 0;  // S_i
+    double salient_found = 0;   // S*_i (0 if not found)
+    double relative_change = 0; // after alignment: S*_i * exp(-offset) / S_i - 1
+    double match_cost = 0;      // geometric matching residual
+    char bit = '?';             // payload bit read
+    char expected = '0';
+};
+
+struct Report {
+    bool detected = false;
+    std::string bits;           // payload bits read, '?' where none
+    std::string expected_bits;
+    double ber = 1;             // (wrong + unread) / record bits
+    double ber_read = 1;        // wrong / read bits (the paper's BER under cropping)
+    double p_value = 1;         // P(an unmarked mesh reads at least this well)
+    std::size_t patches = 0;    // significant patches found on the suspect
+    std::size_t matched = 0;    // record patches matched to suspect patches
+    double offset = 0;          // salient-value alignment (log scale), eq. 7 generalised
+    std::vector<PatchReport> per_patch;
+    std::string to_json() const;
+};
+
+Report detect(const MeshView& mesh, const Record& record);
+
+struct RecoverResult {
+    std::vector<double> positions;
+    Report report;              // the detection the recovery was based on
+};
+
+RecoverResult recover(const MeshView& mesh, const Record& record);
+
+// PSNR of b against a (paper §4.4): 20 log10(diag(a) / RMSE); +inf when equal.
+double psnr(const MeshView& original, const double* other_positions);
+
+}  // namespace meshmark

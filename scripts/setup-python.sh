@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Creates .venv with the Python packages the Python suites and the evaluation
+# use (requirements in scripts/requirements-dev.txt). Reinstalls only when that
+# file changes.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+venv="$here/.venv"
+req="$here/scripts/requirements-dev.txt"
+py=${PYTHON:-python3}
+if [ ! -x "$venv/bin/python" ]; then
+  "$py" -m venv "$venv"
+fi
+stamp="$venv/.req-$(sha256sum "$req" | cut -c1-16)"
+if [ ! -f "$stamp" ]; then
+  "$venv/bin/python" -m pip install -q --upgrade pip
+  "$venv/bin/python" -m pip install -q -r "$req"
+  rm -f "$venv"/.req-*; touch "$stamp"
+fi
