@@ -2,8 +2,35 @@
 # packages (scripts/setup-deps.sh installs them); under Emscripten from the
 # prefix that scripts/build-wasm-deps.sh fills (MESHMARK_WASM_PREFIX).
 if(EMSCRIPTEN)
-  set(MESHMARK_WASM_PREFIX "" CACHE PATH "Prefix with OpenMesh/Draco built by emcc")
-  find_package(Eigen3 3.3 REQUIRED NO_MODULE PATHS /usr/share/eigen3/cmake NO_DEFAULT_PATH)
+  set(MESHMARK_WASM_PREFIX "$ENV{MESHMARK_WASM_PREFIX}" CACHE PATH "Prefix with OpenMesh/Draco built by emcc")
+  if(NOT MESHMARK_WASM_PREFIX OR NOT EXISTS "${MESHMARK_WASM_PREFIX}/include/tiny_gltf.h"
+     OR NOT EXISTS "${MESHMARK_WASM_PREFIX}/include/nlohmann/json.hpp")
+    message(FATAL_ERROR "MESHMARK_WASM_PREFIX='${MESHMARK_WASM_PREFIX}' is not a prefix made by "
+      "scripts/build-wasm-deps.sh: run that script and pass -DMESHMARK_WASM_PREFIX=<the path it prints>")
+  endif()
+  # The prefix holds emcc-built static libraries and their CMake packages; the
+  # toolchain only searches its sysroot for packages, so name them directly.
+  list(APPEND CMAKE_FIND_ROOT_PATH "${MESHMARK_WASM_PREFIX}")
+  list(PREPEND CMAKE_PREFIX_PATH "${MESHMARK_WASM_PREFIX}")
+  find_path(MESHMARK_WASM_OPENMESH_DIR OpenMeshConfig.cmake
+    PATHS "${MESHMARK_WASM_PREFIX}/lib/cmake/OpenMesh" "${MESHMARK_WASM_PREFIX}/share/OpenMesh/cmake"
+    NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
+  find_path(MESHMARK_WASM_DRACO_DIR draco-config.cmake
+    PATHS "${MESHMARK_WASM_PREFIX}/lib/cmake/draco" "${MESHMARK_WASM_PREFIX}/share/cmake/draco"
+    NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
+  if(NOT MESHMARK_WASM_OPENMESH_DIR OR NOT MESHMARK_WASM_DRACO_DIR)
+    message(FATAL_ERROR "OpenMesh or Draco CMake package missing under ${MESHMARK_WASM_PREFIX}: "
+      "rerun scripts/build-wasm-deps.sh")
+  endif()
+  set(OpenMesh_DIR "${MESHMARK_WASM_OPENMESH_DIR}" CACHE PATH "" FORCE)
+  set(draco_DIR "${MESHMARK_WASM_DRACO_DIR}" CACHE PATH "" FORCE)
+  # Eigen is header-only: the host's package, found explicitly (never -I/usr/include).
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE PATHS /usr/share/eigen3/cmake
+    NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
+  # Header-only tinygltf and nlohmann/json, copied into the prefix by the script.
+  include_directories(SYSTEM "${MESHMARK_WASM_PREFIX}/include")
+  # OpenMesh is static here: its readers/writers register only with OM_STATIC_BUILD.
+  add_compile_definitions(OM_STATIC_BUILD)
 else()
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 endif()
