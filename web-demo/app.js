@@ -1,0 +1,363 @@
+// meshmark verification page. Loads the WebAssembly module once, at start-up,
+// from this page's own folder; after that it reads only the files the user
+// gives it (File objects, read locally) and makes no network request.
+import {
+  UserError, classifyFiles, modelBytes, checkRecordText, compareBits, patchColor, cssColor,
+  formatPValue, formatRate, formatNumber, describeModuleError, meshList,
+} from './lib.js';
+
+const MODULE_URL = './meshmark/meshmark.js';
+
+const $ = (id) => document.getElementById(id);
+const state = {
+  mm: null,          // the module instance
+  model: null,       // { name, bytes }
+  record: null,      // { name, text }
+  resources: new Map(),
+  viewer: null,
+  PatchViewer: null,
+  viewerFailed: null,
+  runId: 0,
+};
+
+function setState(s) {
+  document.body.dataset.state = s;
+}
+
+function setStatus(text) {
+  $('status').textContent = text;
+}
+
+function showError(err) {
+  const e = err instanceof UserError ? err : describeModuleError(err, 'Error');
+  $('error-title').textContent = e.title;
+  $('error-message').textContent = e.message;
+  $('error').hidden = false;
+}
+
+function clearError() {
+  $('error').hidden = true;
+  $('error-title').textContent = '';
+  $('error-message').textContent = '';
+}
+
+function clearResult() {
+  $('result').hidden = true;
+  $('meshes').hidden = true;
+  $('bits').replaceChildren();
+  $('warnings').replaceChildren();
+  $('mesh-table').replaceChildren();
+}
+
+const nextFrame = () => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
+
+async function readBytes(file) {
+  try {
+    return new Uint8Array(await file.arrayBuffer());
+  } catch (e) {
+    throw new UserError('The file could not be read', `${file.name}: ${e.message}`);
+  }
+}
+
+// ------------------------------------------------------------------ module
+async function loadModule() {
+  let mod;
+  try {
+    mod = await import(MODULE_URL);
+  } catch (e) {
+    throw new UserError('The verification module could not be loaded',
+      `${MODULE_URL} did not load (${e.message}). Serve the built page folder (web-demo/build.sh) ` +
+      'from a static file server; opening index.html as a file does not work.');
+  }
+  const create = mod.createMeshmark || mod.default;
+  if (typeof create !== 'function') {
+    throw new UserError('The verification module could not be loaded',
+      `${MODULE_URL} has no createMeshmark export.`);
+  }
+  try {
+    return await create();
+  } catch (e) {
+    throw new UserError('The verification module could not be started', String(e && e.message || e));
+  }
+}
+
+// ------------------------------------------------------------------ inputs
+async function takeFiles(fileList) {
+  clearError();
+  if (state.mm) setState('working');
+  let sorted;
+  try {
+    sorted = classifyFiles(Array.from(fileList));
+  } catch (e) {
+    showError(e);
+    setState('error');
+    return;
+  }
+  for (const [k, v] of sorted.resources) state.resources.set(k, v);
+  try {
+    if (sorted.model) {
+      const bytes = await modelBytes(sorted.model, state.resources, readBytes);
+      state.model = { name: sorted.model.name, bytes, file: sorted.model };
+      $('model-name').textContent = `${sorted.model.name} (${formatBytes(sorted.model.size)})`;
+    } else if (sorted.resources.size && state.model && state.model.file) {
+      // a .bin dropped after its .gltf: read the model again with it
+      state.model.bytes = await modelBytes(state.model.file, state.resources, readBytes);
+    }
+    if (sorted.record) {
+      const text = new TextDecoder().decode(await readBytes(sorted.record));
+      state.record = { name: sorted.record.name, text };
+      $('record-name').textContent = `${sorted.record.name} (${formatBytes(sorted.record.size)})`;
+    }
+  } catch (e) {
+    showError(e);
+    setState('error');
+    return;
+  }
+  if (!sorted.model && !sorted.record && !sorted.resources.size) {
+    showError(new UserError('Nothing to verify',
+      `None of the files is a model (.glb, .gltf) or a record (.json): ${sorted.ignored.join(', ')}`));
+    setState('error');
+    return;
+  }
+  await run(sorted.model != null || sorted.resources.size > 0);
+}
+
+function formatBytes(n) {
+  if (n < 1024) return `${n} B`;
+  if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} KB`;
+  return `${(n / 1024 / 1024).toFixed(1)} MB`;
+}
+
+// ------------------------------------------------------------------ run
+async function run(modelChanged) {
+  if (!state.mm) return;
+  const id = ++state.runId;
+  clearResult();
+  clearError();
+  setState('working');
+  let report = null;
+  let colourCount = 0;
+
+  if (state.model && state.record) {
+    setStatus(`Verifying ${state.model.name} against ${state.record.name}…`);
+    await nextFrame();
+    try {
+      checkRecordText(state.record.name, state.record.text);
+      const t0 = performance.now();
+      report = state.mm.detect(state.model.bytes, state.record.text);
+      const ms = performance.now() - t0;
+      if (id !== state.runId) return;
+      showReport(report, ms);
+      colourCount = (report.expected_bits || '').length;
+    } catch (e) {
+      if (id !== state.runId) return;
+      showError(describeModuleError(e, 'Verification failed'));
+      setStatus('Verification failed; see the message above.');
+      setState('error');
+      // still show the model below when it can be read
+      await showView(colourCount);
+      return;
+    }
+  } else if (state.model) {
+    setStatus(`Model ${state.model.name} loaded. Add its record (.json) to verify it.`);
+  } else {
+    setStatus(`Record ${state.record.name} loaded. Add the suspect model (.glb or .gltf).`);
+    setState('ready');
+    return;
+  }
+
+  if (modelChanged || report) await showView(colourCount);
+  if (id !== state.runId) return;
+  if (report) {
+    setState(report.detected ? 'detected' : 'not-detected');
+  } else if (document.body.dataset.state === 'working') {
+    setState('model');
+  }
+}
+
+function showReport(r, ms) {
+  const detected = !!r.detected;
+  const v = $('verdict');
+  v.className = `verdict ${detected ? 'detected' : 'not-detected'}`;
+  v.replaceChildren(document.createTextNode(detected ? 'Watermark detected' : 'Watermark not detected'));
+  const small = document.createElement('small');
+  small.textContent = detected
+    ? `The model carries the mark of ${state.record.name}.`
+    : `The bits read from this model do not match ${state.record.name} better than chance.`;
+  v.appendChild(small);
+
+  $('ber').textContent = formatRate(r.ber);
+  $('pvalue').textContent = formatPValue(r.p_value);
+  $('patches').textContent = r.patches === undefined ? '—' : formatNumber(r.patches);
+  $('elapsed').textContent = `${ms.toFixed(0)} ms`;
+  document.body.dataset.detectMs = ms.toFixed(1);
+
+  const cmp = compareBits(r.expected_bits, r.bits);
+  const n = cmp.length;
+  const bits = $('bits');
+  for (const b of cmp) {
+    const cell = document.createElement('div');
+    cell.className = `bit ${b.state}`;
+    cell.title = `bit ${b.index + 1}: expected ${b.expected}, read ${b.read === '?' ? 'nothing' : b.read}`;
+    const exp = document.createElement('span'); exp.className = 'exp'; exp.textContent = b.expected;
+    const got = document.createElement('span'); got.className = 'got'; got.textContent = b.read;
+    const idx = document.createElement('span'); idx.className = 'idx'; idx.textContent = String(b.index + 1);
+    idx.style.background = cssColor(patchColor(b.index, n));
+    cell.append(exp, got, idx);
+    bits.appendChild(cell);
+  }
+  bits.dataset.read = String(r.bits ?? '');
+  bits.dataset.expected = String(r.expected_bits ?? '');
+
+  const warnings = [].concat(r.warnings || []);
+  for (const w of warnings) {
+    const li = document.createElement('li');
+    li.textContent = String(w);
+    $('warnings').appendChild(li);
+  }
+  $('result').hidden = false;
+  showMeshTable(r);
+  setStatus(`Verified ${state.model.name} against ${state.record.name}.`);
+}
+
+// Columns of the per-mesh table, in this order when present; other scalar
+// fields of the module's per-mesh objects follow.
+const PREFERRED = ['index', 'name', 'mesh', 'vertices', 'vertex_count', 'faces', 'face_count', 'detected',
+  'bits', 'expected_bits', 'ber', 'p_value', 'patches', 'matched'];
+const LABELS = { p_value: 'p-value', ber: 'BER', vertex_count: 'vertices', face_count: 'faces', expected_bits: 'expected' };
+
+function showMeshTable(r) {
+  let rows = Array.isArray(r.meshes) && r.meshes.length ? r.meshes : null;
+  if (!rows) {
+    // one mesh: the report itself is the row
+    rows = [{ index: 0, detected: r.detected, bits: r.bits, ber: r.ber, p_value: r.p_value, patches: r.patches, matched: r.matched }];
+  }
+  const keys = [];
+  for (const row of rows) {
+    for (const [k, val] of Object.entries(row)) {
+      const scalar = val === null || ['string', 'number', 'boolean'].includes(typeof val);
+      if (scalar && !keys.includes(k)) keys.push(k);
+    }
+  }
+  keys.sort((a, b) => {
+    const ia = PREFERRED.indexOf(a), ib = PREFERRED.indexOf(b);
+    return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib);
+  });
+  const table = $('mesh-table');
+  const head = document.createElement('tr');
+  for (const k of keys) {
+    const th = document.createElement('th');
+    th.textContent = LABELS[k] || k.replace(/_/g, ' ');
+    head.appendChild(th);
+  }
+  const thead = document.createElement('thead'); thead.appendChild(head);
+  const tbody = document.createElement('tbody');
+  for (const row of rows) {
+    const tr = document.createElement('tr');
+    if (typeof row.detected === 'boolean') tr.className = row.detected ? 'yes' : 'no';
+    for (const k of keys) {
+      const td = document.createElement('td');
+      const val = row[k];
+      if (val === undefined || val === null) td.textContent = '—';
+      else if (k === 'ber') td.textContent = formatRate(val);
+      else if (k === 'p_value') td.textContent = formatPValue(val);
+      else td.textContent = formatNumber(val);
+      if (typeof val === 'number') td.className = 'num';
+      if (k === 'bits' || k === 'expected_bits') td.className = 'bits-cell';
+      tr.appendChild(td);
+    }
+    tbody.appendChild(tr);
+  }
+  table.replaceChildren(thead, tbody);
+  $('meshes').hidden = false;
+}
+
+// ------------------------------------------------------------------ 3D view
+async function showView(colourCount) {
+  const view = $('view');
+  document.body.dataset.view = 'pending';
+  if (!state.model) return;
+  let meshes;
+  try {
+    meshes = meshList(state.mm.analyze(state.model.bytes));
+  } catch (e) {
+    view.hidden = true;
+    document.body.dataset.view = 'none';
+    // Without a record, an unreadable model is the main message.
+    if (!state.record) {
+      showError(describeModuleError(e, 'The model could not be read'));
+      setStatus('The model could not be read; see the message above.');
+      setState('error');
+    }
+    return;
+  }
+  let maxLabel = -1;
+  for (const m of meshes) for (const l of m.labels || []) if (l > maxLabel) maxLabel = l;
+  const count = Math.max(colourCount, maxLabel + 1);
+
+  view.hidden = false;
+  if (!state.viewer && !state.viewerFailed) {
+    try {
+      state.viewer = new state.PatchViewer($('viewer'));
+    } catch (e) {
+      state.viewerFailed = e;
+    }
+  }
+  if (!state.viewer) {
+    $('viewer').hidden = true;
+    $('viewer-note').textContent = `3D view unavailable (${state.viewerFailed.message}); the verdict above does not depend on it.`;
+    document.body.dataset.view = 'unavailable';
+    return;
+  }
+  const shown = state.viewer.show(meshes, count);
+  $('viewer-note').textContent =
+    `${shown.vertices.toLocaleString('en')} vertices (welded), ${shown.faces.toLocaleString('en')} triangles, ` +
+    `${shown.patches} significant patch${shown.patches === 1 ? '' : 'es'}. Drag to rotate, scroll to zoom.`;
+  $('viewer').dataset.patches = String(shown.patches);
+  await nextFrame();
+  document.body.dataset.view = 'ready';
+}
+
+// ------------------------------------------------------------------ wiring
+function wire() {
+  const dz = $('dropzone');
+  for (const ev of ['dragenter', 'dragover']) {
+    dz.addEventListener(ev, (e) => { e.preventDefault(); dz.classList.add('over'); });
+  }
+  for (const ev of ['dragleave', 'drop']) {
+    dz.addEventListener(ev, (e) => { e.preventDefault(); dz.classList.remove('over'); });
+  }
+  dz.addEventListener('drop', (e) => { if (e.dataTransfer && e.dataTransfer.files.length) takeFiles(e.dataTransfer.files); });
+  // a file dropped next to the zone must not make the browser navigate to it
+  window.addEventListener('dragover', (e) => e.preventDefault());
+  window.addEventListener('drop', (e) => e.preventDefault());
+  $('model-input').addEventListener('change', (e) => { if (e.target.files.length) takeFiles(e.target.files); });
+  $('record-input').addEventListener('change', (e) => { if (e.target.files.length) takeFiles(e.target.files); });
+}
+
+async function main() {
+  wire();
+  // Everything the page will ever fetch is fetched now: the module and the
+  // 3D viewer (three.js). Files the user gives are read locally.
+  const viewer = import('./viewer.js').then(
+    (m) => { state.PatchViewer = m.PatchViewer; },
+    (e) => { state.viewerFailed = new Error(`the 3D viewer did not load: ${e.message}`); });
+  try {
+    state.mm = await loadModule();
+    await viewer;
+  } catch (e) {
+    showError(e);
+    setStatus('The page cannot verify anything without its module.');
+    setState('module-error');
+    return;
+  }
+  const version = typeof state.mm.version === 'function' ? state.mm.version() : state.mm.version;
+  if (version) $('version').textContent = `meshmark ${version}.`;
+  setStatus('Ready. Drop a model and its record, or pick them above.');
+  setState('ready');
+  // files picked before the module was ready
+  const pending = [...$('model-input').files, ...$('record-input').files];
+  if (pending.length) takeFiles(pending);
+}
+
+main();
