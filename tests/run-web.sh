@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# Browser tests of the verification page (web-demo/), run by `make test`:
+#   tests/run-web.sh NATIVE_BUILD_DIR
+# Installs what they need (Debian's chromium, playwright-core from npm), makes
+# sure the WebAssembly module is built, builds the page, makes the fixtures
+# with the native CLI, and runs the tests with node's test runner.
+# Screenshots land in build-web/artifacts/ (MESHMARK_WEB_ARTIFACTS overrides).
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+native="${1:-build}"
+case "$native" in /*) ;; *) native="$root/$native" ;; esac
+work="${MESHMARK_WEB_BUILD:-$root/build-web}"
+artifacts="${MESHMARK_WEB_ARTIFACTS:-$work/artifacts}"
+corpus="${MESHMARK_CORPUS:-$root/../shared/corpus}"
+corpus="$(cd "$corpus" && pwd)"
+SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
+
+log() { echo "run-web: $*" >&2; }
+die() { log "error: $*"; exit 1; }
+
+# ---------------------------------------------------------------- chromium, node
+installed() { dpkg-query -W -f='${Status}\n' "$1" 2>/dev/null | grep -q '^install ok installed'; }
+missing=()
+for p in chromium; do installed "$p" || missing+=("$p"); done
+command -v node >/dev/null || missing+=(nodejs)
+command -v npm >/dev/null || missing+=(npm)
+if [ ${#missing[@]} -gt 0 ]; then
+    log "installing ${missing[*]} (apt)"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+[ -x /usr/bin/chromium ] || die "/usr/bin/chromium is missing after installing the chromium package"
+
+# ---------------------------------------------------------------- npm packages
+# npm ci from the lock file when a pinned package is missing or at another version.
+npm_ready() {  # dir
+    node -e '
+const path = require("path"), dir = path.resolve(process.argv[1]);
+const deps = require(path.join(dir, "package.json")).devDependencies || {};
+for (const [name, want] of Object.entries(deps)) {
+  let have = "";
+  try { have = require(path.join(dir, "node_modules", name, "package.json")).version; } catch {}
+  if (have !== want) process.exit(1);
+}' "$1"
+}
+for d in "$root/tests/web" "$root/web-demo"; do
+    if ! npm_ready "$d"; then
+        log "npm ci in ${d#"$root"/}"
+        (cd "$d" && npm ci --no-audit --no-fund --loglevel=error >&2)
+    fi
+done
+
+# ---------------------------------------------------------------- the WebAssembly module
+wasm_build="${MESHMARK_WASM_BUILD:-$root/build-wasm}"
+wasm_pkg="$wasm_build/bindings/wasm/pkg"
+build_wasm() {
+    local prefix
+    prefix="$("$root/scripts/build-wasm-deps.sh" | tail -n 1)"
+    export NODE_PATH="${NODE_PATH:-/usr/share/nodejs}"
+    if [ ! -f "$wasm_build/CMakeCache.txt" ]; then
+        emcmake cmake -S "$root" -B "$wasm_build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+            -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >&2
+    fi
+    cmake --build "$wasm_build" -j 2 --target meshmark_wasm >&2
+}
+if [ -n "${MESHMARK_WASM_PKG:-}" ]; then
+    wasm_pkg="$MESHMARK_WASM_PKG"   # a module built elsewhere
+elif [ -f "$root/bindings/wasm/CMakeLists.txt" ]; then
+    log "building the WebAssembly module in ${wasm_build#"$root"/} (up to date is quick)"
+    build_wasm
+fi
+[ -f "$wasm_pkg/meshmark.js" ] || die "no WebAssembly module at $wasm_pkg (meshmark.js missing)"
+
+# ---------------------------------------------------------------- the page
+"$root/web-demo/build.sh" "$work/dist" "$wasm_pkg"
+"$root/web-demo/build.sh" "$work/dist-bare" --without-module
+
+# ---------------------------------------------------------------- fixtures
+cli="$native/bin/meshmark"
+[ -x "$cli" ] || die "no native CLI at $cli (run make build first)"
+fixtures="$(mktemp -d "${TMPDIR:-/tmp}/meshmark-web-fixtures.XXXXXX")"
+trap 'rm -rf "$fixtures"' EXIT
+
+asset="$corpus/classic/threedscans/tennyson_10k.glb"   # 10.5 k vertices, closed, no Draco
+other="$corpus/classic/threedscans/beethoven_13k.glb"  # another statue scan
+cp "$asset" "$fixtures/original.glb"
+cp "$other" "$fixtures/other.glb"
+log "marking ${asset#"$corpus"/} with $cli"
+"$cli" embed "$fixtures/original.glb" "$fixtures/marked.glb" --record "$fixtures/marked.json" >&2 \
+    || die "meshmark embed failed on ${asset#"$corpus"/}"
+# a corrupt model: the marked file cut in the middle of its binary chunk
+size=$(stat -c %s "$fixtures/marked.glb")
+head -c $((size / 2)) "$fixtures/marked.glb" > "$fixtures/corrupt.glb"
+# a damaged record: one payload bit flipped, everything else (checksum included) as it was
+node -e '
+const fs = require("fs");
+const [src, dst] = process.argv.slice(1);
+const rec = JSON.parse(fs.readFileSync(src, "utf8"));
+if (typeof rec.bits !== "string" || !/^[01]+$/.test(rec.bits)) { console.error("record has no bit string"); process.exit(1); }
+rec.bits = (rec.bits[0] === "0" ? "1" : "0") + rec.bits.slice(1);
+fs.writeFileSync(dst, JSON.stringify(rec, null, 1));
+' "$fixtures/marked.json" "$fixtures/tampered.json"
+
+# ---------------------------------------------------------------- run
+mkdir -p "$artifacts"
+cd "$root/tests/web"
+MESHMARK_WEB_DIST="$work/dist" \
+MESHMARK_WEB_DIST_BARE="$work/dist-bare" \
+MESHMARK_WEB_FIXTURES="$fixtures" \
+MESHMARK_WEB_ARTIFACTS="$artifacts" \
+MESHMARK_CORPUS="$corpus" \
+    node --test --test-concurrency=1 page.test.js
+log "screenshots in $artifacts"
