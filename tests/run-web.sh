@@ -110,5 +110,5 @@ MESHMARK_WEB_DIST_BARE="$work/dist-bare" \
 MESHMARK_WEB_FIXTURES="$fixtures" \
 MESHMARK_WEB_ARTIFACTS="$artifacts" \
 MESHMARK_CORPUS="$corpus" \
-    node --test --test-concurrency=1 page.test.js
+    node --test --test-concurrency=1 lib.test.js page.test.js
 log "screenshots in $artifacts"
