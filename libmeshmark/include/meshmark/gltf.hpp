@@ -1,0 +1,194 @@
+// meshmark glTF 2.0 asset path: .glb / .gltf (external .bin, data URIs),
+// KHR_draco_mesh_compression and KHR_mesh_quantization.
+//
+// An asset is read into one welded surface per glTF mesh: all its triangle
+// primitives (strips and fans converted) together, vertices welded by exact
+// position, in the mesh's local space (node transforms are not applied; a mesh
+// used by several nodes is one mesh). Writing back puts every new welded
+// position into every stored copy of the vertex (no crack at UV/normal seams),
+// updates the POSITION accessors' min/max, rotates the normals (and tangents)
+// of moved vertices with their surface, and leaves every other byte of the
+// asset's meaning untouched (the JSON is patched, not regenerated).
+//
+// Errors: Error(invalid_mesh) for a bad asset (the message names the mesh,
+// primitive, accessor or buffer and what is wrong), Error(io_error) for files,
+// Error(capacity) when no mesh can be marked, Error(invalid_record) for a bad
+// asset record, Error(invalid_argument) for bad options.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "meshmark/meshmark.hpp"
+
+namespace meshmark {
+namespace gltf {
+
+enum class Format { glb = 0, gltf = 1 };
+
+// True if the path ends in .glb or .gltf (case-insensitive).
+bool handles(const std::string& path);
+// Format chosen by the extension of path (.gltf -> gltf, anything else -> glb).
+Format format_for(const std::string& path);
+// True if the JSON text is an asset record (top-level "kind": "meshmark-asset-record").
+bool is_asset_record(const std::string& json_text);
+
+// ---------------------------------------------------------------- the asset
+struct PrimitiveInfo {
+    int index = 0;              // primitive index in the glTF mesh
+    int mode = 4;               // glTF primitive mode
+    bool draco = false;         // KHR_draco_mesh_compression
+    bool used = false;          // part of the surface (triangles, strip or fan)
+    std::size_t vertices = 0;   // stored (decoded) vertices of the primitive
+    std::size_t triangles = 0;  // after strip/fan conversion
+    std::string note;           // why a primitive is not used, if it is not
+};
+
+struct MeshPart {
+    int mesh_index = 0;                // index in the glTF "meshes" array
+    std::string name;                  // glTF mesh name (may be empty)
+    Mesh surface;                      // welded positions (local space) and triangles
+    std::size_t stored_vertices = 0;   // distinct stored vertices behind the surface
+    std::size_t primitive_vertices = 0;  // sum of the used primitives' vertex counts
+    bool draco = false, quantized = false, skinned = false, morph_targets = false;
+    std::vector<PrimitiveInfo> primitives;
+    std::string unusable;              // non-empty: why this mesh cannot be marked
+};
+
+struct WriteOptions {
+    int draco_qp = 0;       // >0: Draco position quantization bits (default: the input's)
+    bool no_draco = false;  // write Draco primitives as plain accessors
+};
+
+// What a write changed (filled by encode/write_file if asked).
+struct WriteStats {
+    std::size_t positions_written = 0;   // stored vertex copies whose position changed
+    std::size_t normals_updated = 0;
+    std::size_t tangents_updated = 0;
+    std::size_t draco_reencoded = 0;     // Draco primitives re-encoded
+    std::size_t draco_decompressed = 0;  // Draco primitives written plain (no_draco)
+};
+
+class Asset {
+public:
+    Asset();
+    ~Asset();
+    Asset(Asset&&) noexcept;
+    Asset& operator=(Asset&&) noexcept;
+
+    // Reads a .glb or .gltf file; external buffers are resolved next to it.
+    static Asset read_file(const std::string& path);
+    // Reads .glb or .gltf bytes. External (non data:) buffer URIs cannot be
+    // resolved without a filesystem and are reported as invalid_mesh.
+    static Asset read_memory(const void* data, std::size_t size);
+
+    const std::vector<MeshPart>& meshes() const;
+    bool had_draco() const;
+
+    // positions[k]: new welded positions of meshes()[k] (3 doubles per surface
+    // vertex), or empty to leave mesh k unchanged. positions may be shorter
+    // than meshes(). Returns the whole asset as .glb or .gltf bytes (in .gltf
+    // every buffer becomes a data: URI; images keep their URIs).
+    std::string encode(const std::vector<std::vector<double>>& positions, Format format,
+                       const WriteOptions& options = WriteOptions(),
+                       WriteStats* stats = nullptr) const;
+    // Writes to path (format by extension) through temporary files and a
+    // rename. For .gltf, buffers that were external files in the input are
+    // written as <stem>.bin (<stem>_<i>.bin if several) next to path.
+    void write_file(const std::string& path, const std::vector<std::vector<double>>& positions,
+                    const WriteOptions& options = WriteOptions(),
+                    WriteStats* stats = nullptr) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// ---------------------------------------------------------------- operations
+struct AssetEmbedOptions {
+    meshmark::EmbedOptions embed;  // payload and parameters, used for every mesh
+                                   // (a non-zero seed is offset by the mesh index)
+    WriteOptions write;
+    bool verify = true;            // re-read the encoded output and detect
+};
+
+struct MeshOutcome {
+    int mesh = 0;
+    std::string name;
+    std::size_t stored_vertices = 0, welded_vertices = 0, faces = 0;
+    std::size_t capacity = 0;
+    bool marked = false;           // marked and (if verify) read back from the encoded output
+    std::string reason;            // why not marked
+    double psnr = 0;               // of the welded surface, as embedded
+    double verify_ber = 1;         // BER read back from the encoded output
+    double verify_p_value = 1;
+};
+
+struct AssetEmbedResult {
+    std::string record_json;       // the asset record (kind meshmark-asset-record)
+    std::string summary_json;      // per-mesh outcome, write statistics
+    std::vector<MeshOutcome> meshes;
+    WriteStats stats;
+    std::string output;            // encoded bytes (memory functions only)
+};
+
+// Throws Error(capacity) if no mesh could be marked (or none read back).
+AssetEmbedResult embed_memory(const void* data, std::size_t size, const AssetEmbedOptions& options,
+                              Format output_format);
+// Reads in, writes out (format by out's extension). No output on failure.
+AssetEmbedResult embed_file(const std::string& in, const std::string& out,
+                            const AssetEmbedOptions& options);
+
+struct MeshDetection {
+    int entry = 0;                 // index in the record's entries
+    int record_mesh = 0;           // mesh index the record names
+    std::string record_name;
+    int matched_mesh = -1;         // asset mesh the report is about (-1: none usable)
+    std::string matched_name;
+    bool by_index = true;          // matched_mesh == record_mesh
+    Report report;
+};
+
+struct AssetReport {
+    bool detected = false;         // any entry detected
+    std::vector<MeshDetection> meshes;
+    Report overall;                // detected, bits, expected_bits, ber, p_value, patches
+    std::string to_json() const;
+};
+
+AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
+AssetReport detect_file(const std::string& path, const std::string& record_json);
+
+struct AssetRecoverResult {
+    AssetReport report;
+    std::string output;            // memory function only
+};
+// Restores the meshes whose mark is detected; throws Error(not_detected) if none.
+AssetRecoverResult recover_memory(const void* data, std::size_t size,
+                                  const std::string& record_json, Format output_format);
+AssetRecoverResult recover_file(const std::string& in, const std::string& out,
+                                const std::string& record_json);
+
+struct MeshInfo {
+    int mesh = 0;
+    std::string name;
+    std::size_t primitives = 0, stored_vertices = 0, vertices = 0, faces = 0;
+    bool draco = false, quantized = false, skinned = false;
+    std::size_t patches = 0, capacity = 0;
+    std::string unusable;          // why the mesh cannot be marked
+    std::vector<std::string> warnings;
+};
+
+struct AssetInfo {
+    std::vector<MeshInfo> meshes;
+    std::string to_json() const;
+};
+
+AssetInfo info_memory(const void* data, std::size_t size, const Params& params = Params());
+AssetInfo info_file(const std::string& path, const Params& params = Params());
+
+}  // namespace gltf
+}  // namespace meshmark

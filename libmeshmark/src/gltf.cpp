@@ -1,0 +1,1495 @@
+// glTF 2.0 asset reading and writing (see meshmark/gltf.hpp).
+//
+// The JSON is kept as an order-preserving document and patched in place; the
+// binary buffers are kept as bytes and written in place where the layout does
+// not change (plain accessors), so everything the watermark does not touch
+// survives as it was: unknown properties, extras, extensions, images, skins,
+// animations, morph targets. Draco primitives are decoded with the Draco
+// library and, when their positions change, re-encoded with the quantization
+// they had (the same grid when the marked positions still fit in it).
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <unordered_map>
+
+#include <nlohmann/json.hpp>
+
+#include "draco/attributes/attribute_octahedron_transform.h"
+#include "draco/attributes/attribute_quantization_transform.h"
+#include "draco/compression/config/compression_shared.h"
+#include "draco/compression/decode.h"
+#include "draco/compression/expert_encode.h"
+#include "draco/core/decoder_buffer.h"
+#include "draco/core/encoder_buffer.h"
+#include "draco/mesh/mesh.h"
+
+#include "meshmark/gltf.hpp"
+#include "meshmark/io.hpp"
+
+namespace meshmark {
+namespace gltf {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+
+[[noreturn]] void bad(const std::string& what) { throw Error(Status::invalid_mesh, what); }
+
+std::string lower(std::string s) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+bool ends_with(const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// ---------------------------------------------------------------- base64 / URIs
+int b64_value(unsigned char c) {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+' || c == '-') return 62;
+    if (c == '/' || c == '_') return 63;
+    return -1;
+}
+
+bool base64_decode(const std::string& in, std::size_t start, std::string& out) {
+    out.clear();
+    out.reserve((in.size() - start) * 3 / 4);
+    unsigned acc = 0;
+    int bits = 0;
+    for (std::size_t i = start; i < in.size(); ++i) {
+        unsigned char c = static_cast<unsigned char>(in[i]);
+        if (c == '=') break;
+        if (c == '\r' || c == '\n' || c == ' ') continue;
+        int v = b64_value(c);
+        if (v < 0) return false;
+        acc = (acc << 6) | static_cast<unsigned>(v);
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            out.push_back(static_cast<char>((acc >> bits) & 0xff));
+        }
+    }
+    return true;
+}
+
+std::string base64_encode(const std::string& in) {
+    static const char* tbl = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    out.reserve((in.size() + 2) / 3 * 4);
+    std::size_t i = 0;
+    for (; i + 2 < in.size(); i += 3) {
+        unsigned v = (static_cast<unsigned char>(in[i]) << 16) |
+                     (static_cast<unsigned char>(in[i + 1]) << 8) | static_cast<unsigned char>(in[i + 2]);
+        out.push_back(tbl[(v >> 18) & 63]);
+        out.push_back(tbl[(v >> 12) & 63]);
+        out.push_back(tbl[(v >> 6) & 63]);
+        out.push_back(tbl[v & 63]);
+    }
+    if (i < in.size()) {
+        unsigned v = static_cast<unsigned char>(in[i]) << 16;
+        if (i + 1 < in.size()) v |= static_cast<unsigned char>(in[i + 1]) << 8;
+        out.push_back(tbl[(v >> 18) & 63]);
+        out.push_back(tbl[(v >> 12) & 63]);
+        out.push_back(i + 1 < in.size() ? tbl[(v >> 6) & 63] : '=');
+        out.push_back('=');
+    }
+    return out;
+}
+
+std::string percent_decode(const std::string& s) {
+    std::string out;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+        if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+            std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+            out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
+            i += 2;
+        } else {
+            out.push_back(s[i]);
+        }
+    }
+    return out;
+}
+
+std::string dirname_of(const std::string& path) {
+    std::size_t k = path.find_last_of('/');
+    if (k == std::string::npos) return "";
+    return path.substr(0, k + 1);
+}
+
+std::string stem_of(const std::string& path) {
+    std::size_t k = path.find_last_of('/');
+    std::string base = k == std::string::npos ? path : path.substr(k + 1);
+    std::size_t d = base.find_last_of('.');
+    return d == std::string::npos ? base : base.substr(0, d);
+}
+
+// ---------------------------------------------------------------- JSON access
+const char* mode_name(int mode) {
+    static const char* names[] = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP",
+                                  "TRIANGLES", "TRIANGLE_STRIP", "TRIANGLE_FAN"};
+    return mode >= 0 && mode <= 6 ? names[mode] : "unknown";
+}
+
+// Integer member, or def if absent; throws if present and not a non-negative integer.
+long long get_int(const json& obj, const char* key, long long def, const std::string& where) {
+    auto it = obj.find(key);
+    if (it == obj.end()) return def;
+    if (!it->is_number_integer() && !it->is_number_unsigned()) bad(where + ": '" + key + "' is not an integer");
+    long long v = it->get<long long>();
+    if (v < 0) bad(where + ": '" + key + "' is negative");
+    return v;
+}
+
+long long need_int(const json& obj, const char* key, const std::string& where) {
+    if (!obj.is_object() || obj.find(key) == obj.end()) bad(where + ": missing '" + key + "'");
+    return get_int(obj, key, 0, where);
+}
+
+const json& array_at(const json& doc, const char* name, long long index, const std::string& where) {
+    auto it = doc.find(name);
+    if (it == doc.end() || !it->is_array() || index < 0 || static_cast<std::size_t>(index) >= it->size()) {
+        std::ostringstream os;
+        os << where << ": " << name << " " << index << " does not exist (the asset has "
+           << (it == doc.end() || !it->is_array() ? 0 : it->size()) << ")";
+        bad(os.str());
+    }
+    const json& e = (*it)[static_cast<std::size_t>(index)];
+    if (!e.is_object()) bad(where + ": " + name + " " + std::to_string(index) + " is not an object");
+    return e;
+}
+
+int component_size(int ct) {
+    switch (ct) {
+        case 5120: case 5121: return 1;
+        case 5122: case 5123: return 2;
+        case 5125: case 5126: return 4;
+        default: return 0;
+    }
+}
+
+int type_components(const std::string& t) {
+    if (t == "SCALAR") return 1;
+    if (t == "VEC2") return 2;
+    if (t == "VEC3") return 3;
+    if (t == "VEC4") return 4;
+    if (t == "MAT2") return 4;
+    if (t == "MAT3") return 9;
+    if (t == "MAT4") return 16;
+    return 0;
+}
+
+double read_component(const unsigned char* p, int ct, bool normalized) {
+    switch (ct) {
+        case 5126: { float f; std::memcpy(&f, p, 4); return f; }
+        case 5120: { std::int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
+        case 5121: { std::uint8_t v = *p; return normalized ? v / 255.0 : v; }
+        case 5122: { std::int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
+        case 5123: { std::uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
+        case 5125: { std::uint32_t v; std::memcpy(&v, p, 4); return normalized ? v / 4294967295.0 : v; }
+        default: return 0;
+    }
+}
+
+// Bytes of v stored as component type ct (rounded and clamped for integers).
+void encode_component(unsigned char* p, int ct, bool normalized, double v) {
+    auto q = [&](double lo, double hi, double scale) {
+        double x = normalized ? v * scale : v;
+        x = std::round(x);
+        return std::min(hi, std::max(lo, x));
+    };
+    switch (ct) {
+        case 5126: { float f = static_cast<float>(v); std::memcpy(p, &f, 4); break; }
+        case 5120: { std::int8_t x = static_cast<std::int8_t>(q(-128, 127, 127)); std::memcpy(p, &x, 1); break; }
+        case 5121: { std::uint8_t x = static_cast<std::uint8_t>(q(0, 255, 255)); *p = x; break; }
+        case 5122: { std::int16_t x = static_cast<std::int16_t>(q(-32768, 32767, 32767)); std::memcpy(p, &x, 2); break; }
+        case 5123: { std::uint16_t x = static_cast<std::uint16_t>(q(0, 65535, 65535)); std::memcpy(p, &x, 2); break; }
+        case 5125: { std::uint32_t x = static_cast<std::uint32_t>(q(0, 4294967295.0, 4294967295.0)); std::memcpy(p, &x, 4); break; }
+        default: break;
+    }
+}
+
+using V3 = std::array<double, 3>;
+V3 sub(const V3& a, const V3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+V3 cross(const V3& a, const V3& b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+double dot(const V3& a, const V3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm(const V3& a) { return std::sqrt(dot(a, a)); }
+
+// The rotation taking unit a to unit b, applied to v (Rodrigues).
+V3 rotate(const V3& a, const V3& b, const V3& v) {
+    V3 k = cross(a, b);
+    double s = norm(k), c = dot(a, b);
+    if (s < 1e-15) return v;  // parallel (or antiparallel: leave alone)
+    k = {k[0] / s, k[1] / s, k[2] / s};
+    V3 kxv = cross(k, v);
+    double kv = dot(k, v);
+    V3 r;
+    for (int i = 0; i < 3; ++i) r[i] = v[i] * c + kxv[i] * s + k[i] * kv * (1 - c);
+    return r;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- public helpers
+bool handles(const std::string& path) {
+    std::string p = lower(path);
+    return ends_with(p, ".glb") || ends_with(p, ".gltf");
+}
+
+Format format_for(const std::string& path) {
+    return ends_with(lower(path), ".gltf") ? Format::gltf : Format::glb;
+}
+
+bool is_asset_record(const std::string& text) {
+    json j = json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return false;
+    auto it = j.find("kind");
+    return it != j.end() && it->is_string() && it->get<std::string>() == "meshmark-asset-record";
+}
+
+// ---------------------------------------------------------------- the asset
+namespace {
+
+struct Layout {  // where an accessor's elements live
+    int buffer = -1;
+    std::size_t offset = 0, stride = 0;
+    int ct = 0, comps = 0;
+    bool normalized = false, has_view = false, sparse = false;
+    std::size_t count = 0;
+};
+
+struct DracoAttQuant {
+    int bits = -1;          // -1: not quantized
+    bool octahedron = false;
+    std::vector<float> origin;
+    float range = 0;
+};
+
+struct DracoBlob {
+    int buffer_view = -1;
+    std::string where;
+    std::shared_ptr<const draco::Mesh> mesh;
+    int method = 1;                      // MESH_SEQUENTIAL_ENCODING 0 / EDGEBREAKER 1
+    std::vector<DracoAttQuant> quant;    // per attribute id
+    int pos_att = -1;                    // attribute id of POSITION
+    bool keep_order = false;             // other accessors depend on the point order
+};
+
+struct Source {
+    bool draco = false;
+    int accessor = -1;       // plain: POSITION accessor
+    int blob = -1;           // draco: index into blobs
+    std::size_t count = 0;
+    std::vector<double> pos; // 3 * count, as stored (dequantized)
+    int owner_mesh = -1;     // first mesh using this source
+};
+
+struct Prim {
+    int mesh = 0, index = 0, mode = 4;
+    bool used = false;
+    int source = -1;
+    int normal = -1, tangent = -1;          // plain accessors (-1: none)
+    int d_normal = -1, d_tangent = -1;      // draco attribute ids (-1: none)
+    std::vector<std::uint32_t> tris;        // source-local vertex indices
+};
+
+struct MeshData {
+    std::vector<int> sources;                      // distinct sources, order of first use
+    std::vector<std::vector<std::uint32_t>> weld;  // per source: source vertex -> welded vertex
+    std::vector<int> prims;                        // indices into Impl::prims (used ones)
+};
+
+}  // namespace
+
+struct Asset::Impl {
+    json doc;
+    std::vector<std::string> buffers;
+    std::vector<int> buffer_kind;  // 0: GLB BIN chunk, 1: data URI, 2: external file
+    std::vector<Layout> layouts;   // per accessor, resolved lazily (-2 = unresolved)
+    std::vector<DracoBlob> blobs;
+    std::vector<Source> sources;
+    std::vector<Prim> prims;
+    std::vector<MeshData> mesh_data;
+    std::vector<MeshPart> parts;
+    bool draco = false;
+
+    void load(const std::string& bytes, const std::string* base_dir);
+    Layout layout(long long accessor, const std::string& where) const;
+    std::vector<double> read_accessor(long long accessor, const std::string& where) const;
+    std::vector<std::uint32_t> read_indices(long long accessor, const std::string& where) const;
+    void build();
+    std::string encode(const std::vector<std::vector<double>>& positions, Format format,
+                       const WriteOptions& options, WriteStats* stats,
+                       const std::string* external_stem,
+                       std::vector<std::pair<std::string, std::string>>* side_files) const;
+};
+
+Asset::Asset() : impl_(new Impl) {}
+Asset::~Asset() = default;
+Asset::Asset(Asset&&) noexcept = default;
+Asset& Asset::operator=(Asset&&) noexcept = default;
+
+const std::vector<MeshPart>& Asset::meshes() const { return impl_->parts; }
+bool Asset::had_draco() const { return impl_->draco; }
+
+Asset Asset::read_file(const std::string& path) {
+    std::string bytes = io::read_file(path);
+    Asset a;
+    std::string dir = dirname_of(path);
+    try {
+        a.impl_->load(bytes, &dir);
+    } catch (const Error& e) {
+        if (e.code() == Status::invalid_mesh) throw Error(e.code(), path + ": " + e.what());
+        throw;
+    }
+    return a;
+}
+
+Asset Asset::read_memory(const void* data, std::size_t size) {
+    if (!data && size) throw Error(Status::invalid_argument, "glTF bytes are null");
+    Asset a;
+    a.impl_->load(std::string(static_cast<const char*>(data), size), nullptr);
+    return a;
+}
+
+void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
+    std::string json_text;
+    std::string bin;
+    bool glb = false;
+    if (bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0) {
+        glb = true;
+        if (bytes.size() < 12) bad("truncated .glb: " + std::to_string(bytes.size()) + " bytes, the header needs 12");
+        std::uint32_t version, length;
+        std::memcpy(&version, bytes.data() + 4, 4);
+        std::memcpy(&length, bytes.data() + 8, 4);
+        if (version != 2) bad(".glb container version " + std::to_string(version) + " (only 2 is supported)");
+        if (length > bytes.size())
+            bad("truncated .glb: header says " + std::to_string(length) + " bytes, the data has " +
+                std::to_string(bytes.size()));
+        std::size_t pos = 12;
+        int chunk = 0;
+        while (pos < length) {
+            if (pos + 8 > length) bad("truncated .glb: chunk " + std::to_string(chunk) + " header cut off");
+            std::uint32_t clen, ctype;
+            std::memcpy(&clen, bytes.data() + pos, 4);
+            std::memcpy(&ctype, bytes.data() + pos + 4, 4);
+            if (pos + 8 + static_cast<std::size_t>(clen) > length)
+                bad("truncated .glb: chunk " + std::to_string(chunk) + " declares " + std::to_string(clen) +
+                    " bytes, only " + std::to_string(length - pos - 8) + " remain");
+            if (chunk == 0) {
+                if (ctype != 0x4E4F534Au) bad(".glb: the first chunk is not JSON");
+                json_text = bytes.substr(pos + 8, clen);
+            } else if (chunk == 1 && ctype == 0x004E4942u) {
+                bin = bytes.substr(pos + 8, clen);
+            }
+            pos += 8 + clen;
+            ++chunk;
+        }
+        if (chunk == 0) bad(".glb has no JSON chunk");
+    } else {
+        json_text = bytes;
+    }
+    doc = json::parse(json_text, nullptr, false);
+    if (doc.is_discarded()) {
+        // parse again with exceptions to get the position of the error
+        try {
+            json tmp = json::parse(json_text);
+            (void)tmp;
+        } catch (const std::exception& e) {
+            bad(std::string("glTF JSON does not parse: ") + e.what());
+        }
+        bad("glTF JSON does not parse");
+    }
+    if (!doc.is_object()) bad("glTF JSON is not an object");
+    {
+        auto a = doc.find("asset");
+        if (a == doc.end() || !a->is_object() || !a->contains("version")) bad("glTF JSON has no asset.version");
+        std::string v = (*a)["version"].is_string() ? (*a)["version"].get<std::string>() : "";
+        if (v.empty() || v[0] != '2') bad("glTF asset.version '" + v + "' is not 2.x");
+    }
+    for (const char* ext : {"extensionsRequired"}) {
+        auto it = doc.find(ext);
+        if (it == doc.end() || !it->is_array()) continue;
+        for (const auto& e : *it) {
+            if (!e.is_string()) continue;
+            std::string n = e.get<std::string>();
+            if (n != "KHR_draco_mesh_compression" && n != "KHR_mesh_quantization" &&
+                n != "KHR_texture_transform" && n != "KHR_materials_unlit" && n.rfind("KHR_materials_", 0) != 0 &&
+                n != "KHR_texture_basisu" && n != "EXT_texture_webp")
+                bad("the asset requires extension " + n + ", which meshmark cannot read");
+        }
+    }
+
+    // buffers
+    if (doc.contains("buffers")) {
+        if (!doc["buffers"].is_array()) bad("'buffers' is not an array");
+        const json& bs = doc["buffers"];
+        for (std::size_t i = 0; i < bs.size(); ++i) {
+            std::string where = "buffer " + std::to_string(i);
+            const json& b = bs[i];
+            if (!b.is_object()) bad(where + " is not an object");
+            long long len = need_int(b, "byteLength", where);
+            std::string data;
+            int kind;
+            auto uri = b.find("uri");
+            if (uri == b.end()) {
+                if (!glb || i != 0) bad(where + " has no uri (only the first buffer of a .glb may use the BIN chunk)");
+                data = bin;
+                kind = 0;
+                if (data.size() < static_cast<std::size_t>(len))
+                    bad(where + " (GLB BIN chunk): byteLength " + std::to_string(len) + " but the chunk has " +
+                        std::to_string(bin.size()) + " bytes");
+            } else {
+                if (!uri->is_string()) bad(where + ": uri is not a string");
+                std::string u = uri->get<std::string>();
+                if (u.rfind("data:", 0) == 0) {
+                    std::size_t comma = u.find(',');
+                    if (comma == std::string::npos || u.substr(0, comma).find(";base64") == std::string::npos)
+                        bad(where + ": data URI is not base64");
+                    if (!base64_decode(u, comma + 1, data)) bad(where + ": data URI has invalid base64");
+                    kind = 1;
+                } else {
+                    if (!base_dir) bad(where + ": external uri '" + u + "' cannot be resolved when reading from memory");
+                    if (u.find("://") != std::string::npos) bad(where + ": uri '" + u + "' is not a relative file");
+                    std::string path = *base_dir + percent_decode(u);
+                    try {
+                        data = io::read_file(path);
+                    } catch (const Error&) {
+                        bad(where + ": cannot read '" + u + "' (" + path + ")");
+                    }
+                    kind = 2;
+                }
+                if (data.size() < static_cast<std::size_t>(len))
+                    bad(where + " ('" + (kind == 1 ? std::string("data URI") : u) + "'): byteLength " +
+                        std::to_string(len) + " but it has " + std::to_string(data.size()) + " bytes");
+            }
+            data.resize(static_cast<std::size_t>(len));
+            buffers.push_back(std::move(data));
+            buffer_kind.push_back(kind);
+        }
+    }
+    // buffer views
+    if (doc.contains("bufferViews")) {
+        const json& vs = doc["bufferViews"];
+        if (!vs.is_array()) bad("'bufferViews' is not an array");
+        for (std::size_t i = 0; i < vs.size(); ++i) {
+            std::string where = "bufferView " + std::to_string(i);
+            const json& v = vs[i];
+            if (!v.is_object()) bad(where + " is not an object");
+            long long b = need_int(v, "buffer", where);
+            long long off = get_int(v, "byteOffset", 0, where);
+            long long len = need_int(v, "byteLength", where);
+            if (b >= static_cast<long long>(buffers.size()))
+                bad(where + ": buffer " + std::to_string(b) + " does not exist (the asset has " +
+                    std::to_string(buffers.size()) + ")");
+            if (static_cast<std::size_t>(off + len) > buffers[static_cast<std::size_t>(b)].size())
+                bad(where + ": bytes " + std::to_string(off) + ".." + std::to_string(off + len) +
+                    " are out of range of buffer " + std::to_string(b) + " (" +
+                    std::to_string(buffers[static_cast<std::size_t>(b)].size()) + " bytes)");
+        }
+    }
+    build();
+}
+
+Layout Asset::Impl::layout(long long acc, const std::string& where) const {
+    const json& a = array_at(doc, "accessors", acc, where);
+    std::string aw = where + ": accessor " + std::to_string(acc);
+    Layout L;
+    L.ct = static_cast<int>(need_int(a, "componentType", aw));
+    if (!component_size(L.ct)) bad(aw + ": componentType " + std::to_string(L.ct) + " is not a glTF type");
+    if (!a.contains("type") || !a["type"].is_string()) bad(aw + ": missing 'type'");
+    L.comps = type_components(a["type"].get<std::string>());
+    if (!L.comps) bad(aw + ": type '" + a["type"].get<std::string>() + "' is not a glTF type");
+    L.normalized = a.contains("normalized") && a["normalized"].is_boolean() && a["normalized"].get<bool>();
+    L.count = static_cast<std::size_t>(need_int(a, "count", aw));
+    L.sparse = a.contains("sparse");
+    std::size_t esize = static_cast<std::size_t>(component_size(L.ct) * L.comps);
+    if (a.contains("bufferView")) {
+        long long bv = get_int(a, "bufferView", 0, aw);
+        const json& v = array_at(doc, "bufferViews", bv, aw);
+        std::string vw = aw + " bufferView " + std::to_string(bv);
+        L.has_view = true;
+        L.buffer = static_cast<int>(need_int(v, "buffer", vw));
+        std::size_t voff = static_cast<std::size_t>(get_int(v, "byteOffset", 0, vw));
+        std::size_t vlen = static_cast<std::size_t>(need_int(v, "byteLength", vw));
+        std::size_t aoff = static_cast<std::size_t>(get_int(a, "byteOffset", 0, aw));
+        L.stride = static_cast<std::size_t>(get_int(v, "byteStride", 0, vw));
+        if (L.stride == 0) L.stride = esize;
+        if (L.stride < esize) bad(vw + ": byteStride " + std::to_string(L.stride) + " is smaller than the element (" +
+                                  std::to_string(esize) + " bytes)");
+        std::size_t need = L.count == 0 ? 0 : aoff + L.stride * (L.count - 1) + esize;
+        if (need > vlen) {
+            std::ostringstream os;
+            os << aw << " out of range of bufferView " << bv << " (" << L.count << " elements need " << need
+               << " bytes from its start, the view has " << vlen << ")";
+            bad(os.str());
+        }
+        L.offset = voff + aoff;
+    }
+    return L;
+}
+
+std::vector<double> Asset::Impl::read_accessor(long long acc, const std::string& where) const {
+    Layout L = layout(acc, where);
+    std::vector<double> out(L.count * static_cast<std::size_t>(L.comps), 0.0);
+    int cs = component_size(L.ct);
+    if (L.has_view) {
+        const auto* base = reinterpret_cast<const unsigned char*>(buffers[static_cast<std::size_t>(L.buffer)].data());
+        for (std::size_t i = 0; i < L.count; ++i)
+            for (int c = 0; c < L.comps; ++c)
+                out[i * L.comps + c] = read_component(base + L.offset + i * L.stride + c * cs, L.ct, L.normalized);
+    }
+    if (L.sparse) {
+        std::string aw = where + ": accessor " + std::to_string(acc) + " sparse";
+        const json& sp = doc["accessors"][static_cast<std::size_t>(acc)]["sparse"];
+        std::size_t n = static_cast<std::size_t>(need_int(sp, "count", aw));
+        if (!sp.contains("indices") || !sp.contains("values")) bad(aw + ": missing indices or values");
+        const json& si = sp["indices"];
+        const json& sv = sp["values"];
+        auto view_bytes = [&](const json& part, const char* what, std::size_t elem, std::size_t& off) -> const unsigned char* {
+            long long bv = need_int(part, "bufferView", aw + " " + what);
+            const json& v = array_at(doc, "bufferViews", bv, aw);
+            std::size_t voff = static_cast<std::size_t>(get_int(v, "byteOffset", 0, aw));
+            std::size_t vlen = static_cast<std::size_t>(need_int(v, "byteLength", aw));
+            std::size_t poff = static_cast<std::size_t>(get_int(part, "byteOffset", 0, aw));
+            if (poff + elem * n > vlen) bad(aw + " " + what + " out of range of bufferView " + std::to_string(bv));
+            off = voff + poff;
+            return reinterpret_cast<const unsigned char*>(
+                buffers[static_cast<std::size_t>(need_int(v, "buffer", aw))].data());
+        };
+        int ict = static_cast<int>(need_int(si, "componentType", aw));
+        if (ict != 5121 && ict != 5123 && ict != 5125) bad(aw + ": bad index componentType");
+        std::size_t ioff = 0, voff = 0;
+        const unsigned char* ib = view_bytes(si, "indices", static_cast<std::size_t>(component_size(ict)), ioff);
+        const unsigned char* vb = view_bytes(sv, "values", static_cast<std::size_t>(cs * L.comps), voff);
+        for (std::size_t k = 0; k < n; ++k) {
+            std::size_t idx = static_cast<std::size_t>(read_component(ib + ioff + k * component_size(ict), ict, false));
+            if (idx >= L.count) bad(aw + ": index " + std::to_string(idx) + " out of range");
+            for (int c = 0; c < L.comps; ++c)
+                out[idx * L.comps + c] = read_component(vb + voff + (k * L.comps + c) * cs, L.ct, L.normalized);
+        }
+    }
+    return out;
+}
+
+std::vector<std::uint32_t> Asset::Impl::read_indices(long long acc, const std::string& where) const {
+    Layout L = layout(acc, where);
+    std::string aw = where + ": indices accessor " + std::to_string(acc);
+    if (L.comps != 1) bad(aw + " is not SCALAR");
+    if (L.ct != 5121 && L.ct != 5123 && L.ct != 5125) bad(aw + " componentType " + std::to_string(L.ct) + " is not an unsigned integer");
+    if (L.normalized) bad(aw + " is normalized");
+    std::vector<double> v = read_accessor(acc, where);
+    std::vector<std::uint32_t> out(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) out[i] = static_cast<std::uint32_t>(v[i]);
+    return out;
+}
+
+namespace {
+
+// Triangles of a primitive from its index list (or 0..n-1).
+std::vector<std::uint32_t> triangulate(int mode, const std::vector<std::uint32_t>& idx) {
+    std::vector<std::uint32_t> t;
+    std::size_t n = idx.size();
+    if (mode == 4) {
+        t.assign(idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(n - n % 3));
+    } else if (mode == 5) {
+        for (std::size_t i = 0; i + 2 < n; ++i) {
+            if (i % 2 == 0) t.insert(t.end(), {idx[i], idx[i + 1], idx[i + 2]});
+            else t.insert(t.end(), {idx[i + 1], idx[i], idx[i + 2]});
+        }
+    } else if (mode == 6) {
+        for (std::size_t i = 1; i + 1 < n; ++i) t.insert(t.end(), {idx[i], idx[i + 1], idx[0]});
+    }
+    return t;
+}
+
+void decode_draco(DracoBlob& blob, const std::string& bytes) {
+    draco::DecoderBuffer db;
+    db.Init(bytes.data(), bytes.size());
+    if (bytes.size() < 11 || bytes.compare(0, 5, "DRACO") != 0) bad(blob.where + ": Draco data has no DRACO header");
+    blob.method = static_cast<unsigned char>(bytes[8]);
+    auto type = draco::Decoder::GetEncodedGeometryType(&db);
+    if (!type.ok()) bad(blob.where + ": Draco header: " + type.status().error_msg_string());
+    if (type.value() != draco::TRIANGULAR_MESH) bad(blob.where + ": Draco data is a point cloud, not a mesh");
+    {
+        draco::DecoderBuffer b2;
+        b2.Init(bytes.data(), bytes.size());
+        draco::Decoder d;
+        auto r = d.DecodeMeshFromBuffer(&b2);
+        if (!r.ok()) bad(blob.where + ": Draco decode failed: " + r.status().error_msg_string());
+        blob.mesh = std::shared_ptr<const draco::Mesh>(std::move(r).value().release());
+    }
+    // a second decode that keeps the quantized values gives the quantization parameters
+    draco::DecoderBuffer b3;
+    b3.Init(bytes.data(), bytes.size());
+    draco::Decoder d;
+    for (auto t : {draco::GeometryAttribute::POSITION, draco::GeometryAttribute::NORMAL,
+                   draco::GeometryAttribute::COLOR, draco::GeometryAttribute::TEX_COORD,
+                   draco::GeometryAttribute::GENERIC})
+        d.SetSkipAttributeTransform(t);
+    auto r = d.DecodeMeshFromBuffer(&b3);
+    blob.quant.assign(static_cast<std::size_t>(blob.mesh->num_attributes()), DracoAttQuant());
+    if (r.ok()) {
+        const draco::Mesh& q = *r.value();
+        for (int i = 0; i < q.num_attributes() && i < blob.mesh->num_attributes(); ++i) {
+            const draco::PointAttribute* att = q.attribute(i);
+            const draco::AttributeTransformData* td = att->GetAttributeTransformData();
+            if (!td) continue;
+            DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(i)];
+            if (td->transform_type() == draco::ATTRIBUTE_QUANTIZATION_TRANSFORM) {
+                draco::AttributeQuantizationTransform t;
+                if (t.InitFromAttribute(*att)) {
+                    Q.bits = t.quantization_bits();
+                    Q.origin = t.min_values();
+                    Q.range = t.range();
+                }
+            } else if (td->transform_type() == draco::ATTRIBUTE_OCTAHEDRON_TRANSFORM) {
+                draco::AttributeOctahedronTransform t;
+                if (t.InitFromAttribute(*att)) {
+                    Q.bits = t.quantization_bits();
+                    Q.octahedron = true;
+                }
+            }
+        }
+    }
+    blob.pos_att = blob.mesh->GetNamedAttributeId(draco::GeometryAttribute::POSITION);
+}
+
+}  // namespace
+
+void Asset::Impl::build() {
+    if (!doc.contains("meshes")) return;
+    const json& meshes = doc["meshes"];
+    if (!meshes.is_array()) bad("'meshes' is not an array");
+    std::map<long long, int> source_of_accessor, blob_of_view;
+    std::size_t nacc = doc.contains("accessors") && doc["accessors"].is_array() ? doc["accessors"].size() : 0;
+    (void)nacc;
+    for (std::size_t mi = 0; mi < meshes.size(); ++mi) {
+        const json& m = meshes[mi];
+        MeshPart part;
+        part.mesh_index = static_cast<int>(mi);
+        if (m.is_object() && m.contains("name") && m["name"].is_string()) part.name = m["name"].get<std::string>();
+        std::string mw = "mesh " + std::to_string(mi) + (part.name.empty() ? "" : " '" + part.name + "'");
+        if (!m.is_object() || !m.contains("primitives") || !m["primitives"].is_array())
+            bad(mw + ": missing 'primitives'");
+        MeshData md;
+        std::vector<std::string> unusable;
+        const json& ps = m["primitives"];
+        for (std::size_t pi = 0; pi < ps.size(); ++pi) {
+            const json& p = ps[pi];
+            std::string pw = mw + " primitive " + std::to_string(pi);
+            if (!p.is_object() || !p.contains("attributes") || !p["attributes"].is_object())
+                bad(pw + ": missing 'attributes'");
+            const json& at = p["attributes"];
+            PrimitiveInfo info;
+            info.index = static_cast<int>(pi);
+            info.mode = static_cast<int>(get_int(p, "mode", 4, pw));
+            if (info.mode > 6) bad(pw + ": mode " + std::to_string(info.mode) + " is not a glTF primitive mode");
+            const json* dext = nullptr;
+            if (p.contains("extensions") && p["extensions"].is_object() &&
+                p["extensions"].contains("KHR_draco_mesh_compression"))
+                dext = &p["extensions"]["KHR_draco_mesh_compression"];
+            info.draco = dext != nullptr;
+            if (at.contains("JOINTS_0")) part.skinned = true;
+            if (p.contains("targets")) part.morph_targets = true;
+            if (!at.contains("POSITION")) {
+                info.note = "no POSITION attribute";
+                part.primitives.push_back(info);
+                continue;
+            }
+            long long pos_acc = get_int(at, "POSITION", 0, pw);
+            if (info.mode < 4) {
+                info.note = std::string("mode ") + std::to_string(info.mode) + " (" + mode_name(info.mode) +
+                            ") is not a surface; not marked";
+                part.primitives.push_back(info);
+                continue;
+            }
+            Prim prim;
+            prim.mesh = static_cast<int>(mi);
+            prim.index = static_cast<int>(pi);
+            prim.mode = info.mode;
+            std::vector<std::uint32_t> idx;
+            std::size_t nverts = 0;
+            if (dext) {
+                draco = true;
+                if (info.mode != 4) bad(pw + ": KHR_draco_mesh_compression with mode " + std::to_string(info.mode) +
+                                        " (Draco primitives must be TRIANGLES)");
+                long long bv = need_int(*dext, "bufferView", pw + " KHR_draco_mesh_compression");
+                int bi;
+                auto found = blob_of_view.find(bv);
+                if (found == blob_of_view.end()) {
+                    const json& v = array_at(doc, "bufferViews", bv, pw + " KHR_draco_mesh_compression");
+                    DracoBlob blob;
+                    blob.buffer_view = static_cast<int>(bv);
+                    blob.where = pw + " (Draco bufferView " + std::to_string(bv) + ")";
+                    std::size_t off = static_cast<std::size_t>(get_int(v, "byteOffset", 0, blob.where));
+                    std::size_t len = static_cast<std::size_t>(need_int(v, "byteLength", blob.where));
+                    const std::string& buf = buffers[static_cast<std::size_t>(need_int(v, "buffer", blob.where))];
+                    decode_draco(blob, buf.substr(off, len));
+                    if (blob.pos_att < 0) bad(blob.where + ": Draco data has no POSITION attribute");
+                    bi = static_cast<int>(blobs.size());
+                    blobs.push_back(std::move(blob));
+                    blob_of_view[bv] = bi;
+                    Source s;
+                    s.draco = true;
+                    s.blob = bi;
+                    const draco::Mesh& dm = *blobs[static_cast<std::size_t>(bi)].mesh;
+                    const draco::PointAttribute* pa = dm.attribute(blobs[static_cast<std::size_t>(bi)].pos_att);
+                    s.count = dm.num_points();
+                    s.pos.resize(3 * s.count);
+                    for (std::uint32_t i = 0; i < s.count; ++i) {
+                        double v3[3] = {0, 0, 0};
+                        pa->ConvertValue<double>(pa->mapped_index(draco::PointIndex(i)), 3, v3);
+                        for (int c = 0; c < 3; ++c) s.pos[3 * i + c] = v3[c];
+                    }
+                    source_of_accessor[-1 - static_cast<long long>(bi)] = static_cast<int>(sources.size());
+                    sources.push_back(std::move(s));
+                } else {
+                    bi = found->second;
+                }
+                DracoBlob& blob = blobs[static_cast<std::size_t>(bi)];
+                prim.source = source_of_accessor[-1 - static_cast<long long>(bi)];
+                const draco::Mesh& dm = *blob.mesh;
+                nverts = dm.num_points();
+                // the accessors must agree with the decoded data
+                const json& a = array_at(doc, "accessors", pos_acc, pw + " POSITION");
+                std::size_t acount = static_cast<std::size_t>(need_int(a, "count", pw + " POSITION accessor"));
+                if (acount != nverts)
+                    bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " count " + std::to_string(acount) +
+                        " but the Draco data decodes to " + std::to_string(nverts) + " vertices");
+                idx.resize(3 * static_cast<std::size_t>(dm.num_faces()));
+                for (draco::FaceIndex f(0); f < dm.num_faces(); ++f)
+                    for (int k = 0; k < 3; ++k) idx[3 * f.value() + k] = dm.face(f)[k].value();
+                if (dext->contains("attributes") && (*dext)["attributes"].is_object()) {
+                    const json& da = (*dext)["attributes"];
+                    auto att_id = [&](const char* name) -> int {
+                        if (!da.contains(name)) return -1;
+                        long long uid = get_int(da, name, 0, pw + " KHR_draco_mesh_compression");
+                        int id = dm.GetAttributeIdByUniqueId(static_cast<std::uint32_t>(uid));
+                        if (id < 0) bad(pw + ": Draco attribute id " + std::to_string(uid) + " for " + name + " is not in the Draco data");
+                        return id;
+                    };
+                    prim.d_normal = att_id("NORMAL");
+                    prim.d_tangent = att_id("TANGENT");
+                    for (auto it = at.begin(); it != at.end(); ++it)
+                        if (!da.contains(it.key())) blob.keep_order = true;  // plain attribute alongside
+                    for (auto it = da.begin(); it != da.end(); ++it) (void)att_id(it.key().c_str());
+                }
+                if (p.contains("targets")) blob.keep_order = true;
+                if (blob.mesh->attribute(blob.pos_att)->num_components() != 3)
+                    bad(pw + ": Draco POSITION does not have 3 components");
+            } else {
+                auto it = source_of_accessor.find(pos_acc);
+                Layout L = layout(pos_acc, pw + " POSITION");
+                if (L.comps != 3) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " is not VEC3");
+                if (L.ct != 5126) part.quantized = true;
+                if (it == source_of_accessor.end()) {
+                    Source s;
+                    s.accessor = static_cast<int>(pos_acc);
+                    s.count = L.count;
+                    s.pos = read_accessor(pos_acc, pw + " POSITION");
+                    for (double v : s.pos)
+                        if (!std::isfinite(v)) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " has a non-finite value");
+                    if (L.sparse) unusable.push_back("POSITION accessor " + std::to_string(pos_acc) + " is sparse (writing sparse positions is not supported)");
+                    source_of_accessor[pos_acc] = static_cast<int>(sources.size());
+                    sources.push_back(std::move(s));
+                }
+                prim.source = source_of_accessor[pos_acc];
+                nverts = L.count;
+                if (p.contains("indices")) {
+                    idx = read_indices(get_int(p, "indices", 0, pw), pw);
+                } else {
+                    idx.resize(nverts);
+                    for (std::size_t i = 0; i < nverts; ++i) idx[i] = static_cast<std::uint32_t>(i);
+                }
+                auto check_att = [&](const char* name, int want_comps) -> int {
+                    if (!at.contains(name)) return -1;
+                    long long a = get_int(at, name, 0, pw);
+                    Layout la = layout(a, pw + " " + name);
+                    if (la.count != nverts)
+                        bad(pw + ": " + name + " accessor " + std::to_string(a) + " has " + std::to_string(la.count) +
+                            " elements, POSITION has " + std::to_string(nverts));
+                    if (la.comps != want_comps) bad(pw + ": " + name + " accessor " + std::to_string(a) + " has the wrong type");
+                    if (la.sparse || !la.has_view) {
+                        unusable.push_back(std::string(name) + " accessor " + std::to_string(a) + " is sparse or has no bufferView");
+                        return -1;
+                    }
+                    return static_cast<int>(a);
+                };
+                prim.normal = check_att("NORMAL", 3);
+                prim.tangent = check_att("TANGENT", 4);
+            }
+            for (std::size_t k = 0; k < idx.size(); ++k) {
+                if (idx[k] >= nverts) {
+                    std::ostringstream os;
+                    os << pw << ": index " << idx[k] << " at position " << k << " is out of range (the primitive has "
+                       << nverts << " vertices)";
+                    bad(os.str());
+                }
+            }
+            prim.tris = triangulate(info.mode, idx);
+            prim.used = true;
+            info.used = true;
+            info.vertices = nverts;
+            info.triangles = prim.tris.size() / 3;
+            if (info.draco) part.draco = true;
+            part.primitive_vertices += nverts;
+            Source& src = sources[static_cast<std::size_t>(prim.source)];
+            if (src.owner_mesh < 0) src.owner_mesh = static_cast<int>(mi);
+            else if (src.owner_mesh != static_cast<int>(mi)) {
+                const MeshPart& other = parts[static_cast<std::size_t>(src.owner_mesh)];
+                unusable.push_back("its positions (" + std::string(src.draco ? "Draco data" : "accessor " + std::to_string(src.accessor)) +
+                                   ") are shared with mesh " + std::to_string(other.mesh_index) +
+                                   (other.name.empty() ? "" : " '" + other.name + "'"));
+            }
+            if (std::find(md.sources.begin(), md.sources.end(), prim.source) == md.sources.end())
+                md.sources.push_back(prim.source);
+            md.prims.push_back(static_cast<int>(prims.size()));
+            prims.push_back(std::move(prim));
+            part.primitives.push_back(info);
+        }
+        // weld by exact position over every vertex of the mesh's sources
+        std::unordered_map<std::string, std::uint32_t> weld;
+        md.weld.resize(md.sources.size());
+        for (std::size_t si = 0; si < md.sources.size(); ++si) {
+            const Source& s = sources[static_cast<std::size_t>(md.sources[si])];
+            part.stored_vertices += s.count;
+            md.weld[si].resize(s.count);
+            for (std::size_t i = 0; i < s.count; ++i) {
+                double key[3];
+                for (int c = 0; c < 3; ++c) key[c] = s.pos[3 * i + c] == 0 ? 0.0 : s.pos[3 * i + c];
+                std::string k(reinterpret_cast<const char*>(key), sizeof key);
+                auto ins = weld.emplace(k, static_cast<std::uint32_t>(part.surface.positions.size() / 3));
+                if (ins.second) part.surface.positions.insert(part.surface.positions.end(), key, key + 3);
+                md.weld[si][i] = ins.first->second;
+            }
+        }
+        for (int pi : md.prims) {
+            const Prim& p = prims[static_cast<std::size_t>(pi)];
+            std::size_t si = static_cast<std::size_t>(std::find(md.sources.begin(), md.sources.end(), p.source) - md.sources.begin());
+            for (std::uint32_t v : p.tris) part.surface.faces.push_back(md.weld[si][v]);
+        }
+        if (md.prims.empty()) {
+            std::string why = "no triangle primitives";
+            for (const auto& pi : part.primitives)
+                if (!pi.note.empty()) why += "; primitive " + std::to_string(pi.index) + ": " + pi.note;
+            unusable.insert(unusable.begin(), why);
+        } else if (part.surface.faces.empty()) {
+            unusable.insert(unusable.begin(), "its primitives have no triangles");
+        }
+        for (std::size_t k = 0; k < unusable.size(); ++k) part.unusable += (k ? "; " : "") + unusable[k];
+        parts.push_back(std::move(part));
+        mesh_data.push_back(std::move(md));
+    }
+}
+
+// ---------------------------------------------------------------- writing
+namespace {
+
+struct Work {
+    json doc;
+    std::vector<std::string> buffers;
+    std::map<int, std::string> view_replace;   // bufferView -> new bytes
+    std::vector<std::pair<int, std::string>> new_views;  // (json index, bytes), appended to buffer 0
+};
+
+// Per-vertex area-weighted normals of a source at positions P (3 per vertex).
+void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_lists, const std::vector<double>& P,
+                    std::size_t count, const std::vector<char>& want, std::vector<V3>& out) {
+    out.assign(count, V3{0, 0, 0});
+    for (const auto* tris : tri_lists) {
+        for (std::size_t f = 0; f + 2 < tris->size(); f += 3) {
+            std::uint32_t a = (*tris)[f], b = (*tris)[f + 1], c = (*tris)[f + 2];
+            if (!want[a] && !want[b] && !want[c]) continue;
+            V3 pa{P[3 * a], P[3 * a + 1], P[3 * a + 2]};
+            V3 pb{P[3 * b], P[3 * b + 1], P[3 * b + 2]};
+            V3 pc{P[3 * c], P[3 * c + 1], P[3 * c + 2]};
+            V3 n = cross(sub(pb, pa), sub(pc, pa));
+            for (std::uint32_t v : {a, b, c})
+                for (int k = 0; k < 3; ++k) out[v][k] += n[k];
+        }
+    }
+    for (auto& n : out) {
+        double l = norm(n);
+        if (l > 0) n = {n[0] / l, n[1] / l, n[2] / l};
+    }
+}
+
+std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const WriteOptions& opt,
+                         const std::string& where) {
+    draco::ExpertEncoder enc(mesh);
+    for (int i = 0; i < mesh.num_attributes(); ++i) {
+        const DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(i)];
+        if (i == blob.pos_att) {
+            if (opt.draco_qp > 0) {
+                enc.SetAttributeQuantization(i, opt.draco_qp);
+                continue;
+            }
+            if (Q.bits > 0 && !Q.origin.empty() && Q.origin.size() == 3) {
+                // keep the input's grid if the new positions fit in it
+                const draco::PointAttribute* pa = mesh.attribute(i);
+                bool fits = true;
+                for (draco::AttributeValueIndex v(0); v < static_cast<std::uint32_t>(pa->size()) && fits; ++v) {
+                    float x[3];
+                    pa->ConvertValue<float>(v, 3, x);
+                    for (int c = 0; c < 3; ++c)
+                        if (x[c] < Q.origin[static_cast<std::size_t>(c)] ||
+                            x[c] > Q.origin[static_cast<std::size_t>(c)] + Q.range)
+                            fits = false;
+                }
+                if (fits) enc.SetAttributeExplicitQuantization(i, Q.bits, 3, Q.origin.data(), Q.range);
+                else enc.SetAttributeQuantization(i, Q.bits);
+                continue;
+            }
+        }
+        if (Q.bits > 0) enc.SetAttributeQuantization(i, Q.bits);
+    }
+    enc.SetEncodingMethod(blob.keep_order ? draco::MESH_SEQUENTIAL_ENCODING
+                                          : (blob.method == 0 ? draco::MESH_SEQUENTIAL_ENCODING
+                                                              : draco::MESH_EDGEBREAKER_ENCODING));
+    draco::EncoderBuffer out;
+    draco::Status st = enc.EncodeToBuffer(&out);
+    if (!st.ok()) throw Error(Status::internal, where + ": Draco encoding failed: " + st.error_msg_string());
+    return std::string(out.data(), out.size());
+}
+
+std::unique_ptr<draco::Mesh> draco_decode_bytes(const std::string& bytes, const std::string& where) {
+    draco::DecoderBuffer db;
+    db.Init(bytes.data(), bytes.size());
+    draco::Decoder d;
+    auto r = d.DecodeMeshFromBuffer(&db);
+    if (!r.ok()) throw Error(Status::internal, where + ": re-encoded Draco data does not decode: " + r.status().error_msg_string());
+    return std::move(r).value();
+}
+
+// Sets per-point values of attribute att (num_components comps) with identity mapping.
+void set_point_values(draco::PointAttribute* att, std::size_t num_points, const std::vector<float>& vals) {
+    int nc = att->num_components();
+    if (!att->is_mapping_identity() || att->size() != num_points) {
+        att->Reset(num_points);
+        att->SetIdentityMapping();
+    }
+    for (std::size_t i = 0; i < num_points; ++i)
+        att->ConvertAndSetAttributeValue(draco::AttributeValueIndex(static_cast<std::uint32_t>(i)), nc, &vals[i * nc]);
+}
+
+std::vector<float> point_values(const draco::PointAttribute* att, std::size_t num_points) {
+    int nc = att->num_components();
+    std::vector<float> v(num_points * static_cast<std::size_t>(nc));
+    for (std::size_t i = 0; i < num_points; ++i)
+        att->ConvertValue<float>(att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))),
+                                 static_cast<std::int8_t>(nc), &v[i * nc]);
+    return v;
+}
+
+}  // namespace
+
+std::string Asset::Impl::encode(const std::vector<std::vector<double>>& positions, Format format,
+                                const WriteOptions& opt, WriteStats* stats_out,
+                                const std::string* external_stem,
+                                std::vector<std::pair<std::string, std::string>>* side_files) const {
+    if (opt.draco_qp < 0 || opt.draco_qp > 30)
+        throw Error(Status::invalid_argument, "draco_qp " + std::to_string(opt.draco_qp) + " is outside 1..30");
+    if (positions.size() > parts.size())
+        throw Error(Status::invalid_argument, "positions given for " + std::to_string(positions.size()) +
+                                                  " meshes, the asset has " + std::to_string(parts.size()));
+    WriteStats stats;
+    Work w;
+    w.doc = doc;
+    w.buffers = buffers;
+
+    // new stored positions per source
+    std::vector<std::vector<double>> newpos(sources.size());
+    std::vector<std::vector<char>> moved(sources.size());
+    for (std::size_t k = 0; k < positions.size(); ++k) {
+        if (positions[k].empty()) continue;
+        const MeshPart& part = parts[k];
+        if (!part.unusable.empty())
+            throw Error(Status::invalid_argument, "mesh " + std::to_string(k) + " cannot be written: " + part.unusable);
+        if (positions[k].size() != part.surface.positions.size())
+            throw Error(Status::invalid_argument, "mesh " + std::to_string(k) + ": " + std::to_string(positions[k].size()) +
+                                                      " coordinates given, the surface has " +
+                                                      std::to_string(part.surface.positions.size()));
+        for (double v : positions[k])
+            if (!std::isfinite(v)) throw Error(Status::invalid_argument, "mesh " + std::to_string(k) + ": non-finite position");
+        const MeshData& md = mesh_data[k];
+        for (std::size_t si = 0; si < md.sources.size(); ++si) {
+            int s = md.sources[si];
+            const Source& src = sources[static_cast<std::size_t>(s)];
+            std::vector<double>& np = newpos[static_cast<std::size_t>(s)];
+            np.resize(3 * src.count);
+            for (std::size_t i = 0; i < src.count; ++i)
+                for (int c = 0; c < 3; ++c) np[3 * i + c] = positions[k][3 * md.weld[si][i] + c];
+        }
+    }
+
+    // plain sources: write in place, collect moved vertices (as stored)
+    for (std::size_t s = 0; s < sources.size(); ++s) {
+        const Source& src = sources[s];
+        if (newpos[s].empty() || src.draco) continue;
+        Layout L = layout(src.accessor, "POSITION");
+        int cs = component_size(L.ct);
+        auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
+        moved[s].assign(src.count, 0);
+        std::vector<double> stored(3 * src.count);
+        for (std::size_t i = 0; i < src.count; ++i) {
+            for (int c = 0; c < 3; ++c) {
+                unsigned char* p = base + L.offset + i * L.stride + c * cs;
+                unsigned char tmp[4];
+                encode_component(tmp, L.ct, L.normalized, newpos[s][3 * i + c]);
+                if (std::memcmp(tmp, p, static_cast<std::size_t>(cs)) != 0) {
+                    std::memcpy(p, tmp, static_cast<std::size_t>(cs));
+                    moved[s][i] = 1;
+                }
+                stored[3 * i + c] = read_component(p, L.ct, L.normalized);
+            }
+            if (moved[s][i]) ++stats.positions_written;
+        }
+        newpos[s] = stored;  // what a reader will see
+        // min / max in the accessor's own (stored) domain
+        json& a = w.doc["accessors"][static_cast<std::size_t>(src.accessor)];
+        if (a.contains("min") || a.contains("max")) {
+            std::array<double, 3> lo{}, hi{};
+            for (int c = 0; c < 3; ++c) {
+                lo[c] = std::numeric_limits<double>::infinity();
+                hi[c] = -lo[c];
+            }
+            for (std::size_t i = 0; i < src.count; ++i)
+                for (int c = 0; c < 3; ++c) {
+                    double raw = read_component(base + L.offset + i * L.stride + c * cs, L.ct, false);
+                    lo[c] = std::min(lo[c], raw);
+                    hi[c] = std::max(hi[c], raw);
+                }
+            if (src.count) {
+                if (L.ct == 5126) {
+                    a["min"] = json::array({lo[0], lo[1], lo[2]});
+                    a["max"] = json::array({hi[0], hi[1], hi[2]});
+                } else {
+                    a["min"] = json::array({static_cast<long long>(lo[0]), static_cast<long long>(lo[1]), static_cast<long long>(lo[2])});
+                    a["max"] = json::array({static_cast<long long>(hi[0]), static_cast<long long>(hi[1]), static_cast<long long>(hi[2])});
+                }
+            }
+        }
+    }
+
+    // normals / tangents of moved plain vertices: rotate with the surface
+    for (std::size_t s = 0; s < sources.size(); ++s) {
+        const Source& src = sources[s];
+        if (src.draco || moved[s].empty()) continue;
+        std::vector<const std::vector<std::uint32_t>*> lists;
+        for (const Prim& p : prims)
+            if (p.used && p.source == static_cast<int>(s)) lists.push_back(&p.tris);
+        std::vector<V3> n_old, n_new;
+        vertex_normals(lists, src.pos, src.count, moved[s], n_old);
+        vertex_normals(lists, newpos[s], src.count, moved[s], n_new);
+        std::set<int> done;
+        for (const Prim& p : prims) {
+            if (!p.used || p.source != static_cast<int>(s)) continue;
+            for (int which = 0; which < 2; ++which) {
+                int acc = which == 0 ? p.normal : p.tangent;
+                if (acc < 0 || done.count(acc)) continue;
+                done.insert(acc);
+                Layout L = layout(acc, "NORMAL/TANGENT");
+                int cs = component_size(L.ct);
+                auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
+                for (std::size_t i = 0; i < src.count && i < L.count; ++i) {
+                    if (!moved[s][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
+                    unsigned char* e = base + L.offset + i * L.stride;
+                    V3 v{read_component(e, L.ct, L.normalized), read_component(e + cs, L.ct, L.normalized),
+                         read_component(e + 2 * cs, L.ct, L.normalized)};
+                    V3 r = rotate(n_old[i], n_new[i], v);
+                    double l = norm(r), l0 = norm(v);
+                    if (l > 0 && l0 > 0)
+                        for (int c = 0; c < 3; ++c) r[c] *= l0 / l;  // keep the stored length (unit for glTF)
+                    bool changed = false;
+                    for (int c = 0; c < 3; ++c) {
+                        unsigned char tmp[4];
+                        encode_component(tmp, L.ct, L.normalized, r[c]);
+                        if (std::memcmp(tmp, e + c * cs, static_cast<std::size_t>(cs)) != 0) {
+                            std::memcpy(e + c * cs, tmp, static_cast<std::size_t>(cs));
+                            changed = true;
+                        }
+                    }
+                    if (changed) ++(which == 0 ? stats.normals_updated : stats.tangents_updated);
+                }
+            }
+        }
+    }
+
+    // Draco blobs
+    std::map<int, std::size_t> blob_points;  // bufferView -> decoded points of the new data
+    std::vector<int> decompress_views;
+    for (std::size_t b = 0; b < blobs.size(); ++b) {
+        const DracoBlob& blob = blobs[b];
+        int s = -1;
+        for (std::size_t k = 0; k < sources.size(); ++k)
+            if (sources[k].draco && sources[k].blob == static_cast<int>(b)) s = static_cast<int>(k);
+        bool changed = s >= 0 && !newpos[static_cast<std::size_t>(s)].empty();
+        if (!changed && opt.draco_qp == 0 && !opt.no_draco) continue;
+        draco::Mesh mesh;
+        mesh.Copy(*blob.mesh);
+        std::size_t np = mesh.num_points();
+        if (changed) {
+            const Source& src = sources[static_cast<std::size_t>(s)];
+            std::vector<double>& P = newpos[static_cast<std::size_t>(s)];
+            std::vector<float> pv(3 * np);
+            moved[static_cast<std::size_t>(s)].assign(np, 0);
+            for (std::size_t i = 0; i < np; ++i) {
+                for (int c = 0; c < 3; ++c) {
+                    pv[3 * i + c] = static_cast<float>(P[3 * i + c]);
+                    if (pv[3 * i + c] != static_cast<float>(src.pos[3 * i + c])) moved[static_cast<std::size_t>(s)][i] = 1;
+                    P[3 * i + c] = pv[3 * i + c];
+                }
+                if (moved[static_cast<std::size_t>(s)][i]) ++stats.positions_written;
+            }
+            set_point_values(mesh.attribute(blob.pos_att), np, pv);
+            // normals / tangents of moved points
+            std::vector<const std::vector<std::uint32_t>*> lists;
+            std::set<int> natts, tatts;
+            for (const Prim& p : prims)
+                if (p.used && p.source == s) {
+                    lists.push_back(&p.tris);
+                    if (p.d_normal >= 0) natts.insert(p.d_normal);
+                    if (p.d_tangent >= 0) tatts.insert(p.d_tangent);
+                }
+            std::vector<V3> n_old, n_new;
+            vertex_normals(lists, src.pos, np, moved[static_cast<std::size_t>(s)], n_old);
+            vertex_normals(lists, P, np, moved[static_cast<std::size_t>(s)], n_new);
+            for (int which = 0; which < 2; ++which) {
+                for (int att_id : which == 0 ? natts : tatts) {
+                    draco::PointAttribute* att = mesh.attribute(att_id);
+                    if (att->num_components() < 3) continue;
+                    std::vector<float> vals = point_values(att, np);
+                    int nc = att->num_components();
+                    bool any = false;
+                    for (std::size_t i = 0; i < np; ++i) {
+                        if (!moved[static_cast<std::size_t>(s)][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
+                        V3 v{vals[i * nc], vals[i * nc + 1], vals[i * nc + 2]};
+                        V3 r = rotate(n_old[i], n_new[i], v);
+                        double l = norm(r), l0 = norm(v);
+                        if (l > 0 && l0 > 0)
+                            for (int c = 0; c < 3; ++c) r[c] *= l0 / l;
+                        for (int c = 0; c < 3; ++c) vals[i * nc + c] = static_cast<float>(r[c]);
+                        ++(which == 0 ? stats.normals_updated : stats.tangents_updated);
+                        any = true;
+                    }
+                    if (any) set_point_values(att, np, vals);
+                }
+            }
+        }
+        if (opt.no_draco) {
+            decompress_views.push_back(blob.buffer_view);
+            // write every attribute and the indices as plain accessors
+            for (const Prim& p : prims) {
+                if (!p.used || p.source != s) continue;
+                json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
+                const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
+                std::string pw = "mesh " + std::to_string(p.mesh) + " primitive " + std::to_string(p.index);
+                for (auto it = dext["attributes"].begin(); it != dext["attributes"].end(); ++it) {
+                    if (!jp["attributes"].contains(it.key())) continue;
+                    long long acc = jp["attributes"][it.key()].get<long long>();
+                    int att_id = mesh.GetAttributeIdByUniqueId(it.value().get<std::uint32_t>());
+                    const draco::PointAttribute* att = mesh.attribute(att_id);
+                    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
+                    int ct = ja["componentType"].get<int>();
+                    int comps = type_components(ja["type"].get<std::string>());
+                    bool normalized = ja.value("normalized", false);
+                    int cs = component_size(ct);
+                    std::string bytes(np * comps * cs, '\0');
+                    std::vector<double> vals(static_cast<std::size_t>(att->num_components()));
+                    for (std::size_t i = 0; i < np; ++i) {
+                        att->ConvertValue<double>(att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))),
+                                                  static_cast<std::int8_t>(att->num_components()), vals.data());
+                        for (int c = 0; c < comps; ++c) {
+                            double v = c < att->num_components() ? vals[static_cast<std::size_t>(c)] : 0.0;
+                            if (normalized && att->data_type() != draco::DT_FLOAT32 && att->data_type() != draco::DT_FLOAT64)
+                                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false, v);
+                            else
+                                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, normalized, v);
+                        }
+                    }
+                    int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
+                    w.new_views.push_back({vi, bytes});
+                    ja["bufferView"] = vi;
+                    ja["count"] = np;
+                    ja.erase("byteOffset");
+                    if (it.key() == "POSITION" && ct == 5126) {
+                        std::array<double, 3> lo{}, hi{};
+                        for (int c = 0; c < 3; ++c) { lo[c] = std::numeric_limits<double>::infinity(); hi[c] = -lo[c]; }
+                        for (std::size_t i = 0; i < np; ++i)
+                            for (int c = 0; c < 3; ++c) {
+                                float f;
+                                std::memcpy(&f, &bytes[(i * 3 + c) * 4], 4);
+                                lo[c] = std::min(lo[c], static_cast<double>(f));
+                                hi[c] = std::max(hi[c], static_cast<double>(f));
+                            }
+                        ja["min"] = json::array({lo[0], lo[1], lo[2]});
+                        ja["max"] = json::array({hi[0], hi[1], hi[2]});
+                    }
+                }
+                if (jp.contains("indices")) {
+                    long long acc = jp["indices"].get<long long>();
+                    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
+                    int ct = ja["componentType"].get<int>();
+                    if (np > 65535 && ct != 5125) ct = 5125;
+                    if (np > 255 && ct == 5121) ct = 5123;
+                    ja["componentType"] = ct;
+                    int cs = component_size(ct);
+                    std::size_t nf = mesh.num_faces();
+                    std::string bytes(nf * 3 * cs, '\0');
+                    for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
+                        for (int k = 0; k < 3; ++k)
+                            encode_component(reinterpret_cast<unsigned char*>(&bytes[(f.value() * 3 + k) * cs]), ct, false,
+                                             mesh.face(f)[k].value());
+                    int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
+                    w.new_views.push_back({vi, bytes});
+                    ja["bufferView"] = vi;
+                    ja["count"] = nf * 3;
+                    ja.erase("byteOffset");
+                }
+                jp["extensions"].erase("KHR_draco_mesh_compression");
+                if (jp["extensions"].empty()) jp.erase("extensions");
+            }
+            ++stats.draco_decompressed;
+            continue;
+        }
+        std::string bytes = draco_encode(mesh, blob, opt, blob.where);
+        std::unique_ptr<draco::Mesh> check = draco_decode_bytes(bytes, blob.where);
+        if (check->num_faces() != mesh.num_faces())
+            throw Error(Status::internal, blob.where + ": re-encoded Draco data has " + std::to_string(check->num_faces()) +
+                                              " faces instead of " + std::to_string(mesh.num_faces()));
+        if (blob.keep_order && check->num_points() != np)
+            throw Error(Status::internal, blob.where + ": re-encoding changed the point count of an order-dependent primitive");
+        w.view_replace[blob.buffer_view] = bytes;
+        ++stats.draco_reencoded;
+        // update counts and bounds of the primitives' accessors
+        std::size_t cnp = check->num_points();
+        int cpos = check->GetNamedAttributeId(draco::GeometryAttribute::POSITION);
+        std::array<double, 3> lo{}, hi{};
+        for (int c = 0; c < 3; ++c) { lo[c] = std::numeric_limits<double>::infinity(); hi[c] = -lo[c]; }
+        const draco::PointAttribute* pa = check->attribute(cpos);
+        for (std::size_t i = 0; i < cnp; ++i) {
+            float x[3];
+            pa->ConvertValue<float>(pa->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))), 3, x);
+            for (int c = 0; c < 3; ++c) { lo[c] = std::min(lo[c], static_cast<double>(x[c])); hi[c] = std::max(hi[c], static_cast<double>(x[c])); }
+        }
+        for (const Prim& p : prims) {
+            if (!p.used || p.source != s) continue;
+            json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
+            const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
+            for (auto it = jp["attributes"].begin(); it != jp["attributes"].end(); ++it) {
+                if (!dext.contains("attributes") || !dext["attributes"].contains(it.key())) continue;
+                json& ja = w.doc["accessors"][it.value().get<std::size_t>()];
+                ja["count"] = cnp;
+                if (it.key() == "POSITION" && (ja.contains("min") || ja.contains("max"))) {
+                    ja["min"] = json::array({lo[0], lo[1], lo[2]});
+                    ja["max"] = json::array({hi[0], hi[1], hi[2]});
+                }
+            }
+        }
+    }
+    if (opt.no_draco && !decompress_views.empty()) {
+        // the extension is gone from every primitive: drop it from the lists
+        bool still = false;
+        for (const auto& m : w.doc["meshes"])
+            for (const auto& p : m["primitives"])
+                if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression")) still = true;
+        if (!still) {
+            for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
+                if (!w.doc.contains(key)) continue;
+                json arr = json::array();
+                for (const auto& e : w.doc[key])
+                    if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) arr.push_back(e);
+                if (arr.empty()) w.doc.erase(key);
+                else w.doc[key] = arr;
+            }
+        }
+    }
+
+    // ---- assemble buffers
+    json& views = w.doc["bufferViews"];
+    std::set<int> drop_views(decompress_views.begin(), decompress_views.end());
+    std::size_t nbuf = w.buffers.size();
+    if (!w.new_views.empty() && nbuf == 0) {
+        w.buffers.emplace_back();
+        w.doc["buffers"] = json::array({json::object({{"byteLength", 0}})});
+        nbuf = 1;
+    }
+    for (auto& nv : w.new_views) {
+        json v = json::object({{"buffer", 0}, {"byteLength", nv.second.size()}});
+        views.push_back(v);
+        w.view_replace[nv.first] = nv.second;
+    }
+    bool relayout = !w.view_replace.empty() || !drop_views.empty();
+    if (relayout) {
+        // per buffer: views sorted by offset; compact if they do not overlap
+        std::vector<std::string> out(nbuf);
+        for (std::size_t b = 0; b < nbuf; ++b) {
+            std::vector<int> vs;
+            for (std::size_t i = 0; i < views.size(); ++i)
+                if (views[i]["buffer"].get<std::size_t>() == b && !drop_views.count(static_cast<int>(i))) vs.push_back(static_cast<int>(i));
+            std::stable_sort(vs.begin(), vs.end(), [&](int x, int y) {
+                bool nx = w.view_replace.count(x) && x >= static_cast<int>(doc["bufferViews"].size());
+                bool ny = w.view_replace.count(y) && y >= static_cast<int>(doc["bufferViews"].size());
+                if (nx != ny) return ny;  // new views last
+                return views[static_cast<std::size_t>(x)].value("byteOffset", 0ull) < views[static_cast<std::size_t>(y)].value("byteOffset", 0ull);
+            });
+            bool overlap = false;
+            std::size_t end = 0;
+            for (int i : vs) {
+                if (i >= static_cast<int>(doc["bufferViews"].size())) continue;
+                std::size_t off = views[static_cast<std::size_t>(i)].value("byteOffset", 0ull);
+                if (off < end) overlap = true;
+                end = std::max(end, off + views[static_cast<std::size_t>(i)]["byteLength"].get<std::size_t>());
+            }
+            std::string& o = out[b];
+            if (overlap) o = w.buffers[b];  // keep the old layout, append the replaced views
+            for (int i : vs) {
+                json& v = views[static_cast<std::size_t>(i)];
+                bool repl = w.view_replace.count(i) > 0;
+                if (overlap && !repl) continue;
+                std::string bytes = repl ? w.view_replace[i]
+                                         : w.buffers[b].substr(v.value("byteOffset", 0ull), v["byteLength"].get<std::size_t>());
+                while (o.size() % 8) o.push_back('\0');
+                if (o.size() == 0) v.erase("byteOffset");
+                else v["byteOffset"] = o.size();
+                v["byteLength"] = bytes.size();
+                o += bytes;
+            }
+            w.doc["buffers"][b]["byteLength"] = o.size();
+        }
+        w.buffers = std::move(out);
+        if (!drop_views.empty()) {
+            // remove the dropped views and renumber every reference to views
+            std::vector<long long> renum(views.size(), -1);
+            json nv = json::array();
+            for (std::size_t i = 0; i < views.size(); ++i)
+                if (!drop_views.count(static_cast<int>(i))) {
+                    renum[i] = static_cast<long long>(nv.size());
+                    nv.push_back(views[i]);
+                }
+            views = nv;
+            auto fix = [&](json& obj) {
+                if (obj.is_object() && obj.contains("bufferView") && obj["bufferView"].is_number_integer())
+                    obj["bufferView"] = renum[obj["bufferView"].get<std::size_t>()];
+            };
+            if (w.doc.contains("accessors"))
+                for (auto& a : w.doc["accessors"]) {
+                    fix(a);
+                    if (a.contains("sparse")) { fix(a["sparse"]["indices"]); fix(a["sparse"]["values"]); }
+                }
+            if (w.doc.contains("images"))
+                for (auto& im : w.doc["images"]) fix(im);
+            for (auto& m : w.doc["meshes"])
+                for (auto& p : m["primitives"])
+                    if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression"))
+                        fix(p["extensions"]["KHR_draco_mesh_compression"]);
+        }
+    }
+    if (stats_out) *stats_out = stats;
+
+    // ---- serialise
+    json& jb = w.doc["buffers"];
+    if (format == Format::glb) {
+        std::string bin;
+        if (w.buffers.size() > 1) {
+            // a .glb has one BIN chunk: merge the buffers
+            std::vector<std::size_t> base(w.buffers.size());
+            for (std::size_t b = 0; b < w.buffers.size(); ++b) {
+                while (bin.size() % 8) bin.push_back('\0');
+                base[b] = bin.size();
+                bin += w.buffers[b];
+            }
+            for (auto& v : views) {
+                std::size_t b = v["buffer"].get<std::size_t>();
+                std::size_t off = v.value("byteOffset", 0ull) + base[b];
+                v["buffer"] = 0;
+                if (off) v["byteOffset"] = off;
+            }
+            json b0 = jb[0];
+            b0.erase("uri");
+            b0["byteLength"] = bin.size();
+            jb = json::array({b0});
+        } else if (w.buffers.size() == 1) {
+            bin = w.buffers[0];
+            jb[0].erase("uri");
+            jb[0]["byteLength"] = bin.size();
+        }
+        std::string js = w.doc.dump();
+        while (js.size() % 4) js.push_back(' ');
+        std::string binp = bin;
+        while (binp.size() % 4) binp.push_back('\0');
+        std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + (w.buffers.empty() ? 0 : 8 + binp.size()));
+        std::string out;
+        out.reserve(total);
+        auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+        out += "glTF";
+        u32(2);
+        u32(total);
+        u32(static_cast<std::uint32_t>(js.size()));
+        u32(0x4E4F534Au);
+        out += js;
+        if (!w.buffers.empty()) {
+            u32(static_cast<std::uint32_t>(binp.size()));
+            u32(0x004E4942u);
+            out += binp;
+        }
+        return out;
+    }
+    // .gltf
+    std::size_t nexternal = 0;
+    for (std::size_t b = 0; b < w.buffers.size(); ++b)
+        if (external_stem && b < buffer_kind.size() && buffer_kind[b] == 2) ++nexternal;
+    std::size_t ext_i = 0;
+    for (std::size_t b = 0; b < w.buffers.size(); ++b) {
+        jb[b]["byteLength"] = w.buffers[b].size();
+        if (external_stem && b < buffer_kind.size() && buffer_kind[b] == 2) {
+            std::string name = *external_stem + (nexternal > 1 ? "_" + std::to_string(ext_i) : "") + ".bin";
+            ++ext_i;
+            std::size_t k = name.find_last_of('/');
+            jb[b]["uri"] = k == std::string::npos ? name : name.substr(k + 1);
+            side_files->push_back({name, w.buffers[b]});
+        } else {
+            jb[b]["uri"] = "data:application/octet-stream;base64," + base64_encode(w.buffers[b]);
+        }
+    }
+    return w.doc.dump(2);
+}
+
+std::string Asset::encode(const std::vector<std::vector<double>>& positions, Format format,
+                          const WriteOptions& options, WriteStats* stats) const {
+    return impl_->encode(positions, format, options, stats, nullptr, nullptr);
+}
+
+void Asset::write_file(const std::string& path, const std::vector<std::vector<double>>& positions,
+                       const WriteOptions& options, WriteStats* stats) const {
+    Format f = format_for(path);
+    std::vector<std::pair<std::string, std::string>> side;
+    std::string stem = dirname_of(path) + stem_of(path);
+    std::string bytes = impl_->encode(positions, f, options, stats, f == Format::gltf ? &stem : nullptr, &side);
+    std::vector<std::string> written;
+    try {
+        for (const auto& s : side) {
+            io::write_file_atomic(s.first, s.second);
+            written.push_back(s.first);
+        }
+        io::write_file_atomic(path, bytes);
+    } catch (...) {
+        for (const auto& p : written) std::remove(p.c_str());
+        throw;
+    }
+}
+
+}  // namespace gltf
+}  // namespace meshmark

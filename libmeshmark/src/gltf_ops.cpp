@@ -1,0 +1,462 @@
+// Asset-level operations over glTF assets: embed (with verification on the
+// encoded output), detect (per mesh and overall), recover, info.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "meshmark/gltf.hpp"
+#include "meshmark/io.hpp"
+
+namespace meshmark {
+namespace gltf {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+
+const char* kRecordKind = "meshmark-asset-record";
+const int kRecordVersion = 1;
+
+std::string mesh_label(int index, const std::string& name) {
+    return "mesh " + std::to_string(index) + (name.empty() ? "" : " '" + name + "'");
+}
+
+std::size_t wanted_bits(const meshmark::EmbedOptions& e) {
+    return e.bits.empty() ? static_cast<std::size_t>(std::max(0, e.nbits)) : e.bits.size();
+}
+
+json parse_json(const std::string& text, Status code, const std::string& what) {
+    json j = json::parse(text, nullptr, false);
+    if (j.is_discarded()) throw Error(code, what + " is not valid JSON");
+    return j;
+}
+
+// Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
+// positions into the output bytes; `reread` reads such bytes back.
+template <class Encode>
+AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
+    const auto& parts = asset.meshes();
+    AssetEmbedResult res;
+    std::vector<std::vector<double>> positions(parts.size());
+    std::vector<Record> records(parts.size());
+    const std::size_t need = wanted_bits(opt.embed);
+    for (const MeshPart& part : parts) {
+        MeshOutcome o;
+        o.mesh = part.mesh_index;
+        o.name = part.name;
+        o.stored_vertices = part.stored_vertices;
+        o.welded_vertices = part.surface.vertex_count();
+        o.faces = part.surface.face_count();
+        if (!part.unusable.empty()) {
+            o.reason = part.unusable;
+            res.meshes.push_back(o);
+            continue;
+        }
+        try {
+            Analysis an = analyze(part.surface, opt.embed.params);
+            o.capacity = an.capacity;
+            if (an.capacity < need) {
+                std::ostringstream os;
+                os << "capacity " << an.capacity << " bits (" << an.patches.size() << " significant patches) < "
+                   << need << " requested";
+                o.reason = os.str();
+                res.meshes.push_back(o);
+                continue;
+            }
+            meshmark::EmbedOptions eo = opt.embed;
+            if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
+            EmbedResult er = meshmark::embed(part.surface, eo);
+            positions[static_cast<std::size_t>(part.mesh_index)] = std::move(er.positions);
+            records[static_cast<std::size_t>(part.mesh_index)] = er.record;
+            o.psnr = er.psnr;
+            o.marked = true;
+        } catch (const Error& e) {
+            if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
+            o.reason = e.what();
+        }
+        res.meshes.push_back(o);
+    }
+    auto fail_all = [&](const std::string& head) {
+        std::string msg = head;
+        for (const auto& o : res.meshes)
+            msg += "; " + mesh_label(o.mesh, o.name) + ": " + (o.reason.empty() ? "marked" : o.reason);
+        throw Error(Status::capacity, msg);
+    };
+    if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
+        fail_all("no mesh of the asset could be marked");
+
+    std::string bytes = encode(positions, &res.stats);
+    if (opt.verify) {
+        bool reverted = false;
+        Asset back = Asset::read_memory(bytes.data(), bytes.size());
+        for (auto& o : res.meshes) {
+            if (!o.marked) continue;
+            std::size_t k = static_cast<std::size_t>(o.mesh);
+            Report r;
+            if (k < back.meshes().size() && back.meshes()[k].surface.face_count() > 0)
+                r = meshmark::detect(back.meshes()[k].surface, records[k]);
+            o.verify_ber = r.ber;
+            o.verify_p_value = r.p_value;
+            if (!r.detected) {
+                std::ostringstream os;
+                os << "the mark did not read back from the encoded output (BER " << r.ber << ", p " << r.p_value
+                   << "); left unmarked";
+                o.reason = os.str();
+                o.marked = false;
+                positions[k].clear();
+                reverted = true;
+            }
+        }
+        if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
+            fail_all("no mark read back from the encoded output");
+        if (reverted) bytes = encode(positions, &res.stats);
+    }
+    res.output = std::move(bytes);
+
+    json rec = json::object();
+    rec["kind"] = kRecordKind;
+    rec["format_version"] = kRecordVersion;
+    rec["meshes"] = parts.size();
+    json entries = json::array(), skipped = json::array();
+    for (const auto& o : res.meshes) {
+        if (o.marked) {
+            json e = json::object();
+            e["mesh"] = o.mesh;
+            e["name"] = o.name;
+            e["stored_vertices"] = o.stored_vertices;
+            e["welded_vertices"] = o.welded_vertices;
+            e["faces"] = o.faces;
+            e["record"] = json::parse(records[static_cast<std::size_t>(o.mesh)].to_json());
+            entries.push_back(e);
+        } else {
+            skipped.push_back(json{{"mesh", o.mesh}, {"name", o.name}, {"reason", o.reason}});
+        }
+    }
+    rec["entries"] = entries;
+    rec["skipped"] = skipped;
+    res.record_json = rec.dump(1);
+
+    json sum = json::object();
+    json ms = json::array();
+    for (const auto& o : res.meshes) {
+        json m{{"mesh", o.mesh}, {"name", o.name}, {"stored_vertices", o.stored_vertices},
+               {"welded_vertices", o.welded_vertices}, {"faces", o.faces}, {"capacity", o.capacity},
+               {"marked", o.marked}};
+        if (o.marked) {
+            m["psnr"] = o.psnr;
+            if (opt.verify) {
+                m["verify_ber"] = o.verify_ber;
+                m["verify_p_value"] = o.verify_p_value;
+            }
+        } else {
+            m["reason"] = o.reason;
+        }
+        ms.push_back(m);
+    }
+    sum["meshes"] = ms;
+    sum["marked"] = entries.size();
+    sum["positions_written"] = res.stats.positions_written;
+    sum["normals_updated"] = res.stats.normals_updated;
+    sum["tangents_updated"] = res.stats.tangents_updated;
+    sum["draco_reencoded"] = res.stats.draco_reencoded;
+    sum["draco_decompressed"] = res.stats.draco_decompressed;
+    sum["verified"] = opt.verify;
+    res.summary_json = sum.dump();
+    return res;
+}
+
+struct Entry {
+    int mesh = -1;  // -1: unknown (a single-mesh core record)
+    std::string name;
+    Record record;
+};
+
+std::vector<Entry> parse_record(const std::string& text) {
+    json j = parse_json(text, Status::invalid_record, "the record");
+    std::vector<Entry> out;
+    if (!j.is_object()) throw Error(Status::invalid_record, "the record is not a JSON object");
+    auto kind = j.find("kind");
+    if (kind == j.end()) {
+        // a core (single-mesh) record: match it against every mesh
+        Entry e;
+        e.record = Record::from_json(text);
+        out.push_back(std::move(e));
+        return out;
+    }
+    if (!kind->is_string() || kind->get<std::string>() != kRecordKind)
+        throw Error(Status::invalid_record, "the record's kind is not " + std::string(kRecordKind));
+    if (!j.contains("format_version") || !j["format_version"].is_number_integer() ||
+        j["format_version"].get<int>() != kRecordVersion)
+        throw Error(Status::invalid_record, "unknown asset record format_version (this build reads 1)");
+    if (!j.contains("entries") || !j["entries"].is_array())
+        throw Error(Status::invalid_record, "the asset record has no entries");
+    for (std::size_t i = 0; i < j["entries"].size(); ++i) {
+        const json& e = j["entries"][i];
+        std::string w = "asset record entry " + std::to_string(i);
+        if (!e.is_object() || !e.contains("record") || !e["record"].is_object() || !e.contains("mesh") ||
+            !e["mesh"].is_number_integer())
+            throw Error(Status::invalid_record, w + " lacks mesh or record");
+        Entry en;
+        en.mesh = e["mesh"].get<int>();
+        if (e.contains("name") && e["name"].is_string()) en.name = e["name"].get<std::string>();
+        try {
+            en.record = Record::from_json(e["record"].dump());
+        } catch (const Error& err) {
+            throw Error(Status::invalid_record, w + ": " + err.what());
+        }
+        out.push_back(std::move(en));
+    }
+    if (out.empty()) throw Error(Status::invalid_record, "the asset record has no entries");
+    return out;
+}
+
+AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
+    const auto& parts = asset.meshes();
+    AssetReport rep;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+        const Entry& e = entries[i];
+        MeshDetection d;
+        d.entry = static_cast<int>(i);
+        d.record_mesh = e.mesh;
+        d.record_name = e.name;
+        auto usable = [&](std::size_t k) { return parts[k].surface.face_count() > 0; };
+        bool have = false;
+        if (e.mesh >= 0 && static_cast<std::size_t>(e.mesh) < parts.size() && usable(static_cast<std::size_t>(e.mesh))) {
+            try {
+                d.report = meshmark::detect(parts[static_cast<std::size_t>(e.mesh)].surface, e.record);
+                d.matched_mesh = e.mesh;
+                have = true;
+            } catch (const Error& err) {
+                if (err.code() != Status::invalid_mesh) throw;
+            }
+        }
+        if (!have || !d.report.detected) {
+            // the asset may have been re-encoded or reordered: try the other
+            // meshes, closest vertex count first
+            std::vector<std::size_t> order;
+            for (std::size_t k = 0; k < parts.size(); ++k)
+                if (static_cast<int>(k) != e.mesh && usable(k)) order.push_back(k);
+            double nv = static_cast<double>(std::max<std::size_t>(1, e.record.vertex_count));
+            std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+                double da = std::fabs(std::log(std::max<double>(1, parts[a].surface.vertex_count()) / nv));
+                double db = std::fabs(std::log(std::max<double>(1, parts[b].surface.vertex_count()) / nv));
+                return da < db;
+            });
+            for (std::size_t k : order) {
+                Report r;
+                try {
+                    r = meshmark::detect(parts[k].surface, e.record);
+                } catch (const Error& err) {
+                    if (err.code() != Status::invalid_mesh) throw;
+                    continue;
+                }
+                if (r.detected || !have) {
+                    d.report = r;
+                    d.matched_mesh = static_cast<int>(k);
+                    have = true;
+                }
+                if (r.detected) break;
+            }
+        }
+        if (!have) {
+            d.report = Report();
+            d.report.expected_bits = e.record.bits;
+            d.report.bits = std::string(e.record.bits.size(), '?');
+        }
+        d.by_index = d.matched_mesh == e.mesh;
+        if (d.matched_mesh >= 0) d.matched_name = parts[static_cast<std::size_t>(d.matched_mesh)].name;
+        rep.meshes.push_back(d);
+    }
+    // overall: bits concatenated, BER over all bits, Bonferroni-corrected min p
+    Report& o = rep.overall;
+    double wrong = 0, total = 0, pmin = 1;
+    o.patches = 0;
+    for (const auto& d : rep.meshes) {
+        o.bits += d.report.bits;
+        o.expected_bits += d.report.expected_bits;
+        double n = static_cast<double>(d.report.expected_bits.size());
+        wrong += d.report.ber * n;
+        total += n;
+        pmin = std::min(pmin, d.report.p_value);
+        o.patches += d.report.patches;
+        o.matched += d.report.matched;
+        if (d.report.detected) rep.detected = true;
+    }
+    o.detected = rep.detected;
+    o.ber = total > 0 ? wrong / total : 1;
+    o.p_value = std::min(1.0, pmin * static_cast<double>(std::max<std::size_t>(1, rep.meshes.size())));
+    return rep;
+}
+
+template <class Encode>
+AssetRecoverResult recover_asset(const Asset& asset, const std::vector<Entry>& entries, Encode encode) {
+    AssetRecoverResult res;
+    res.report = detect_asset(asset, entries);
+    std::vector<std::vector<double>> positions(asset.meshes().size());
+    bool any = false;
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+        const MeshDetection& d = res.report.meshes[i];
+        if (!d.report.detected || d.matched_mesh < 0) continue;
+        std::size_t k = static_cast<std::size_t>(d.matched_mesh);
+        if (!positions[k].empty() || !asset.meshes()[k].unusable.empty()) continue;
+        RecoverResult r = meshmark::recover(asset.meshes()[k].surface, entries[i].record);
+        positions[k] = std::move(r.positions);
+        any = true;
+    }
+    if (!any) throw Error(Status::not_detected, "no mark of this record was detected on the asset");
+    res.output = encode(positions);
+    return res;
+}
+
+}  // namespace
+
+std::string AssetReport::to_json() const {
+    json j = json::object();
+    j["kind"] = "meshmark-asset-report";
+    j["detected"] = detected;
+    json ov = json::object();
+    ov["detected"] = overall.detected;
+    ov["bits"] = overall.bits;
+    ov["expected_bits"] = overall.expected_bits;
+    ov["ber"] = overall.ber;
+    ov["p_value"] = overall.p_value;
+    ov["patches"] = overall.patches;
+    j["overall"] = ov;
+    json ms = json::array();
+    for (const auto& d : meshes) {
+        json m = json::object();
+        m["entry"] = d.entry;
+        m["record_mesh"] = d.record_mesh;
+        m["record_name"] = d.record_name;
+        m["matched_mesh"] = d.matched_mesh;
+        m["matched_name"] = d.matched_name;
+        m["by_index"] = d.by_index;
+        m["detected"] = d.report.detected;
+        m["bits"] = d.report.bits;
+        m["ber"] = d.report.ber;
+        m["p_value"] = d.report.p_value;
+        m["report"] = json::parse(d.report.to_json());
+        ms.push_back(m);
+    }
+    j["meshes"] = ms;
+    return j.dump();
+}
+
+std::string AssetInfo::to_json() const {
+    json ms = json::array();
+    for (const auto& m : meshes) {
+        json j{{"mesh", m.mesh}, {"name", m.name}, {"primitives", m.primitives},
+               {"stored_vertices", m.stored_vertices}, {"vertices", m.vertices}, {"faces", m.faces},
+               {"draco", m.draco}, {"quantized", m.quantized}, {"skinned", m.skinned},
+               {"patches", m.patches}, {"capacity", m.capacity}};
+        if (!m.unusable.empty()) j["unusable"] = m.unusable;
+        j["warnings"] = m.warnings;
+        ms.push_back(j);
+    }
+    return json{{"kind", "meshmark-asset-info"}, {"meshes", ms}}.dump();
+}
+
+// ---------------------------------------------------------------- entry points
+AssetEmbedResult embed_memory(const void* data, std::size_t size, const AssetEmbedOptions& options,
+                              Format output_format) {
+    Asset a = Asset::read_memory(data, size);
+    return embed_asset(a, options, [&](const std::vector<std::vector<double>>& p, WriteStats* st) {
+        return a.encode(p, output_format, options.write, st);
+    });
+}
+
+AssetEmbedResult embed_file(const std::string& in, const std::string& out, const AssetEmbedOptions& options) {
+    if (!handles(out)) throw Error(Status::invalid_argument, out + ": the output of a glTF asset must be .glb or .gltf");
+    Asset a = Asset::read_file(in);
+    std::vector<std::vector<double>> final_positions;
+    AssetEmbedResult r = embed_asset(a, options, [&](const std::vector<std::vector<double>>& p, WriteStats* st) {
+        final_positions = p;
+        return a.encode(p, format_for(out), options.write, st);
+    });
+    // the bytes verified above are what write_file produces (for .gltf with
+    // external buffers the same buffers go to .bin files)
+    if (format_for(out) == Format::glb) io::write_file_atomic(out, r.output);
+    else a.write_file(out, final_positions, options.write);
+    r.output.clear();
+    return r;
+}
+
+AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json) {
+    std::vector<Entry> entries = parse_record(record_json);
+    Asset a = Asset::read_memory(data, size);
+    return detect_asset(a, entries);
+}
+
+AssetReport detect_file(const std::string& path, const std::string& record_json) {
+    std::vector<Entry> entries = parse_record(record_json);
+    Asset a = Asset::read_file(path);
+    return detect_asset(a, entries);
+}
+
+AssetRecoverResult recover_memory(const void* data, std::size_t size, const std::string& record_json,
+                                  Format output_format) {
+    std::vector<Entry> entries = parse_record(record_json);
+    Asset a = Asset::read_memory(data, size);
+    return recover_asset(a, entries, [&](const std::vector<std::vector<double>>& p) {
+        return a.encode(p, output_format);
+    });
+}
+
+AssetRecoverResult recover_file(const std::string& in, const std::string& out, const std::string& record_json) {
+    if (!handles(out)) throw Error(Status::invalid_argument, out + ": the output of a glTF asset must be .glb or .gltf");
+    std::vector<Entry> entries = parse_record(record_json);
+    Asset a = Asset::read_file(in);
+    AssetRecoverResult r = recover_asset(a, entries, [&](const std::vector<std::vector<double>>& p) {
+        a.write_file(out, p);
+        return std::string();
+    });
+    return r;
+}
+
+namespace {
+AssetInfo info_asset(const Asset& a, const Params& params) {
+    AssetInfo info;
+    for (const MeshPart& p : a.meshes()) {
+        MeshInfo m;
+        m.mesh = p.mesh_index;
+        m.name = p.name;
+        m.primitives = p.primitives.size();
+        m.stored_vertices = p.stored_vertices;
+        m.vertices = p.surface.vertex_count();
+        m.faces = p.surface.face_count();
+        m.draco = p.draco;
+        m.quantized = p.quantized;
+        m.skinned = p.skinned;
+        m.unusable = p.unusable;
+        for (const auto& pr : p.primitives)
+            if (!pr.note.empty()) m.warnings.push_back("primitive " + std::to_string(pr.index) + ": " + pr.note);
+        if (m.faces > 0) {
+            try {
+                Analysis an = analyze(p.surface, params);
+                m.patches = an.patches.size();
+                m.capacity = an.capacity;
+                for (const auto& w : an.warnings) m.warnings.push_back(w);
+            } catch (const Error& e) {
+                if (e.code() != Status::invalid_mesh) throw;
+                m.warnings.push_back(e.what());
+            }
+        }
+        info.meshes.push_back(m);
+    }
+    return info;
+}
+}  // namespace
+
+AssetInfo info_memory(const void* data, std::size_t size, const Params& params) {
+    return info_asset(Asset::read_memory(data, size), params);
+}
+
+AssetInfo info_file(const std::string& path, const Params& params) {
+    return info_asset(Asset::read_file(path), params);
+}
+
+}  // namespace gltf
+}  // namespace meshmark
