@@ -47,6 +47,8 @@ function clearResult() {
   $('bits').replaceChildren();
   $('warnings').replaceChildren();
   $('mesh-table').replaceChildren();
+  $('patch-table').replaceChildren();
+  $('per-patch').hidden = true;
 }
 
 const nextFrame = () => new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
@@ -137,6 +139,7 @@ async function run(modelChanged) {
   setState('working');
   let report = null;
   let colourCount = 0;
+  state.report = null;
 
   if (state.model && state.record) {
     setStatus(`Verifying ${state.model.name} against ${state.record.name}…`);
@@ -145,6 +148,7 @@ async function run(modelChanged) {
       checkRecordText(state.record.name, state.record.text);
       const t0 = performance.now();
       report = state.mm.detect(state.model.bytes, state.record.text);
+      state.report = report;
       const ms = performance.now() - t0;
       if (id !== state.runId) return;
       showReport(report, ms);
@@ -203,6 +207,7 @@ function showReport(r, ms) {
     const got = document.createElement('span'); got.className = 'got'; got.textContent = b.read;
     const idx = document.createElement('span'); idx.className = 'idx'; idx.textContent = String(b.index + 1);
     idx.style.background = cssColor(patchColor(b.index, n));
+    cell.dataset.index = String(b.index);
     cell.append(exp, got, idx);
     bits.appendChild(cell);
   }
@@ -215,9 +220,34 @@ function showReport(r, ms) {
     li.textContent = String(w);
     $('warnings').appendChild(li);
   }
+  showPatchTable(r);
   $('result').hidden = false;
   showMeshTable(r);
   setStatus(`Verified ${state.model.name} against ${state.record.name}.`);
+}
+
+function showPatchTable(r) {
+  const rows = Array.isArray(r.per_patch) ? r.per_patch : [];
+  $('per-patch').hidden = rows.length === 0;
+  const cols = [
+    ['bit', (e) => String((e.record_index ?? 0) + 1)],
+    ['patch on model', (e) => (typeof e.found_patch === 'number' && e.found_patch >= 0 ? String(e.found_patch + 1) : '—')],
+    ['S (record)', (e) => formatNumber(e.salient_record)],
+    ['S* (model)', (e) => (e.found_patch >= 0 ? formatNumber(e.salient_found) : '—')],
+    ['relative change', (e) => (e.found_patch >= 0 && typeof e.relative_change === 'number' ? `${(e.relative_change * 100).toFixed(2)} %` : '—')],
+    ['read', (e) => String(e.bit ?? '?')],
+    ['expected', (e) => String(e.expected ?? '?')],
+  ];
+  const head = document.createElement('tr');
+  for (const [name] of cols) { const th = document.createElement('th'); th.textContent = name; head.appendChild(th); }
+  const thead = document.createElement('thead'); thead.appendChild(head);
+  const tbody = document.createElement('tbody');
+  for (const e of rows) {
+    const tr = document.createElement('tr');
+    for (const [, get] of cols) { const td = document.createElement('td'); td.textContent = get(e); td.className = 'num'; tr.appendChild(td); }
+    tbody.appendChild(tr);
+  }
+  $('patch-table').replaceChildren(thead, tbody);
 }
 
 // Columns of the per-mesh table, in this order when present; other scalar
@@ -272,6 +302,25 @@ function showMeshTable(r) {
   $('meshes').hidden = false;
 }
 
+// Each bit's chip takes the colour of the suspect patch it was read from (the
+// report's per_patch.found_patch), so a bit can be found in the 3D view; grey
+// when no patch matched. Without per-patch data (or with several meshes),
+// chip k takes the colour of patch k.
+function recolourBitChips(meshCount, count) {
+  const perPatch = state.report && Array.isArray(state.report.per_patch) && meshCount === 1 ? state.report.per_patch : null;
+  for (const cell of $('bits').querySelectorAll('.bit')) {
+    const i = Number(cell.dataset.index);
+    const idx = cell.querySelector('.idx');
+    let p = i;
+    if (perPatch) {
+      const entry = perPatch.find((e) => e.record_index === i) || perPatch[i];
+      p = entry && typeof entry.found_patch === 'number' ? entry.found_patch : -1;
+      cell.title += p >= 0 ? `; read from patch ${p + 1} of the model` : '; no matching patch on the model';
+    }
+    idx.style.background = p >= 0 ? cssColor(patchColor(p, count)) : 'var(--unread)';
+  }
+}
+
 // ------------------------------------------------------------------ 3D view
 async function showView(colourCount) {
   const view = $('view');
@@ -309,6 +358,7 @@ async function showView(colourCount) {
     document.body.dataset.view = 'unavailable';
     return;
   }
+  recolourBitChips(meshes.length, count);
   const shown = state.viewer.show(meshes, count);
   $('viewer-note').textContent =
     `${shown.vertices.toLocaleString('en')} vertices (welded), ${shown.faces.toLocaleString('en')} triangles, ` +

@@ -9,7 +9,8 @@ export class UserError extends Error {
   }
 }
 
-const MODEL_EXT = ['.glb', '.gltf'];
+// glTF is what the page is for; the module reads the OpenMesh formats too.
+const MODEL_EXT = ['.glb', '.gltf', '.obj', '.ply', '.off', '.stl'];
 const RESOURCE_EXT = ['.bin', '.png', '.jpg', '.jpeg', '.webp', '.ktx2'];
 
 function ext(name) {
@@ -173,6 +174,7 @@ const TITLES = {
   invalid_argument: 'Invalid input',
   io_error: 'The file could not be read',
   capacity: 'The model cannot carry this mark',
+  not_enough_capacity: 'The model cannot carry this mark',
   internal: 'Internal error',
 };
 
@@ -182,7 +184,9 @@ export function describeModuleError(err, fallbackTitle) {
   const code = err && typeof err === 'object' ? (err.code ?? err.status) : undefined;
   if (code !== undefined && code !== null && !message.includes(String(code))) message = `${code}: ${message}`;
   if (!message || message === 'undefined') message = 'unknown error';
-  const named = Object.keys(TITLES).find((k) => message.includes(k) || String(code) === k);
+  // status names come as invalid_record or "invalid record"
+  const norm = (x) => String(x).toLowerCase().replace(/[\s-]+/g, '_');
+  const named = Object.keys(TITLES).find((k) => norm(code ?? '') === k || norm(message).includes(k));
   return new UserError(named ? TITLES[named] : fallbackTitle, message);
 }
 

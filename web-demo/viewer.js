@@ -92,7 +92,7 @@ export class PatchViewer {
     const box = new THREE.Box3().setFromObject(this.group);
     const sphere = box.getBoundingSphere(new THREE.Sphere());
     const r = sphere.radius > 0 ? sphere.radius : 1;
-    const dist = r / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 1.05;
+    const dist = r / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 0.85;
     this.camera.near = dist / 100;
     this.camera.far = dist * 100;
     this.camera.position.copy(sphere.center).add(new THREE.Vector3(0, r * 0.15, dist));
