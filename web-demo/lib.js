@@ -182,11 +182,12 @@ export function describeModuleError(err, fallbackTitle) {
   if (err instanceof UserError) return err;
   let message = err && typeof err === 'object' && 'message' in err ? String(err.message) : String(err);
   const code = err && typeof err === 'object' ? (err.code ?? err.status) : undefined;
-  if (code !== undefined && code !== null && !message.includes(String(code))) message = `${code}: ${message}`;
   if (!message || message === 'undefined') message = 'unknown error';
   // status names come as invalid_record or "invalid record"
   const norm = (x) => String(x).toLowerCase().replace(/[\s-]+/g, '_');
   const named = Object.keys(TITLES).find((k) => norm(code ?? '') === k || norm(message).includes(k));
+  // the title says what kind of error it is; an unknown code stays in the message
+  if (!named && code !== undefined && code !== null && !message.includes(String(code))) message = `${code}: ${message}`;
   return new UserError(named ? TITLES[named] : fallbackTitle, message);
 }
 

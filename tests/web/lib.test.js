@@ -70,6 +70,10 @@ test('bit comparison, formatting and the colour ramp', () => {
   const err = Object.assign(new Error('checksum mismatch in record'), { code: 'invalid_record' });
   const u = lib.describeModuleError(err, 'Verification failed');
   assert.equal(u.title, 'The record could not be read');
-  assert.match(u.message, /invalid_record: checksum mismatch/);
+  assert.equal(u.message, 'checksum mismatch in record');
+  const v = lib.describeModuleError(Object.assign(new Error('boom'), { code: 'weird' }), 'Verification failed');
+  assert.equal(v.title, 'Verification failed');
+  assert.equal(v.message, 'weird: boom');
+  assert.equal(lib.describeModuleError(Object.assign(new Error('x'), { code: 'invalid record' }), 'F').title, 'The record could not be read');
   assert.deepEqual(lib.meshList({ format: 'glb', meshes: [1, 2] }), [1, 2]);
 });
