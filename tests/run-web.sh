@@ -54,13 +54,16 @@ done
 # ---------------------------------------------------------------- the WebAssembly module
 wasm_build="${MESHMARK_WASM_BUILD:-$root/build-wasm}"
 wasm_pkg="$wasm_build/bindings/wasm/pkg"
+# The same configure and build as tests/run-wasm.sh (which `make test` runs
+# first, so this is normally a no-op check).
 build_wasm() {
     local prefix
     prefix="$("$root/scripts/build-wasm-deps.sh" | tail -n 1)"
-    export NODE_PATH="${NODE_PATH:-/usr/share/nodejs}"
-    if [ ! -f "$wasm_build/CMakeCache.txt" ]; then
+    export NODE_PATH=/usr/share/nodejs   # emcc's optimizer needs acorn from here
+    if [ ! -f "$wasm_build/build.ninja" ] || ! grep -q "^MESHMARK_WASM_PREFIX:PATH=$prefix\$" "$wasm_build/CMakeCache.txt"; then
         emcmake cmake -S "$root" -B "$wasm_build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-            -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >&2
+            -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >"$wasm_build.configure.log" 2>&1 \
+            || { cat "$wasm_build.configure.log" >&2; die "configuring the WebAssembly build failed"; }
     fi
     cmake --build "$wasm_build" -j 2 --target meshmark_wasm >&2
 }

@@ -226,11 +226,23 @@ function showReport(r, ms) {
   setStatus(`Verified ${state.model.name} against ${state.record.name}.`);
 }
 
+// The per-patch list of a report: the core's for one mesh, or that of the
+// only marked mesh of a glTF asset report; null when there is not one list.
+function perPatchOf(r) {
+  if (!r) return null;
+  if (Array.isArray(r.per_patch)) return r.per_patch;
+  if (Array.isArray(r.meshes) && r.meshes.length === 1) {
+    const inner = r.meshes[0] && r.meshes[0].report;
+    if (inner && Array.isArray(inner.per_patch)) return inner.per_patch;
+  }
+  return null;
+}
+
 function showPatchTable(r) {
-  const rows = Array.isArray(r.per_patch) ? r.per_patch : [];
+  const rows = perPatchOf(r) || [];
   $('per-patch').hidden = rows.length === 0;
   const cols = [
-    ['bit', (e) => String((e.record_index ?? 0) + 1)],
+    ['bit', (e, i) => String((e.record_index ?? e.index ?? i) + 1)],
     ['patch on model', (e) => (typeof e.found_patch === 'number' && e.found_patch >= 0 ? String(e.found_patch + 1) : '—')],
     ['S (record)', (e) => formatNumber(e.salient_record)],
     ['S* (model)', (e) => (e.found_patch >= 0 ? formatNumber(e.salient_found) : '—')],
@@ -242,9 +254,9 @@ function showPatchTable(r) {
   for (const [name] of cols) { const th = document.createElement('th'); th.textContent = name; head.appendChild(th); }
   const thead = document.createElement('thead'); thead.appendChild(head);
   const tbody = document.createElement('tbody');
-  for (const e of rows) {
+  for (const [i, e] of rows.entries()) {
     const tr = document.createElement('tr');
-    for (const [, get] of cols) { const td = document.createElement('td'); td.textContent = get(e); td.className = 'num'; tr.appendChild(td); }
+    for (const [, get] of cols) { const td = document.createElement('td'); td.textContent = get(e, i); td.className = 'num'; tr.appendChild(td); }
     tbody.appendChild(tr);
   }
   $('patch-table').replaceChildren(thead, tbody);
@@ -252,9 +264,13 @@ function showPatchTable(r) {
 
 // Columns of the per-mesh table, in this order when present; other scalar
 // fields of the module's per-mesh objects follow.
-const PREFERRED = ['index', 'name', 'mesh', 'vertices', 'vertex_count', 'faces', 'face_count', 'detected',
-  'bits', 'expected_bits', 'ber', 'p_value', 'patches', 'matched'];
-const LABELS = { p_value: 'p-value', ber: 'BER', vertex_count: 'vertices', face_count: 'faces', expected_bits: 'expected' };
+const PREFERRED = ['index', 'entry', 'name', 'mesh', 'record_mesh', 'record_name', 'matched_mesh', 'matched_name',
+  'vertices', 'vertex_count', 'faces', 'face_count', 'detected', 'bits', 'expected_bits', 'ber', 'p_value', 'patches', 'matched'];
+const LABELS = {
+  p_value: 'p-value', ber: 'BER', ber_read: 'BER of read bits', vertex_count: 'vertices', face_count: 'faces',
+  expected_bits: 'expected', record_mesh: 'record mesh', record_name: 'record name', matched_mesh: 'model mesh',
+  matched_name: 'model mesh name', by_index: 'matched by index',
+};
 
 function showMeshTable(r) {
   let rows = Array.isArray(r.meshes) && r.meshes.length ? r.meshes : null;
@@ -307,13 +323,13 @@ function showMeshTable(r) {
 // when no patch matched. Without per-patch data (or with several meshes),
 // chip k takes the colour of patch k.
 function recolourBitChips(meshCount, count) {
-  const perPatch = state.report && Array.isArray(state.report.per_patch) && meshCount === 1 ? state.report.per_patch : null;
+  const perPatch = meshCount === 1 ? perPatchOf(state.report) : null;
   for (const cell of $('bits').querySelectorAll('.bit')) {
     const i = Number(cell.dataset.index);
     const idx = cell.querySelector('.idx');
     let p = i;
     if (perPatch) {
-      const entry = perPatch.find((e) => e.record_index === i) || perPatch[i];
+      const entry = perPatch.find((e) => (e.record_index ?? e.index) === i) || perPatch[i];
       p = entry && typeof entry.found_patch === 'number' ? entry.found_patch : -1;
       cell.title += p >= 0 ? `; read from patch ${p + 1} of the model` : '; no matching patch on the model';
     }
@@ -326,9 +342,11 @@ async function showView(colourCount) {
   const view = $('view');
   document.body.dataset.view = 'pending';
   if (!state.model) return;
-  let meshes;
+  let meshes, unusable;
   try {
-    meshes = meshList(state.mm.analyze(state.model.bytes));
+    const all = meshList(state.mm.analyze(state.model.bytes));
+    meshes = all.filter((m) => m && m.positions && m.faces);
+    unusable = all.filter((m) => !(m && m.positions && m.faces));
   } catch (e) {
     view.hidden = true;
     document.body.dataset.view = 'none';
@@ -360,9 +378,13 @@ async function showView(colourCount) {
   }
   recolourBitChips(meshes.length, count);
   const shown = state.viewer.show(meshes, count);
+  const skipped = unusable.length
+    ? ` Not shown: ${unusable.map((m) => `mesh ${m.index ?? '?'}${m.name ? ` “${m.name}”` : ''} (${m.unusable || 'unusable'})`).join('; ')}.`
+    : '';
   $('viewer-note').textContent =
+    `${meshes.length > 1 ? `${meshes.length} meshes, each in its own space: ` : ''}` +
     `${shown.vertices.toLocaleString('en')} vertices (welded), ${shown.faces.toLocaleString('en')} triangles, ` +
-    `${shown.patches} significant patch${shown.patches === 1 ? '' : 'es'}. Drag to rotate, scroll to zoom.`;
+    `${shown.patches} significant patch${shown.patches === 1 ? '' : 'es'}. Drag to rotate, scroll to zoom.${skipped}`;
   $('viewer').dataset.patches = String(shown.patches);
   await nextFrame();
   document.body.dataset.view = 'ready';
