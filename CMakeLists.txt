@@ -35,7 +35,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(MeshmarkDependencies)
 
 add_subdirectory(libmeshmark)
-if(MESHMARK_BUILD_CLI AND NOT EMSCRIPTEN)
+if(MESHMARK_BUILD_CLI AND NOT EMSCRIPTEN)  # also used by the Python module
   add_subdirectory(apps)
 endif()
 if(MESHMARK_BUILD_TESTS AND NOT EMSCRIPTEN)

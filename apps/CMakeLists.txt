@@ -1,4 +1,12 @@
-add_executable(meshmark_cli meshmark_cli.cpp)
+# The CLI's logic is a library of its own so that the Python package's console
+# script runs the same code (meshmark_cli_main).
+add_library(meshmark_cli_lib STATIC cli_main.cpp)
+target_include_directories(meshmark_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(meshmark_cli_lib PUBLIC meshmark::meshmark)
+if(MESHMARK_WITH_GLTF AND EXISTS ${PROJECT_SOURCE_DIR}/libmeshmark/include/meshmark/gltf.hpp)
+  target_compile_definitions(meshmark_cli_lib PRIVATE MESHMARK_CLI_WITH_GLTF=1)
+endif()
+add_executable(meshmark_cli main.cpp)
 set_target_properties(meshmark_cli PROPERTIES OUTPUT_NAME meshmark)
-target_link_libraries(meshmark_cli PRIVATE meshmark::meshmark)
+target_link_libraries(meshmark_cli PRIVATE meshmark_cli_lib)
 install(TARGETS meshmark_cli RUNTIME DESTINATION bin)

@@ -1,0 +1,391 @@
+// The `meshmark` command-line program.
+//   meshmark embed IN OUT --record REC.json [--bits B | --nbits N] [--seed N] [params]
+//   meshmark detect IN --record REC.json [--json]
+//   meshmark recover IN OUT --record REC.json
+//   meshmark info IN [--json]
+// Exit codes: 0 ok (detect: detected), 1 detect: not detected, 2 bad usage,
+// 3 unreadable or invalid input (mesh or record), 4 not enough capacity,
+// 5 internal error. Errors are one line on stderr starting "meshmark: error:".
+#include "cli_main.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <vector>
+
+#include "meshmark/io.hpp"
+#include "meshmark/meshmark.hpp"
+#ifdef MESHMARK_CLI_WITH_GLTF
+#include "meshmark/gltf.hpp"
+#endif
+
+namespace {
+
+using namespace meshmark;
+
+struct Usage : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+const char* kHelp =
+    "usage: meshmark <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--force]\n"
+    "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
+    "  detect IN --record REC.json [--json]\n"
+    "        look for the record's watermark in IN (exit 0 detected, 1 not detected)\n"
+    "  recover IN OUT --record REC.json [--force]\n"
+    "        undo the mark: write the recovered mesh to OUT\n"
+    "  info IN [--json]\n"
+    "        vertices, faces, significant patches and capacity in bits\n"
+    "  version\n"
+    "\n"
+    "parameters (embed, info): --sigma F --growing F --min-patch F --h F --alpha F --beta F\n"
+    "                          --min-psnr DB --alpha-detect P --max-iterations N\n"
+    "other options: --timings (print stage times to stderr)\n"
+    "formats: .obj .ply .off .stl"
+#ifdef MESHMARK_CLI_WITH_GLTF
+    " .glb .gltf"
+#endif
+    "\n"
+    "exit codes: 0 ok/detected, 1 not detected, 2 usage, 3 invalid input, 4 capacity, 5 internal\n";
+
+struct Args {
+    std::string command;
+    std::vector<std::string> positional;
+    std::map<std::string, std::string> opts;
+    bool has(const std::string& k) const { return opts.count(k) > 0; }
+    std::string get(const std::string& k, const std::string& def = "") const {
+        auto it = opts.find(k);
+        return it == opts.end() ? def : it->second;
+    }
+};
+
+const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco"};
+const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
+                         "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp"};
+
+Args parse(int argc, char** argv) {
+    Args a;
+    if (argc < 2) throw Usage("no command given");
+    a.command = argv[1];
+    for (int i = 2; i < argc; ++i) {
+        std::string s = argv[i];
+        if (s.rfind("--", 0) == 0) {
+            std::string key = s, value;
+            auto eq = s.find('=');
+            if (eq != std::string::npos) { key = s.substr(0, eq); value = s.substr(eq + 1); }
+            bool flag = false, valued = false;
+            for (const char* f : kFlags) flag |= key == f;
+            for (const char* v : kValued) valued |= key == v;
+            if (flag) {
+                if (eq != std::string::npos) throw Usage("option " + key + " takes no value");
+                a.opts[key] = "1";
+            } else if (valued) {
+                if (eq == std::string::npos) {
+                    if (i + 1 >= argc) throw Usage("option " + key + " needs a value");
+                    value = argv[++i];
+                }
+                a.opts[key] = value;
+            } else {
+                throw Usage("unknown option " + key);
+            }
+        } else {
+            a.positional.push_back(s);
+        }
+    }
+    return a;
+}
+
+double num(const Args& a, const std::string& key, double def) {
+    if (!a.has(key)) return def;
+    const std::string v = a.get(key);
+    char* end = nullptr;
+    double d = std::strtod(v.c_str(), &end);
+    if (v.empty() || *end || !std::isfinite(d)) throw Usage("option " + key + " needs a number, got '" + v + "'");
+    return d;
+}
+
+std::uint64_t unsigned_num(const Args& a, const std::string& key, std::uint64_t def) {
+    if (!a.has(key)) return def;
+    const std::string v = a.get(key);
+    if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos)
+        throw Usage("option " + key + " needs a non-negative integer, got '" + v + "'");
+    return std::strtoull(v.c_str(), nullptr, 10);
+}
+
+Params params_from(const Args& a) {
+    Params p;
+    p.sigma = num(a, "--sigma", p.sigma);
+    p.growing_fraction = num(a, "--growing", p.growing_fraction);
+    p.min_patch = num(a, "--min-patch", p.min_patch);
+    p.h = num(a, "--h", p.h);
+    p.alpha = num(a, "--alpha", p.alpha);
+    p.beta = num(a, "--beta", p.beta);
+    p.min_psnr = num(a, "--min-psnr", p.min_psnr);
+    p.alpha_detect = num(a, "--alpha-detect", p.alpha_detect);
+    p.max_iterations = static_cast<int>(num(a, "--max-iterations", p.max_iterations));
+    return p;
+}
+
+void need_positional(const Args& a, std::size_t n, const char* what) {
+    if (a.positional.size() != n)
+        throw Usage(a.command + " takes " + what + " (" + std::to_string(a.positional.size()) + " given)");
+}
+
+bool exists(const std::string& p) {
+    struct stat st;
+    return stat(p.c_str(), &st) == 0;
+}
+
+bool same_file(const std::string& x, const std::string& y) {
+    struct stat a, b;
+    if (stat(x.c_str(), &a) != 0 || stat(y.c_str(), &b) != 0) return false;
+    return a.st_dev == b.st_dev && a.st_ino == b.st_ino;
+}
+
+void check_outputs(const Args& a, const std::string& in, const std::vector<std::string>& outs) {
+    for (std::size_t i = 0; i < outs.size(); ++i) {
+        if (same_file(in, outs[i]) || outs[i] == in)
+            throw Usage("output " + outs[i] + " is the input file: refusing to overwrite it");
+        for (std::size_t j = i + 1; j < outs.size(); ++j)
+            if (outs[i] == outs[j]) throw Usage("the same path is given for two outputs: " + outs[i]);
+        if (!a.has("--force") && exists(outs[i]))
+            throw Usage(outs[i] + " exists: refusing to overwrite it (use --force)");
+    }
+}
+
+bool is_gltf(const std::string& path) {
+#ifdef MESHMARK_CLI_WITH_GLTF
+    return gltf::handles(path);
+#else
+    (void)path;
+    return false;
+#endif
+}
+
+struct Timer {
+    bool on;
+    std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    void lap(const char* what) {
+        auto t1 = std::chrono::steady_clock::now();
+        if (on) std::fprintf(stderr, "meshmark: timing: %s %.3f s\n", what, std::chrono::duration<double>(t1 - t0).count());
+        t0 = t1;
+    }
+};
+
+std::string json_escape(const std::string& s) {
+    std::string o;
+    for (char c : s) {
+        if (c == '"' || c == '\\') { o += '\\'; o += c; }
+        else if (static_cast<unsigned char>(c) < 0x20) { char b[8]; std::snprintf(b, sizeof b, "\\u%04x", c); o += b; }
+        else o += c;
+    }
+    return o;
+}
+
+int cmd_embed(const Args& a) {
+    need_positional(a, 2, "IN OUT");
+    if (!a.has("--record")) throw Usage("embed needs --record REC.json");
+    const std::string in = a.positional[0], out = a.positional[1], rec_path = a.get("--record");
+    check_outputs(a, in, {out, rec_path});
+    EmbedOptions eo;
+    eo.params = params_from(a);
+    eo.bits = a.get("--bits");
+    if (a.has("--bits") && eo.bits.empty()) throw Usage("--bits needs a string of 0 and 1");
+    if (a.has("--bits") && a.has("--nbits")) throw Usage("give --bits or --nbits, not both");
+    eo.nbits = static_cast<int>(unsigned_num(a, "--nbits", 12));
+    eo.seed = unsigned_num(a, "--seed", 0);
+    Timer t{a.has("--timings")};
+#ifdef MESHMARK_CLI_WITH_GLTF
+    if (is_gltf(in) || is_gltf(out)) {
+        if (!is_gltf(in) || !is_gltf(out)) throw Usage("glTF input needs a glTF output (.glb or .gltf) and back");
+        gltf::AssetOptions ao;
+        ao.embed = eo;
+        if (a.has("--draco-qp")) ao.draco_qp = static_cast<int>(unsigned_num(a, "--draco-qp", 0));
+        ao.no_draco = a.has("--no-draco");
+        gltf::EmbedSummary sum = gltf::embed_file(in, out, rec_path, ao);
+        t.lap("embed (asset)");
+        std::printf("%s", sum.text.c_str());
+        return 0;
+    }
+#endif
+    io::Document doc = io::Document::read(in);
+    t.lap("read");
+    EmbedResult r = embed(doc.mesh(), eo);
+    t.lap("embed");
+    // Record first (to a temporary name), then the mesh, then the record into place.
+    std::string rec_json = r.record.to_json();
+    std::string rec_tmp = rec_path + ".tmp-meshmark-" + std::to_string(static_cast<long>(getpid()));
+    io::write_file_atomic(rec_tmp, rec_json);
+    try {
+        doc.write(out, r.positions.data());
+    } catch (...) {
+        std::remove(rec_tmp.c_str());
+        throw;
+    }
+    if (std::rename(rec_tmp.c_str(), rec_path.c_str()) != 0) {
+        std::remove(rec_tmp.c_str());
+        std::remove(out.c_str());
+        throw Error(Status::io_error, rec_path + ": cannot write the record");
+    }
+    t.lap("write");
+    std::printf("marked %s -> %s: %zu bits %s, PSNR %.2f dB, record %s\n", in.c_str(), out.c_str(),
+                r.record.bits.size(), r.record.bits.c_str(), r.psnr, rec_path.c_str());
+    return 0;
+}
+
+Record load_record(const std::string& path) {
+    std::string text;
+    try {
+        text = io::read_file(path);
+    } catch (const Error& e) {
+        throw Error(Status::invalid_record, std::string("record ") + e.what());
+    }
+    try {
+        return Record::from_json(text);
+    } catch (const Error& e) {
+        throw Error(Status::invalid_record, path + ": " + e.what());
+    }
+}
+
+int cmd_detect(const Args& a) {
+    need_positional(a, 1, "IN");
+    if (!a.has("--record")) throw Usage("detect needs --record REC.json");
+    const std::string in = a.positional[0];
+    Timer t{a.has("--timings")};
+#ifdef MESHMARK_CLI_WITH_GLTF
+    if (is_gltf(in)) {
+        std::string rec_text = io::read_file(a.get("--record"));
+        gltf::AssetReport rep = gltf::detect_file(in, rec_text);
+        t.lap("detect (asset)");
+        if (a.has("--json")) std::printf("%s\n", rep.to_json().c_str());
+        else std::printf("%s", rep.text().c_str());
+        return rep.detected ? 0 : 1;
+    }
+#endif
+    Record rec = load_record(a.get("--record"));
+    io::Document doc = io::Document::read(in);
+    t.lap("read");
+    Report rep = detect(doc.mesh(), rec);
+    t.lap("detect");
+    if (a.has("--json")) {
+        std::printf("%s\n", rep.to_json().c_str());
+    } else {
+        std::printf("%s: %s\n  bits     %s\n  expected %s\n  BER %.3f (read bits: %.3f), p-value %.3g, %zu patches, %zu matched\n",
+                    in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found", rep.bits.c_str(),
+                    rep.expected_bits.c_str(), rep.ber, rep.ber_read, rep.p_value, rep.patches, rep.matched);
+    }
+    return rep.detected ? 0 : 1;
+}
+
+int cmd_recover(const Args& a) {
+    need_positional(a, 2, "IN OUT");
+    if (!a.has("--record")) throw Usage("recover needs --record REC.json");
+    const std::string in = a.positional[0], out = a.positional[1];
+    check_outputs(a, in, {out});
+    Timer t{a.has("--timings")};
+#ifdef MESHMARK_CLI_WITH_GLTF
+    if (is_gltf(in) || is_gltf(out)) {
+        if (!is_gltf(in) || !is_gltf(out)) throw Usage("glTF input needs a glTF output (.glb or .gltf) and back");
+        std::string rec_text = io::read_file(a.get("--record"));
+        std::string msg = gltf::recover_file(in, out, rec_text);
+        t.lap("recover (asset)");
+        std::printf("%s", msg.c_str());
+        return 0;
+    }
+#endif
+    Record rec = load_record(a.get("--record"));
+    io::Document doc = io::Document::read(in);
+    t.lap("read");
+    RecoverResult r = recover(doc.mesh(), rec);
+    t.lap("recover");
+    doc.write(out, r.positions.data());
+    t.lap("write");
+    std::printf("recovered %s -> %s (mark read with BER %.3f)\n", in.c_str(), out.c_str(), r.report.ber);
+    return 0;
+}
+
+int cmd_info(const Args& a) {
+    need_positional(a, 1, "IN");
+    const std::string in = a.positional[0];
+#ifdef MESHMARK_CLI_WITH_GLTF
+    if (is_gltf(in)) {
+        std::printf("%s\n", gltf::info_file(in, params_from(a), a.has("--json")).c_str());
+        return 0;
+    }
+#endif
+    io::Document doc = io::Document::read(in);
+    Analysis an = analyze(doc.mesh(), params_from(a));
+    if (a.has("--json")) {
+        std::ostringstream os;
+        os << "{\"file\":\"" << json_escape(in) << "\",\"vertices\":" << an.vertex_count << ",\"faces\":" << an.face_count
+           << ",\"welded_vertices\":" << an.welded_vertex_count << ",\"used_faces\":" << an.used_face_count
+           << ",\"components\":" << an.components << ",\"boundary_edges\":" << an.boundary_edges
+           << ",\"nonmanifold_edges\":" << an.nonmanifold_edges << ",\"patches\":" << an.patches.size()
+           << ",\"capacity\":" << an.capacity << ",\"patch_sizes\":[";
+        for (std::size_t i = 0; i < an.patches.size(); ++i) os << (i ? "," : "") << an.patches[i].vertices.size();
+        os << "],\"warnings\":[";
+        for (std::size_t i = 0; i < an.warnings.size(); ++i) os << (i ? "," : "") << "\"" << json_escape(an.warnings[i]) << "\"";
+        os << "]}";
+        std::printf("%s\n", os.str().c_str());
+    } else {
+        std::printf("%s: %zu vertices (%zu after welding), %zu faces, %zu components, %zu boundary edges, %zu non-manifold edges\n"
+                    "  %zu significant patches, capacity %zu bits\n",
+                    in.c_str(), an.vertex_count, an.welded_vertex_count, an.face_count, an.components,
+                    an.boundary_edges, an.nonmanifold_edges, an.patches.size(), an.capacity);
+        for (auto& w : an.warnings) std::printf("  note: %s\n", w.c_str());
+    }
+    return 0;
+}
+
+int exit_code(Status s) {
+    switch (s) {
+        case Status::capacity: return 4;
+        case Status::invalid_argument: return 2;
+        case Status::internal: return 5;
+        default: return 3;
+    }
+}
+
+}  // namespace
+
+extern "C" int meshmark_cli_main(int argc, char** argv) {
+    try {
+        if (argc >= 2 && (!std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") || !std::strcmp(argv[1], "help"))) {
+            std::printf("%s", kHelp);
+            return 0;
+        }
+        if (argc >= 2 && (!std::strcmp(argv[1], "version") || !std::strcmp(argv[1], "--version"))) {
+            std::printf("meshmark %s\n", MESHMARK_VERSION_STRING);
+            return 0;
+        }
+        Args a = parse(argc, argv);
+        if (a.command == "embed") return cmd_embed(a);
+        if (a.command == "detect") return cmd_detect(a);
+        if (a.command == "recover") return cmd_recover(a);
+        if (a.command == "info") return cmd_info(a);
+        throw Usage("unknown command '" + a.command + "'");
+    } catch (const Usage& e) {
+        std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", e.what());
+        return 2;
+    } catch (const Error& e) {
+        std::fprintf(stderr, "meshmark: error: %s\n", e.what());
+        return exit_code(e.code());
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "meshmark: error: out of memory\n");
+        return 5;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "meshmark: error: internal: %s\n", e.what());
+        return 5;
+    }
+}

@@ -1,0 +1,157 @@
+// Laplacian deformation (paper eq. 2-5) on the region around the gained patches.
+//
+// Energy, for the displacement d = V' - V of the unknown vertices R:
+//   sum_i |L_i d - g(i) delta_i|^2 + alpha sum_edges |d_j - d_i|^2 + beta sum_{i in U} |d_i|^2
+// L: cotangent Laplacian with L_ii = 1, L_ij = -w_ij / sum_j w_ij (paper eq. 5);
+// delta = L V; g(i) = the gain of i's patch (0 outside gained patches); U: held
+// vertices (everything not in a gained patch). Vertices more than `rings` edges
+// from a gained patch are held exactly (their displacement in the paper's
+// global solve is below 1e-6 of the patch displacement at 3 rings; measured in
+// docs/method.md), which keeps the system small: one sparse Cholesky
+// factorisation of K = L_R^T L_R + alpha E^T E + beta C^T C is reused for x,
+// y, z and for every gain the closed loop tries.
+#include "deform.hpp"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <cmath>
+
+namespace meshmark {
+namespace detail {
+
+struct LaplaceSystem::Impl {
+    const Surface* s = nullptr;
+    std::vector<int> var;               // surface vertex -> unknown index or -1
+    std::vector<std::uint32_t> vert;    // unknown -> surface vertex
+    std::vector<std::uint32_t> lrows;   // vertices with a Laplacian row
+    std::vector<std::vector<std::pair<std::uint32_t, double>>> lap;  // per row: (vertex, coeff) incl. diagonal
+    std::vector<int> row_patch;         // gained patch of the row's vertex or -1
+    Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
+    Eigen::SparseMatrix<double> K;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
+};
+
+LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
+                             int patch_count, const Params& p, int rings)
+    : impl_(new Impl) {
+    (void)patch_count;
+    Impl& I = *impl_;
+    I.s = &s;
+    const std::size_t n = s.n();
+    // Region: BFS `rings` deep from the gained vertices.
+    std::vector<int> depth(n, -1);
+    std::vector<std::uint32_t> frontier;
+    for (std::uint32_t v = 0; v < n; ++v)
+        if (gain_patch[v] >= 0) { depth[v] = 0; frontier.push_back(v); }
+    for (int r = 1; r <= rings; ++r) {
+        std::vector<std::uint32_t> next;
+        for (std::uint32_t u : frontier)
+            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
+                std::uint32_t w = s.adj[k];
+                if (depth[w] < 0) { depth[w] = r; next.push_back(w); }
+            }
+        frontier.swap(next);
+    }
+    I.var.assign(n, -1);
+    for (std::uint32_t v = 0; v < n; ++v)
+        if (depth[v] >= 0) { I.var[v] = static_cast<int>(I.vert.size()); I.vert.push_back(v); }
+    const int nu = static_cast<int>(I.vert.size());
+    // Laplacian rows: every vertex in R or adjacent to it.
+    std::vector<std::uint8_t> has_row(n, 0);
+    for (std::uint32_t v : I.vert) {
+        has_row[v] = 1;
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) has_row[s.adj[k]] = 1;
+    }
+    for (std::uint32_t v = 0; v < n; ++v)
+        if (has_row[v]) I.lrows.push_back(v);
+    std::vector<Eigen::Triplet<double>> tl;
+    I.lap.resize(I.lrows.size());
+    I.row_patch.resize(I.lrows.size());
+    for (std::size_t r = 0; r < I.lrows.size(); ++r) {
+        std::uint32_t i = I.lrows[r];
+        double W = 0;
+        for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k) W += m.cot_weight[s.edge_of_adj[k]];
+        I.lap[r].push_back({i, 1.0});
+        for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k)
+            I.lap[r].push_back({s.adj[k], W > 0 ? -m.cot_weight[s.edge_of_adj[k]] / W : 0.0});
+        for (auto& [v, c] : I.lap[r])
+            if (I.var[v] >= 0) tl.emplace_back(static_cast<int>(r), I.var[v], c);
+        I.row_patch[r] = gain_patch[i];
+    }
+    I.LR.resize(static_cast<int>(I.lrows.size()), nu);
+    I.LR.setFromTriplets(tl.begin(), tl.end());
+    // K = LR^T LR + alpha E^T E + beta C^T C.
+    std::vector<Eigen::Triplet<double>> tk;
+    const double a = p.alpha, b = p.beta;
+    for (std::size_t e = 0; e < s.edges.size(); ++e) {
+        int vi = I.var[s.edges[e][0]], vj = I.var[s.edges[e][1]];
+        if (vi < 0 && vj < 0) continue;
+        if (vi >= 0) tk.emplace_back(vi, vi, a);
+        if (vj >= 0) tk.emplace_back(vj, vj, a);
+        if (vi >= 0 && vj >= 0) { tk.emplace_back(vi, vj, -a); tk.emplace_back(vj, vi, -a); }
+    }
+    for (int u = 0; u < nu; ++u)
+        if (gain_patch[I.vert[u]] < 0) tk.emplace_back(u, u, b);
+    Eigen::SparseMatrix<double> EC(nu, nu);
+    EC.setFromTriplets(tk.begin(), tk.end());
+    I.K = Eigen::SparseMatrix<double>(I.LR.transpose() * I.LR) + EC;
+    I.chol.compute(I.K);
+    if (I.chol.info() != Eigen::Success)
+        throw Error(Status::internal, "deformation system could not be factorised (degenerate geometry?)");
+}
+
+LaplaceSystem::~LaplaceSystem() = default;
+
+std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
+
+std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) const {
+    const Impl& I = *impl_;
+    const int nr = static_cast<int>(I.lrows.size());
+    Eigen::MatrixXd rhs_rows = Eigen::MatrixXd::Zero(nr, 3);
+    for (int r = 0; r < nr; ++r) {
+        if (I.row_patch[r] != k) continue;
+        Vec3 d;
+        for (auto& [v, c] : I.lap[r]) d += P[v] * c;
+        rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
+    }
+    Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
+    Eigen::MatrixXd u = I.chol.solve(rhs);
+    std::vector<Vec3> out(I.s->n());
+    for (std::size_t q = 0; q < I.vert.size(); ++q) out[I.vert[q]] = Vec3(u(q, 0), u(q, 1), u(q, 2));
+    return out;
+}
+
+std::vector<Vec3> LaplaceSystem::invert(const std::vector<Vec3>& Y, const std::vector<double>& gains) const {
+    const Impl& I = *impl_;
+    const int nr = static_cast<int>(I.lrows.size());
+    const int nu = static_cast<int>(I.vert.size());
+    // (K + LR^T G LR) x = K y - LR^T G L_out y_out
+    std::vector<double> g(nr, 0.0);
+    for (int r = 0; r < nr; ++r)
+        if (I.row_patch[r] >= 0) g[r] = gains[I.row_patch[r]];
+    Eigen::SparseMatrix<double> Gm(nr, nr);
+    {
+        std::vector<Eigen::Triplet<double>> t;
+        for (int r = 0; r < nr; ++r) if (g[r] != 0) t.emplace_back(r, r, g[r]);
+        Gm.setFromTriplets(t.begin(), t.end());
+    }
+    Eigen::SparseMatrix<double> A = I.K + Eigen::SparseMatrix<double>(I.LR.transpose() * Gm * I.LR);
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol(A);
+    if (chol.info() != Eigen::Success) throw Error(Status::internal, "recovery system could not be factorised");
+    Eigen::MatrixXd y(nu, 3), out_rows = Eigen::MatrixXd::Zero(nr, 3);
+    for (int q = 0; q < nu; ++q) { const Vec3& v = Y[I.vert[q]]; y(q, 0) = v.x; y(q, 1) = v.y; y(q, 2) = v.z; }
+    for (int r = 0; r < nr; ++r) {
+        if (g[r] == 0) continue;
+        Vec3 acc;
+        for (auto& [v, c] : I.lap[r]) if (I.var[v] < 0) acc += Y[v] * c;
+        out_rows(r, 0) = g[r] * acc.x; out_rows(r, 1) = g[r] * acc.y; out_rows(r, 2) = g[r] * acc.z;
+    }
+    Eigen::MatrixXd rhs = I.K * y - Eigen::MatrixXd(I.LR.transpose() * out_rows);
+    Eigen::MatrixXd x = chol.solve(rhs);
+    std::vector<Vec3> X = Y;
+    for (int q = 0; q < nu; ++q) X[I.vert[q]] = Vec3(x(q, 0), x(q, 1), x(q, 2));
+    return X;
+}
+
+}  // namespace detail
+}  // namespace meshmark

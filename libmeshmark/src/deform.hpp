@@ -1,0 +1,37 @@
+// The Laplacian deformation of the paper's eq. (2)-(5), restricted to the
+// region around the gained patches (docs/method.md §4). Shared by embedding
+// and recovery.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "internal.hpp"
+
+namespace meshmark {
+namespace detail {
+
+class LaplaceSystem {
+public:
+    // gain_patch[v]: index of the gained patch vertex v belongs to, or -1.
+    // Vertices farther than `rings` edges from every gained vertex are fixed.
+    LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch, int patch_count,
+                  const Params& p, int rings);
+    ~LaplaceSystem();
+
+    // Displacement field of surface vertices caused by gain 1 on patch k (the
+    // deformation is linear in the gains): u_k = K^-1 L^T G_k delta.
+    std::vector<Vec3> response(int k, const std::vector<Vec3>& P) const;
+    // Inverse of the embedding for the given gains: from marked positions Y to
+    // the positions X whose embedding gives Y (exact for this system's weights).
+    std::vector<Vec3> invert(const std::vector<Vec3>& Y, const std::vector<double>& gains) const;
+
+    std::size_t unknowns() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace detail
+}  // namespace meshmark

@@ -1,0 +1,138 @@
+// Internal stages of libmeshmark. Each stage is a pure function of its inputs;
+// they are declared here and defined one stage per file.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "meshmark/meshmark.hpp"
+
+namespace meshmark {
+namespace detail {
+
+struct Vec3 {
+    double x = 0, y = 0, z = 0;
+    Vec3() = default;
+    Vec3(double a, double b, double c) : x(a), y(b), z(c) {}
+    Vec3 operator+(const Vec3& o) const { return {x + o.x, y + o.y, z + o.z}; }
+    Vec3 operator-(const Vec3& o) const { return {x - o.x, y - o.y, z - o.z}; }
+    Vec3 operator*(double s) const { return {x * s, y * s, z * s}; }
+    Vec3& operator+=(const Vec3& o) { x += o.x; y += o.y; z += o.z; return *this; }
+    Vec3& operator-=(const Vec3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
+    double dot(const Vec3& o) const { return x * o.x + y * o.y + z * o.z; }
+    Vec3 cross(const Vec3& o) const { return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x}; }
+    double norm() const;
+};
+
+// ---------------------------------------------------------------- surface.cpp
+// The welded, validated surface the scheme works on. Input vertices that share
+// a position are one surface vertex; degenerate and duplicate faces are dropped.
+struct Surface {
+    std::size_t input_vertex_count = 0;
+    std::size_t input_face_count = 0;
+    std::vector<std::uint32_t> welded_of_input;   // input vertex -> surface vertex
+    std::vector<Vec3> P;                          // surface positions
+    std::vector<std::array<std::uint32_t, 3>> T;  // surface triangles
+    // vertex adjacency, CSR, neighbours sorted by index
+    std::vector<std::uint32_t> adj_start, adj;
+    // undirected edges (a < b), CSR-aligned lookup: edge_of_adj[k] is the edge
+    // index of the adjacency entry k
+    std::vector<std::array<std::uint32_t, 2>> edges;
+    std::vector<std::uint32_t> edge_of_adj;
+    std::vector<std::uint8_t> used;               // vertex referenced by a face
+    std::size_t boundary_edges = 0, nonmanifold_edges = 0, components = 0;
+    std::size_t dropped_degenerate = 0, dropped_duplicate = 0, unreferenced = 0;
+
+    std::size_t n() const { return P.size(); }
+};
+
+// Throws Error(invalid_mesh) naming the first bad element.
+Surface build_surface(const MeshView& mesh);
+void set_positions(Surface& s, const std::vector<Vec3>& P);  // same connectivity
+
+struct Metrics {  // geometric quantities of a surface at its current positions
+    std::vector<double> vertex_area;   // lumped (1/3 of incident face areas)
+    std::vector<double> cot_weight;    // per edge, clamped >= 0
+    std::vector<double> edge_length;   // per edge
+    std::vector<Vec3> vertex_normal;   // area-weighted, unit (0 if undefined)
+    double area = 0;
+    double bbox_diag = 0;
+};
+Metrics compute_metrics(const Surface& s);
+
+// ---------------------------------------------------------------- curvature.cpp
+// Per-vertex mean curvature magnitude (eq. 1 as engineered in docs/method.md):
+// length-weighted average over the 1-ring edges of the difference of the
+// filtered normals, divided by the edge length and made dimensionless by the
+// reference length. The filter F is a diffusion of the normal field with
+// scale sigma (absolute length).
+std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length);
+// One implicit diffusion step (M + t L) X = M F of a per-vertex vector field.
+std::vector<Vec3> diffuse(const Surface& s, const Metrics& m, double t, const std::vector<Vec3>& field);
+
+// ---------------------------------------------------------------- patches.cpp
+struct PatchSet {
+    std::vector<Patch> patches;     // significant patches (unordered: index order of seeds)
+    std::vector<int> label;         // per surface vertex: patch index or -1
+    double threshold = 0;           // curvature threshold of the growing area
+};
+PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
+                      const Params& p);
+double salient_value(const std::vector<std::uint32_t>& vertices, const Metrics& m,
+                     const std::vector<double>& kappa);
+
+// ---------------------------------------------------------------- ordering.cpp
+// Geodesic distance (edge graph, Dijkstra) between patches: G[a][b] is the
+// area-weighted mean distance of b's vertices from a's vertex set, symmetrised.
+// Unreachable pairs are +inf.
+std::vector<std::vector<double>> patch_distances(const Surface& s, const Metrics& m,
+                                                 const PatchSet& ps);
+// Paper §4.2: pivot = max salient value; order by geodesic distance from it.
+std::vector<int> geodesic_order(const PatchSet& ps, const std::vector<std::vector<double>>& G);
+
+struct Anchors {
+    int a[3] = {0, 1, 2};
+    double length = 0;  // G(a0,a1)+G(a0,a2)+G(a1,a2)
+};
+// Picks the three anchor patches (indices into the ordered list) that make the
+// distance descriptors of all patches most distinct.
+Anchors choose_anchors(const std::vector<Patch>& ordered, const std::vector<std::vector<double>>& G);
+
+struct Match {
+    std::vector<int> found;        // per record patch: suspect patch index or -1
+    std::vector<double> cost;      // per record patch: descriptor residual
+    double score = 0;
+};
+Match match_patches(const Record& rec, const PatchSet& suspect,
+                    const std::vector<std::vector<double>>& G);
+
+// ---------------------------------------------------------------- analysis (shared by stages)
+struct Analyzed {
+    Surface surface;
+    Metrics metrics;
+    double ref_length = 0;         // the length sigma is a fraction of
+    std::vector<double> kappa;     // per surface vertex
+    PatchSet patches;
+    std::vector<std::vector<double>> G;
+};
+// ref_length <= 0: use the bounding-box diagonal.
+void analyze_surface(Analyzed& a, const Params& p, double ref_length);
+
+// ---------------------------------------------------------------- detect.cpp
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr);
+double reference_length_for(const Metrics& m, const Record& rec);
+
+// ---------------------------------------------------------------- embed.cpp / recover.cpp
+// Laplacian deformation on the region around the gained patches. See embed.cpp.
+struct Deformer;
+
+// ---------------------------------------------------------------- util.cpp
+std::uint64_t splitmix64(std::uint64_t& state);
+std::uint32_t crc32(const std::string& bytes);
+double binomial_tail_half(int n, int k);  // P(Bin(n, 1/2) >= k)
+double psnr_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double diag);
+
+}  // namespace detail
+}  // namespace meshmark

@@ -1,0 +1,237 @@
+// Stage 3: patch ordering (paper §4.2) and, for detection, patch matching.
+//
+// Geodesic distances are shortest paths on the edge graph (Dijkstra), from all
+// vertices of a patch at once; the distance between two patches is the
+// area-weighted mean distance of one's vertices from the other, symmetrised.
+// Averages over whole patches move far less under noise and resampling than
+// distances between single representative vertices.
+//
+// Matching (ours; docs/method.md §3): the paper sorts the suspect's patches by
+// their geodesic distance from the max-salient pivot. Salient values of one
+// model's patches lie within a few percent of each other and marking raises
+// half of them by h, so the pivot is fragile. Instead each record patch keeps
+// its geodesic distances to three anchor patches, normalised by the anchors'
+// own mutual distances (pose-, similarity- and resolution-invariant, 3 floats
+// per patch). Detection tries every assignment of suspect patches to the
+// anchors (one anchor may be missing, for crops) and keeps the assignment under
+// which the record's descriptors are best explained.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <queue>
+
+#include "internal.hpp"
+
+namespace meshmark {
+namespace detail {
+
+namespace {
+const double kInf = std::numeric_limits<double>::infinity();
+
+// Multi-source Dijkstra; stops when every vertex flagged in `targets` is settled.
+void dijkstra(const Surface& s, const Metrics& m, const std::vector<std::uint32_t>& sources,
+              const std::vector<std::uint8_t>& is_target, std::size_t target_count, std::vector<double>& dist) {
+    dist.assign(s.n(), kInf);
+    using Item = std::pair<double, std::uint32_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
+    for (std::uint32_t v : sources) { dist[v] = 0; pq.push({0.0, v}); }
+    std::size_t settled_targets = 0;
+    std::vector<std::uint8_t> done(s.n(), 0);
+    while (!pq.empty()) {
+        auto [d, u] = pq.top();
+        pq.pop();
+        if (done[u]) continue;
+        done[u] = 1;
+        if (is_target[u] && ++settled_targets == target_count) break;
+        for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
+            std::uint32_t w = s.adj[k];
+            double nd = d + m.edge_length[s.edge_of_adj[k]];
+            if (nd < dist[w]) { dist[w] = nd; pq.push({nd, w}); }
+        }
+    }
+}
+}  // namespace
+
+std::vector<std::vector<double>> patch_distances(const Surface& s, const Metrics& m, const PatchSet& ps) {
+    const std::size_t k = ps.patches.size();
+    std::vector<std::vector<double>> D(k, std::vector<double>(k, 0.0));
+    std::vector<std::uint8_t> is_target(s.n(), 0);
+    std::size_t targets = 0;
+    for (auto& p : ps.patches) for (std::uint32_t v : p.vertices) { is_target[v] = 1; ++targets; }
+    std::vector<double> dist;
+    for (std::size_t a = 0; a < k; ++a) {
+        dijkstra(s, m, ps.patches[a].vertices, is_target, targets, dist);
+        for (std::size_t b = 0; b < k; ++b) {
+            if (a == b) continue;
+            double num = 0, den = 0;
+            bool reach = true;
+            for (std::uint32_t v : ps.patches[b].vertices) {
+                if (dist[v] == kInf) { reach = false; break; }
+                num += m.vertex_area[v] * dist[v];
+                den += m.vertex_area[v];
+            }
+            D[a][b] = reach && den > 0 ? num / den : kInf;
+        }
+    }
+    std::vector<std::vector<double>> G(k, std::vector<double>(k, 0.0));
+    for (std::size_t a = 0; a < k; ++a)
+        for (std::size_t b = 0; b < k; ++b)
+            G[a][b] = a == b ? 0.0 : 0.5 * (D[a][b] + D[b][a]);
+    return G;
+}
+
+std::vector<int> geodesic_order(const PatchSet& ps, const std::vector<std::vector<double>>& G) {
+    const int k = static_cast<int>(ps.patches.size());
+    std::vector<int> order(k);
+    if (k == 0) return order;
+    int pivot = 0;
+    for (int i = 1; i < k; ++i)
+        if (ps.patches[i].salient > ps.patches[pivot].salient) pivot = i;
+    for (int i = 0; i < k; ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](int a, int b) {
+        double da = G[pivot][a], db = G[pivot][b];
+        return da != db ? da < db : a < b;
+    });
+    return order;
+}
+
+Anchors choose_anchors(const std::vector<Patch>& ordered, const std::vector<std::vector<double>>& G) {
+    const int k = static_cast<int>(ordered.size());
+    Anchors best;
+    if (k < 3) return best;
+    // Candidates: the largest patches (the most stable under attack).
+    std::vector<int> cand(k);
+    for (int i = 0; i < k; ++i) cand[i] = i;
+    std::sort(cand.begin(), cand.end(), [&](int a, int b) {
+        return ordered[a].area != ordered[b].area ? ordered[a].area > ordered[b].area : a < b;
+    });
+    cand.resize(std::min(k, 8));
+    double best_sep = -1;
+    for (std::size_t x = 0; x < cand.size(); ++x)
+        for (std::size_t y = x + 1; y < cand.size(); ++y)
+            for (std::size_t z = y + 1; z < cand.size(); ++z) {
+                int a[3] = {cand[x], cand[y], cand[z]};
+                std::sort(a, a + 3);
+                double L = G[a[0]][a[1]] + G[a[0]][a[2]] + G[a[1]][a[2]];
+                if (!std::isfinite(L) || L <= 0) continue;
+                double sep = kInf;
+                for (int i = 0; i < k && sep > best_sep; ++i)
+                    for (int j = i + 1; j < k; ++j) {
+                        double d = 0;
+                        for (int c = 0; c < 3; ++c) {
+                            double gi = G[i][a[c]], gj = G[j][a[c]];
+                            if (std::isinf(gi) || std::isinf(gj)) d += std::isinf(gi) && std::isinf(gj) ? 0 : 1;
+                            else d += std::fabs(gi - gj) / L;
+                        }
+                        sep = std::min(sep, d);
+                    }
+                if (sep > best_sep) {
+                    best_sep = sep;
+                    for (int c = 0; c < 3; ++c) best.a[c] = a[c];
+                    best.length = L;
+                }
+            }
+    return best;
+}
+
+Match match_patches(const Record& rec, const PatchSet& suspect, const std::vector<std::vector<double>>& G) {
+    const int m = static_cast<int>(rec.patches.size());
+    const int k = static_cast<int>(suspect.patches.size());
+    const double tau = 0.06;  // descriptor residual above which a patch is "not found"
+    Match best;
+    best.found.assign(m, -1);
+    best.cost.assign(m, tau);
+    best.score = kInf;
+    if (m == 0 || k == 0) return best;
+    const int* A = rec.anchors;
+    // Record anchor-pair distances (normalised): descriptor of anchor p w.r.t. anchor q.
+    double rpair[3][3];
+    for (int p = 0; p < 3; ++p)
+        for (int q = 0; q < 3; ++q) rpair[p][q] = rec.patches[A[p]].dist[q];
+    // Candidate suspect patches for each anchor: similar area.
+    std::vector<int> cand[3];
+    for (int p = 0; p < 3; ++p) {
+        double ra = rec.patches[A[p]].area;
+        for (int j = 0; j < k; ++j) {
+            double r = suspect.patches[j].area / ra;
+            if (r > 0.25 && r < 4.0) cand[p].push_back(j);
+        }
+        cand[p].push_back(-1);  // missing
+    }
+    std::vector<double> cost(static_cast<std::size_t>(m) * k);
+    std::vector<int> idx(static_cast<std::size_t>(m) * k);
+    std::vector<int> found(m), taken(k);
+    std::vector<double> fcost(m);
+    for (int b0 : cand[0])
+        for (int b1 : cand[1])
+            for (int b2 : cand[2]) {
+                int b[3] = {b0, b1, b2};
+                int missing = (b0 < 0) + (b1 < 0) + (b2 < 0);
+                if (missing > 1) continue;
+                if ((b0 >= 0 && (b0 == b1 || b0 == b2)) || (b1 >= 0 && b1 == b2)) continue;
+                double sr = 0, sd = 0;
+                bool ok = true;
+                for (int p = 0; p < 3; ++p)
+                    for (int q = p + 1; q < 3; ++q) {
+                        if (b[p] < 0 || b[q] < 0) continue;
+                        double g = G[b[p]][b[q]];
+                        if (!std::isfinite(g)) { ok = false; break; }
+                        sd += g;
+                        sr += rpair[p][q];
+                    }
+                if (!ok || sd <= 0 || sr <= 0) continue;
+                double scale = sd / sr;  // suspect length per record unit
+                int present = 3 - missing;
+                for (int i = 0; i < m; ++i)
+                    for (int j = 0; j < k; ++j) {
+                        double c = 0;
+                        for (int p = 0; p < 3; ++p) {
+                            if (b[p] < 0) continue;
+                            double g = G[j][b[p]];
+                            double r = rec.patches[i].dist[p];
+                            if (std::isinf(g) || std::isinf(r)) c += (std::isinf(g) && std::isinf(r)) ? 0 : 1;
+                            else c += std::fabs(g / scale - r);
+                        }
+                        cost[static_cast<std::size_t>(i) * k + j] = c / present;
+                    }
+                // Anchors are assigned first, the rest greedily by cost.
+                std::fill(found.begin(), found.end(), -1);
+                std::fill(taken.begin(), taken.end(), 0);
+                std::fill(fcost.begin(), fcost.end(), tau);
+                for (int p = 0; p < 3; ++p)
+                    if (b[p] >= 0) {
+                        found[A[p]] = b[p];
+                        taken[b[p]] = 1;
+                        fcost[A[p]] = cost[static_cast<std::size_t>(A[p]) * k + b[p]];
+                    }
+                int nidx = 0;
+                for (int i = 0; i < m; ++i)
+                    for (int j = 0; j < k; ++j)
+                        if (found[i] < 0 && !taken[j] && cost[static_cast<std::size_t>(i) * k + j] < tau)
+                            idx[nidx++] = i * k + j;
+                std::sort(idx.begin(), idx.begin() + nidx, [&](int x, int y) {
+                    return cost[x] != cost[y] ? cost[x] < cost[y] : x < y;
+                });
+                for (int t = 0; t < nidx; ++t) {
+                    int i = idx[t] / k, j = idx[t] % k;
+                    if (found[i] >= 0 || taken[j]) continue;
+                    found[i] = j;
+                    taken[j] = 1;
+                    fcost[i] = cost[idx[t]];
+                }
+                double score = 0;
+                for (int i = 0; i < m; ++i) score += found[i] >= 0 ? std::min(fcost[i], tau) : tau;
+                if (score < best.score) {
+                    best.score = score;
+                    best.found = found;
+                    best.cost = fcost;
+                }
+            }
+    // A patch matched with a residual beyond tau (possible for anchors) is not found.
+    for (int i = 0; i < m; ++i)
+        if (best.found[i] >= 0 && best.cost[i] >= tau) best.found[i] = -1;
+    return best;
+}
+
+}  // namespace detail
+}  // namespace meshmark

@@ -1,0 +1,207 @@
+// The record: what detection and recovery need besides the suspect mesh.
+// Format in docs/record-format.md. A CRC-32 over the canonical serialisation
+// (compact JSON, keys sorted, the checksum field removed) rejects damaged
+// records instead of misreading them.
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "internal.hpp"
+
+namespace meshmark {
+
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void bad_record(const std::string& what) { throw Error(Status::invalid_record, "record: " + what); }
+
+// JSON has no infinity: unreachable distances are written as -1.
+double enc(double v) { return std::isfinite(v) ? v : -1.0; }
+double dec(double v) { return v < 0 ? std::numeric_limits<double>::infinity() : v; }
+
+json params_json(const Params& p) {
+    return json{{"sigma", p.sigma},       {"growing_fraction", p.growing_fraction},
+                {"min_patch", p.min_patch}, {"h", p.h},
+                {"alpha", p.alpha},       {"beta", p.beta},
+                {"max_iterations", p.max_iterations}, {"min_psnr", p.min_psnr},
+                {"alpha_detect", p.alpha_detect}};
+}
+
+template <class T>
+T get(const json& j, const char* key, const char* where) {
+    auto it = j.find(key);
+    if (it == j.end()) bad_record(std::string("missing field '") + key + "' in " + where);
+    try {
+        return it->get<T>();
+    } catch (const std::exception&) {
+        bad_record(std::string("field '") + key + "' in " + where + " has the wrong type");
+    }
+}
+
+double get_num(const json& j, const char* key, const char* where) {
+    auto it = j.find(key);
+    if (it == j.end()) bad_record(std::string("missing field '") + key + "' in " + where);
+    if (!it->is_number()) bad_record(std::string("field '") + key + "' in " + where + " is not a number");
+    double v = it->get<double>();
+    if (!std::isfinite(v)) bad_record(std::string("field '") + key + "' in " + where + " is not finite");
+    return v;
+}
+
+std::string hex32(std::uint32_t v) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%08x", v);
+    return buf;
+}
+
+json body_json(const Record& r) {
+    json patches = json::array();
+    for (auto& p : r.patches) {
+        patches.push_back(json{{"salient", p.salient},
+                               {"salient_marked", p.salient_marked},
+                               {"gain", p.gain},
+                               {"area", p.area},
+                               {"dist", json::array({enc(p.dist[0]), enc(p.dist[1]), enc(p.dist[2])})},
+                               {"embedded", p.embedded}});
+    }
+    return json{{"format", "meshmark-record"},
+                {"format_version", r.format_version},
+                {"library_version", MESHMARK_VERSION_STRING},
+                {"params", params_json(r.params)},
+                {"bits", r.bits},
+                {"mask", r.mask},
+                {"seed", std::to_string(r.seed)},
+                {"anchors", json::array({r.anchors[0], r.anchors[1], r.anchors[2]})},
+                {"reference", json{{"diag_over_sqrt_area", r.diag_over_sqrt_area},
+                                   {"anchor_length", r.anchor_length}}},
+                {"mesh", json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
+                {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
+                {"patches", patches}};
+}
+
+}  // namespace
+
+std::string Record::to_json() const {
+    json j = body_json(*this);
+    j["checksum"] = "crc32:" + hex32(detail::crc32(j.dump()));
+    return j.dump(1) + "\n";
+}
+
+Record Record::from_json(const std::string& text) {
+    json j;
+    try {
+        j = json::parse(text);
+    } catch (const json::parse_error& e) {
+        bad_record(std::string("not valid JSON (") + e.what() + ")");
+    }
+    if (!j.is_object()) bad_record("not a JSON object");
+    auto fmt = j.find("format");
+    if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
+        bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
+    int version = get<int>(j, "format_version", "the record");
+    if (version != 1) bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 1)");
+    auto cs = j.find("checksum");
+    if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
+    std::string claimed = cs->get<std::string>();
+    json body = j;
+    body.erase("checksum");
+    std::string computed = "crc32:" + hex32(detail::crc32(body.dump()));
+    if (claimed != computed)
+        bad_record("checksum mismatch (the file says " + claimed + ", its content gives " + computed +
+                   "): the record is damaged or was edited");
+
+    Record r;
+    r.format_version = version;
+    const json& p = j.at("params");
+    if (!p.is_object()) bad_record("'params' is not an object");
+    r.params.sigma = get_num(p, "sigma", "params");
+    r.params.growing_fraction = get_num(p, "growing_fraction", "params");
+    r.params.min_patch = get_num(p, "min_patch", "params");
+    r.params.h = get_num(p, "h", "params");
+    r.params.alpha = get_num(p, "alpha", "params");
+    r.params.beta = get_num(p, "beta", "params");
+    r.params.max_iterations = static_cast<int>(get_num(p, "max_iterations", "params"));
+    r.params.min_psnr = get_num(p, "min_psnr", "params");
+    r.params.alpha_detect = get_num(p, "alpha_detect", "params");
+    if (!(r.params.sigma > 0) || !(r.params.h > 0) || !(r.params.growing_fraction > 0 && r.params.growing_fraction <= 1))
+        bad_record("parameters out of range");
+    r.bits = get<std::string>(j, "bits", "the record");
+    r.mask = get<std::string>(j, "mask", "the record");
+    try {
+        r.seed = std::stoull(get<std::string>(j, "seed", "the record"));
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception&) {
+        bad_record("field 'seed' is not an unsigned integer");
+    }
+    for (char c : r.bits + r.mask)
+        if (c != '0' && c != '1') bad_record("bits and mask must be strings of '0' and '1'");
+    if (r.bits.empty()) bad_record("no bits");
+    if (r.mask.size() != r.bits.size()) bad_record("mask and bits differ in length");
+    const json& a = j.at("anchors");
+    if (!a.is_array() || a.size() != 3) bad_record("'anchors' must be an array of 3 indices");
+    for (int k = 0; k < 3; ++k) {
+        if (!a[k].is_number_integer()) bad_record("anchor index is not an integer");
+        r.anchors[k] = a[k].get<int>();
+    }
+    const json& ref = j.at("reference");
+    r.diag_over_sqrt_area = get_num(ref, "diag_over_sqrt_area", "reference");
+    r.anchor_length = get_num(ref, "anchor_length", "reference");
+    if (!(r.diag_over_sqrt_area > 0)) bad_record("reference.diag_over_sqrt_area must be positive");
+    const json& mesh = j.at("mesh");
+    r.vertex_count = get<std::size_t>(mesh, "vertices", "mesh");
+    r.face_count = get<std::size_t>(mesh, "faces", "mesh");
+    r.psnr = get_num(j, "psnr", "the record");
+    const json& ps = j.at("patches");
+    if (!ps.is_array()) bad_record("'patches' is not an array");
+    if (ps.size() != r.bits.size())
+        bad_record("has " + std::to_string(ps.size()) + " patches for " + std::to_string(r.bits.size()) + " bits");
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+        const json& q = ps[i];
+        std::string where = "patch " + std::to_string(i);
+        RecordPatch rp;
+        rp.salient = get_num(q, "salient", where.c_str());
+        rp.salient_marked = get_num(q, "salient_marked", where.c_str());
+        rp.gain = get_num(q, "gain", where.c_str());
+        rp.area = get_num(q, "area", where.c_str());
+        const json& d = q.at("dist");
+        if (!d.is_array() || d.size() != 3) bad_record(where + ": 'dist' must hold 3 numbers");
+        for (int k = 0; k < 3; ++k) {
+            if (!d[k].is_number()) bad_record(where + ": 'dist' must hold 3 numbers");
+            rp.dist[k] = dec(d[k].get<double>());
+        }
+        rp.embedded = get<int>(q, "embedded", where.c_str());
+        if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
+        if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
+        int expect = (r.bits[i] - '0') ^ (r.mask[i] - '0');
+        if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with bits xor mask");
+        r.patches.push_back(rp);
+    }
+    for (int k = 0; k < 3; ++k)
+        if (r.anchors[k] < 0 || r.anchors[k] >= static_cast<int>(r.patches.size()))
+            bad_record("anchor index out of range");
+    return r;
+}
+
+std::string Report::to_json() const {
+    json pp = json::array();
+    for (auto& p : per_patch) {
+        pp.push_back(json{{"index", p.record_index},
+                          {"found_patch", p.found_patch},
+                          {"salient_record", p.salient_record},
+                          {"salient_found", p.salient_found},
+                          {"relative_change", p.relative_change},
+                          {"match_cost", p.match_cost},
+                          {"bit", std::string(1, p.bit)},
+                          {"expected", std::string(1, p.expected)}});
+    }
+    json j{{"detected", detected}, {"bits", bits},         {"expected_bits", expected_bits},
+           {"ber", ber},           {"ber_read", ber_read}, {"p_value", p_value},
+           {"patches", patches},   {"matched", matched},   {"offset", offset},
+           {"per_patch", pp}};
+    return j.dump();
+}
+
+}  // namespace meshmark

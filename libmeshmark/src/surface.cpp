@@ -1,0 +1,239 @@
+// Stage 0: from caller arrays to the welded, validated surface.
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+#include "internal.hpp"
+
+namespace meshmark {
+namespace detail {
+
+double Vec3::norm() const { return std::sqrt(x * x + y * y + z * z); }
+
+namespace {
+[[noreturn]] void bad_mesh(const std::string& what) { throw Error(Status::invalid_mesh, what); }
+}  // namespace
+
+Surface build_surface(const MeshView& mesh) {
+    if (mesh.vertex_count == 0) bad_mesh("mesh has no vertices");
+    if (mesh.face_count == 0) bad_mesh("mesh has no triangles");
+    if (!mesh.positions || !mesh.faces) bad_mesh("mesh arrays are null");
+    if (mesh.vertex_count >= 0xffffffffu) bad_mesh("mesh has too many vertices");
+
+    Surface s;
+    s.input_vertex_count = mesh.vertex_count;
+    s.input_face_count = mesh.face_count;
+    const std::size_t nv = mesh.vertex_count;
+    for (std::size_t i = 0; i < nv * 3; ++i) {
+        if (!std::isfinite(mesh.positions[i])) {
+            std::ostringstream os;
+            os << "vertex " << i / 3 << " has a non-finite coordinate (" << "xyz"[i % 3] << " = "
+               << mesh.positions[i] << ")";
+            bad_mesh(os.str());
+        }
+    }
+    for (std::size_t f = 0; f < mesh.face_count; ++f) {
+        for (int k = 0; k < 3; ++k) {
+            std::uint32_t v = mesh.faces[3 * f + k];
+            if (v >= nv) {
+                std::ostringstream os;
+                os << "face " << f << " refers to vertex " << v << " but the mesh has " << nv
+                   << " vertices";
+                bad_mesh(os.str());
+            }
+        }
+    }
+
+    // Weld by exact position: sort by (x, y, z, index), merge equal runs.
+    std::vector<std::uint32_t> order(nv);
+    std::iota(order.begin(), order.end(), 0u);
+    const double* p = mesh.positions;
+    std::sort(order.begin(), order.end(), [p](std::uint32_t a, std::uint32_t b) {
+        for (int k = 0; k < 3; ++k) {
+            if (p[3 * a + k] < p[3 * b + k]) return true;
+            if (p[3 * a + k] > p[3 * b + k]) return false;
+        }
+        return a < b;
+    });
+    // Welded vertices are numbered by their first input index, to keep the
+    // input order (stable and independent of the sort).
+    std::vector<std::uint32_t> rep(nv);
+    for (std::size_t i = 0; i < nv;) {
+        std::size_t j = i + 1;
+        while (j < nv && p[3 * order[j]] == p[3 * order[i]] && p[3 * order[j] + 1] == p[3 * order[i] + 1] &&
+               p[3 * order[j] + 2] == p[3 * order[i] + 2])
+            ++j;
+        std::uint32_t first = order[i];  // smallest index of the run (sort tie-break)
+        for (std::size_t k = i; k < j; ++k) rep[order[k]] = first;
+        i = j;
+    }
+    std::vector<std::uint32_t> id(nv, 0xffffffffu);
+    s.welded_of_input.resize(nv);
+    for (std::size_t i = 0; i < nv; ++i) {
+        std::uint32_t r = rep[i];
+        if (id[r] == 0xffffffffu) {
+            id[r] = static_cast<std::uint32_t>(s.P.size());
+            s.P.emplace_back(p[3 * r], p[3 * r + 1], p[3 * r + 2]);
+        }
+        s.welded_of_input[i] = id[r];
+    }
+
+    // Faces: drop degenerate (repeated welded index) and duplicate ones.
+    std::vector<std::array<std::uint32_t, 3>> keys;
+    keys.reserve(mesh.face_count);
+    s.T.reserve(mesh.face_count);
+    for (std::size_t f = 0; f < mesh.face_count; ++f) {
+        std::array<std::uint32_t, 3> t = {s.welded_of_input[mesh.faces[3 * f]],
+                                          s.welded_of_input[mesh.faces[3 * f + 1]],
+                                          s.welded_of_input[mesh.faces[3 * f + 2]]};
+        if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+            ++s.dropped_degenerate;
+            continue;
+        }
+        s.T.push_back(t);
+    }
+    {
+        std::vector<std::uint32_t> fo(s.T.size());
+        std::iota(fo.begin(), fo.end(), 0u);
+        std::vector<std::array<std::uint32_t, 3>> sorted(s.T.size());
+        for (std::size_t f = 0; f < s.T.size(); ++f) {
+            sorted[f] = s.T[f];
+            std::sort(sorted[f].begin(), sorted[f].end());
+        }
+        std::sort(fo.begin(), fo.end(), [&](std::uint32_t a, std::uint32_t b) {
+            return sorted[a] != sorted[b] ? sorted[a] < sorted[b] : a < b;
+        });
+        std::vector<std::uint8_t> keep(s.T.size(), 1);
+        for (std::size_t i = 1; i < fo.size(); ++i)
+            if (sorted[fo[i]] == sorted[fo[i - 1]]) keep[fo[i]] = 0;
+        std::vector<std::array<std::uint32_t, 3>> T2;
+        T2.reserve(s.T.size());
+        for (std::size_t f = 0; f < s.T.size(); ++f) {
+            if (keep[f]) T2.push_back(s.T[f]);
+            else ++s.dropped_duplicate;
+        }
+        s.T.swap(T2);
+    }
+    if (s.T.empty()) bad_mesh("mesh has no non-degenerate triangles");
+
+    const std::size_t n = s.P.size();
+    s.used.assign(n, 0);
+    for (auto& t : s.T) s.used[t[0]] = s.used[t[1]] = s.used[t[2]] = 1;
+    for (std::size_t i = 0; i < n; ++i) s.unreferenced += s.used[i] ? 0 : 1;
+
+    // Edges with face counts.
+    struct HE { std::uint32_t a, b; };
+    std::vector<HE> he;
+    he.reserve(s.T.size() * 3);
+    for (auto& t : s.T)
+        for (int k = 0; k < 3; ++k) {
+            std::uint32_t a = t[k], b = t[(k + 1) % 3];
+            he.push_back({std::min(a, b), std::max(a, b)});
+        }
+    std::sort(he.begin(), he.end(), [](const HE& x, const HE& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+    for (std::size_t i = 0; i < he.size();) {
+        std::size_t j = i + 1;
+        while (j < he.size() && he[j].a == he[i].a && he[j].b == he[i].b) ++j;
+        std::size_t count = j - i;
+        if (count == 1) ++s.boundary_edges;
+        else if (count > 2) ++s.nonmanifold_edges;
+        s.edges.push_back({he[i].a, he[i].b});
+        i = j;
+    }
+    // CSR adjacency from edges.
+    s.adj_start.assign(n + 1, 0);
+    for (auto& e : s.edges) { ++s.adj_start[e[0] + 1]; ++s.adj_start[e[1] + 1]; }
+    for (std::size_t i = 0; i < n; ++i) s.adj_start[i + 1] += s.adj_start[i];
+    s.adj.resize(s.adj_start[n]);
+    s.edge_of_adj.resize(s.adj_start[n]);
+    std::vector<std::uint32_t> fill(s.adj_start.begin(), s.adj_start.end() - 1);
+    for (std::uint32_t e = 0; e < s.edges.size(); ++e) {
+        std::uint32_t a = s.edges[e][0], b = s.edges[e][1];
+        s.adj[fill[a]] = b; s.edge_of_adj[fill[a]++] = e;
+        s.adj[fill[b]] = a; s.edge_of_adj[fill[b]++] = e;
+    }
+    // Edges are sorted by (a, b), so each vertex's list is already sorted for
+    // neighbours greater than it; sort each list fully (stable, by index).
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint32_t b = s.adj_start[i], e = s.adj_start[i + 1];
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> tmp;
+        for (std::uint32_t k = b; k < e; ++k) tmp.push_back({s.adj[k], s.edge_of_adj[k]});
+        std::sort(tmp.begin(), tmp.end());
+        for (std::uint32_t k = b; k < e; ++k) { s.adj[k] = tmp[k - b].first; s.edge_of_adj[k] = tmp[k - b].second; }
+    }
+    // Components (over used vertices).
+    std::vector<std::uint32_t> comp(n, 0xffffffffu), stack;
+    for (std::uint32_t v = 0; v < n; ++v) {
+        if (!s.used[v] || comp[v] != 0xffffffffu) continue;
+        std::uint32_t c = static_cast<std::uint32_t>(s.components++);
+        comp[v] = c;
+        stack.push_back(v);
+        while (!stack.empty()) {
+            std::uint32_t u = stack.back();
+            stack.pop_back();
+            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k)
+                if (comp[s.adj[k]] == 0xffffffffu) { comp[s.adj[k]] = c; stack.push_back(s.adj[k]); }
+        }
+    }
+    return s;
+}
+
+void set_positions(Surface& s, const std::vector<Vec3>& P) { s.P = P; }
+
+Metrics compute_metrics(const Surface& s) {
+    Metrics m;
+    const std::size_t n = s.n();
+    m.vertex_area.assign(n, 0.0);
+    m.cot_weight.assign(s.edges.size(), 0.0);
+    m.edge_length.assign(s.edges.size(), 0.0);
+    m.vertex_normal.assign(n, Vec3());
+    auto edge_index = [&](std::uint32_t a, std::uint32_t b) -> std::uint32_t {
+        std::uint32_t lo = s.adj_start[a], hi = s.adj_start[a + 1];
+        auto it = std::lower_bound(s.adj.begin() + lo, s.adj.begin() + hi, b);
+        return s.edge_of_adj[static_cast<std::size_t>(it - s.adj.begin())];
+    };
+    for (auto& t : s.T) {
+        const Vec3 &a = s.P[t[0]], &b = s.P[t[1]], &c = s.P[t[2]];
+        Vec3 cr = (b - a).cross(c - a);
+        double area2 = cr.norm();
+        double area = 0.5 * area2;
+        m.area += area;
+        for (int k = 0; k < 3; ++k) {
+            m.vertex_area[t[k]] += area / 3.0;
+            m.vertex_normal[t[k]] += cr;
+        }
+        if (area2 <= 0) continue;
+        // cot of the angle at each corner, given to the opposite edge
+        for (int k = 0; k < 3; ++k) {
+            const Vec3& o = s.P[t[k]];
+            const Vec3& u = s.P[t[(k + 1) % 3]];
+            const Vec3& w = s.P[t[(k + 2) % 3]];
+            double cot = (u - o).dot(w - o) / area2;
+            m.cot_weight[edge_index(t[(k + 1) % 3], t[(k + 2) % 3])] += 0.5 * cot;
+        }
+    }
+    for (std::size_t e = 0; e < s.edges.size(); ++e) {
+        m.edge_length[e] = (s.P[s.edges[e][0]] - s.P[s.edges[e][1]]).norm();
+        // Clamp: negative (obtuse) and huge (sliver) weights make the
+        // operators indefinite or ill-conditioned on real scans.
+        double w = m.cot_weight[e];
+        if (!(w > 1e-3)) w = 1e-3;
+        if (w > 1e3) w = 1e3;
+        m.cot_weight[e] = w;
+    }
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < n; ++i) {
+        if (!s.used[i]) continue;
+        const double c[3] = {s.P[i].x, s.P[i].y, s.P[i].z};
+        for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], c[k]); hi[k] = std::max(hi[k], c[k]); }
+        double len = m.vertex_normal[i].norm();
+        m.vertex_normal[i] = len > 0 ? m.vertex_normal[i] * (1.0 / len) : Vec3();
+    }
+    m.bbox_diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                            (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    return m;
+}
+
+}  // namespace detail
+}  // namespace meshmark

@@ -1,0 +1,93 @@
+// Small shared utilities: PRNG, CRC-32, binomial tail, PSNR, status names.
+#include <cmath>
+#include <limits>
+
+#include "internal.hpp"
+
+namespace meshmark {
+
+const char* status_name(Status s) noexcept {
+    switch (s) {
+        case Status::ok: return "ok";
+        case Status::invalid_argument: return "invalid argument";
+        case Status::invalid_mesh: return "invalid mesh";
+        case Status::invalid_record: return "invalid record";
+        case Status::capacity: return "not enough capacity";
+        case Status::io_error: return "I/O error";
+        case Status::not_detected: return "watermark not detected";
+        case Status::internal: return "internal error";
+    }
+    return "unknown";
+}
+
+namespace detail {
+
+std::uint64_t splitmix64(std::uint64_t& state) {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+std::uint32_t crc32(const std::string& bytes) {
+    static std::uint32_t table[256];
+    static bool ready = false;
+    if (!ready) {
+        for (std::uint32_t i = 0; i < 256; ++i) {
+            std::uint32_t c = i;
+            for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+            table[i] = c;
+        }
+        ready = true;
+    }
+    std::uint32_t c = 0xffffffffu;
+    for (unsigned char ch : bytes) c = table[(c ^ ch) & 0xff] ^ (c >> 8);
+    return c ^ 0xffffffffu;
+}
+
+double binomial_tail_half(int n, int k) {
+    if (k <= 0) return 1.0;
+    if (k > n) return 0.0;
+    // sum_{i>=k} C(n,i) / 2^n, in log space for large n
+    double total = 0;
+    for (int i = k; i <= n; ++i) {
+        double lc = std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0);
+        total += std::exp(lc - n * std::log(2.0));
+    }
+    return std::min(1.0, total);
+}
+
+double psnr_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double diag) {
+    double se = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        Vec3 d = a[i] - b[i];
+        se += d.dot(d);
+    }
+    if (se == 0) return std::numeric_limits<double>::infinity();
+    double rmse = std::sqrt(se / static_cast<double>(a.size()));
+    return 20.0 * std::log10(diag / rmse);
+}
+
+}  // namespace detail
+
+double psnr(const MeshView& original, const double* other) {
+    if (!original.positions || !other || original.vertex_count == 0)
+        throw Error(Status::invalid_argument, "psnr: empty mesh");
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    double se = 0;
+    for (std::size_t i = 0; i < original.vertex_count; ++i) {
+        for (int k = 0; k < 3; ++k) {
+            double v = original.positions[3 * i + k];
+            lo[k] = std::min(lo[k], v);
+            hi[k] = std::max(hi[k], v);
+            double d = v - other[3 * i + k];
+            se += d * d;
+        }
+    }
+    double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                            (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    if (se == 0) return std::numeric_limits<double>::infinity();
+    return 20.0 * std::log10(diag / std::sqrt(se / static_cast<double>(original.vertex_count)));
+}
+
+}  // namespace meshmark
