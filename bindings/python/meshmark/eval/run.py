@@ -1,0 +1,857 @@
+"""The robustness evaluation: mark, attack, detect, report (issue 4).
+
+    python -m meshmark.eval --quick --out DIR     # a few minutes, part of the tests
+    python -m meshmark.eval --full  --out DIR     # the benchmark (docs/robustness/)
+
+Writes into DIR: report.md, robustness.csv (rows attack + strength, columns
+models, cells BER or N), imperceptibility.csv, poses.csv, crops.csv,
+false_positives.csv, paper_comparison.csv, trials.csv (every trial), and one
+PNG per attack family (BER against strength). Files are written to a
+temporary name and renamed, so a failed run leaves no half-written file.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import sys
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from . import attacks as A
+from . import metrics as M
+
+NBITS = 12
+
+# --------------------------------------------------------------- models
+QUICK_MODELS = ["classic/correspondence/dragon.obj", "classic/correspondence/horse.obj"]
+FULL_MODELS = QUICK_MODELS + [
+    "classic/correspondence/kitten.obj",
+    "classic/alecjacobson/rocker-arm.obj",
+    "classic/threedscans/tennyson_10k.glb",
+    "classic/libigl/armadillo.obj",
+    "classic/alecjacobson/horse.ply",
+    "classic/alecjacobson/nefertiti.obj",
+]
+QUICK_PAIRS = [("poses/llorz_cat0.off", "poses/llorz_cat1.off")]
+FULL_PAIRS = QUICK_PAIRS + [("poses/tosca_cat0.off", "poses/tosca_cat6.off")]
+QUICK_SKINNED = ["skinned/CesiumMan.glb"]
+FULL_SKINNED = QUICK_SKINNED + ["skinned/mannequiny_gdquest.glb", "skinned/BrainStem_threejs-reexport.glb",
+                                "skinned/Fox.glb"]
+POSE_FRAMES = (0.25, 0.5, 0.75)   # fractions of the first animation's duration
+
+# --------------------------------------------------------------- attack plans
+# attack name -> (strengths, repetitions with different seeds)
+QUICK_PLAN: Dict[str, Tuple[Sequence, int]] = {
+    "similarity": ((0.1, 10.0), 1),
+    "reorder": ((1,), 1),
+    "noise_gaussian": ((0.0002, 0.0006, 0.0012), 1),
+    "noise_uniform": ((0.001,), 1),
+    "smooth_laplacian": ((0.10, 0.40), 1),
+    "smooth_umbrella": ((10,), 1),
+    "simplify_qem": ((0.10, 0.25), 1),
+    "simplify_benchmark": ((0.30,), 1),
+    "crop": ((0.10, 0.25), 2),
+    "arap_bend": ((30,), 1),
+    "arap_twist": ((30,), 1),
+    "quantize": ((10, 12), 1),
+    "draco": ((11, 14), 1),
+    "subdivide_loop": ((1,), 1),
+    "remesh_isotropic": ((1.0,), 1),
+}
+FULL_REPS = {"similarity": 3, "reorder": 3, "noise_gaussian": 3, "noise_uniform": 3, "crop": 4,
+             "arap_bend": 2, "arap_twist": 2, "draco": 1}
+FULL_PLAN: Dict[str, Tuple[Sequence, int]] = {
+    name: (a.strengths, FULL_REPS.get(name, 1)) for name, a in A.ATTACKS.items()}
+
+# --------------------------------------------------------------- the paper's numbers
+# Table 2 (8 models) and Table 3 (6 models) of the paper; None = N (extraction
+# failed), "-" = not tested. The paper's text lost the model names.
+PAPER = {
+    ("noise_gaussian", 0.0002): [0, 0, 0, 0, 0, 0, 0, 0],
+    ("noise_gaussian", 0.0004): [0, 0, 0, 8, 16, 16, 8, 16],
+    ("noise_gaussian", 0.0006): [0, 0, 8, 16, 16, 16, 16, 16],
+    ("noise_gaussian", 0.0008): [0, None, 16, 16, 33, 16, 25, None],
+    ("noise_gaussian", 0.0010): [8, None, 16, 25, 33, 66, 33, None],
+    ("noise_gaussian", 0.0012): [25, None, 33, 25, 42, None, None, None],
+    ("crop", "Crop.1"): [0] * 8,
+    ("crop", "Crop.2"): [0] * 8,
+    ("pose", "P.D.1"): [0, "-", "-", 0, 0, "-", "-", "-"],
+    ("pose", "P.D.2"): [0, "-", "-", 0, 10, "-", "-", "-"],
+    ("reorder", 1): [0] * 8,
+    ("smooth_laplacian", 0.05): [0, 0, 0, 0, 0, 0],
+    ("smooth_laplacian", 0.10): [0, 0, 0, 16, 0, 0],
+    ("smooth_laplacian", 0.15): [0, 0, 0, 16, 0, 0],
+    ("smooth_laplacian", 0.20): [8, 0, 0, 16, 0, 0],
+    ("smooth_laplacian", 0.25): [8, 0, 0, 16, 0, 0],
+    ("smooth_laplacian", 0.30): [16, 0, 0, 25, 0, 0],
+    ("smooth_laplacian", 0.35): [16, 0, 0, 25, 0, 0],
+    ("smooth_laplacian", 0.40): [16, 16, 0, None, 0, None],
+    ("simplify_qem", 0.05): [0, 0, 0, 0, 0, 0],
+    ("simplify_qem", 0.10): [0, 0, 16, 0, 8, 25],
+    ("simplify_qem", 0.15): [0, 0, 16, 16, 8, 33],
+    ("simplify_qem", 0.20): [16, 0, 16, 16, 8, None],
+    ("simplify_qem", 0.25): [42, 16, None, 25, 8, None],
+}
+# attacks whose BER must be 0 on the goal models (issue 4, "What it must show")
+ZERO_BER = {"similarity": None, "reorder": None, "arap_bend": None, "arap_twist": None,
+            "draco": lambda s: s >= 11}
+
+
+def _paper_stats(vals):
+    """(best, worst) of a paper row in %, N counting as 100 %; None if no experiment."""
+    xs = [100.0 if v is None else float(v) for v in vals if v != "-"]
+    return (min(xs), max(xs)) if xs else None
+
+
+def _fmt_paper(v):
+    return "N" if v is None else ("–" if v == "-" else f"{v}%")
+
+
+# --------------------------------------------------------------- trials
+@dataclass
+class Trial:
+    model: str
+    attack: str
+    family: str
+    strength: object
+    label: str
+    rep: int
+    seed: int
+    ber: float = float("nan")
+    ber_read: float = float("nan")
+    detected: bool = False
+    p_value: float = float("nan")
+    matched: int = 0
+    patches_found: int = 0
+    vertices_after: int = 0
+    patches_left: float = float("nan")    # crops: fraction of the original's patches that survive
+    attack_seconds: float = 0.0
+    detect_seconds: float = 0.0
+    error: str = ""
+
+    @property
+    def cell(self) -> str:
+        """The paper's notation: BER in %, N where extraction failed."""
+        if self.error:
+            return "E"
+        if self.matched == 0:
+            return "N"
+        v = self.ber_read if self.attack == "crop" else self.ber
+        return f"{100 * v:.0f}%"
+
+
+def derive_seed(master: int, *parts) -> int:
+    """A deterministic non-zero 63-bit seed from the master seed and the trial's labels."""
+    text = repr((int(master),) + tuple(str(p) for p in parts)).encode()
+    return (int.from_bytes(hashlib.sha256(text).digest()[:8], "little") >> 1) or 1
+
+
+# --------------------------------------------------------------- corpus
+def corpus_root(explicit: Optional[str] = None) -> str:
+    cands = [explicit, os.environ.get("MESHMARK_CORPUS"),
+             os.path.join(os.path.dirname(__file__), *[".."] * 4, "..", "shared", "corpus"),
+             "/work/shared/corpus"]
+    for c in cands:
+        if c and os.path.isfile(os.path.join(c, "manifest.json")):
+            return os.path.abspath(c)
+    raise FileNotFoundError("test corpus not found: pass --corpus DIR or set MESHMARK_CORPUS "
+                            "(the folder holding manifest.json)")
+
+
+def load_mesh(path: str) -> Tuple[np.ndarray, np.ndarray]:
+    """Reads a mesh with trimesh (no processing) and welds seam duplicates."""
+    import trimesh
+
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{path}: no such file")
+    m = trimesh.load(path, process=False, force="mesh")
+    V = np.asarray(m.vertices, dtype=np.float64)
+    F = np.asarray(m.faces, dtype=np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise ValueError(f"{path}: no triangles")
+    V, F, _ = A.weld(V, F)
+    return V, F
+
+
+def short(rel: str) -> str:
+    base = os.path.splitext(os.path.basename(rel))[0]
+    if rel.startswith("classic/alecjacobson/horse"):
+        return "horse48k"
+    return base
+
+
+# --------------------------------------------------------------- meshmark adapter
+def _mm():
+    import meshmark
+
+    return meshmark
+
+
+def _embed(V, F, seed):
+    mm = _mm()
+    marked, record = mm.embed(V, F, nbits=NBITS, seed=int(seed))
+    return np.asarray(marked, dtype=np.float64).reshape(-1, 3), record
+
+
+def _detect(V, F, record):
+    return _mm().detect(V, F, record)
+
+
+def _run_detect(trial: Trial, V, F, record):
+    t = time.perf_counter()
+    try:
+        r = _detect(V, F, record)
+        trial.ber, trial.ber_read = float(r.ber), float(r.ber_read)
+        trial.detected, trial.p_value = bool(r.detected), float(r.p_value)
+        trial.matched, trial.patches_found = int(r.matched), int(r.patches)
+    except Exception as e:  # the core's errors are data here: the cell shows E
+        trial.error = f"detect: {type(e).__name__}: {e}"
+    trial.detect_seconds = time.perf_counter() - t
+
+
+# --------------------------------------------------------------- one model (worker)
+def _patch_sets(V, F):
+    """Vertex sets of the original's significant patches (meshmark.info)."""
+    try:
+        a = _mm().info(V, F)
+        labels = np.asarray(a.patch_labels)
+    except Exception:
+        return []
+    return [np.flatnonzero(labels == k) for k in range(int(labels.max()) + 1)] if labels.size else []
+
+
+def evaluate_model(job: dict) -> dict:
+    """Marks one model and runs the attack plan on it; also its false-positive trials."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    rel, root, master, plan, fp_seeds, kind = (job["rel"], job["root"], job["master"], job["plan"],
+                                              job["fp_seeds"], job["kind"])
+    name = job["name"]
+    out = {"name": name, "rel": rel, "kind": kind, "trials": [], "fp": [], "records": [],
+           "error": "", "info": {}}
+    t0 = time.perf_counter()
+    try:
+        skin = None
+        target = None
+        if kind == "skinned":
+            skin = A.load_skinned(os.path.join(root, rel)).welded()
+            V, F = skin.V, skin.F
+        else:
+            V, F = load_mesh(os.path.join(root, rel))
+            if kind == "pair":
+                Vt, Ft = load_mesh(os.path.join(root, job["target"]))
+                if Vt.shape != V.shape:
+                    raise ValueError(f"{job['target']}: {len(Vt)} vertices after welding, "
+                                     f"{rel} has {len(V)}: not a pose pair")
+                target = Vt
+        info = out["info"]
+        info.update(vertices=int(len(V)), faces=int(len(F)), closed=A._is_closed(F),
+                    diag=A.bbox_diagonal(V))
+        info["goal_model"] = bool(kind == "model" and info["closed"] and len(V) >= 10000)
+        seed = derive_seed(master, name, "embed")
+        info["embed_seed"] = seed
+        t = time.perf_counter()
+        marked, record = _embed(V, F, seed)
+        info["embed_seconds"] = time.perf_counter() - t
+        info["record_psnr"] = float(getattr(record, "psnr", float("nan")))
+        d = M.distortion(V, F, marked, F, seed=seed % 2**31)
+        info.update(psnr=d.psnr, mrms_pct=d.mrms_pct, hausdorff_pct=d.hausdorff_pct)
+        try:
+            t = time.perf_counter()
+            restored = np.asarray(_mm().recover(marked, F, record), dtype=np.float64).reshape(-1, 3)
+            info["recover_seconds"] = time.perf_counter() - t
+            d = M.distortion(V, F, restored, F, seed=seed % 2**31)
+            info.update(rec_psnr=d.psnr, rec_mrms_pct=d.mrms_pct, rec_hausdorff_pct=d.hausdorff_pct)
+        except Exception as e:
+            info["recover_error"] = f"{type(e).__name__}: {e}"
+        base = Trial(name, "none", "none", 0, "marked", 0, 0)
+        _run_detect(base, marked, F, record)
+        out["trials"].append(asdict(base))
+
+        # ---- attacks
+        patches = _patch_sets(V, F) if "crop" in plan else []
+        todo = []
+        if kind == "model":
+            for attack, (strengths, reps) in plan.items():
+                for s in strengths:
+                    for rep in range(reps):
+                        todo.append((attack, s, rep))
+        elif kind == "pair":
+            todo = [("pose_pair", 1.0, 0), ("pose_pair", 0.5, 0)]
+        else:
+            todo = [("skin_pose", f, 0) for f in POSE_FRAMES]
+        for attack, s, rep in todo:
+            seed_a = derive_seed(master, name, attack, s, rep)
+            if attack == "pose_pair":
+                fam, label = "pose (pair)", f"{job['target'].split('/')[-1]} x{s:g}"
+            elif attack == "skin_pose":
+                fam, label = "pose (skinned)", f"{skin.animations[0]} @ {s:g}"
+            else:
+                fam, label = A.ATTACKS[attack].family, A.ATTACKS[attack].label(s)
+            tr = Trial(name, attack, fam, s, label, rep, seed_a)
+            t = time.perf_counter()
+            try:
+                if attack == "crop":
+                    direction = None
+                    Va, Fa, kept = A.crop_plane_map(marked, F, s, seed_a, direction)
+                    if patches:
+                        alive = np.zeros(len(V), bool)
+                        alive[kept] = True
+                        tr.patches_left = float(np.mean([alive[p].mean() >= 0.5 for p in patches]))
+                elif attack == "pose_pair":
+                    Va, Fa = A.pose_transfer(marked, F, s, seed_a, source=V, target=target)
+                elif attack == "skin_pose":
+                    Va, Fa = A.skin_pose(marked, F, s, seed_a, model=skin)
+                else:
+                    Va, Fa = A.ATTACKS[attack].fn(marked, F, s, seed_a)
+            except Exception as e:
+                tr.error = f"attack: {type(e).__name__}: {e}"
+                tr.attack_seconds = time.perf_counter() - t
+                out["trials"].append(asdict(tr))
+                continue
+            tr.attack_seconds = time.perf_counter() - t
+            tr.vertices_after = int(len(Va))
+            _run_detect(tr, Va, Fa, record)
+            out["trials"].append(asdict(tr))
+
+        # ---- false positives: the unmarked model against its would-be records,
+        # and the marked model against records made with other keys
+        for k in range(fp_seeds):
+            s = derive_seed(master, name, "fp", k)
+            try:
+                _, rec = _embed(V, F, s)
+            except Exception as e:
+                out["fp"].append({"model": name, "record_of": name, "mesh": "unmarked", "seed": s,
+                                  "detected": False, "p_value": float("nan"), "ber": float("nan"),
+                                  "error": f"embed: {type(e).__name__}: {e}"})
+                continue
+            if k < job["cross_records"]:
+                out["records"].append(rec.to_json())
+            for mesh_kind, P in (("unmarked", V), ("marked, other key", marked)):
+                tr = Trial(name, "fp", "fp", 0, mesh_kind, k, s)
+                _run_detect(tr, P, F, rec)
+                out["fp"].append({"model": name, "record_of": name, "mesh": mesh_kind, "seed": s,
+                                  "detected": tr.detected, "p_value": tr.p_value, "ber": tr.ber,
+                                  "error": tr.error})
+    except Exception as e:
+        out["error"] = f"{type(e).__name__}: {e}"
+        out["traceback"] = traceback.format_exc()
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def cross_detect(job: dict) -> List[dict]:
+    """Records of other models against this unmarked model."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    mm = _mm()
+    rows = []
+    try:
+        if job["kind"] == "skinned":
+            sk = A.load_skinned(os.path.join(job["root"], job["rel"])).welded()
+            V, F = sk.V, sk.F
+        else:
+            V, F = load_mesh(os.path.join(job["root"], job["rel"]))
+    except Exception as e:
+        return [{"model": job["name"], "record_of": "?", "mesh": "unmarked", "seed": 0, "detected": False,
+                 "p_value": float("nan"), "ber": float("nan"), "error": f"load: {e}"}]
+    for owner, text in job["records"]:
+        tr = Trial(job["name"], "fp", "fp", 0, "unmarked", 0, 0)
+        try:
+            rec = mm.Record.from_json(text)
+        except Exception as e:
+            tr.error = f"record: {e}"
+        else:
+            _run_detect(tr, V, F, rec)
+        rows.append({"model": job["name"], "record_of": owner, "mesh": "unmarked",
+                     "seed": int(json.loads(text).get("seed", 0)) if text.lstrip().startswith("{") else 0,
+                     "detected": tr.detected, "p_value": tr.p_value, "ber": tr.ber, "error": tr.error})
+    return rows
+
+
+# --------------------------------------------------------------- output helpers
+class Output:
+    """Writes files atomically into a directory (temporary name, then rename)."""
+
+    def __init__(self, path: str):
+        self.path = path
+        os.makedirs(path, exist_ok=True)
+        self.written: List[str] = []
+
+    def write(self, name: str, data) -> str:
+        final = os.path.join(self.path, name)
+        tmp = final + ".tmp"
+        mode = "wb" if isinstance(data, bytes) else "w"
+        with open(tmp, mode) as fh:
+            fh.write(data)
+        os.replace(tmp, final)
+        self.written.append(name)
+        return final
+
+    def csv(self, name: str, header: Sequence[str], rows: Sequence[Sequence]) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+        return self.write(name, buf.getvalue())
+
+
+def md_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
+    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _f(x, nd=2):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return f"{x:.{nd}f}"
+
+
+def library_versions() -> Dict[str, str]:
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for dist in ("meshmark", "numpy", "scipy", "trimesh", "pymeshlab", "libigl", "fast-simplification",
+                 "DracoPy", "pygltflib", "matplotlib"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    try:
+        out["meshmark (module)"] = str(_mm().__version__)
+    except Exception as e:
+        out["meshmark (module)"] = f"unavailable ({type(e).__name__})"
+    return out
+
+
+# --------------------------------------------------------------- the report
+def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: Output) -> dict:
+    trials = [Trial(**t) for r in results for t in r["trials"]]
+    models = [r for r in results if r["kind"] == "model"]
+    names = [r["name"] for r in models]
+    goal_names = [r["name"] for r in models if r["info"].get("goal_model")]
+    infos = {r["name"]: r["info"] for r in results}
+
+    # ---- raw trials
+    fields = list(Trial.__dataclass_fields__)
+    out.csv("trials.csv", fields, [[getattr(t, f) for f in fields] for t in trials])
+
+    # ---- robustness table: rows attack + strength, columns models (worst over reps)
+    rows_key: List[Tuple[str, object]] = []
+    cell: Dict[Tuple[str, object, str], List[Trial]] = {}
+    for t in trials:
+        if t.model not in names:
+            continue
+        key = (t.attack, t.strength)
+        if key not in rows_key:
+            rows_key.append(key)
+        cell.setdefault((t.attack, t.strength, t.model), []).append(t)
+
+    def worst(ts: List[Trial]) -> Trial:
+        def score(t):
+            if t.error or t.matched == 0:
+                return 2.0
+            return t.ber_read if t.attack == "crop" else t.ber
+        return max(ts, key=score)
+
+    def value(t: Trial) -> float:   # % for plots and comparisons; N/E count as 100 %
+        if t.error or t.matched == 0:
+            return 100.0
+        return 100.0 * (t.ber_read if t.attack == "crop" else t.ber)
+
+    header = ["attack", "strength"] + names + ["paper (best–worst)"]
+    rob_rows = []
+    for attack, s in rows_key:
+        label = next(t.label for t in trials if t.attack == attack and t.strength == s)
+        row = [attack, label]
+        for n in names:
+            ts = cell.get((attack, s, n))
+            row.append(worst(ts).cell if ts else "–")
+        ps = PAPER.get((attack, s))
+        st = _paper_stats(ps) if ps else None
+        row.append(f"{st[0]:.0f}–{st[1]:.0f}%" if st else "")
+        rob_rows.append(row)
+    out.csv("robustness.csv", header, rob_rows)
+
+    # ---- paper comparison
+    cmp_rows, cmp_goal = [], []
+    for (attack, s), vals in PAPER.items():
+        ours = []
+        if attack == "crop":
+            for t in trials:
+                if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75:
+                    ours.append(value(t))
+        elif attack == "pose":
+            for t in trials:
+                if t.attack in ("arap_bend", "arap_twist") and t.model in goal_names:
+                    ours.append(value(t))
+        else:
+            ours = [value(t) for t in trials if t.attack == attack and t.strength == s and t.model in goal_names]
+        best, wst = _paper_stats(vals)
+        label = s if isinstance(s, str) else A.ATTACKS[attack].label(s)
+        if ours:
+            our_worst = max(ours)
+            ok = our_worst <= best and (wst == 0 or our_worst < wst)
+            cmp_goal.append(ok)
+            verdict = "yes" if ok else "NO"
+        else:
+            our_worst, verdict = float("nan"), "not run"
+        cmp_rows.append([attack, label] + [_fmt_paper(v) for v in vals] + [""] * (8 - len(vals))
+                        + [_f(our_worst, 0) + ("%" if ours else ""), verdict])
+    cmp_header = ["attack", "strength"] + [f"paper {i + 1}" for i in range(8)] + ["ours (worst)", "as good, better where paper > 0"]
+    out.csv("paper_comparison.csv", cmp_header, cmp_rows)
+
+    # ---- imperceptibility
+    imp_header = ["model", "vertices", "faces", "closed", "goal model", "PSNR marked (dB)", "MRMS marked (%)",
+                  "Hausdorff marked (%)", "PSNR recovered (dB)", "MRMS recovered (%)", "Hausdorff recovered (%)",
+                  "BER unattacked", "embed (s)", "detect (s)"]
+    imp_rows = []
+    for r in results:
+        i = r["info"]
+        base = next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None)
+        imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
+                         i.get("goal_model", False), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
+                         _f(i.get("hausdorff_pct"), 4), _f(i.get("rec_psnr")), _f(i.get("rec_mrms_pct"), 5),
+                         _f(i.get("rec_hausdorff_pct"), 4), base.cell if base else "E: " + r["error"],
+                         _f(i.get("embed_seconds")), _f(base.detect_seconds if base else None)])
+    out.csv("imperceptibility.csv", imp_header, imp_rows)
+
+    # ---- poses (pairs, skinned)
+    pose_rows = []
+    for t in trials:
+        if t.attack in ("pose_pair", "skin_pose"):
+            pose_rows.append([t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error])
+    out.csv("poses.csv", ["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows)
+
+    # ---- crops
+    crop_rows = [[t.model, t.label, t.rep, _f(t.patches_left, 2), t.cell, f"{100 * t.ber:.0f}%", t.matched]
+                 for t in trials if t.attack == "crop"]
+    out.csv("crops.csv", ["model", "removed", "direction seed #", "patches left", "BER of read bits",
+                          "BER (unread = wrong)", "matched"], crop_rows)
+
+    # ---- false positives
+    fp_header = ["model", "record of", "mesh", "seed", "detected", "p-value", "BER", "error"]
+    out.csv("false_positives.csv", fp_header,
+            [[r["model"], r["record_of"], r["mesh"], r["seed"], r["detected"], r["p_value"], r["ber"], r["error"]]
+             for r in fp_rows])
+    groups: Dict[str, List[dict]] = {}
+    for r in fp_rows:
+        g = ("own record, unmarked" if r["record_of"] == r["model"] and r["mesh"] == "unmarked" else
+             "other model's record, unmarked" if r["mesh"] == "unmarked" else "own mesh marked with another key")
+        groups.setdefault(g, []).append(r)
+    fp_summary = []
+    unmarked_trials = unmarked_hits = 0
+    for g, rs in groups.items():
+        ok = [r for r in rs if not r["error"]]
+        hits = sum(bool(r["detected"]) for r in ok)
+        ps = np.array([r["p_value"] for r in ok], dtype=float)
+        fp_summary.append([g, len(ok), len(rs) - len(ok), hits, _f(hits / len(ok), 4) if ok else "–",
+                           _f(float(ps.min()), 6) if ok else "–",
+                           _f(float(np.quantile(ps, 0.01)), 6) if ok else "–",
+                           _f(float(np.median(ps)), 4) if ok else "–"])
+        if g.endswith("unmarked"):
+            unmarked_trials += len(ok)
+            unmarked_hits += hits
+
+    # ---- goals
+    goals = []
+
+    def goal(text, ok, detail):
+        goals.append({"goal": text, "pass": bool(ok), "detail": detail})
+
+    psnrs = {n: infos[n].get("psnr", float("nan")) for n in goal_names}
+    goal("watermarked PSNR >= 70 dB on the goal models", all(p >= 70 for p in psnrs.values()) and psnrs,
+         ", ".join(f"{n} {_f(p)}" for n, p in psnrs.items()) or "no goal model was marked")
+    base_ok = [next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None) for r in models]
+    goal("BER 0 on the unattacked marked goal models",
+         all(b is not None and not b.error and b.ber == 0 for b, r in zip(base_ok, models)
+             if r["name"] in goal_names) and goal_names,
+         ", ".join(f"{r['name']} {b.cell if b else 'E'}" for b, r in zip(base_ok, models) if r["name"] in goal_names))
+    for attack, cond in ZERO_BER.items():
+        ts = [t for t in trials if t.attack == attack and t.model in goal_names and (cond is None or cond(t.strength))]
+        if not ts:
+            continue
+        bad = [t for t in ts if t.error or t.ber != 0]
+        goal(f"BER 0 under {attack}" + (" at >= 11 bits" if attack == "draco" else ""), not bad,
+             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
+                 f"{t.model} {t.label} {t.cell}" for t in bad[:6]) if bad else ""))
+    ts = [t for t in trials if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75]
+    if ts:
+        bad = [t for t in ts if t.error or t.matched == 0 or t.ber_read != 0]
+        goal("BER 0 (of read bits) under crops leaving >= 75 % of the patches", not bad,
+             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
+                 f"{t.model} {t.label} {t.cell} (left {t.patches_left:.2f})" for t in bad[:6]) if bad else ""))
+    ts = [t for t in trials if t.attack in ("pose_pair", "skin_pose")]
+    if ts:
+        bad = [t for t in ts if t.error or t.ber != 0]
+        goal("BER 0 under re-posing (pose pairs, skinned characters)", not bad,
+             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
+                 f"{t.model} {t.label} {t.cell}" for t in bad[:6]) if bad else ""))
+    if cmp_goal:
+        failing = [f"{r[0]} {r[1]} (ours {r[-2]})" for r in cmp_rows if r[-1] == "NO"]
+        goal("at least as good as the paper's best model at each strength of Tables 2-3 it reports, "
+             "better where it shows N or BER > 0", all(cmp_goal),
+             f"{sum(cmp_goal)}/{len(cmp_goal)} rows" + ("; failing: " + ", ".join(failing) if failing else ""))
+    if unmarked_trials:
+        rate = unmarked_hits / unmarked_trials
+        goal("false-positive rate below 1/1000 on unmarked models", rate < 1e-3,
+             f"{unmarked_hits} detections in {unmarked_trials} trials"
+             + ("" if unmarked_trials >= 1000 else f" (fewer than 1000 trials: the bound is only {1 / unmarked_trials:.3g})"))
+
+    # ---- weakest attack: the highest mean BER over goal models among the attacks run
+    by_key: Dict[Tuple[str, object], List[float]] = {}
+    for t in trials:
+        if t.model in goal_names and t.attack not in ("none", "fp"):
+            by_key.setdefault((t.attack, t.strength), []).append(value(t))
+    weakest = sorted(((np.mean(v), k) for k, v in by_key.items()), key=lambda x: -x[0])[:5]
+
+    # ---- plots
+    plots = make_plots(trials, names, out)
+
+    # ---- markdown
+    md = [f"# meshmark robustness report ({settings['mode']} mode)", ""]
+    md += ["## Run", ""]
+    md += [f"- started {settings['started']}, took {settings['seconds']:.0f} s on {settings['cpus']} CPU(s), "
+           f"{settings['jobs']} worker process(es)"]
+    md += [f"- command: `{settings['command']}`", f"- corpus: `{settings['corpus']}`",
+           f"- payload: {NBITS} bits, random per model from its embed seed; core parameters: the defaults "
+           f"(`meshmark.embed(V, F, nbits={NBITS}, seed=...)`)",
+           f"- master seed {settings['seed']}; every other seed is derived from it and the trial's labels "
+           "(listed in trials.csv and false_positives.csv)",
+           f"- false-positive trials: {settings['fp_seeds']} would-be records per model, "
+           f"{settings['cross_records']} per model tried on every other model",
+           "- library versions: " + ", ".join(f"{k} {v}" for k, v in settings["versions"].items()), ""]
+    md += ["## Goals (issue 4)", "", md_table(["goal", "met", "numbers"],
+                                             [[g["goal"], "yes" if g["pass"] else "**NO**", g["detail"]] for g in goals]), ""]
+    md += ["Goal models are the closed models of 10 k vertices or more: " + (", ".join(goal_names) or "none") + ".", ""]
+    md += ["## Imperceptibility", "",
+           "PSNR as in the paper (§4.4): 20 log10(bbox diagonal / RMSE over vertices); MRMS: the benchmark's "
+           "maximum of the two one-sided RMS surface distances; Hausdorff: maximum of the two one-sided "
+           "maximum distances; both in % of the bbox diagonal, from the vertices plus 20 000 surface samples. "
+           "'Recovered' is `meshmark.recover` applied to the marked model.", "",
+           md_table(imp_header, imp_rows), ""]
+    md += ["## Robustness (layout of the paper's Tables 2-3)", "",
+           "Cells: BER (wrong or unread bits / 12), the worst over the repetitions (different seeds; crops: "
+           "different plane directions); N: no record patch matched (extraction failed); E: the attack or the "
+           "detector raised an error (trials.csv says which). Crop rows give the BER of the bits read, as the "
+           "paper does (removed patches are not counted). Strength units: noise σ as a fraction of the bbox "
+           "diagonal (paper) or uniform amplitude as a fraction of the mean centre distance (benchmark); "
+           "smoothing: fraction of the differential coordinate removed in one step (paper) or iterations of "
+           "λ = 0.03 (benchmark); simplification: fraction of vertices removed (paper, MeshLab quadric collapse) "
+           "or of edges (benchmark, fast-simplification); crop: fraction of the surface area removed.", "",
+           md_table(header, rob_rows), ""]
+    md += ["## Against the paper's published numbers", "",
+           "The paper's Tables 2-3 list 8 and 6 models whose names its text lost; ours are the goal models. "
+           "'as good' means our worst goal model is no worse than the paper's best model at that row, and "
+           "strictly better where the paper's worst is N or above 0 % (N counted as 100 %). Crop rows: all our "
+           "crops that leave >= 75 % of the patches; P.D. rows: our ARAP bends and twists.", "",
+           md_table(cmp_header, cmp_rows), ""]
+    if pose_rows:
+        md += ["## Re-posing", "",
+               "Pose pairs: the marked first pose carried into the second (displacements rotated by each vertex's "
+               "one-ring rotation; x0.5 = half-way pose). Skinned: the marked bind pose skinned with a frame of "
+               "the character's first animation (linear blend skinning, baked positions; the fraction is of "
+               "the animation's duration).", "",
+               md_table(["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows), ""]
+    if crop_rows:
+        md += ["## Crops", "", "Patches left: fraction of the original's significant patches (meshmark.info) "
+               "with at least half their vertices kept.", "",
+               md_table(["model", "removed", "direction seed #", "patches left", "BER of read bits",
+                         "BER (unread = wrong)", "matched"], crop_rows), ""]
+    md += ["## False positives", "",
+           "Unmarked models against their own would-be records (a real embed with another seed, not applied) "
+           "and against other models' records, and marked models against records made with another key, at "
+           "the default decision threshold.", "",
+           md_table(["trials", "count", "errors", "detected", "rate", "min p", "1 % quantile p", "median p"],
+                    fp_summary), ""]
+    if plots:
+        md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
+    md += ["## Closing note", ""]
+    failed = [g for g in goals if not g["pass"]]
+    md += ["Goals not met: " + ("; ".join(f"{g['goal']} ({g['detail']})" for g in failed) if failed else "none") + ".", ""]
+    if weakest:
+        md += ["Weakest attacks (mean BER over the goal models, N/E as 100 %): "
+               + ", ".join(f"{k[0]} {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}: {v:.0f}%"
+                           for v, k in weakest) + "."]
+    if settings.get("note"):
+        md += ["", settings["note"]]
+    md += [""]
+    out.write("report.md", "\n".join(md))
+    return {"goals": goals, "trials": trials, "infos": infos, "fp_summary": fp_summary, "files": out.written}
+
+
+def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return []
+    fams: Dict[str, List[Trial]] = {}
+    for t in trials:
+        if t.model in names and t.attack in A.ATTACKS:
+            fams.setdefault(A.ATTACKS[t.attack].family, []).append(t)
+    files = []
+    for fam, ts in fams.items():
+        strengths = sorted({t.strength for t in ts})
+        if len(strengths) < 2:
+            continue
+        fig, ax = plt.subplots(figsize=(5.5, 3.6), dpi=100)
+        for attack in sorted({t.attack for t in ts}):
+            for n in names:
+                pts = {}
+                for t in ts:
+                    if t.attack == attack and t.model == n:
+                        v = 100.0 if (t.error or t.matched == 0) else 100 * (t.ber_read if attack == "crop" else t.ber)
+                        pts[t.strength] = max(pts.get(t.strength, 0.0), v)
+                if pts:
+                    xs = sorted(pts)
+                    ax.plot(xs, [pts[x] for x in xs], marker="o", label=f"{n}" + (f" ({attack})" if len({t.attack for t in ts}) > 1 else ""))
+            paper = [(s, v) for (a, s), v in PAPER.items() if a == attack and not isinstance(s, str)]
+            if paper:
+                xs = [s for s, _ in paper]
+                lo = [_paper_stats(v)[0] for _, v in paper]
+                hi = [_paper_stats(v)[1] for _, v in paper]
+                ax.fill_between(xs, lo, hi, color="grey", alpha=0.25, label="paper (best–worst)")
+        ax.set_xlabel(f"{fam} strength")
+        ax.set_ylabel("BER (%)  [N = 100]")
+        ax.set_ylim(-3, 103)
+        ax.set_title(f"BER vs strength: {fam}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=2)
+        buf = io.BytesIO()
+        fig.tight_layout()
+        fig.savefig(buf, format="png")
+        plt.close(fig)
+        name = "ber_" + "".join(c if c.isalnum() else "_" for c in fam).strip("_") + ".png"
+        out.write(name, buf.getvalue())
+        files.append(name)
+    return files
+
+
+# --------------------------------------------------------------- main
+def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2,
+        fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
+        note: str = "", command: str = "") -> dict:
+    t0 = time.perf_counter()
+    started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
+    root = corpus_root(corpus)
+    quick = mode == "quick"
+    model_list = models or (QUICK_MODELS if quick else FULL_MODELS)
+    for rel in model_list:
+        if not os.path.isfile(os.path.join(root, rel)):
+            raise FileNotFoundError(f"model {rel}: not found under {root}")
+    plan = QUICK_PLAN if quick else FULL_PLAN
+    fp_seeds = (10 if quick else 120) if fp_seeds is None else fp_seeds
+    cross_records = (3 if quick else 10) if cross_records is None else cross_records
+    _mm()  # fail early, with the import error, when meshmark is not built
+    jobs_list = []
+    for rel in model_list:
+        jobs_list.append({"rel": rel, "name": short(rel), "kind": "model"})
+    if models is None:
+        for src, dst in (QUICK_PAIRS if quick else FULL_PAIRS):
+            jobs_list.append({"rel": src, "target": dst, "name": short(src) + "→" + short(dst), "kind": "pair"})
+        for rel in (QUICK_SKINNED if quick else FULL_SKINNED):
+            jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
+    for j in jobs_list:
+        j.update(root=root, master=seed, plan=plan if j["kind"] == "model" else {},
+                 fp_seeds=fp_seeds if j["kind"] == "model" else 0, cross_records=cross_records)
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            results = list(ex.map(evaluate_model, jobs_list))
+    else:
+        results = [evaluate_model(j) for j in jobs_list]
+    failed = [r for r in results if r["error"]]
+    for r in failed:
+        print(f"meshmark.eval: {r['rel']}: {r['error']}", file=sys.stderr)
+
+    fp_rows = [row for r in results for row in r["fp"]]
+    cross_jobs = []
+    for r in results:
+        if r["kind"] != "model" or r["error"]:
+            continue
+        recs = [(o["name"], text) for o in results if o is not r and o["kind"] == "model" for text in o["records"]]
+        cross_jobs.append({"rel": r["rel"], "name": r["name"], "kind": r["kind"], "root": root, "records": recs})
+    if jobs > 1 and len(cross_jobs) > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for rows in ex.map(cross_detect, cross_jobs):
+                fp_rows += rows
+    else:
+        for j in cross_jobs:
+            fp_rows += cross_detect(j)
+
+    settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
+                "jobs": jobs, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
+                "versions": library_versions(), "note": note,
+                "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
+    out = Output(out_dir)
+    summary = build_report(results, fp_rows, settings, out)
+    settings["seconds"] = time.perf_counter() - t0
+    out.write("settings.json", json.dumps(settings, indent=2, default=str) + "\n")
+    summary["settings"] = settings
+    summary["failed_models"] = [(r["rel"], r["error"]) for r in failed]
+    summary["results"] = results
+    return summary
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m meshmark.eval",
+                                description="meshmark robustness evaluation: mark, attack, detect, report.")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--quick", action="store_true", help="a fixed small subset, a few minutes on 2 cores")
+    g.add_argument("--full", action="store_true", help="every model and strength (a benchmark)")
+    p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--corpus", help="corpus folder (default: $MESHMARK_CORPUS or ../shared/corpus)")
+    p.add_argument("--seed", type=int, default=2026, help="master seed (default 2026)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--fp-seeds", type=int, help="would-be records per model for the false-positive trials")
+    p.add_argument("--cross-records", type=int, help="records per model tried on the other models")
+    p.add_argument("--model", action="append", help="corpus-relative model path (repeatable; replaces the list)")
+    p.add_argument("--note", help="a file whose text is appended to the report's closing note")
+    p.add_argument("--check", action="store_true", help="exit 1 when a goal is not met")
+    a = p.parse_args(argv)
+    if a.jobs < 1:
+        p.error(f"--jobs must be >= 1, got {a.jobs}")
+    if a.seed < 0:
+        p.error(f"--seed must be >= 0, got {a.seed}")
+    for opt in ("fp_seeds", "cross_records"):
+        v = getattr(a, opt)
+        if v is not None and v < 0:
+            p.error(f"--{opt.replace('_', '-')} must be >= 0, got {v}")
+    if os.path.exists(a.out) and not os.path.isdir(a.out):
+        p.error(f"--out {a.out}: exists and is not a directory")
+    note = ""
+    if a.note:
+        try:
+            with open(a.note) as fh:
+                note = fh.read().strip()
+        except OSError as e:
+            p.error(f"--note {a.note}: {e.strerror}")
+    try:
+        summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs,
+                      fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
+                      command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
+    except (FileNotFoundError, ValueError, ImportError) as e:
+        print(f"meshmark.eval: error: {e}", file=sys.stderr)
+        return 2
+    for gl in summary["goals"]:
+        print(f"{'PASS' if gl['pass'] else 'FAIL'}  {gl['goal']}: {gl['detail']}")
+    print(f"report: {os.path.join(a.out, 'report.md')} ({summary['settings']['seconds']:.0f} s)")
+    if summary["failed_models"]:
+        return 1
+    if a.check and not all(gl["pass"] for gl in summary["goals"]):
+        return 1
+    return 0
