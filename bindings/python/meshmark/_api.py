@@ -1,0 +1,175 @@
+"""The numpy-first API over the extension: embed, detect, recover, info, psnr."""
+
+from __future__ import annotations
+
+import os
+import warnings
+from typing import Any, Optional, Tuple
+
+import numpy as np
+
+from . import _core
+from ._convert import (
+    bits_string,
+    is_meshlike,
+    like_input,
+    mesh_arrays,
+    seed_value,
+    vertices_array,
+)
+from ._errors import InvalidInputError, MeshmarkWarning
+
+Record = _core.Record
+Report = _core.Report
+Analysis = _core.Analysis
+Params = _core.Params
+
+#: names accepted as **params (meshmark::Params)
+PARAM_NAMES = tuple(Params().to_dict().keys())
+_INT_PARAMS = {"max_iterations"}
+
+#: payload length when neither bits nor nbits is given (the core's default)
+DEFAULT_NBITS = 12
+
+
+def make_params(**params: Any) -> Params:
+    """A meshmark Params from keyword arguments (the defaults for the rest)."""
+    p = Params()
+    for name, value in params.items():
+        if name not in PARAM_NAMES:
+            raise InvalidInputError(
+                f"unknown parameter {name!r}; the parameters are: {', '.join(PARAM_NAMES)}"
+            )
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise InvalidInputError(f"parameter {name} must be a number, got {value!r}")
+        if name in _INT_PARAMS:
+            if int(value) != value:
+                raise InvalidInputError(f"parameter {name} must be an integer, got {value!r}")
+            value = int(value)
+        else:
+            value = float(value)
+            if not np.isfinite(value):
+                raise InvalidInputError(f"parameter {name} must be finite, got {value!r}")
+        setattr(p, name, value)
+    return p
+
+
+def as_record(record: Any) -> Record:
+    """A Record from a Record, its JSON text (str or bytes) or a path to a record file."""
+    if isinstance(record, Record):
+        return record
+    if isinstance(record, bytes):
+        return Record.from_json(record.decode("utf-8", errors="replace"))
+    if isinstance(record, str) and record.lstrip().startswith("{"):
+        return Record.from_json(record)
+    if isinstance(record, (str, os.PathLike)):
+        return Record.load(record)
+    if record is None:
+        raise InvalidInputError("record is missing")
+    raise InvalidInputError(
+        f"record must be a meshmark.Record, its JSON text or a path, got {type(record).__name__}"
+    )
+
+
+def _is_array_like(obj: Any) -> bool:
+    return isinstance(obj, (np.ndarray, list, tuple))
+
+
+def _warn(messages: Any) -> None:
+    for w in messages:
+        warnings.warn(str(w), MeshmarkWarning, stacklevel=3)
+
+
+def embed(
+    vertices: Any,
+    faces: Any = None,
+    bits: Any = None,
+    seed: Optional[int] = None,
+    *,
+    nbits: Optional[int] = None,
+    **params: Any,
+) -> Tuple[Any, Record]:
+    """Embeds a watermark; returns (marked, record).
+
+    vertices: float64 (n, 3) (other real dtypes are converted); faces: any
+    integer dtype, (f, 3). A trimesh.Trimesh or meshmark.Mesh may stand for
+    both, as ``embed(mesh, bits=...)``; ``marked`` then comes back as a new
+    object of the same kind, else as a new (n, 3) float64 array with the
+    input's vertex order. Inputs are never modified.
+
+    bits: '0'/'1' string or sequence of 0/1; None draws ``nbits`` random
+    bits (default 12) from ``seed``. seed None: the core picks one and
+    stores it in the record. **params: meshmark Params fields (sigma, h,
+    min_psnr, ...).
+    """
+    template = vertices
+    if is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
+        # embed(mesh, "1011", seed) -- the second positional argument is the payload
+        vertices, faces, bits, seed = vertices, None, faces, bits if seed is None else seed
+    v, f = mesh_arrays(vertices, faces)
+    b = bits_string(bits)
+    if nbits is None:
+        n = len(b) if b else DEFAULT_NBITS
+    else:
+        if isinstance(nbits, bool) or not isinstance(nbits, (int, np.integer)) or nbits <= 0:
+            raise InvalidInputError(f"nbits must be a positive integer, got {nbits!r}")
+        n = int(nbits)
+        if b and len(b) != n:
+            raise InvalidInputError(f"bits has {len(b)} bits but nbits is {n}")
+    p = make_params(**params)
+    positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p)
+    _warn(warns)
+    return like_input(template, positions), record
+
+
+def detect(vertices: Any, faces: Any = None, record: Any = None) -> Report:
+    """Reads the watermark of ``record`` on a suspect mesh; returns a Report.
+
+    ``detect(vertices, faces, record)`` or ``detect(mesh, record)``. The
+    record may be a Record, its JSON text or a path to a record file.
+    """
+    if record is None and is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
+        faces, record = None, faces
+    v, f = mesh_arrays(vertices, faces)
+    return _core.detect(v, f, as_record(record))
+
+
+def recover(
+    vertices: Any, faces: Any = None, record: Any = None, *, return_report: bool = False
+) -> Any:
+    """Semi-reversal: the mesh with the watermark taken out, from the marked
+    mesh and its record. Raises NotDetectedError when the record's mark is
+    not on the mesh. With return_report=True returns (restored, report)."""
+    template = vertices
+    if record is None and is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
+        faces, record = None, faces
+    v, f = mesh_arrays(vertices, faces)
+    positions, report = _core.recover(v, f, as_record(record))
+    restored = like_input(template, positions)
+    return (restored, report) if return_report else restored
+
+
+def info(vertices: Any, faces: Any = None, **params: Any) -> Analysis:
+    """The core's analysis: capacity (bits), patches (embedding order, each
+    with its vertices, salient value, area, representative vertex), per-vertex
+    curvature, per-vertex patch labels (-1 outside patches), order
+    (representative vertex of each patch, in embedding order), and mesh
+    statistics (welded vertices, components, boundary/non-manifold edges)."""
+    v, f = mesh_arrays(vertices, faces)
+    analysis = _core.analyze(v, f, make_params(**params))
+    return analysis
+
+
+def psnr(a: Any, b: Any, faces: Any = None) -> float:
+    """PSNR of b against a, in dB (paper §4.4: 20 log10(diag(a) / RMSE)); inf when equal.
+
+    ``psnr(a, b, faces)`` with vertex arrays, or ``psnr(mesh_a, mesh_b)`` /
+    ``psnr(mesh_a, b)`` with mesh-like objects (faces taken from a)."""
+    if faces is None and is_meshlike(a):
+        va, f = mesh_arrays(a)
+    else:
+        va, f = mesh_arrays(a, faces)
+    vb = vertices_array(b.vertices if is_meshlike(b) else b, "b")
+    if vb.shape != va.shape:
+        raise InvalidInputError(f"a and b differ in shape: {va.shape} and {vb.shape}")
+    return float(_core.psnr(va, f, vb))
