@@ -397,3 +397,37 @@ def test_mrms_and_hausdorff_of_a_scaled_sphere():
     V2, F2 = A.crop_plane(V, F, 0.3, direction=(0, 0, 1))
     assert M.one_sided(V2, F2, V, F, 2000).max() < 1e-9
     assert M.distortion(V, F, V2, F2, n_samples=5000).hausdorff_pct > 10
+
+
+# --------------------------------------------------------------- the runner's command line
+def test_runner_rejects_bad_arguments_with_a_message(tmp_path, capsys):
+    R = importlib.import_module(EV.__name__ + ".run")
+    with pytest.raises(SystemExit) as e:
+        R.main(["--quick"])                                   # --out is required
+    assert e.value.code == 2 and "--out" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        R.main(["--quick", "--full", "--out", str(tmp_path)])
+    assert e.value.code == 2
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    with pytest.raises(SystemExit) as e:
+        R.main(["--quick", "--out", str(f)])
+    assert e.value.code == 2 and "not a directory" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        R.main(["--quick", "--out", str(tmp_path / "o"), "--jobs", "0"])
+    assert e.value.code == 2 and "--jobs" in capsys.readouterr().err
+    out = tmp_path / "out"
+    assert R.main(["--quick", "--out", str(out), "--model", "no/such/model.obj"]) == 2
+    assert "no/such/model.obj" in capsys.readouterr().err
+    assert not out.exists()                                   # nothing written
+    assert R.main(["--quick", "--out", str(out), "--corpus", str(tmp_path)]) == 2
+    assert "corpus" in capsys.readouterr().err and not out.exists()
+
+
+def test_derived_seeds_are_stable_and_distinct():
+    R = importlib.import_module(EV.__name__ + ".run")
+    a = R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 0)
+    assert a == R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 0) and 0 < a < 2 ** 63
+    others = {R.derive_seed(2026, "dragon", "noise_gaussian", 0.0004, 0), R.derive_seed(2027, "dragon", "noise_gaussian", 0.0002, 0),
+              R.derive_seed(2026, "horse", "noise_gaussian", 0.0002, 0), R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 1)}
+    assert a not in others and len(others) == 4

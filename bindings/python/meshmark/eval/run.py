@@ -34,10 +34,10 @@ from . import metrics as M
 NBITS = 12
 
 # --------------------------------------------------------------- models
-QUICK_MODELS = ["classic/correspondence/dragon.obj", "classic/correspondence/horse.obj"]
+QUICK_MODELS = ["classic/correspondence/dragon.obj", "classic/alecjacobson/rocker-arm.obj"]
 FULL_MODELS = QUICK_MODELS + [
+    "classic/correspondence/horse.obj",
     "classic/correspondence/kitten.obj",
-    "classic/alecjacobson/rocker-arm.obj",
     "classic/threedscans/tennyson_10k.glb",
     "classic/libigl/armadillo.obj",
     "classic/alecjacobson/horse.ply",
@@ -159,9 +159,15 @@ def derive_seed(master: int, *parts) -> int:
 
 # --------------------------------------------------------------- corpus
 def corpus_root(explicit: Optional[str] = None) -> str:
+    for what, given in (("--corpus", explicit), ("MESHMARK_CORPUS", os.environ.get("MESHMARK_CORPUS"))):
+        if given:
+            if not os.path.isfile(os.path.join(given, "manifest.json")):
+                raise FileNotFoundError(f"{what} {given}: not a test corpus (no manifest.json there)")
+            return os.path.abspath(given)
+    here = os.path.dirname(os.path.realpath(__file__))
     cands = [explicit, os.environ.get("MESHMARK_CORPUS"),
-             os.path.join(os.path.dirname(__file__), *[".."] * 4, "..", "shared", "corpus"),
-             "/work/shared/corpus"]
+             os.path.join(here, *[".."] * 5, "shared", "corpus"),      # source tree: repo/../shared/corpus
+             os.path.join(os.getcwd(), "..", "shared", "corpus")]
     for c in cands:
         if c and os.path.isfile(os.path.join(c, "manifest.json")):
             return os.path.abspath(c)
@@ -198,9 +204,9 @@ def _mm():
     return meshmark
 
 
-def _embed(V, F, seed):
+def _embed(V, F, seed, nbits=NBITS):
     mm = _mm()
-    marked, record = mm.embed(V, F, nbits=NBITS, seed=int(seed))
+    marked, record = mm.embed(V, F, nbits=int(nbits), seed=int(seed))
     return np.asarray(marked, dtype=np.float64).reshape(-1, 3), record
 
 
@@ -261,7 +267,13 @@ def evaluate_model(job: dict) -> dict:
         seed = derive_seed(master, name, "embed")
         info["embed_seed"] = seed
         t = time.perf_counter()
-        marked, record = _embed(V, F, seed)
+        try:
+            marked, record = _embed(V, F, seed, job["nbits"])
+        except Exception as e:  # the core refusing a model is a result, not a failure of the run
+            info["embed_error"] = f"{type(e).__name__}: {e}"
+            info["embed_seconds"] = time.perf_counter() - t
+            out["seconds"] = time.perf_counter() - t0
+            return out
         info["embed_seconds"] = time.perf_counter() - t
         info["record_psnr"] = float(getattr(record, "psnr", float("nan")))
         d = M.distortion(V, F, marked, F, seed=seed % 2**31)
@@ -329,7 +341,7 @@ def evaluate_model(job: dict) -> dict:
         for k in range(fp_seeds):
             s = derive_seed(master, name, "fp", k)
             try:
-                _, rec = _embed(V, F, s)
+                _, rec = _embed(V, F, s, job["nbits"])
             except Exception as e:
                 out["fp"].append({"model": name, "record_of": name, "mesh": "unmarked", "seed": s,
                                   "detected": False, "p_value": float("nan"), "ber": float("nan"),
@@ -521,6 +533,12 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     for r in results:
         i = r["info"]
         base = next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None)
+        if "embed_error" in i or r["error"]:
+            why = i.get("embed_error") or r["error"]
+            imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
+                             i.get("goal_model", False), "not marked: " + why.replace("|", "/")]
+                            + ["–"] * 7 + [_f(i.get("embed_seconds")), "–"])
+            continue
         imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
                          i.get("goal_model", False), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
                          _f(i.get("hausdorff_pct"), 4), _f(i.get("rec_psnr")), _f(i.get("rec_mrms_pct"), 5),
@@ -572,8 +590,11 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         goals.append({"goal": text, "pass": bool(ok), "detail": detail})
 
     psnrs = {n: infos[n].get("psnr", float("nan")) for n in goal_names}
-    goal("watermarked PSNR >= 70 dB on the goal models", all(p >= 70 for p in psnrs.values()) and psnrs,
-         ", ".join(f"{n} {_f(p)}" for n, p in psnrs.items()) or "no goal model was marked")
+    unmarked = {n: infos[n]["embed_error"] for n in goal_names if "embed_error" in infos[n]}
+    goal(f"every goal model marked with {settings['nbits']} bits at PSNR >= 70 dB",
+         bool(goal_names) and not unmarked and all(p >= 70 for p in psnrs.values()),
+         ", ".join(f"{n} {_f(p)} dB" if n not in unmarked else f"{n} not marked ({unmarked[n]})"
+                   for n, p in psnrs.items()) or "no goal model")
     base_ok = [next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None) for r in models]
     goal("BER 0 on the unattacked marked goal models",
          all(b is not None and not b.error and b.ber == 0 for b, r in zip(base_ok, models)
@@ -626,8 +647,9 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     md += [f"- started {settings['started']}, took {settings['seconds']:.0f} s on {settings['cpus']} CPU(s), "
            f"{settings['jobs']} worker process(es)"]
     md += [f"- command: `{settings['command']}`", f"- corpus: `{settings['corpus']}`",
-           f"- payload: {NBITS} bits, random per model from its embed seed; core parameters: the defaults "
-           f"(`meshmark.embed(V, F, nbits={NBITS}, seed=...)`)",
+           f"- payload: {settings['nbits']} bits, random per model from its embed seed; core parameters: the "
+           f"defaults (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=...)`)"
+           + ("" if settings["nbits"] == NBITS else f" — **not the paper's {NBITS} bits: the goals do not apply as stated**"),
            f"- master seed {settings['seed']}; every other seed is derived from it and the trial's labels "
            "(listed in trials.csv and false_positives.csv)",
            f"- false-positive trials: {settings['fp_seeds']} would-be records per model, "
@@ -743,9 +765,9 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
 
 
 # --------------------------------------------------------------- main
-def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2,
+def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2, nbits: int = NBITS,
         fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
-        note: str = "", command: str = "") -> dict:
+        note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None) -> dict:
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     root = corpus_root(corpus)
@@ -754,7 +776,10 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     for rel in model_list:
         if not os.path.isfile(os.path.join(root, rel)):
             raise FileNotFoundError(f"model {rel}: not found under {root}")
-    plan = QUICK_PLAN if quick else FULL_PLAN
+    plan = plan or (QUICK_PLAN if quick else FULL_PLAN)
+    unknown = sorted(set(plan) - set(A.ATTACKS))
+    if unknown:
+        raise ValueError(f"unknown attack(s) in the plan: {', '.join(unknown)}")
     fp_seeds = (10 if quick else 120) if fp_seeds is None else fp_seeds
     cross_records = (3 if quick else 10) if cross_records is None else cross_records
     _mm()  # fail early, with the import error, when meshmark is not built
@@ -767,7 +792,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         for rel in (QUICK_SKINNED if quick else FULL_SKINNED):
             jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
     for j in jobs_list:
-        j.update(root=root, master=seed, plan=plan if j["kind"] == "model" else {},
+        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {},
                  fp_seeds=fp_seeds if j["kind"] == "model" else 0, cross_records=cross_records)
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
@@ -794,7 +819,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
             fp_rows += cross_detect(j)
 
     settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
-                "jobs": jobs, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
+                "jobs": jobs, "nbits": nbits, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
                 "versions": library_versions(), "note": note,
                 "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
     out = Output(out_dir)
@@ -816,6 +841,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--out", required=True, help="output directory (created)")
     p.add_argument("--corpus", help="corpus folder (default: $MESHMARK_CORPUS or ../shared/corpus)")
     p.add_argument("--seed", type=int, default=2026, help="master seed (default 2026)")
+    p.add_argument("--nbits", type=int, default=NBITS, help=f"payload bits (default {NBITS}, the paper's)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--fp-seeds", type=int, help="would-be records per model for the false-positive trials")
     p.add_argument("--cross-records", type=int, help="records per model tried on the other models")
@@ -825,6 +851,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     a = p.parse_args(argv)
     if a.jobs < 1:
         p.error(f"--jobs must be >= 1, got {a.jobs}")
+    if not 3 <= a.nbits <= 256:
+        p.error(f"--nbits must be in 3..256, got {a.nbits}")
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
     for opt in ("fp_seeds", "cross_records"):
@@ -841,7 +869,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         except OSError as e:
             p.error(f"--note {a.note}: {e.strerror}")
     try:
-        summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs,
+        summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
