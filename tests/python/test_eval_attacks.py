@@ -336,6 +336,21 @@ def test_skinned_character_is_reposed_by_its_animation():
     assert moved[1:].max() == 0 and moved[0] > 0
 
 
+def test_skinned_positions_write_back_into_the_glb():
+    path = os.path.join(corpus(), "skinned/CesiumMan.glb")
+    m = A.load_skinned(path)
+    P = m.posed(None, 0, 0.5 * m.durations[0])
+    glb = m.to_glb(P)
+    back = A.load_skinned(glb)
+    assert np.allclose(back.V, P, rtol=0, atol=1e-6 * A.bbox_diagonal(P))    # float32 storage
+    assert np.array_equal(back.F, m.F) and np.array_equal(back.joints, m.joints)
+    assert back.durations == m.durations                                     # skin and animation kept
+    with open(path, "rb") as fh:
+        assert np.array_equal(A.load_skinned(fh.read()).V, m.V)
+    with pytest.raises(ValueError, match="unwelded"):
+        m.welded().to_glb(m.welded().V)
+
+
 def test_skinned_file_without_skin_is_named():
     with pytest.raises(ValueError, match="no skinned triangle"):
         A.load_skinned(os.path.join(corpus(), "classic/threedscans/tennyson_10k.glb"))

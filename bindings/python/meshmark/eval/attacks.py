@@ -649,6 +649,8 @@ class SkinnedModel:
     animations: List[str] = field(default_factory=list)
     durations: List[float] = field(default_factory=list)
     _gltf: object = None
+    # (POSITION accessor, first row in V, row count) of each primitive; None once welded
+    prims: Optional[List[Tuple[int, int, int]]] = None
 
     def welded(self) -> "SkinnedModel":
         """The same character with seam duplicates merged (weld); each merged
@@ -657,7 +659,35 @@ class SkinnedModel:
         return SkinnedModel(path=self.path, V=V, F=F, joints=self.joints[first],
                             weights=self.weights[first], joint_nodes=self.joint_nodes,
                             inverse_bind=self.inverse_bind, animations=self.animations,
-                            durations=self.durations, _gltf=self._gltf)
+                            durations=self.durations, _gltf=self._gltf, prims=None)
+
+    def to_glb(self, positions) -> bytes:
+        """The asset as .glb bytes with the skinned primitives' stored
+        positions replaced by ``positions`` (rows as in ``V``; float32, as
+        glTF stores them; accessor min/max updated). Everything else (skin,
+        animations, materials) is kept. Not for a welded model."""
+        import copy
+
+        if self.prims is None:
+            raise ValueError(f"{self.path}: to_glb needs the unwelded model")
+        P = np.asarray(positions, dtype=np.float64)
+        if P.shape != self.V.shape:
+            raise ValueError(f"{self.path}: {P.shape[0]} positions for {self.V.shape[0]} vertices")
+        g = copy.deepcopy(self._gltf)
+        buf = bytearray(g.binary_blob())
+        for acc_i, first, count in self.prims:
+            acc = g.accessors[acc_i]
+            if acc.componentType != 5126 or acc.type != "VEC3":
+                raise ValueError(f"{self.path}: accessor {acc_i}: positions are not float32 VEC3")
+            bv = g.bufferViews[acc.bufferView]
+            start = (bv.byteOffset or 0) + (acc.byteOffset or 0)
+            view = np.ndarray(shape=(count, 3), dtype="<f4", buffer=buf, offset=start,
+                              strides=(bv.byteStride or 12, 4))
+            view[:] = P[first:first + count]
+            acc.min = [float(x) for x in view.min(axis=0)]
+            acc.max = [float(x) for x in view.max(axis=0)]
+        g.set_binary_blob(bytes(buf))
+        return b"".join(g.save_to_bytes())
 
     # ---- animation
     def _local_matrices(self, animation: int, time: float) -> List[np.ndarray]:
@@ -741,15 +771,20 @@ class SkinnedModel:
         return np.einsum("nij,nj->ni", M[:, :3, :3], P) + M[:, :3, 3]
 
 
-def load_skinned(path) -> SkinnedModel:
-    """Reads the skinned triangle primitives of a .glb (all of them, in node
-    order) with pygltflib. Raises ValueError naming the file when it has no
-    skinned triangles."""
+def load_skinned(source, name: str = "") -> SkinnedModel:
+    """Reads the skinned triangle primitives of a .glb (a path, or the
+    file's bytes) with pygltflib, all of them, in node order. Raises
+    ValueError naming the file when it has no skinned triangles."""
     import pygltflib
 
-    path = os.fspath(path)
-    g = pygltflib.GLTF2().load(path)
+    if isinstance(source, (bytes, bytearray)):
+        path = name or "<glb bytes>"
+        g = pygltflib.GLTF2.load_from_bytes(bytes(source))
+    else:
+        path = os.fspath(source)
+        g = pygltflib.GLTF2().load(path)
     blob = g.binary_blob()
+    prims: List[Tuple[int, int, int]] = []
     Vs, Fs, Js, Ws = [], [], [], []
     joint_nodes: List[int] = []
     ibms: List[np.ndarray] = []
@@ -783,6 +818,7 @@ def load_skinned(path) -> SkinnedModel:
                    if prim.indices is not None else np.arange(len(P)))
             Vs.append(P); Js.append(Jn); Ws.append(W)
             Fs.append(idx.reshape(-1, 3) + offset)
+            prims.append((a.POSITION, offset, len(P)))
             offset += len(P)
     if not Vs:
         raise ValueError(f"{path}: no skinned triangle primitives")
@@ -795,7 +831,7 @@ def load_skinned(path) -> SkinnedModel:
         durations.append(max(float(g.accessors[s_.input].max[0]) for s_ in a.samplers))
     return SkinnedModel(path=path, V=np.concatenate(Vs), F=np.concatenate(Fs), joints=np.concatenate(Js),
                         weights=W, joint_nodes=joint_nodes, inverse_bind=np.stack(ibms),
-                        animations=names, durations=durations, _gltf=g)
+                        animations=names, durations=durations, _gltf=g, prims=prims)
 
 
 def skin_pose(V, F, strength: float = 0.5, seed=0, *, model: SkinnedModel, animation: int = 0) -> Mesh:

@@ -264,6 +264,8 @@ def evaluate_model(job: dict) -> dict:
         info.update(vertices=int(len(V)), faces=int(len(F)), closed=A._is_closed(F),
                     diag=A.bbox_diagonal(V))
         info["goal_model"] = bool(kind == "model" and info["closed"] and len(V) >= 10000)
+        if kind == "skinned":
+            _skinned_asset_trials(job, out)
         seed = derive_seed(master, name, "embed")
         info["embed_seed"] = seed
         t = time.perf_counter()
@@ -362,6 +364,57 @@ def evaluate_model(job: dict) -> dict:
     return out
 
 
+def _skinned_asset_trials(job: dict, out: dict) -> None:
+    """The skinned character through the real glTF asset path: the .glb is
+    marked by meshmark.gltf.embed_bytes, the marked file's skinned positions
+    are baked at frames of its first animation (linear blend skinning) and
+    written back into the .glb, which meshmark.gltf.detect_bytes reads."""
+    mm = _mm()
+    gl = getattr(mm, "gltf", None)
+    info = out["info"]
+    if gl is None or not gl.available():
+        info["asset_path"] = "this meshmark build has no glTF path"
+        return
+    name, rel = job["name"], job["rel"]
+    seed = derive_seed(job["master"], name, "embed-asset")
+    with open(os.path.join(job["root"], rel), "rb") as fh:
+        data = fh.read()
+    t = time.perf_counter()
+    try:
+        res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed)
+        marked_glb, record_json = bytes(res["output"]), res["record_json"]
+    except Exception as e:
+        info["asset_embed_error"] = f"{type(e).__name__}: {e}"
+        tr = Trial(name, "skin_pose_asset", "pose (skinned, glTF path)", 0, "marked .glb", 0, seed,
+                   error=f"asset embed: {type(e).__name__}: {e}")
+        out["trials"].append(asdict(tr))
+        return
+    info["asset_embed_seconds"] = time.perf_counter() - t
+    skin = A.load_skinned(marked_glb, name=rel)
+    for frame in (0.0,) + POSE_FRAMES:
+        label = "marked .glb, unposed" if frame == 0.0 else f"{skin.animations[0]} @ {frame:g}"
+        tr = Trial(name, "skin_pose_asset", "pose (skinned, glTF path)", frame, label, 0, seed)
+        t = time.perf_counter()
+        try:
+            glb = marked_glb if frame == 0.0 else skin.to_glb(skin.posed(None, 0, frame * skin.durations[0]))
+        except Exception as e:
+            tr.error = f"attack: {type(e).__name__}: {e}"
+            out["trials"].append(asdict(tr))
+            continue
+        tr.attack_seconds = time.perf_counter() - t
+        tr.vertices_after = int(len(skin.V))
+        t = time.perf_counter()
+        try:
+            r = gl.detect_bytes(glb, record_json).overall
+            tr.ber, tr.ber_read = float(r.ber), float(r.ber_read)
+            tr.detected, tr.p_value = bool(r.detected), float(r.p_value)
+            tr.matched, tr.patches_found = int(r.matched), int(r.patches)
+        except Exception as e:
+            tr.error = f"detect: {type(e).__name__}: {e}"
+        tr.detect_seconds = time.perf_counter() - t
+        out["trials"].append(asdict(tr))
+
+
 def cross_detect(job: dict) -> List[dict]:
     """Records of other models against this unmarked model."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -419,7 +472,7 @@ class Output:
 
 def md_table(header: Sequence[str], rows: Sequence[Sequence]) -> str:
     lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+    lines += ["| " + " | ".join(str(c).replace("|", "\\|").replace("\n", " ") for c in r) + " |" for r in rows]
     return "\n".join(lines)
 
 
@@ -549,7 +602,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     # ---- poses (pairs, skinned)
     pose_rows = []
     for t in trials:
-        if t.attack in ("pose_pair", "skin_pose"):
+        if t.attack in ("pose_pair", "skin_pose", "skin_pose_asset"):
             pose_rows.append([t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error])
     out.csv("poses.csv", ["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows)
 
@@ -614,7 +667,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         goal("BER 0 (of read bits) under crops leaving >= 75 % of the patches", not bad,
              f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
                  f"{t.model} {t.label} {t.cell} (left {t.patches_left:.2f})" for t in bad[:6]) if bad else ""))
-    ts = [t for t in trials if t.attack in ("pose_pair", "skin_pose")]
+    ts = [t for t in trials if t.attack in ("pose_pair", "skin_pose", "skin_pose_asset")]
     if ts:
         bad = [t for t in ts if t.error or t.ber != 0]
         goal("BER 0 under re-posing (pose pairs, skinned characters)", not bad,
@@ -685,7 +738,9 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "Pose pairs: the marked first pose carried into the second (displacements rotated by each vertex's "
                "one-ring rotation; x0.5 = half-way pose). Skinned: the marked bind pose skinned with a frame of "
                "the character's first animation (linear blend skinning, baked positions; the fraction is of "
-               "the animation's duration).", "",
+               "the animation's duration). 'glTF path': the same through the asset path: the .glb marked by "
+               "meshmark.gltf.embed_bytes, posed, written back as a .glb and read by meshmark.gltf.detect_bytes "
+               "(its first row is the marked file unposed).", "",
                md_table(["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows), ""]
     if crop_rows:
         md += ["## Crops", "", "Patches left: fraction of the original's significant patches (meshmark.info) "
