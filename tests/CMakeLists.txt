@@ -1,5 +1,8 @@
 find_package(GTest REQUIRED)
 file(GLOB MESHMARK_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
+if(NOT MESHMARK_WITH_GLTF)
+  list(FILTER MESHMARK_CPP_TESTS EXCLUDE REGEX "test_gltf")
+endif()
 add_executable(meshmark_tests ${MESHMARK_CPP_TESTS})
 target_include_directories(meshmark_tests PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(meshmark_tests PRIVATE meshmark::meshmark GTest::gtest GTest::gtest_main Eigen3::Eigen)
@@ -9,11 +12,13 @@ include(GoogleTest)
 gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MESHMARK_CORPUS=$ENV{MESHMARK_CORPUS}")
 
 # The C ABI, compiled as strict C99.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_test.c)
 add_executable(meshmark_c_abi_test c/abi_test.c)
 set_target_properties(meshmark_c_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(meshmark_c_abi_test PRIVATE -std=c99 -pedantic -Werror -Wall -Wextra)
 target_link_libraries(meshmark_c_abi_test PRIVATE meshmark::meshmark)
 add_test(NAME c_abi COMMAND meshmark_c_abi_test)
+endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)

@@ -15,9 +15,15 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <cmath>
+#include <cstdlib>
 
 namespace meshmark {
 namespace detail {
+
+int region_rings() {
+    static int r = std::getenv("MESHMARK_RINGS") ? std::atoi(std::getenv("MESHMARK_RINGS")) : 8;
+    return r;
+}
 
 struct LaplaceSystem::Impl {
     const Surface* s = nullptr;
@@ -26,13 +32,14 @@ struct LaplaceSystem::Impl {
     std::vector<std::uint32_t> lrows;   // vertices with a Laplacian row
     std::vector<std::vector<std::pair<std::uint32_t, double>>> lap;  // per row: (vertex, coeff) incl. diagonal
     std::vector<int> row_patch;         // gained patch of the row's vertex or -1
+    std::vector<double> row_weight;     // share of the patch gain
     Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
     Eigen::SparseMatrix<double> K;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
 };
 
 LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
-                             int patch_count, const Params& p, int rings)
+                             const std::vector<double>& weight, int patch_count, const Params& p, int rings)
     : impl_(new Impl) {
     (void)patch_count;
     Impl& I = *impl_;
@@ -67,16 +74,19 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vect
     std::vector<Eigen::Triplet<double>> tl;
     I.lap.resize(I.lrows.size());
     I.row_patch.resize(I.lrows.size());
+    I.row_weight.resize(I.lrows.size());
+    auto wt = [&](std::uint32_t k) { return m.cot_weight[s.edge_of_adj[k]]; };
     for (std::size_t r = 0; r < I.lrows.size(); ++r) {
         std::uint32_t i = I.lrows[r];
         double W = 0;
-        for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k) W += m.cot_weight[s.edge_of_adj[k]];
+        for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k) W += wt(k);
         I.lap[r].push_back({i, 1.0});
         for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k)
-            I.lap[r].push_back({s.adj[k], W > 0 ? -m.cot_weight[s.edge_of_adj[k]] / W : 0.0});
+            I.lap[r].push_back({s.adj[k], W > 0 ? -wt(k) / W : 0.0});
         for (auto& [v, c] : I.lap[r])
             if (I.var[v] >= 0) tl.emplace_back(static_cast<int>(r), I.var[v], c);
         I.row_patch[r] = gain_patch[i];
+        I.row_weight[r] = gain_patch[i] >= 0 ? weight[i] : 0.0;
     }
     I.LR.resize(static_cast<int>(I.lrows.size()), nu);
     I.LR.setFromTriplets(tl.begin(), tl.end());
@@ -90,8 +100,11 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vect
         if (vj >= 0) tk.emplace_back(vj, vj, a);
         if (vi >= 0 && vj >= 0) { tk.emplace_back(vi, vj, -a); tk.emplace_back(vj, vi, -a); }
     }
-    for (int u = 0; u < nu; ++u)
-        if (gain_patch[I.vert[u]] < 0) tk.emplace_back(u, u, b);
+    for (int u = 0; u < nu; ++u) {
+        std::uint32_t v = I.vert[u];
+        double wv = gain_patch[v] >= 0 ? weight[v] : 0.0;
+        if (wv < 1) tk.emplace_back(u, u, b * (1 - wv));
+    }
     Eigen::SparseMatrix<double> EC(nu, nu);
     EC.setFromTriplets(tk.begin(), tk.end());
     I.K = Eigen::SparseMatrix<double>(I.LR.transpose() * I.LR) + EC;
@@ -112,6 +125,7 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
         if (I.row_patch[r] != k) continue;
         Vec3 d;
         for (auto& [v, c] : I.lap[r]) d += P[v] * c;
+        d = d * I.row_weight[r];
         rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
     }
     Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
@@ -128,7 +142,7 @@ std::vector<Vec3> LaplaceSystem::invert(const std::vector<Vec3>& Y, const std::v
     // (K + LR^T G LR) x = K y - LR^T G L_out y_out
     std::vector<double> g(nr, 0.0);
     for (int r = 0; r < nr; ++r)
-        if (I.row_patch[r] >= 0) g[r] = gains[I.row_patch[r]];
+        if (I.row_patch[r] >= 0) g[r] = gains[I.row_patch[r]] * I.row_weight[r];
     Eigen::SparseMatrix<double> Gm(nr, nr);
     {
         std::vector<Eigen::Triplet<double>> t;

@@ -11,12 +11,19 @@
 namespace meshmark {
 namespace detail {
 
+// Rings of held vertices around the gained patches that are solved for; beyond
+// them the displacement of the paper's global solve is negligible.
+int region_rings();
+
 class LaplaceSystem {
 public:
-    // gain_patch[v]: index of the gained patch vertex v belongs to, or -1.
-    // Vertices farther than `rings` edges from every gained vertex are fixed.
-    LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch, int patch_count,
-                  const Params& p, int rings);
+    // gain_patch[v]: index of the gained patch vertex v belongs to, or -1;
+    // weight[v] in [0, 1]: how much of its patch's gain vertex v takes (0 at
+    // the rim, 1 inside; see patch_weights). Vertices take the vertex
+    // constraint with weight beta * (1 - weight[v]). Vertices farther than
+    // `rings` edges from every gained vertex are fixed.
+    LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
+                  const std::vector<double>& weight, int patch_count, const Params& p, int rings);
     ~LaplaceSystem();
 
     // Displacement field of surface vertices caused by gain 1 on patch k (the

@@ -53,6 +53,252 @@ std::string balanced_pattern(std::uint64_t seed, int n) {
 }  // namespace
 }  // namespace detail
 
+namespace detail {
+namespace {
+
+struct Probe {
+    std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
+    std::vector<double> cost;  // squared displacement per unit gain
+};
+
+// Every patch gained by +-g0 (patches closer than a few filter widths in
+// different rounds, so that their effects do not mix) gives each patch's
+// sensitivity and the displacement its gain costs.
+Probe probe_patches(const Analyzed& a, const Params& p) {
+    const Surface& s = a.surface;
+    const int k = static_cast<int>(a.patches.patches.size());
+    Probe pr;
+    pr.sens.assign(k, 0.0);
+    pr.cost.assign(k, 0.0);
+    const double sig_abs = p.sigma * a.ref_length;
+    std::vector<int> group(k, -1);
+    int groups = 0;
+    for (int j = 0; j < k; ++j)
+        for (int c = 0;; ++c) {
+            bool clash = false;
+            for (int q = 0; q < j; ++q)
+                if (group[q] == c && a.G[j][q] < 8 * sig_abs) clash = true;
+            if (!clash) { group[j] = c; groups = std::max(groups, c + 1); break; }
+        }
+    std::vector<int> gp(s.n(), -1);
+    for (int j = 0; j < k; ++j)
+        for (std::uint32_t v : a.patches.patches[j].vertices) gp[v] = j;
+    std::vector<const std::vector<std::uint32_t>*> all;
+    for (auto& q : a.patches.patches) all.push_back(&q.vertices);
+    std::vector<double> w = patch_weights(all, a.metrics, a.kappa, a.patches.threshold, s.n());
+    LaplaceSystem probe(s, a.metrics, gp, w, k, p, region_rings());
+    const double g0 = 0.2;
+    std::vector<std::vector<Vec3>> u(k);
+    for (int j = 0; j < k; ++j) {
+        u[j] = probe.response(j, s.P);
+        for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
+    }
+    for (int c = 0; c < groups; ++c)
+        for (double sg : {+1.0, -1.0}) {
+            Surface t = s;
+            for (int j = 0; j < k; ++j)
+                if (group[j] == c)
+                    for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
+            Metrics mm = compute_metrics(t);
+            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length);
+            for (int j = 0; j < k; ++j) {
+                if (group[j] != c) continue;
+                double r = std::log(salient_value(a.patches.patches[j].vertices, mm, kap, a.patches.threshold) / a.patches.patches[j].salient) / g0;
+                if (sg > 0) pr.sens[j] = r;
+                else if (r > pr.sens[j]) pr.sens[j] = -r;  // minifying raises it more
+            }
+        }
+    return pr;
+}
+
+struct Attempt {
+    bool ok = false;
+    int bad_patch = -1;      // index into a.patches of the patch that failed
+    std::string why;
+    std::vector<Vec3> P;
+    Record rec;
+    int iterations = 0;
+};
+
+Attempt attempt(const Analyzed& a, const Probe& pr, const std::vector<std::uint8_t>& excluded, int m,
+                const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
+    const Surface& s = a.surface;
+    const int k = static_cast<int>(a.patches.patches.size());
+    const double D = std::log1p(p.h);
+    Attempt out;
+    // The m patches whose salient value moves most per unit of displacement
+    // carry the bits (ties: larger patch, then index), in geodesic order from
+    // the pivot (paper §4.2).
+    std::vector<int> chosen;
+    for (int j = 0; j < k; ++j)
+        if (!excluded[j]) chosen.push_back(j);
+    auto eff = [&](int j) { return pr.cost[j] > 0 ? std::fabs(pr.sens[j]) / std::sqrt(pr.cost[j]) : 0.0; };
+    std::sort(chosen.begin(), chosen.end(), [&](int x, int y) {
+        double ex = eff(x), ey = eff(y);
+        if (ex != ey) return ex > ey;
+        double ax = a.patches.patches[x].area, ay = a.patches.patches[y].area;
+        return ax != ay ? ax > ay : x < y;
+    });
+    chosen.resize(m);
+    std::sort(chosen.begin(), chosen.end());
+    PatchSet sub;
+    for (int c : chosen) sub.patches.push_back(a.patches.patches[c]);
+    std::vector<std::vector<double>> Gs(m, std::vector<double>(m));
+    for (int x = 0; x < m; ++x)
+        for (int y = 0; y < m; ++y) Gs[x][y] = a.G[chosen[x]][chosen[y]];
+    std::vector<int> order = geodesic_order(sub, Gs);
+    std::vector<int> pid(m);  // embedding position -> index into a.patches
+    std::vector<const Patch*> ordered(m);
+    std::vector<Patch> ordered_copy;
+    for (int i = 0; i < m; ++i) { pid[i] = chosen[order[i]]; ordered_copy.push_back(a.patches.patches[pid[i]]); }
+    std::vector<std::vector<double>> Go(m, std::vector<double>(m));
+    for (int x = 0; x < m; ++x)
+        for (int y = 0; y < m; ++y) Go[x][y] = a.G[pid[x]][pid[y]];
+    Anchors anc = choose_anchors(ordered_copy, Go);
+
+    Record& rec = out.rec;
+    rec.params = p;
+    rec.bits = bits;
+    rec.seed = seed;
+    std::string E = balanced_pattern(seed, m);
+    rec.mask.resize(m);
+    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((bits[i] - '0') ^ (E[i] - '0')));
+    for (int c = 0; c < 3; ++c) rec.anchors[c] = anc.a[c];
+    const double sqrtA = std::sqrt(a.metrics.area);
+    rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
+    rec.anchor_length = anc.length / sqrtA;
+    rec.vertex_count = s.input_vertex_count;
+    rec.face_count = s.input_face_count;
+    rec.patches.resize(m);
+    for (int i = 0; i < m; ++i) {
+        RecordPatch& rp = rec.patches[i];
+        rp.salient = ordered_copy[i].salient;
+        rp.area = ordered_copy[i].area;
+        for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
+        rp.embedded = E[i] - '0';
+    }
+
+    // Deformation system over the 1-patches; its response is linear in the gains.
+    std::vector<int> gained;  // embedding positions of 1-patches
+    std::vector<int> gain_patch(s.n(), -1);
+    // Every bit patch is steered: 1-patches to a rise of h, 0-patches to no
+    // change (the paper holds them, but the 1-patches' deformation and the
+    // shift of the growing-area threshold move them too).
+    for (int i = 0; i < m; ++i) {
+        for (std::uint32_t v : ordered_copy[i].vertices) gain_patch[v] = static_cast<int>(gained.size());
+        gained.push_back(i);
+    }
+    const int ng = static_cast<int>(gained.size());
+    std::vector<const std::vector<std::uint32_t>*> pl;
+    for (int i = 0; i < m; ++i) pl.push_back(&ordered_copy[i].vertices);
+    LaplaceSystem sys(s, a.metrics, gain_patch, patch_weights(pl, a.metrics, a.kappa, a.patches.threshold, s.n()), ng, p, region_rings());
+    std::vector<std::vector<Vec3>> U(ng);
+    for (int g = 0; g < ng; ++g) U[g] = sys.response(g, s.P);
+    auto positions_for = [&](const std::vector<double>& gv) {
+        std::vector<Vec3> P = s.P;
+        for (int g = 0; g < ng; ++g)
+            if (gv[g] != 0)
+                for (std::size_t v = 0; v < P.size(); ++v) P[v] += U[g][v] * gv[g];
+        return P;
+    };
+    const double gmin = -0.8, gmax = 3.0;
+    auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
+    // Gains are signed: where magnifying delta lowers the salient value
+    // (measured on some concave and saddle-shaped patches), it is minified.
+    std::vector<double> gains(ng);
+    for (int g = 0; g < ng; ++g) gains[g] = E[gained[g]] == '1' ? clampg(D / pr.sens[pid[gained[g]]]) : 0.0;
+
+    // Phase 1: secant steps per patch on the original patch sets.
+    std::vector<double> last_ratio(ng, 0), last_gain(ng, 0), ratio(ng, 0);
+    Surface marked = s;
+    for (int it = 0; it < p.max_iterations; ++it) {
+        ++out.iterations;
+        marked.P = positions_for(gains);
+        Metrics mm = compute_metrics(marked);
+        double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
+        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref);
+        bool ok = true;
+        std::vector<double> next = gains;
+        for (int g = 0; g < ng; ++g) {
+            const int i = gained[g];
+            double r = std::log(salient_value(ordered_copy[i].vertices, mm, kap, a.patches.threshold) / rec.patches[i].salient);
+            const double target = E[i] == '1' ? D : 0.0;
+            ratio[g] = r;
+            if (std::fabs(r - target) > 0.05 * D) ok = false;
+            if (debug) std::fprintf(stderr, "it %d patch %d gain %.4f logratio %.5f\n", it, i, gains[g], r);
+            double slope = pr.sens[pid[i]];
+            if (it > 0 && std::fabs(gains[g] - last_gain[g]) > 1e-6) {
+                double sl = (r - last_ratio[g]) / (gains[g] - last_gain[g]);
+                if (std::fabs(sl) > 1e-3) slope = sl;
+            }
+            next[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - r) / slope)));
+            last_ratio[g] = r;
+            last_gain[g] = gains[g];
+        }
+        if (ok) break;
+        gains = next;
+    }
+    // A 1-patch that cannot be brought near the target is a poor carrier.
+    for (int g = 0; g < ng; ++g)
+        if (std::fabs(ratio[g] - (E[gained[g]] == '1' ? D : 0.0)) > 0.25 * D) {
+            out.bad_patch = pid[gained[g]];
+            out.why = "patch " + std::to_string(gained[g]) + " reaches a rise of " + std::to_string(std::expm1(ratio[g])) +
+                      " instead of " + (E[gained[g]] == '1' ? std::to_string(p.h) : std::string("0"));
+            return out;
+        }
+
+    // Phase 2: the detector's verdict on the whole result (patches extracted
+    // anew, matched, aligned); its own measurement corrects the gains.
+    Analyzed check;
+    check.surface = s;
+    for (int it = 0; it < 4; ++it) {
+        out.P = positions_for(gains);
+        check.surface.P = out.P;
+        check.metrics = compute_metrics(check.surface);
+        analyze_surface(check, p, reference_length_for(check.metrics, rec));
+        Report rep = detect_analyzed(check, rec);
+        if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
+        bool good = true;
+        int worst = -1;
+        double worst_err = 0;
+        for (int i = 0; i < m; ++i) {
+            const PatchReport& q = rep.per_patch[i];
+            double err = 10;
+            if (q.found_patch >= 0) {
+                double x = std::log1p(q.relative_change);
+                err = std::fabs(x - (E[i] == '1' ? D : 0.0)) / D;
+                if (q.bit != bits[i]) err = std::max(err, 1.0);
+            }
+            if (err > 0.3) good = false;
+            if (err > worst_err) { worst_err = err; worst = i; }
+        }
+        for (int i = 0; i < m; ++i) rec.patches[i].salient_marked = rep.per_patch[i].salient_found;
+        if (good) {
+            out.ok = true;
+            for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
+            return out;
+        }
+        out.bad_patch = pid[worst];
+        out.why = rep.per_patch[worst].found_patch < 0
+                      ? "patch " + std::to_string(worst) + " is not found again on the marked mesh"
+                      : "patch " + std::to_string(worst) + " reads a relative change of " +
+                            std::to_string(rep.per_patch[worst].relative_change) + " (target " +
+                            (E[worst] == '1' ? std::to_string(p.h) : std::string("0")) + ")";
+        for (int g = 0; g < ng; ++g) {
+            const PatchReport& q = rep.per_patch[gained[g]];
+            if (q.found_patch < 0) continue;
+            double x = std::log1p(q.relative_change);  // aligned, as the detector reads it
+            double target = E[gained[g]] == '1' ? D : 0.0;
+            gains[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - x) / pr.sens[pid[gained[g]]])));
+        }
+        ++out.iterations;
+    }
+    return out;
+}
+
+}  // namespace
+}  // namespace detail
+
 EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     using namespace detail;
     const Params& p = opt.params;
@@ -69,6 +315,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
         if (seed == 0) seed = 1;
     }
     if (bits.empty()) bits = make_bits(seed, m);
+    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
 
     Analyzed a;
     a.surface = build_surface(mesh);
@@ -78,169 +325,32 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     if (k < m)
         capacity_error("the mesh carries " + std::to_string(k) + " bits at these parameters (" + std::to_string(k) +
                        " significant patches), " + std::to_string(m) + " requested");
-
-    // The m largest patches carry the bits, in geodesic order from the pivot.
-    std::vector<int> chosen(k);
-    std::iota(chosen.begin(), chosen.end(), 0);
-    std::sort(chosen.begin(), chosen.end(), [&](int x, int y) {
-        double ax = a.patches.patches[x].area, ay = a.patches.patches[y].area;
-        return ax != ay ? ax > ay : x < y;
-    });
-    chosen.resize(m);
-    std::sort(chosen.begin(), chosen.end());
-    PatchSet sub;
-    for (int c : chosen) sub.patches.push_back(a.patches.patches[c]);
-    std::vector<std::vector<double>> Gs(m, std::vector<double>(m));
-    for (int x = 0; x < m; ++x)
-        for (int y = 0; y < m; ++y) Gs[x][y] = a.G[chosen[x]][chosen[y]];
-    std::vector<int> order = geodesic_order(sub, Gs);
-    std::vector<int> patch_id(m);  // embedding position -> index into a.patches
-    std::vector<Patch> ordered;
-    std::vector<std::vector<double>> Go(m, std::vector<double>(m));
-    for (int i = 0; i < m; ++i) { patch_id[i] = chosen[order[i]]; ordered.push_back(sub.patches[order[i]]); }
-    for (int x = 0; x < m; ++x)
-        for (int y = 0; y < m; ++y) Go[x][y] = a.G[patch_id[x]][patch_id[y]];
-    Anchors anc = choose_anchors(ordered, Go);
-
-    Record rec;
-    rec.params = p;
-    rec.bits = bits;
-    rec.seed = seed;
-    std::string E = balanced_pattern(seed, m);
-    rec.mask.resize(m);
-    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((bits[i] - '0') ^ (E[i] - '0')));
-    for (int c = 0; c < 3; ++c) rec.anchors[c] = anc.a[c];
-    const double sqrtA = std::sqrt(a.metrics.area);
-    rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
-    rec.anchor_length = anc.length / sqrtA;
-    rec.vertex_count = s.input_vertex_count;
-    rec.face_count = s.input_face_count;
-    rec.patches.resize(m);
-    for (int i = 0; i < m; ++i) {
-        RecordPatch& rp = rec.patches[i];
-        rp.salient = ordered[i].salient;
-        rp.area = ordered[i].area;
-        for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
-        rp.embedded = E[i] - '0';
+    Probe pr = probe_patches(a, p);
+    std::vector<std::uint8_t> excluded(k, 0);
+    int usable = 0;
+    for (int j = 0; j < k; ++j) {
+        if (std::fabs(pr.sens[j]) < 1e-3) excluded[j] = 1;
+        else ++usable;
     }
-
-    // Deformation system over the 1-patches.
-    std::vector<int> gained;  // embedding positions of 1-patches
-    std::vector<int> gain_patch(s.n(), -1);
-    for (int i = 0; i < m; ++i)
-        if (E[i] == '1') {
-            for (std::uint32_t v : ordered[i].vertices) gain_patch[v] = static_cast<int>(gained.size());
-            gained.push_back(i);
-        }
-    const int ng = static_cast<int>(gained.size());
-    LaplaceSystem sys(s, a.metrics, gain_patch, ng, p, 3);
-    std::vector<std::vector<Vec3>> U(ng);
-    // The differential coordinates that are magnified are those of the surface
-    // filtered at the detector's scale: the detector only sees that scale, and
-    // magnifying the fine detail (the paper's delta) costs PSNR for little rise.
-    const double sig_abs = p.sigma * a.ref_length;
-    std::vector<Vec3> Ps = diffuse(s, a.metrics, sig_abs * sig_abs / 4.0, s.P);
-    for (int g = 0; g < ng; ++g) U[g] = sys.response(g, Ps);
-
-    if (std::getenv("MESHMARK_DEBUG_RESP")) {
-        std::vector<std::vector<Vec3>> U0(ng);
-        for (int g = 0; g < ng; ++g) U0[g] = sys.response(g, s.P);
-        for (int variant = 0; variant < 2; ++variant)
-            for (int g = 0; g < ng; ++g)
-                for (double gg : {0.05, 0.2, 1.0}) {
-                    std::vector<Vec3> P = s.P;
-                    const auto& UU = variant ? U[g] : U0[g];
-                    double se = 0;
-                    for (std::size_t v = 0; v < P.size(); ++v) { P[v] += UU[v] * gg; se += UU[v].dot(UU[v]) * gg * gg; }
-                    Surface t = s; t.P = P;
-                    Metrics mm = compute_metrics(t);
-                    std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length);
-                    double r = std::log(salient_value(ordered[gained[g]].vertices, mm, kap) / rec.patches[gained[g]].salient);
-                    double ps = 20 * std::log10(a.metrics.bbox_diag / std::sqrt(se / P.size()));
-                    std::fprintf(stderr, "%s patch %d (n=%zu) gain %.2f logratio %.5f psnr %.1f\n", variant ? "smooth" : "plain ",
-                                 gained[g], ordered[gained[g]].vertices.size(), gg, r, ps);
-                }
-    }
-    const double D = std::log1p(p.h);
-    std::vector<double> gains(ng, 1.0);
-    Analyzed marked;
-    marked.surface = s;
-    auto positions_for = [&](const std::vector<double>& gv) {
-        std::vector<Vec3> P = s.P;
-        for (int g = 0; g < ng; ++g)
-            if (gv[g] != 0)
-                for (std::size_t v = 0; v < P.size(); ++v) P[v] += U[g][v] * gv[g];
-        return P;
-    };
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
-    // Phase 1: gains from the salient values on the original patch sets.
-    std::vector<double> last_ratio(ng, 0), last_gain(ng, 0);
+    Attempt best;
     int iterations = 0;
-    for (int it = 0; it < p.max_iterations; ++it) {
-        ++iterations;
-        marked.surface.P = positions_for(gains);
-        Metrics mm = compute_metrics(marked.surface);
-        double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
-        std::vector<double> kap = curvature(marked.surface, mm, p.sigma * ref, ref);
-        bool ok = true;
-        for (int g = 0; g < ng; ++g) {
-            const int i = gained[g];
-            double r = std::log(salient_value(ordered[i].vertices, mm, kap) / rec.patches[i].salient);
-            if (std::fabs(r - D) > 0.05 * D) ok = false;
-            if (debug) std::fprintf(stderr, "it %d patch %d gain %.4f logratio %.5f\n", it, i, gains[g], r);
-            // secant step on (gain, log ratio), through the origin the first time
-            double ng_;
-            if (it == 0 || std::fabs(r - last_ratio[g]) < 1e-12) ng_ = r > 1e-9 ? gains[g] * D / r : gains[g] * 4;
-            else ng_ = gains[g] + (D - r) * (gains[g] - last_gain[g]) / (r - last_ratio[g]);
-            last_ratio[g] = r;
-            last_gain[g] = gains[g];
-            gains[g] = std::min(std::max(ng_, 0.25 * gains[g]), 4.0 * gains[g] + 1e-3);
-            gains[g] = std::min(gains[g], 200.0);
-        }
-        if (ok) { gains = last_gain; break; }
+    for (;;) {
+        if (usable < m)
+            capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
+                           " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
+                           (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
+        best = attempt(a, pr, excluded, m, bits, seed, p, debug);
+        iterations += best.iterations;
+        if (best.ok) break;
+        if (debug) std::fprintf(stderr, "attempt failed: %s\n", best.why.c_str());
+        excluded[best.bad_patch] = 1;
+        --usable;
     }
-    // Phase 2: the detector's verdict on the whole result.
-    Report rep;
-    std::vector<Vec3> P;
-    bool readback = false;
-    std::string why;
-    for (int it = 0; it < 4; ++it) {
-        P = positions_for(gains);
-        marked.surface.P = P;
-        marked.metrics = compute_metrics(marked.surface);
-        analyze_surface(marked, p, reference_length_for(marked.metrics, rec));
-        rep = detect_analyzed(marked, rec);
-        if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
-        readback = true;
-        why.clear();
-        for (int i = 0; i < m; ++i) {
-            const PatchReport& pr = rep.per_patch[i];
-            if (pr.found_patch < 0) { readback = false; why = "patch " + std::to_string(i) + " is not found again"; break; }
-            double x = std::log1p(pr.relative_change);
-            double target = E[i] == '1' ? D : 0.0;
-            if (pr.bit != bits[i] || std::fabs(x - target) > 0.3 * D) {
-                readback = false;
-                why = "patch " + std::to_string(i) + " reads a relative change of " + std::to_string(pr.relative_change) +
-                      " (target " + std::to_string(std::expm1(target)) + ")";
-            }
-        }
-        if (readback) break;
-        // Correct the 1-patches with the detector's own measurement.
-        for (int g = 0; g < ng; ++g) {
-            const PatchReport& pr = rep.per_patch[gained[g]];
-            if (pr.found_patch < 0) continue;
-            double x = std::log(pr.salient_found / pr.salient_record);
-            if (x > 1e-9) gains[g] = std::min(gains[g] * D / x, 200.0);
-            else gains[g] = std::min(gains[g] * 2, 200.0);
-        }
-        ++iterations;
-    }
-    if (!readback) capacity_error("the mark does not read back on this mesh: " + why);
 
     EmbedResult res;
     res.positions.resize(s.input_vertex_count * 3);
     for (std::size_t v = 0; v < s.input_vertex_count; ++v) {
-        const Vec3& q = P[s.welded_of_input[v]];
+        const Vec3& q = best.P[s.welded_of_input[v]];
         res.positions[3 * v] = q.x;
         res.positions[3 * v + 1] = q.y;
         res.positions[3 * v + 2] = q.z;
@@ -249,10 +359,8 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     if (res.psnr < p.min_psnr)
         capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
                        " dB, below the limit of " + std::to_string(p.min_psnr) + " dB");
-    for (int i = 0; i < m; ++i) rec.patches[i].salient_marked = rep.per_patch[i].salient_found;
-    for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
-    rec.psnr = res.psnr;
-    res.record = rec;
+    best.rec.psnr = res.psnr;
+    res.record = best.rec;
     res.iterations = iterations;
     return res;
 }

@@ -1076,8 +1076,32 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     a["min"] = json::array({lo[0], lo[1], lo[2]});
                     a["max"] = json::array({hi[0], hi[1], hi[2]});
                 } else {
-                    a["min"] = json::array({static_cast<long long>(lo[0]), static_cast<long long>(lo[1]), static_cast<long long>(lo[2])});
-                    a["max"] = json::array({static_cast<long long>(hi[0]), static_cast<long long>(hi[1]), static_cast<long long>(hi[2])});
+                    // integers: keep the domain the input used for its bounds
+                    // (raw integers or normalized values)
+                    bool norm_domain = false;
+                    if (L.normalized && a.contains("min") && a["min"].is_array() && a["min"].size() == 3 &&
+                        a["min"][0].is_number()) {
+                        const auto* ob = reinterpret_cast<const unsigned char*>(buffers[static_cast<std::size_t>(L.buffer)].data());
+                        double raw0 = std::numeric_limits<double>::infinity();
+                        for (std::size_t i = 0; i < src.count; ++i)
+                            raw0 = std::min(raw0, read_component(ob + L.offset + i * L.stride, L.ct, false));
+                        norm_domain = std::fabs(a["min"][0].get<double>() - raw0) > 0.5;
+                    }
+                    json mn = json::array(), mx = json::array();
+                    for (int c = 0; c < 3; ++c) {
+                        if (norm_domain) {
+                            unsigned char t[4];
+                            encode_component(t, L.ct, false, lo[c]);
+                            mn.push_back(read_component(t, L.ct, true));
+                            encode_component(t, L.ct, false, hi[c]);
+                            mx.push_back(read_component(t, L.ct, true));
+                        } else {
+                            mn.push_back(static_cast<long long>(lo[c]));
+                            mx.push_back(static_cast<long long>(hi[c]));
+                        }
+                    }
+                    a["min"] = mn;
+                    a["max"] = mx;
                 }
             }
         }
@@ -1105,6 +1129,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                 auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
                 for (std::size_t i = 0; i < src.count && i < L.count; ++i) {
                     if (!moved[s][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
+                    if (std::getenv("MM_DBG")) fprintf(stderr, "s%zu i%zu old %g %g %g new %g %g %g\n", s, i, n_old[i][0], n_old[i][1], n_old[i][2], n_new[i][0], n_new[i][1], n_new[i][2]);
                     unsigned char* e = base + L.offset + i * L.stride;
                     V3 v{read_component(e, L.ct, L.normalized), read_component(e + cs, L.ct, L.normalized),
                          read_component(e + 2 * cs, L.ct, L.normalized)};

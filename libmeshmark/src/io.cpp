@@ -4,6 +4,7 @@
 #include "meshmark/io.hpp"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
 #include <algorithm>
@@ -83,7 +84,20 @@ void write_file_atomic(const std::string& path, const std::string& bytes) {
     }
 }
 
+namespace {
+// OpenMesh logs to its own streams (omout/omlog/omerr); a library must not print.
+void quiet_openmesh() {
+    static bool done = false;
+    if (done) return;
+    omout().disable();
+    omlog().disable();
+    omerr().disable();
+    done = true;
+}
+}  // namespace
+
 Document Document::read(const std::string& path) {
+    quiet_openmesh();
     if (!handles(path))
         throw Error(Status::invalid_argument, path + ": unsupported file type (use .obj, .ply, .off, .stl" +
 #ifdef MESHMARK_WITH_GLTF

@@ -13,11 +13,32 @@
 namespace meshmark {
 namespace detail {
 
+// Salient value (paper: the mean curvature of the patch), weighted by the
+// height of each vertex above the growing-area threshold: vertices at the rim,
+// which come and go with every small change of the threshold, weigh almost
+// nothing, so the value moves continuously with the surface (docs/method.md §2).
 double salient_value(const std::vector<std::uint32_t>& vertices, const Metrics& m,
-                     const std::vector<double>& kappa) {
+                     const std::vector<double>& kappa, double threshold) {
     double num = 0, den = 0;
-    for (std::uint32_t v : vertices) { num += m.vertex_area[v] * kappa[v]; den += m.vertex_area[v]; }
+    for (std::uint32_t v : vertices) {
+        double w = m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
+        num += w * kappa[v];
+        den += w;
+    }
     return den > 0 ? num / den : 0.0;
+}
+
+std::vector<double> patch_weights(const std::vector<const std::vector<std::uint32_t>*>& patches, const Metrics& m,
+                                  const std::vector<double>& kappa, double threshold, std::size_t n) {
+    std::vector<double> w(n, 0.0);
+    for (const auto* pv : patches) {
+        double num = 0, den = 0;
+        for (std::uint32_t v : *pv) { num += m.vertex_area[v] * std::max(kappa[v] - threshold, 0.0); den += m.vertex_area[v]; }
+        double excess = den > 0 ? num / den : 0.0;
+        for (std::uint32_t v : *pv)
+            w[v] = excess > 0 ? std::min(1.0, std::max(kappa[v] - threshold, 0.0) / excess) : 1.0;
+    }
+    return w;
 }
 
 PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Params& p) {
@@ -70,7 +91,7 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
     std::vector<Patch> kept;
     for (auto& pt : ps.patches) {
         if (pt.area < p.min_patch) continue;
-        pt.salient = salient_value(pt.vertices, m, kappa);
+        pt.salient = salient_value(pt.vertices, m, kappa, ps.threshold);
         int id = static_cast<int>(kept.size());
         for (std::uint32_t v : pt.vertices) ps.label[v] = id;
         kept.push_back(std::move(pt));

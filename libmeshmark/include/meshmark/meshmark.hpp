@@ -71,7 +71,7 @@ struct Params {
     double sigma = 0.015;          // Gaussian filter scale, fraction of the bounding-box diagonal
     double growing_fraction = 0.30; // top fraction of curvature forming the growing area
     double min_patch = 0.005;      // patches smaller than this fraction of the mesh are dropped
-    double h = 0.1;                // embedding amplitude: target relative change of a 1-patch's salient value
+    double h = 0.02;               // embedding amplitude: target relative change of a 1-patch's salient value (see docs)
     double alpha = 0.1;            // edge-constraint weight (eq. 4)
     double beta = 1.0;             // vertex-constraint weight (eq. 4)
     int max_iterations = 12;       // closed-loop embedding iterations

@@ -1,0 +1,231 @@
+// The glTF part of the C ABI (meshmark_gltf.h) over meshmark/gltf.hpp. Every
+// entry point is an exception barrier; failures set meshmark_last_error().
+#include "meshmark/meshmark_gltf.h"
+
+#include <cstring>
+#include <new>
+#include <string>
+
+#include "meshmark/gltf.hpp"
+
+struct meshmark_gltf_result {
+    std::string data;
+    std::string json;
+    std::string summary;
+    int detected = 0;
+};
+
+namespace meshmark {
+namespace detail {
+// Sets the message meshmark_last_error() returns on this thread. Defined by
+// c_api.cpp; declared weak so that this file links (without messages) until
+// it is.
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((weak))
+#endif
+void set_last_error(const std::string& message);
+}  // namespace detail
+}  // namespace meshmark
+
+namespace {
+
+void set_error(const std::string& msg) {
+    if (meshmark::detail::set_last_error) meshmark::detail::set_last_error(msg);
+}
+
+meshmark_status to_c(meshmark::Status s) {
+    switch (s) {
+        case meshmark::Status::ok: return MESHMARK_OK;
+        case meshmark::Status::invalid_argument: return MESHMARK_INVALID_ARGUMENT;
+        case meshmark::Status::invalid_mesh: return MESHMARK_INVALID_MESH;
+        case meshmark::Status::invalid_record: return MESHMARK_INVALID_RECORD;
+        case meshmark::Status::capacity: return MESHMARK_CAPACITY;
+        case meshmark::Status::io_error: return MESHMARK_IO_ERROR;
+        case meshmark::Status::not_detected: return MESHMARK_NOT_DETECTED;
+        case meshmark::Status::internal: return MESHMARK_INTERNAL;
+    }
+    return MESHMARK_INTERNAL;
+}
+
+meshmark_status fail(meshmark_status s, const std::string& msg) {
+    set_error(msg);
+    return s;
+}
+
+template <class F>
+meshmark_status guard(meshmark_gltf_result** out, F&& f) {
+    if (!out) return fail(MESHMARK_INVALID_ARGUMENT, "out is NULL");
+    *out = nullptr;
+    try {
+        set_error(std::string());
+        return f();
+    } catch (const meshmark::Error& e) {
+        return fail(to_c(e.code()), e.what());
+    } catch (const std::bad_alloc&) {
+        return fail(MESHMARK_OUT_OF_MEMORY, "out of memory");
+    } catch (const std::exception& e) {
+        return fail(MESHMARK_INTERNAL, std::string("internal error: ") + e.what());
+    } catch (...) {
+        return fail(MESHMARK_INTERNAL, "internal error");
+    }
+}
+
+// Fields beyond a caller's struct size keep their defaults.
+template <class S>
+bool has_field(const S* s, const void* field, std::size_t len) {
+    std::size_t n = s->size ? s->size : sizeof(S);
+    return static_cast<std::size_t>(reinterpret_cast<const char*>(field) - reinterpret_cast<const char*>(s)) + len <= n;
+}
+
+meshmark::Params read_params(const meshmark_params* p) {
+    meshmark::Params q;
+    if (!p) return q;
+    if (p->size != 0 && p->size < sizeof(std::size_t))
+        throw meshmark::Error(meshmark::Status::invalid_argument, "meshmark_params.size is too small");
+    auto set = [&](const double& field, double& dst) {
+        if (has_field(p, &field, sizeof(double)) && field != 0) dst = field;
+    };
+    set(p->sigma, q.sigma);
+    set(p->growing_fraction, q.growing_fraction);
+    set(p->min_patch, q.min_patch);
+    set(p->h, q.h);
+    set(p->alpha, q.alpha);
+    set(p->beta, q.beta);
+    set(p->min_psnr, q.min_psnr);
+    set(p->alpha_detect, q.alpha_detect);
+    return q;
+}
+
+meshmark::EmbedOptions read_embed(const meshmark_embed_options* o) {
+    meshmark::EmbedOptions eo;
+    if (!o) return eo;
+    if (o->size != 0 && o->size < sizeof(std::size_t))
+        throw meshmark::Error(meshmark::Status::invalid_argument, "meshmark_embed_options.size is too small");
+    if (has_field(o, &o->bits, sizeof(o->bits)) && o->bits) eo.bits = o->bits;
+    if (has_field(o, &o->nbits, sizeof(o->nbits)) && o->nbits) eo.nbits = static_cast<int>(o->nbits);
+    if (has_field(o, &o->seed, sizeof(o->seed))) eo.seed = o->seed;
+    if (has_field(o, &o->params, sizeof(o->params))) eo.params = read_params(o->params);
+    return eo;
+}
+
+meshmark::gltf::Format read_format(meshmark_gltf_format f) {
+    if (f == MESHMARK_GLTF_GLB) return meshmark::gltf::Format::glb;
+    if (f == MESHMARK_GLTF_GLTF) return meshmark::gltf::Format::gltf;
+    throw meshmark::Error(meshmark::Status::invalid_argument, "unknown meshmark_gltf_format " + std::to_string(static_cast<int>(f)));
+}
+
+meshmark_status check_bytes(const void* data, std::size_t size) {
+    if (!data) return fail(MESHMARK_INVALID_ARGUMENT, "glTF data is NULL");
+    if (size == 0) return fail(MESHMARK_INVALID_MESH, "glTF data is empty");
+    return MESHMARK_OK;
+}
+
+meshmark_status read_text(const char* text, std::size_t length, std::string& out) {
+    if (!text) return fail(MESHMARK_INVALID_ARGUMENT, "record_json is NULL");
+    out.assign(text, length ? length : std::strlen(text));
+    return MESHMARK_OK;
+}
+
+}  // namespace
+
+extern "C" {
+
+meshmark_status meshmark_gltf_embed(const void* data, size_t size, const meshmark_gltf_options* options,
+                                    meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_bytes(data, size);
+        if (st != MESHMARK_OK) return st;
+        meshmark::gltf::AssetEmbedOptions eo;
+        meshmark::gltf::Format fmt = meshmark::gltf::Format::glb;
+        if (options) {
+            if (options->size != 0 && options->size < sizeof(size_t))
+                return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_gltf_options.size is too small");
+            if (has_field(options, &options->embed, sizeof(options->embed))) eo.embed = read_embed(options->embed);
+            if (has_field(options, &options->draco_qp, sizeof(options->draco_qp))) eo.write.draco_qp = options->draco_qp;
+            if (has_field(options, &options->no_draco, sizeof(options->no_draco))) eo.write.no_draco = options->no_draco != 0;
+            if (has_field(options, &options->no_verify, sizeof(options->no_verify))) eo.verify = options->no_verify == 0;
+            if (has_field(options, &options->format, sizeof(options->format))) fmt = read_format(options->format);
+        }
+        meshmark::gltf::AssetEmbedResult r = meshmark::gltf::embed_memory(data, size, eo, fmt);
+        auto* res = new meshmark_gltf_result;
+        res->data = std::move(r.output);
+        res->json = std::move(r.record_json);
+        res->summary = std::move(r.summary_json);
+        for (const auto& m : r.meshes) res->detected += m.marked ? 1 : 0;
+        *out = res;
+        return MESHMARK_OK;
+    });
+}
+
+meshmark_status meshmark_gltf_detect(const void* data, size_t size, const char* record_json, size_t record_length,
+                                     meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_bytes(data, size);
+        if (st != MESHMARK_OK) return st;
+        std::string rec;
+        st = read_text(record_json, record_length, rec);
+        if (st != MESHMARK_OK) return st;
+        meshmark::gltf::AssetReport r = meshmark::gltf::detect_memory(data, size, rec);
+        auto* res = new meshmark_gltf_result;
+        res->json = r.to_json();
+        res->summary = res->json;
+        res->detected = r.detected ? 1 : 0;
+        *out = res;
+        return MESHMARK_OK;
+    });
+}
+
+meshmark_status meshmark_gltf_recover(const void* data, size_t size, const char* record_json, size_t record_length,
+                                      meshmark_gltf_format format, meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_bytes(data, size);
+        if (st != MESHMARK_OK) return st;
+        std::string rec;
+        st = read_text(record_json, record_length, rec);
+        if (st != MESHMARK_OK) return st;
+        meshmark::gltf::AssetRecoverResult r = meshmark::gltf::recover_memory(data, size, rec, read_format(format));
+        auto* res = new meshmark_gltf_result;
+        res->data = std::move(r.output);
+        res->json = r.report.to_json();
+        res->summary = res->json;
+        res->detected = r.report.detected ? 1 : 0;
+        *out = res;
+        return MESHMARK_OK;
+    });
+}
+
+meshmark_status meshmark_gltf_info(const void* data, size_t size, const meshmark_params* params,
+                                   meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_bytes(data, size);
+        if (st != MESHMARK_OK) return st;
+        meshmark::gltf::AssetInfo info = meshmark::gltf::info_memory(data, size, read_params(params));
+        auto* res = new meshmark_gltf_result;
+        res->json = info.to_json();
+        res->summary = res->json;
+        *out = res;
+        return MESHMARK_OK;
+    });
+}
+
+const uint8_t* meshmark_gltf_result_data(const meshmark_gltf_result* r, size_t* out_size) {
+    if (out_size) *out_size = r ? r->data.size() : 0;
+    if (!r || r->data.empty()) return nullptr;
+    return reinterpret_cast<const uint8_t*>(r->data.data());
+}
+
+const char* meshmark_gltf_result_json(const meshmark_gltf_result* r) { return r ? r->json.c_str() : ""; }
+const char* meshmark_gltf_result_summary(const meshmark_gltf_result* r) { return r ? r->summary.c_str() : ""; }
+int meshmark_gltf_result_detected(const meshmark_gltf_result* r) { return r ? r->detected : 0; }
+void meshmark_gltf_result_destroy(meshmark_gltf_result* r) { delete r; }
+
+int meshmark_gltf_is_asset_record(const char* json, size_t length) {
+    if (!json) return 0;
+    try {
+        return meshmark::gltf::is_asset_record(std::string(json, length ? length : std::strlen(json))) ? 1 : 0;
+    } catch (...) {
+        return 0;
+    }
+}
+
+}  // extern "C"
