@@ -904,7 +904,7 @@ struct Work {
     std::vector<std::pair<int, std::string>> new_views;  // (json index, bytes), appended to buffer 0
 };
 
-// Per-vertex area-weighted normals of a source at positions P (3 per vertex).
+// Per-vertex angle-weighted normals of a source at positions P (3 per vertex).
 void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_lists, const std::vector<double>& P,
                     std::size_t count, const std::vector<char>& want, std::vector<V3>& out) {
     out.assign(count, V3{0, 0, 0});
@@ -916,8 +916,20 @@ void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_li
             V3 pb{P[3 * b], P[3 * b + 1], P[3 * b + 2]};
             V3 pc{P[3 * c], P[3 * c + 1], P[3 * c + 2]};
             V3 n = cross(sub(pb, pa), sub(pc, pa));
-            for (std::uint32_t v : {a, b, c})
-                for (int k = 0; k < 3; ++k) out[v][k] += n[k];
+            double ln = norm(n);
+            if (ln == 0) continue;
+            // angle-weighted unit face normals (an area-weighted sum would not
+            // depend on the position of an interior vertex itself)
+            const V3* corner[3] = {&pa, &pb, &pc};
+            const std::uint32_t ids[3] = {a, b, c};
+            for (int k = 0; k < 3; ++k) {
+                V3 e1 = sub(*corner[(k + 1) % 3], *corner[k]), e2 = sub(*corner[(k + 2) % 3], *corner[k]);
+                double l1 = norm(e1), l2 = norm(e2);
+                if (l1 == 0 || l2 == 0) continue;
+                double cosang = std::max(-1.0, std::min(1.0, dot(e1, e2) / (l1 * l2)));
+                double ang = std::acos(cosang);
+                for (int d = 0; d < 3; ++d) out[ids[k]][d] += ang * n[d] / ln;
+            }
         }
     }
     for (auto& n : out) {
@@ -926,9 +938,37 @@ void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_li
     }
 }
 
+// Draco passes an explicit quantization origin and range through its string
+// options (std::to_string: 6 decimals), so the encoder works on a grid that is
+// off the input's by up to 1e-6. The quantized integers still come out the
+// same (the offset is far below half a step), so writing the exact origin and
+// range back into the encoded parameters makes every unmoved vertex decode to
+// its input value bit for bit. The parameters are 3 floats, a float and the
+// bit count, found by their (rounded) bytes; nothing is patched unless that
+// sequence occurs exactly once.
+void restore_exact_grid(std::string& bytes, const DracoAttQuant& Q) {
+    auto rounded = [](float v) { return std::strtof(std::to_string(v).c_str(), nullptr); };
+    std::string from, to;
+    for (int c = 0; c < 3; ++c) {
+        float r = rounded(Q.origin[static_cast<std::size_t>(c)]), e = Q.origin[static_cast<std::size_t>(c)];
+        from.append(reinterpret_cast<const char*>(&r), 4);
+        to.append(reinterpret_cast<const char*>(&e), 4);
+    }
+    float rr = rounded(Q.range), er = Q.range;
+    from.append(reinterpret_cast<const char*>(&rr), 4);
+    to.append(reinterpret_cast<const char*>(&er), 4);
+    from.push_back(static_cast<char>(Q.bits));
+    to.push_back(static_cast<char>(Q.bits));
+    if (from == to) return;
+    std::size_t k = bytes.find(from);
+    if (k == std::string::npos || bytes.find(from, k + 1) != std::string::npos) return;
+    bytes.replace(k, to.size(), to);
+}
+
 std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const WriteOptions& opt,
                          const std::string& where) {
     draco::ExpertEncoder enc(mesh);
+    const DracoAttQuant* explicit_q = nullptr;
     for (int i = 0; i < mesh.num_attributes(); ++i) {
         const DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(i)];
         if (i == blob.pos_att) {
@@ -948,8 +988,12 @@ std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const W
                             x[c] > Q.origin[static_cast<std::size_t>(c)] + Q.range)
                             fits = false;
                 }
-                if (fits) enc.SetAttributeExplicitQuantization(i, Q.bits, 3, Q.origin.data(), Q.range);
-                else enc.SetAttributeQuantization(i, Q.bits);
+                if (fits) {
+                    enc.SetAttributeExplicitQuantization(i, Q.bits, 3, Q.origin.data(), Q.range);
+                    explicit_q = &Q;
+                } else {
+                    enc.SetAttributeQuantization(i, Q.bits);
+                }
                 continue;
             }
         }
@@ -961,7 +1005,9 @@ std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const W
     draco::EncoderBuffer out;
     draco::Status st = enc.EncodeToBuffer(&out);
     if (!st.ok()) throw Error(Status::internal, where + ": Draco encoding failed: " + st.error_msg_string());
-    return std::string(out.data(), out.size());
+    std::string bytes(out.data(), out.size());
+    if (explicit_q) restore_exact_grid(bytes, *explicit_q);
+    return bytes;
 }
 
 std::unique_ptr<draco::Mesh> draco_decode_bytes(const std::string& bytes, const std::string& where) {
@@ -1129,7 +1175,6 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                 auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
                 for (std::size_t i = 0; i < src.count && i < L.count; ++i) {
                     if (!moved[s][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
-                    if (std::getenv("MM_DBG")) fprintf(stderr, "s%zu i%zu old %g %g %g new %g %g %g\n", s, i, n_old[i][0], n_old[i][1], n_old[i][2], n_new[i][0], n_new[i][1], n_new[i][2]);
                     unsigned char* e = base + L.offset + i * L.stride;
                     V3 v{read_component(e, L.ct, L.normalized), read_component(e + cs, L.ct, L.normalized),
                          read_component(e + 2 * cs, L.ct, L.normalized)};
