@@ -238,13 +238,11 @@ def _patch_sets(V, F):
 
 
 def evaluate_model(job: dict) -> dict:
-    """Marks one model and runs the attack plan on it; also its false-positive trials."""
+    """Marks one model and runs the attack plan on it."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    rel, root, master, plan, fp_seeds, kind = (job["rel"], job["root"], job["master"], job["plan"],
-                                              job["fp_seeds"], job["kind"])
+    rel, root, master, plan, kind = job["rel"], job["root"], job["master"], job["plan"], job["kind"]
     name = job["name"]
-    out = {"name": name, "rel": rel, "kind": kind, "trials": [], "fp": [], "records": [],
-           "error": "", "info": {}}
+    out = {"name": name, "rel": rel, "kind": kind, "trials": [], "error": "", "info": {}}
     t0 = time.perf_counter()
     try:
         skin = None
@@ -338,29 +336,49 @@ def evaluate_model(job: dict) -> dict:
             _run_detect(tr, Va, Fa, record)
             out["trials"].append(asdict(tr))
 
-        # ---- false positives: the unmarked model against its would-be records,
-        # and the marked model against records made with other keys
-        for k in range(fp_seeds):
-            s = derive_seed(master, name, "fp", k)
-            try:
-                _, rec = _embed(V, F, s, job["nbits"])
-            except Exception as e:
-                out["fp"].append({"model": name, "record_of": name, "mesh": "unmarked", "seed": s,
-                                  "detected": False, "p_value": float("nan"), "ber": float("nan"),
-                                  "error": f"embed: {type(e).__name__}: {e}"})
-                continue
-            if k < job["cross_records"]:
-                out["records"].append(rec.to_json())
-            for mesh_kind, P in (("unmarked", V), ("marked, other key", marked)):
-                tr = Trial(name, "fp", "fp", 0, mesh_kind, k, s)
-                _run_detect(tr, P, F, rec)
-                out["fp"].append({"model": name, "record_of": name, "mesh": mesh_kind, "seed": s,
-                                  "detected": tr.detected, "p_value": tr.p_value, "ber": tr.ber,
-                                  "error": tr.error})
     except Exception as e:
         out["error"] = f"{type(e).__name__}: {e}"
         out["traceback"] = traceback.format_exc()
     out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def fp_chunk(job: dict) -> dict:
+    """False-positive trials of one model for the seeds job["seeds"]: the
+    unmarked model against its would-be records (a real embed whose output is
+    discarded), and the marked model (its evaluation mark, made again: embed
+    is deterministic) against those records, which carry other keys."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    name, master, nbits = job["name"], job["master"], job["nbits"]
+    out = {"name": name, "fp": [], "records": [], "error": ""}
+    try:
+        V, F = load_mesh(os.path.join(job["root"], job["rel"]))
+    except Exception as e:
+        out["error"] = f"{type(e).__name__}: {e}"
+        return out
+    try:
+        marked, _ = _embed(V, F, derive_seed(master, name, "embed"), nbits)
+    except Exception:
+        marked = None   # reported with the model; the unmarked trials still run
+    for k in job["seeds"]:
+        s = derive_seed(master, name, "fp", k)
+        try:
+            _, rec = _embed(V, F, s, nbits)
+        except Exception as e:
+            out["fp"].append({"model": name, "record_of": name, "mesh": "unmarked", "seed": s,
+                              "detected": False, "p_value": float("nan"), "ber": float("nan"),
+                              "error": f"embed: {type(e).__name__}: {e}"})
+            continue
+        if k < job["cross_records"]:
+            out["records"].append(rec.to_json())
+        for mesh_kind, P in (("unmarked", V), ("marked, other key", marked)):
+            if P is None:
+                continue
+            tr = Trial(name, "fp", "fp", 0, mesh_kind, k, s)
+            _run_detect(tr, P, F, rec)
+            out["fp"].append({"model": name, "record_of": name, "mesh": mesh_kind, "seed": s,
+                              "detected": tr.detected, "p_value": tr.p_value, "ber": tr.ber,
+                              "error": tr.error})
     return out
 
 
@@ -787,6 +805,8 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
         if len(strengths) < 2:
             continue
         fig, ax = plt.subplots(figsize=(5.5, 3.6), dpi=100)
+        pct = all(A.ATTACKS[t.attack].label is A._pct for t in ts)
+        k = 100.0 if pct else 1.0
         for attack in sorted({t.attack for t in ts}):
             for n in names:
                 pts = {}
@@ -796,14 +816,14 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
                         pts[t.strength] = max(pts.get(t.strength, 0.0), v)
                 if pts:
                     xs = sorted(pts)
-                    ax.plot(xs, [pts[x] for x in xs], marker="o", label=f"{n}" + (f" ({attack})" if len({t.attack for t in ts}) > 1 else ""))
+                    ax.plot([k * x for x in xs], [pts[x] for x in xs], marker="o", label=f"{n}" + (f" ({attack})" if len({t.attack for t in ts}) > 1 else ""))
             paper = [(s, v) for (a, s), v in PAPER.items() if a == attack and not isinstance(s, str)]
             if paper:
                 xs = [s for s, _ in paper]
                 lo = [_paper_stats(v)[0] for _, v in paper]
                 hi = [_paper_stats(v)[1] for _, v in paper]
-                ax.fill_between(xs, lo, hi, color="grey", alpha=0.25, label="paper (best–worst)")
-        ax.set_xlabel(f"{fam} strength")
+                ax.fill_between([k * x for x in xs], lo, hi, color="grey", alpha=0.25, label="paper (best–worst)")
+        ax.set_xlabel(f"{fam} strength" + (" (%)" if pct else ""))
         ax.set_ylabel("BER (%)  [N = 100]")
         ax.set_ylim(-3, 103)
         ax.set_title(f"BER vs strength: {fam}")
@@ -847,23 +867,33 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         for rel in (QUICK_SKINNED if quick else FULL_SKINNED):
             jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
     for j in jobs_list:
-        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {},
-                 fp_seeds=fp_seeds if j["kind"] == "model" else 0, cross_records=cross_records)
+        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {})
+    chunk = 10
+    fp_jobs = [{"rel": j["rel"], "name": j["name"], "root": root, "master": seed, "nbits": nbits,
+                "cross_records": cross_records, "seeds": list(range(k, min(k + chunk, fp_seeds)))}
+               for j in jobs_list if j["kind"] == "model" for k in range(0, fp_seeds, chunk)]
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
-            results = list(ex.map(evaluate_model, jobs_list))
+            futures = [ex.submit(evaluate_model, j) for j in jobs_list]
+            fp_futures = [ex.submit(fp_chunk, j) for j in fp_jobs]
+            results = [f.result() for f in futures]
+            fp_results = [f.result() for f in fp_futures]
     else:
         results = [evaluate_model(j) for j in jobs_list]
+        fp_results = [fp_chunk(j) for j in fp_jobs]
     failed = [r for r in results if r["error"]]
     for r in failed:
         print(f"meshmark.eval: {r['rel']}: {r['error']}", file=sys.stderr)
 
-    fp_rows = [row for r in results for row in r["fp"]]
+    fp_rows = [row for r in fp_results for row in r["fp"]]
+    records: Dict[str, List[str]] = {}
+    for r in fp_results:
+        records.setdefault(r["name"], []).extend(r["records"])
     cross_jobs = []
     for r in results:
         if r["kind"] != "model" or r["error"]:
             continue
-        recs = [(o["name"], text) for o in results if o is not r and o["kind"] == "model" for text in o["records"]]
+        recs = [(o, text) for o, texts in records.items() if o != r["name"] for text in texts]
         cross_jobs.append({"rel": r["rel"], "name": r["name"], "kind": r["kind"], "root": root, "records": recs})
     if jobs > 1 and len(cross_jobs) > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
