@@ -136,6 +136,10 @@ class Trial:
     patches_found: int = 0
     vertices_after: int = 0
     patches_left: float = float("nan")    # crops: fraction of the original's patches that survive
+    unmatched: int = 0        # record patches not found again on the suspect
+    unread: int = 0           # found, but the salient change fell outside every bit's band
+    wrong: int = 0            # read as the other bit
+    drift_h: float = float("nan")  # median |salient change - its value on the marked mesh| / h, found patches
     attack_seconds: float = 0.0
     detect_seconds: float = 0.0
     error: str = ""
@@ -223,7 +227,32 @@ def _run_detect(trial: Trial, V, F, record):
         trial.matched, trial.patches_found = int(r.matched), int(r.patches)
     except Exception as e:  # the core's errors are data here: the cell shows E
         trial.error = f"detect: {type(e).__name__}: {e}"
+        trial.detect_seconds = time.perf_counter() - t
+        return
     trial.detect_seconds = time.perf_counter() - t
+    _diagnose(trial, r, record)
+
+
+def _diagnose(trial: Trial, report, record) -> None:
+    """Where the bits went: patches not found again, found but unread, read wrong;
+    and how far the found patches' salient change moved from the marked mesh's."""
+    try:
+        pp = list(report.per_patch)
+        rp = list(record.patches)
+        h = float(record.params.h)
+    except Exception:
+        return
+    found = [p for p in pp if p["found_patch"] >= 0]
+    trial.unmatched = len(pp) - len(found)
+    trial.unread = sum(p["bit"] == "?" for p in found)
+    trial.wrong = sum(p["bit"] not in ("?",) and p["bit"] != p["expected"] for p in found)
+    drift = []
+    for p in found:
+        q = rp[p["record_index"]] if 0 <= p["record_index"] < len(rp) else None
+        if q and q["salient"]:
+            drift.append(abs(p["relative_change"] - (q["salient_marked"] / q["salient"] - 1)) / h)
+    if drift and h > 0:
+        trial.drift_h = float(np.median(drift))
 
 
 # --------------------------------------------------------------- one model (worker)
@@ -709,6 +738,21 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
             by_key.setdefault((t.attack, t.strength), []).append(value(t))
     weakest = sorted(((np.mean(v), k) for k, v in by_key.items()), key=lambda x: -x[0])[:5]
 
+    # ---- where the bits go, per attack (goal models)
+    loss_rows = []
+    loss: Dict[str, List[Trial]] = {}
+    for t in trials:
+        if t.model in goal_names and t.attack not in ("none", "fp") and not t.error:
+            loss.setdefault(t.attack, []).append(t)
+    for attack, ts in loss.items():
+        bits = sum(t.unmatched + t.unread + t.wrong for t in ts)
+        d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
+        loss_rows.append([attack, len(ts), bits, sum(t.unmatched for t in ts), sum(t.unread for t in ts),
+                          sum(t.wrong for t in ts), _f(float(np.median(d)) if d else float("nan"), 2)])
+    loss_header = ["attack", "trials", "bits lost", "patch not found", "found, unread", "read wrong",
+                   "median salient drift (h)"]
+    out.csv("bit_losses.csv", loss_header, loss_rows)
+
     # ---- plots
     plots = make_plots(trials, names, out)
 
@@ -771,6 +815,12 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            "the default decision threshold.", "",
            md_table(["trials", "count", "errors", "detected", "rate", "min p", "1 % quantile p", "median p"],
                     fp_summary), ""]
+    if loss_rows:
+        md += ["## Where the bits go", "",
+               "Per attack over the goal models (all strengths and repetitions): record patches the detector did "
+               "not find again; found but with a salient change outside every bit's band; read as the other "
+               "bit; and the median distance of the found patches' salient change from its value on the marked "
+               "mesh, in units of h (the embedding amplitude).", "", md_table(loss_header, loss_rows), ""]
     if plots:
         md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     md += ["## Closing note", ""]
@@ -780,6 +830,23 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         md += ["Weakest attacks (mean BER over the goal models, N/E as 100 %): "
                + ", ".join(f"{k[0]} {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}: {v:.0f}%"
                            for v, k in weakest) + "."]
+    if weakest:
+        k = weakest[0][1]
+        ts = [t for t in trials if (t.attack, t.strength) == k and t.model in goal_names and not t.error]
+        lost = sum(t.unmatched + t.unread + t.wrong for t in ts)
+        if lost:
+            d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
+            um, ur, wr = (sum(t.unmatched for t in ts), sum(t.unread for t in ts), sum(t.wrong for t in ts))
+            med = float(np.median(d)) if d else float("nan")
+            cause = ("the marked patches are not found again (segmentation or matching)" if um >= max(ur, wr) else
+                     "the patches matched are not the marked ones, or their extent changed: their salient values "
+                     "moved by more than h" if med >= 1 else
+                     "the salient values move out of the bit bands: the attack changes curvature by more than "
+                     "the mark's margin")
+            md += ["", f"The weakest, {k[0]} at {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}, loses "
+                   f"{lost} bits over {len(ts)} trial(s): {um} patches not found again, {ur} found but unread, {wr} "
+                   f"read wrong; median salient drift {_f(float(np.median(d)) if d else float('nan'))} h. What limits "
+                   f"it: {cause}."]
     if settings.get("note"):
         md += ["", settings["note"]]
     md += [""]
