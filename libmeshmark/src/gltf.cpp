@@ -938,6 +938,50 @@ void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_li
     }
 }
 
+// Recomputes an accessor's min/max (if it declares them) from the written
+// data, in the domain the input used: floats; raw integers; or, for
+// normalized integers whose input bounds were normalized values, those.
+void update_bounds(json& a, const Layout& L, const std::vector<std::string>& now,
+                   const std::vector<std::string>& before, std::size_t count) {
+    if (!(a.contains("min") || a.contains("max")) || count == 0 || !L.has_view) return;
+    int cs = component_size(L.ct);
+    const auto* base = reinterpret_cast<const unsigned char*>(now[static_cast<std::size_t>(L.buffer)].data());
+    std::vector<double> lo(static_cast<std::size_t>(L.comps), std::numeric_limits<double>::infinity());
+    std::vector<double> hi(static_cast<std::size_t>(L.comps), -std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < count; ++i)
+        for (int c = 0; c < L.comps; ++c) {
+            double raw = read_component(base + L.offset + i * L.stride + c * cs, L.ct, false);
+            lo[static_cast<std::size_t>(c)] = std::min(lo[static_cast<std::size_t>(c)], raw);
+            hi[static_cast<std::size_t>(c)] = std::max(hi[static_cast<std::size_t>(c)], raw);
+        }
+    bool norm_domain = false;
+    if (L.ct != 5126 && L.normalized && a.contains("min") && a["min"].is_array() && !a["min"].empty() &&
+        a["min"][0].is_number()) {
+        const auto* ob = reinterpret_cast<const unsigned char*>(before[static_cast<std::size_t>(L.buffer)].data());
+        double raw0 = std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < count; ++i) raw0 = std::min(raw0, read_component(ob + L.offset + i * L.stride, L.ct, false));
+        norm_domain = std::fabs(a["min"][0].get<double>() - raw0) > 0.5;
+    }
+    json mn = json::array(), mx = json::array();
+    for (std::size_t c = 0; c < lo.size(); ++c) {
+        if (L.ct == 5126) {
+            mn.push_back(lo[c]);
+            mx.push_back(hi[c]);
+        } else if (norm_domain) {
+            unsigned char t[4];
+            encode_component(t, L.ct, false, lo[c]);
+            mn.push_back(read_component(t, L.ct, true));
+            encode_component(t, L.ct, false, hi[c]);
+            mx.push_back(read_component(t, L.ct, true));
+        } else {
+            mn.push_back(static_cast<long long>(lo[c]));
+            mx.push_back(static_cast<long long>(hi[c]));
+        }
+    }
+    if (a.contains("min")) a["min"] = mn;
+    if (a.contains("max")) a["max"] = mx;
+}
+
 // Draco passes an explicit quantization origin and range through its string
 // options (std::to_string: 6 decimals), so the encoder works on a grid that is
 // off the input's by up to 1e-6. The quantized integers still come out the
@@ -1103,54 +1147,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
             if (moved[s][i]) ++stats.positions_written;
         }
         newpos[s] = stored;  // what a reader will see
-        // min / max in the accessor's own (stored) domain
-        json& a = w.doc["accessors"][static_cast<std::size_t>(src.accessor)];
-        if (a.contains("min") || a.contains("max")) {
-            std::array<double, 3> lo{}, hi{};
-            for (int c = 0; c < 3; ++c) {
-                lo[c] = std::numeric_limits<double>::infinity();
-                hi[c] = -lo[c];
-            }
-            for (std::size_t i = 0; i < src.count; ++i)
-                for (int c = 0; c < 3; ++c) {
-                    double raw = read_component(base + L.offset + i * L.stride + c * cs, L.ct, false);
-                    lo[c] = std::min(lo[c], raw);
-                    hi[c] = std::max(hi[c], raw);
-                }
-            if (src.count) {
-                if (L.ct == 5126) {
-                    a["min"] = json::array({lo[0], lo[1], lo[2]});
-                    a["max"] = json::array({hi[0], hi[1], hi[2]});
-                } else {
-                    // integers: keep the domain the input used for its bounds
-                    // (raw integers or normalized values)
-                    bool norm_domain = false;
-                    if (L.normalized && a.contains("min") && a["min"].is_array() && a["min"].size() == 3 &&
-                        a["min"][0].is_number()) {
-                        const auto* ob = reinterpret_cast<const unsigned char*>(buffers[static_cast<std::size_t>(L.buffer)].data());
-                        double raw0 = std::numeric_limits<double>::infinity();
-                        for (std::size_t i = 0; i < src.count; ++i)
-                            raw0 = std::min(raw0, read_component(ob + L.offset + i * L.stride, L.ct, false));
-                        norm_domain = std::fabs(a["min"][0].get<double>() - raw0) > 0.5;
-                    }
-                    json mn = json::array(), mx = json::array();
-                    for (int c = 0; c < 3; ++c) {
-                        if (norm_domain) {
-                            unsigned char t[4];
-                            encode_component(t, L.ct, false, lo[c]);
-                            mn.push_back(read_component(t, L.ct, true));
-                            encode_component(t, L.ct, false, hi[c]);
-                            mx.push_back(read_component(t, L.ct, true));
-                        } else {
-                            mn.push_back(static_cast<long long>(lo[c]));
-                            mx.push_back(static_cast<long long>(hi[c]));
-                        }
-                    }
-                    a["min"] = mn;
-                    a["max"] = mx;
-                }
-            }
-        }
+        update_bounds(w.doc["accessors"][static_cast<std::size_t>(src.accessor)], L, w.buffers, buffers, src.count);
     }
 
     // normals / tangents of moved plain vertices: rotate with the surface
@@ -1193,6 +1190,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     }
                     if (changed) ++(which == 0 ? stats.normals_updated : stats.tangents_updated);
                 }
+                update_bounds(w.doc["accessors"][static_cast<std::size_t>(acc)], L, w.buffers, buffers, L.count);
             }
         }
     }
