@@ -17,10 +17,10 @@ and output and record files that still match the hashes recorded; the rest
 is (re)marked. When a run completes, the manifest is rewritten (atomically)
 with exactly one line per model, in path order.
 
-Seeds: with ``seed=S`` each model gets its own seed derived from S and its
-relative path (so payloads drawn at random differ between models, and a
-rerun draws the same ones); it is stored in the model's record and in the
-manifest. Without a seed the core picks one per model (also recorded).
+Seeds: with ``seed=S`` every model is marked with seed S, exactly as
+``meshmark embed IN OUT --seed S`` would mark it (the same output bytes and
+record). Without a seed the core picks one per model. Either way the seed
+is stored in the model's record and in the manifest.
 """
 
 from __future__ import annotations
@@ -71,11 +71,6 @@ def _sha256(path: str) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
-
-
-def _derive_seed(seed: int, rel: str) -> int:
-    d = hashlib.sha256(f"meshmark-batch\0{seed}\0{rel}".encode()).digest()
-    return int.from_bytes(d[:8], "little") or 1
 
 
 def _inside(path: str, folder: str) -> bool:
@@ -405,7 +400,7 @@ def embed_dir(
                 ),
                 "bits": b,
                 "nbits": nbits,
-                "seed": _derive_seed(base_seed, rel) if base_seed is not None else None,
+                "seed": base_seed,
                 "params": dict(params),
                 "settings": settings,
             }
@@ -481,7 +476,7 @@ def _parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bits", metavar="BITS", help="payload, e.g. 101100111000 (default: random bits)")
     g.add_argument("--nbits", type=int, metavar="N", help="number of random payload bits (default 12)")
-    p.add_argument("--seed", type=int, metavar="S", help="base seed (each model's seed is derived from S and its path)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed for every model, as for meshmark embed (default: one per model from the clock)")
     p.add_argument(
         "--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
         help="an embedding parameter (sigma, h, min_psnr, ...); repeatable",
