@@ -18,7 +18,7 @@ target_include_directories(meshmark
     $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
     $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_compile_definitions(meshmark PRIVATE MESHMARK_BUILDING _USE_MATH_DEFINES
+target_compile_definitions(meshmark PRIVATE MESHMARK_BUILDING _USE_MATH_DEFINES EIGEN_DONT_VECTORIZE EIGEN_MPL2_ONLY
   $<$<BOOL:${MESHMARK_WITH_GLTF}>:MESHMARK_WITH_GLTF=1>)
 if(NOT BUILD_SHARED_LIBS)
   target_compile_definitions(meshmark PUBLIC MESHMARK_STATIC)

@@ -64,7 +64,7 @@ struct Probe {
 // Every patch gained by +-g0 (patches closer than a few filter widths in
 // different rounds, so that their effects do not mix) gives each patch's
 // sensitivity and the displacement its gain costs.
-Probe probe_patches(const Analyzed& a, const Params& p) {
+Probe probe_patches(const Analyzed& a, const Params& p, const Diffusion& base) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     Probe pr;
@@ -100,7 +100,7 @@ Probe probe_patches(const Analyzed& a, const Params& p) {
                 if (group[j] == c)
                     for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
             Metrics mm = compute_metrics(t);
-            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length);
+            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base);
             for (int j = 0; j < k; ++j) {
                 if (group[j] != c) continue;
                 double r = std::log(salient_value(a.patches.patches[j].vertices, mm, kap, a.patches.threshold) / a.patches.patches[j].salient) / g0;
@@ -120,8 +120,8 @@ struct Attempt {
     int iterations = 0;
 };
 
-Attempt attempt(const Analyzed& a, const Probe& pr, const std::vector<std::uint8_t>& excluded, int m,
-                const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
+Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
+                int m, const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     const double D = std::log1p(p.h);
@@ -216,7 +216,7 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const std::vector<std::uint8
         marked.P = positions_for(gains);
         Metrics mm = compute_metrics(marked);
         double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
-        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref);
+        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref, &base);
         bool ok = true;
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
@@ -325,7 +325,9 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     if (k < m)
         capacity_error("the mesh carries " + std::to_string(k) + " bits at these parameters (" + std::to_string(k) +
                        " significant patches), " + std::to_string(m) + " requested");
-    Probe pr = probe_patches(a, p);
+    const double sig_abs = p.sigma * a.ref_length;
+    Diffusion base(s, a.metrics, sig_abs * sig_abs / 4.0);
+    Probe pr = probe_patches(a, p, base);
     std::vector<std::uint8_t> excluded(k, 0);
     int usable = 0;
     for (int j = 0; j < k; ++j) {
@@ -339,7 +341,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
                            (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-        best = attempt(a, pr, excluded, m, bits, seed, p, debug);
+        best = attempt(a, pr, base, excluded, m, bits, seed, p, debug);
         iterations += best.iterations;
         if (best.ok) break;
         if (debug) std::fprintf(stderr, "attempt failed: %s\n", best.why.c_str());

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -68,7 +69,20 @@ Metrics compute_metrics(const Surface& s);
 // filtered normals, divided by the edge length and made dimensionless by the
 // reference length. The filter F is a diffusion of the normal field with
 // scale sigma (absolute length).
-std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length);
+// The filter, factorised once for a surface; solve_nearby handles the same
+// connectivity with slightly moved positions (the closed loop).
+class Diffusion {
+public:
+    Diffusion(const Surface& s, const Metrics& m, double t);
+    ~Diffusion();
+    std::vector<Vec3> solve(const Metrics& m, const std::vector<Vec3>& field) const;
+    std::vector<Vec3> solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field) const;
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length,
+                              const Diffusion* nearby = nullptr);
 // One implicit diffusion step (M + t L) X = M F of a per-vertex vector field.
 std::vector<Vec3> diffuse(const Surface& s, const Metrics& m, double t, const std::vector<Vec3>& field);
 

@@ -115,8 +115,10 @@ Document Document::read(const std::string& path) {
     I.om.request_vertex_normals();
     I.om.request_vertex_colors();
     I.om.request_vertex_texcoords2D();
+    I.om.request_halfedge_texcoords2D();
+    I.om.request_face_texture_index();
     I.opt = OpenMesh::IO::Options::VertexNormal | OpenMesh::IO::Options::VertexColor |
-            OpenMesh::IO::Options::VertexTexCoord;
+            OpenMesh::IO::Options::VertexTexCoord | OpenMesh::IO::Options::FaceTexCoord;
     // OpenMesh prints its complaints to std::cerr; keep them out of our output.
     std::streambuf* old = std::cerr.rdbuf();
     std::ostringstream sink;
@@ -129,6 +131,19 @@ Document Document::read(const std::string& path) {
     if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
     if (!I.opt.check(OpenMesh::IO::Options::VertexColor)) I.om.release_vertex_colors();
     if (!I.opt.check(OpenMesh::IO::Options::VertexTexCoord)) I.om.release_vertex_texcoords2D();
+    if (!I.opt.check(OpenMesh::IO::Options::FaceTexCoord)) {
+        I.om.release_halfedge_texcoords2D();
+        I.om.release_face_texture_index();
+    }
+    // Write back only what the mesh really holds (the writers dereference
+    // properties the options name).
+    using O = OpenMesh::IO::Options;
+    if (!I.om.has_vertex_normals()) I.opt -= O::VertexNormal;
+    if (!I.om.has_vertex_colors()) I.opt -= O::VertexColor;
+    if (!I.om.has_vertex_texcoords2D()) I.opt -= O::VertexTexCoord;
+    if (!I.om.has_halfedge_texcoords2D()) I.opt -= O::FaceTexCoord;
+    I.opt -= O::FaceColor;
+    I.opt -= O::FaceNormal;
     I.mesh.positions.resize(I.om.n_vertices() * 3);
     for (auto v : I.om.vertices()) {
         const auto& p = I.om.point(v);

@@ -6,6 +6,7 @@
 // component of the growing area that holds a seed. Patches smaller than
 // `min_patch` of the surface area are dropped.
 #include <algorithm>
+#include <functional>
 #include <numeric>
 
 #include "internal.hpp"
@@ -59,33 +60,83 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
         acc += m.vertex_area[v];
         ps.threshold = kappa[v];
     }
-    // Components of the growing area, visited in descending-curvature seed order.
-    std::vector<int> comp(n, -1);
-    std::vector<std::uint32_t> stack;
-    for (std::uint32_t seed : order) {
-        if (!in_area[seed]) break;
-        if (comp[seed] >= 0) continue;
-        // A component's first vertex in this order is its maximum, hence a
-        // local maximum of the curvature: the seed.
-        Patch patch;
-        patch.representative = seed;
-        int id = static_cast<int>(ps.patches.size());
-        comp[seed] = id;
-        stack.push_back(seed);
-        double area = 0;
-        while (!stack.empty()) {
-            std::uint32_t u = stack.back();
-            stack.pop_back();
-            patch.vertices.push_back(u);
-            area += m.vertex_area[u];
-            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
-                std::uint32_t w = s.adj[k];
-                if (in_area[w] && comp[w] < 0) { comp[w] = id; stack.push_back(w); }
+    // Seeds and growth. Each vertex of the growing area, in descending
+    // curvature, joins the region of its highest already-placed neighbour; a
+    // vertex with none is a local maximum and seeds a region. Where two regions
+    // meet, the meeting vertex is their saddle. Regions are then merged in
+    // descending saddle order (union-find) unless both are significant: at
+    // least min_patch of the area and rising above the saddle by at least
+    // `prominence` of their height above the threshold. Without the split
+    // (the paper's literal reading: one patch per connected component) most
+    // 10k-vertex models give fewer than 12 patches.
+    const double prominence = 0.25;
+    std::vector<int> region(n, -1);
+    std::vector<std::uint32_t> peak;        // region -> seed vertex
+    std::vector<double> reg_area;
+    struct Saddle { double value; int a, b; };
+    std::vector<Saddle> saddles;
+    for (std::uint32_t v : order) {
+        if (!in_area[v]) break;
+        int best = -1;
+        double best_k = 0;
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) {
+            std::uint32_t w = s.adj[k];
+            if (region[w] < 0) continue;
+            if (best < 0 || kappa[w] > best_k || (kappa[w] == best_k && w < static_cast<std::uint32_t>(peak[best]))) {
+                best = region[w];
+                best_k = kappa[w];
             }
         }
-        std::sort(patch.vertices.begin(), patch.vertices.end());
-        patch.area = m.area > 0 ? area / m.area : 0.0;
-        ps.patches.push_back(std::move(patch));
+        if (best < 0) {
+            best = static_cast<int>(peak.size());
+            peak.push_back(v);
+            reg_area.push_back(0.0);
+        }
+        region[v] = best;
+        reg_area[best] += m.vertex_area[v];
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) {
+            std::uint32_t w = s.adj[k];
+            if (region[w] >= 0 && region[w] != best) saddles.push_back({kappa[v], region[w], best});
+        }
+    }
+    // Union-find merge, highest saddles first (stable: index order on ties).
+    std::stable_sort(saddles.begin(), saddles.end(), [](const Saddle& x, const Saddle& y) { return x.value > y.value; });
+    const int nr = static_cast<int>(peak.size());
+    std::vector<int> parent(nr);
+    std::iota(parent.begin(), parent.end(), 0);
+    std::vector<double> area_of(reg_area);
+    std::function<int(int)> find = [&](int x) { return parent[x] == x ? x : parent[x] = find(parent[x]); };
+    const double min_area = p.min_patch * m.area;
+    for (const Saddle& sd : saddles) {
+        int ra = find(sd.a), rb = find(sd.b);
+        if (ra == rb) continue;
+        auto significant = [&](int r) {
+            double h = kappa[peak[r]] - ps.threshold;
+            return area_of[r] >= min_area && kappa[peak[r]] - sd.value >= prominence * h;
+        };
+        if (significant(ra) && significant(rb)) continue;
+        // The region with the higher peak absorbs the other.
+        if (kappa[peak[rb]] > kappa[peak[ra]] || (kappa[peak[rb]] == kappa[peak[ra]] && peak[rb] < peak[ra])) std::swap(ra, rb);
+        parent[rb] = ra;
+        area_of[ra] += area_of[rb];
+    }
+    std::vector<int> id_of(nr, -1);
+    for (std::uint32_t v : order) {
+        if (!in_area[v]) break;
+        int r = find(region[v]);
+        if (id_of[r] < 0) {
+            id_of[r] = static_cast<int>(ps.patches.size());
+            Patch patch;
+            patch.representative = peak[r];
+            ps.patches.push_back(std::move(patch));
+        }
+        Patch& pt = ps.patches[id_of[r]];
+        pt.vertices.push_back(v);
+        pt.area += m.vertex_area[v];
+    }
+    for (auto& pt : ps.patches) {
+        std::sort(pt.vertices.begin(), pt.vertices.end());
+        pt.area = m.area > 0 ? pt.area / m.area : 0.0;
     }
     // Filter small ones and renumber.
     std::vector<Patch> kept;
