@@ -12,18 +12,25 @@ if(EMSCRIPTEN)
   # toolchain only searches its sysroot for packages, so name them directly.
   list(APPEND CMAKE_FIND_ROOT_PATH "${MESHMARK_WASM_PREFIX}")
   list(PREPEND CMAKE_PREFIX_PATH "${MESHMARK_WASM_PREFIX}")
-  find_path(MESHMARK_WASM_OPENMESH_DIR OpenMeshConfig.cmake
-    PATHS "${MESHMARK_WASM_PREFIX}/lib/cmake/OpenMesh" "${MESHMARK_WASM_PREFIX}/share/OpenMesh/cmake"
-    NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
-  find_path(MESHMARK_WASM_DRACO_DIR draco-config.cmake
-    PATHS "${MESHMARK_WASM_PREFIX}/lib/cmake/draco" "${MESHMARK_WASM_PREFIX}/share/cmake/draco"
-    NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
-  if(NOT MESHMARK_WASM_OPENMESH_DIR OR NOT MESHMARK_WASM_DRACO_DIR)
+  # (plain checks, not find_path: its cached answer would outlive a new prefix)
+  unset(_mm_om_dir)
+  unset(_mm_draco_dir)
+  foreach(d lib/cmake/OpenMesh share/OpenMesh/cmake)
+    if(NOT _mm_om_dir AND EXISTS "${MESHMARK_WASM_PREFIX}/${d}/OpenMeshConfig.cmake")
+      set(_mm_om_dir "${MESHMARK_WASM_PREFIX}/${d}")
+    endif()
+  endforeach()
+  foreach(d lib/cmake/draco share/cmake/draco)
+    if(NOT _mm_draco_dir AND EXISTS "${MESHMARK_WASM_PREFIX}/${d}/draco-config.cmake")
+      set(_mm_draco_dir "${MESHMARK_WASM_PREFIX}/${d}")
+    endif()
+  endforeach()
+  if(NOT _mm_om_dir OR NOT _mm_draco_dir)
     message(FATAL_ERROR "OpenMesh or Draco CMake package missing under ${MESHMARK_WASM_PREFIX}: "
       "rerun scripts/build-wasm-deps.sh")
   endif()
-  set(OpenMesh_DIR "${MESHMARK_WASM_OPENMESH_DIR}" CACHE PATH "" FORCE)
-  set(draco_DIR "${MESHMARK_WASM_DRACO_DIR}" CACHE PATH "" FORCE)
+  set(OpenMesh_DIR "${_mm_om_dir}" CACHE PATH "" FORCE)
+  set(draco_DIR "${_mm_draco_dir}" CACHE PATH "" FORCE)
   # Eigen is header-only: the host's package, found explicitly (never -I/usr/include).
   find_package(Eigen3 3.3 REQUIRED NO_MODULE PATHS /usr/share/eigen3/cmake
     NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
@@ -31,6 +38,11 @@ if(EMSCRIPTEN)
   include_directories(SYSTEM "${MESHMARK_WASM_PREFIX}/include")
   # OpenMesh is static here: its readers/writers register only with OM_STATIC_BUILD.
   add_compile_definitions(OM_STATIC_BUILD)
+  # C++ exceptions (meshmark::Error) are caught at the embind boundary: native
+  # wasm exception handling, which costs nothing on the non-throwing path
+  # (Emscripten's default JS-based catching wraps every call that may throw).
+  add_compile_options(-fwasm-exceptions)
+  add_link_options(-fwasm-exceptions)
 else()
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 endif()

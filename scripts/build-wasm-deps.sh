@@ -37,13 +37,14 @@ need_pkgs() {  # installs the Debian packages among "$@" that are missing
 
 # The versions come from the installed binary packages: the source we fetch is
 # the one Debian built them from, so native and WASM run the same code.
-need_pkgs emscripten python3 libopenmesh-dev libdraco-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev dpkg-dev cmake make
+need_pkgs emscripten python3 libstb-dev libopenmesh-dev libdraco-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev dpkg-dev cmake make
 em_ver=$(pkg_version emscripten)
 om_ver=$(pkg_version libopenmesh-dev)
 dr_ver=$(pkg_version libdraco-dev)
 om_ver=${om_ver%+b*}   # binNMU suffix: same source
 dr_ver=${dr_ver%+b*}
-key="em${em_ver}_openmesh${om_ver}_draco${dr_ver}"
+recipe=2   # bump when the way the dependencies are built changes
+key="em${em_ver}_openmesh${om_ver}_draco${dr_ver}_r${recipe}"
 key=${key//[^A-Za-z0-9._-]/_}
 prefix=${MESHMARK_WASM_DEPS:-$HOME/.cache/meshmark-wasm-deps/$key}
 
@@ -54,7 +55,7 @@ stamp_text="key=$key
 json=$(pkg_version nlohmann-json3-dev)
 tinygltf=$(pkg_version libtinygltf-dev)"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$stamp_text" ] \
-   && [ -f "$prefix/include/nlohmann/json.hpp" ] && [ -f "$prefix/include/tiny_gltf.h" ]; then
+   && [ -f "$prefix/include/nlohmann/adl_serializer.hpp" ] && [ -f "$prefix/include/tiny_gltf.h" ]; then
   log "up to date: $prefix"
   echo "$prefix"
   exit 0
@@ -112,9 +113,17 @@ fetch_source() {  # fetch_source <source package> <version> -> prints the source
   echo "$dir"
 }
 
+# ---- header-only dependencies
+# (Debian's nlohmann/json.hpp includes the rest of its tree: copy all of it.)
+rm -rf "$prefix/include/nlohmann"
+cp -a /usr/include/nlohmann "$prefix/include/nlohmann"
+cp -f /usr/include/tiny_gltf.h "$prefix/include/tiny_gltf.h"
+# Draco's transcoder compiles tinygltf with its image loaders (stb).
+cp -f /usr/include/stb/stb_image.h /usr/include/stb/stb_image_write.h "$prefix/include/"
+
 jobs=${MESHMARK_JOBS:-2}
 [ "$jobs" -le 2 ] 2>/dev/null || jobs=2
-flags="-O2 -ffp-contract=off -fno-fast-math"
+flags="-O2 -ffp-contract=off -fno-fast-math -fwasm-exceptions"
 
 # ---- OpenMesh Core (static; OM_STATIC_BUILD so the reader/writer modules register)
 if [ ! -f "$prefix/.openmesh-done" ]; then
@@ -138,23 +147,29 @@ fi
 if [ ! -f "$prefix/.draco-done" ]; then
   dr_src=$(fetch_source draco "$dr_ver")
   log "building Draco from $dr_src"
-  rm -rf "$work/build-draco"
+  # Same features as Debian's native libdraco: attribute deduplication (which
+  # Draco's CMake leaves out under Emscripten, though the transcoder API the
+  # glTF code uses needs it) and the transcoder (C++17).
+  perl -0pi -e 's/if\(NOT EMSCRIPTEN\)(\s*\n\s*# For now, enable deduplication)/if(TRUE)$1/' \
+    "$dr_src/cmake/draco_options.cmake"
+  grep -q 'if(TRUE)' "$dr_src/cmake/draco_options.cmake" || die "could not enable Draco's deduplication features"
+  # Only the static library is needed: its command-line programs (which
+  # recompile every source once more each) are neither built nor installed.
+  sed -i -E 's/^([[:space:]]*)install\(TARGETS draco_(decoder|encoder|transcoder) /\1message(STATUS "meshmark: draco_\2 not installed") # /' \
+    "$dr_src/cmake/draco_install.cmake"
   emcmake cmake -S "$dr_src" -B "$work/build-draco" -G "Unix Makefiles" \
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$prefix" \
     -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
-    -DDRACO_JS_GLUE=OFF -DDRACO_TESTS=OFF -DDRACO_TRANSCODER_SUPPORTED=OFF >"$work/draco-configure.log" 2>&1 \
+    -DDRACO_JS_GLUE=OFF -DDRACO_TESTS=OFF -DCMAKE_CXX_STANDARD=17 \
+    -DDRACO_TRANSCODER_SUPPORTED=ON -DDRACO_EIGEN_PATH=/usr/include/eigen3 \
+    -DDRACO_TINYGLTF_PATH="$prefix/include" -DDRACO_FILESYSTEM_PATH="$prefix/include" \
+    >"$work/draco-configure.log" 2>&1 \
     || { tail -n 30 "$work/draco-configure.log" >&2; die "Draco configure failed (log: $work/draco-configure.log)"; }
-  { cmake --build "$work/build-draco" -j "$jobs" && cmake --install "$work/build-draco"; } \
+  { cmake --build "$work/build-draco" -j "$jobs" --target draco_static && cmake --install "$work/build-draco"; } \
     >"$work/draco-build.log" 2>&1 \
     || { tail -n 30 "$work/draco-build.log" >&2; die "Draco build failed (log: $work/draco-build.log)"; }
   touch "$prefix/.draco-done"
 fi
-
-# ---- header-only dependencies
-mkdir -p "$prefix/include/nlohmann"
-cp -f /usr/include/nlohmann/json.hpp "$prefix/include/nlohmann/json.hpp"
-[ -f /usr/include/nlohmann/json_fwd.hpp ] && cp -f /usr/include/nlohmann/json_fwd.hpp "$prefix/include/nlohmann/"
-cp -f /usr/include/tiny_gltf.h "$prefix/include/tiny_gltf.h"
 
 printf '%s' "$stamp_text" >"$stamp"
 log "done: $prefix"

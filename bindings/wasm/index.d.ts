@@ -1,0 +1,155 @@
+// TypeScript types of the meshmark WebAssembly module (meshmark.js).
+
+/** Status names of the core library (meshmark::Status). */
+export type MeshmarkErrorCode =
+  | 'invalid_argument'
+  | 'invalid_mesh'
+  | 'invalid_record'
+  | 'capacity'
+  | 'io_error'
+  | 'not_detected'
+  | 'internal';
+
+/** Thrown by every call that fails; `message` names what is wrong and where. */
+export declare class MeshmarkError extends Error {
+  readonly name: 'MeshmarkError';
+  readonly code: MeshmarkErrorCode;
+  constructor(code: MeshmarkErrorCode, message: string);
+}
+
+export type MeshFormat = 'glb' | 'gltf' | 'obj' | 'ply' | 'off' | 'stl';
+
+export interface FormatOption {
+  /** Input format; sniffed from the bytes when omitted. */
+  format?: MeshFormat;
+}
+
+/** One record patch as read on the suspect (the core's PatchReport). */
+export interface PatchReport {
+  index: number;
+  found_patch: number;
+  salient_record: number;
+  salient_found: number;
+  relative_change: number;
+  match_cost: number;
+  bit: string;
+  expected: string;
+  [key: string]: unknown;
+}
+
+/** The CLI's `detect --json` report (meshmark::Report::to_json). */
+export interface DetectReport {
+  detected: boolean;
+  /** Payload bits read, '?' where none could be read. */
+  bits: string;
+  expected_bits: string;
+  ber: number;
+  ber_read?: number;
+  p_value: number;
+  /** Significant patches found on the suspect. */
+  patches: number;
+  matched?: number;
+  offset?: number;
+  per_patch?: PatchReport[];
+  /** For glTF assets: one report per marked mesh of the record. */
+  meshes?: Array<DetectReport & { index?: number; name?: string; [key: string]: unknown }>;
+  [key: string]: unknown;
+}
+
+export interface PatchInfo {
+  vertices: number;
+  salient: number;
+  area: number;
+  representative: number;
+}
+
+export interface MeshInfo {
+  vertices: number;
+  faces: number;
+  welded_vertices: number;
+  used_faces: number;
+  components: number;
+  boundary_edges: number;
+  nonmanifold_edges: number;
+  capacity: number;
+  patches: PatchInfo[];
+  warnings: string[];
+  [key: string]: unknown;
+}
+
+export interface InfoResult extends Partial<MeshInfo> {
+  format?: MeshFormat;
+  /** For glTF assets: one entry per mesh. */
+  meshes?: Array<MeshInfo & { index?: number; name?: string }>;
+  [key: string]: unknown;
+}
+
+export interface Params {
+  sigma?: number;
+  growing_fraction?: number;
+  min_patch?: number;
+  h?: number;
+  alpha?: number;
+  beta?: number;
+  max_iterations?: number;
+  min_psnr?: number;
+  alpha_detect?: number;
+}
+
+export interface EmbedOptions extends FormatOption {
+  /** Payload as '0'/'1' characters; random bits of length `nbits` from `seed` when omitted. */
+  bits?: string;
+  nbits?: number;
+  /** 64-bit seed: a decimal string, a safe integer or a bigint; 0/omitted takes one from the clock (recorded). */
+  seed?: string | number | bigint;
+  params?: Params;
+}
+
+export interface EmbedResult {
+  /** The marked model, in the input's format. */
+  bytes: Uint8Array;
+  /** The record (JSON text) that `detect` needs. */
+  record: string;
+  summary: { psnr?: number; iterations?: number; bits?: string; seed?: string; warnings?: string[]; [key: string]: unknown };
+}
+
+export interface AnalyzedMesh {
+  index: number;
+  name: string;
+  /** x0 y0 z0 x1 ... of the mesh the core analyses (for glTF: welded by position). */
+  positions: Float32Array;
+  /** i0 j0 k0 ... triangle vertex indices into positions. */
+  faces: Uint32Array;
+  /** Per vertex: the patch's position in the embedding order, -1 outside patches. */
+  labels: Int32Array;
+  /** Per vertex mean curvature (the detector's). */
+  curvature: Float64Array;
+  summary: MeshInfo;
+}
+
+export interface AnalyzeResult {
+  format: MeshFormat;
+  meshes: AnalyzedMesh[];
+}
+
+export interface Meshmark {
+  readonly version: string;
+  readonly hasGltf: boolean;
+  sniff(bytes: Uint8Array | ArrayBuffer): MeshFormat | '';
+  detect(bytes: Uint8Array | ArrayBuffer, record: string | object, options?: FormatOption): DetectReport;
+  info(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): InfoResult;
+  embed(bytes: Uint8Array | ArrayBuffer, options?: EmbedOptions): EmbedResult;
+  analyze(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): AnalyzeResult;
+}
+
+export interface CreateOptions {
+  /** Bytes of meshmark_core.wasm; read next to meshmark.js (node) or fetched (browser) when omitted. */
+  wasmBinary?: ArrayBuffer | Uint8Array;
+  /** Maps a module file name to its URL (browser). */
+  locateFile?: (name: string, scriptDirectory: string) => string;
+  print?: (text: string) => void;
+  printErr?: (text: string) => void;
+}
+
+export declare function createMeshmark(options?: CreateOptions): Promise<Meshmark>;
+export default createMeshmark;
