@@ -95,13 +95,15 @@ log "marking ${asset#"$corpus"/} with $cli"
 # a corrupt model: the marked file cut in the middle of its binary chunk
 size=$(stat -c %s "$fixtures/marked.glb")
 head -c $((size / 2)) "$fixtures/marked.glb" > "$fixtures/corrupt.glb"
-# a damaged record: one payload bit flipped, everything else (checksum included) as it was
+# a damaged record: one payload bit flipped, everything else (checksum included)
+# as it was; a glTF asset record keeps one mesh record per entry
 node -e '
 const fs = require("fs");
 const [src, dst] = process.argv.slice(1);
 const rec = JSON.parse(fs.readFileSync(src, "utf8"));
-if (typeof rec.bits !== "string" || !/^[01]+$/.test(rec.bits)) { console.error("record has no bit string"); process.exit(1); }
-rec.bits = (rec.bits[0] === "0" ? "1" : "0") + rec.bits.slice(1);
+const inner = typeof rec.bits === "string" ? rec : rec.entries && rec.entries[0] && rec.entries[0].record;
+if (!inner || !/^[01]+$/.test(inner.bits || "")) { console.error("record has no bit string"); process.exit(1); }
+inner.bits = (inner.bits[0] === "0" ? "1" : "0") + inner.bits.slice(1);
 fs.writeFileSync(dst, JSON.stringify(rec, null, 1));
 ' "$fixtures/marked.json" "$fixtures/tampered.json"
 

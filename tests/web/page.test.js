@@ -76,6 +76,14 @@ function assertOnlyOwnRequests(page, server) {
   }
 }
 
+// The payload of a record: a mesh record has it at the top; a glTF asset
+// record (kind meshmark-asset-record) keeps one mesh record per entry.
+function recordBits(rec) {
+  if (typeof rec.bits === 'string') return rec.bits;
+  assert.ok(Array.isArray(rec.entries) && rec.entries.length === 1, 'a single-mesh asset record');
+  return rec.entries[0].record.bits;
+}
+
 async function shot(page, name) {
   const file = path.join(ARTIFACTS, `${name}.png`);
   await page.screenshot({ path: file, fullPage: true });
@@ -153,20 +161,20 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   const page = await open(servers.full);
   await pick(page, fix('marked.glb'), fix('marked.json'));
   assert.equal(await waitForState(page, ['detected', 'not-detected', 'error']), 'detected', await errorText(page));
-  const record = JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8'));
-  assert.match(record.bits, /^[01]+$/, 'the record has a bit string');
+  const bits = recordBits(JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8')));
+  assert.match(bits, /^[01]{10,}$/, 'the record has a bit string');
   const shown = await bitsShown(page);
   assert.match(shown.verdict, /^Watermark detected/);
-  assert.equal(shown.expected, record.bits, 'expected bits shown are the record\'s');
-  assert.equal(shown.expectedCells, record.bits);
-  assert.equal(shown.read, record.bits, 'bits read from the marked model are the record\'s');
-  assert.equal(shown.readCells, record.bits);
+  assert.equal(shown.expected, bits, 'expected bits shown are the record\'s');
+  assert.equal(shown.expectedCells, bits);
+  assert.equal(shown.read, bits, 'bits read from the marked model are the record\'s');
+  assert.equal(shown.readCells, bits);
   assert.ok(shown.states.every((s) => s === 'match'), `bit states ${shown.states}`);
   assert.equal(shown.ber, '0.0 %');
   assert.ok(shown.rows >= 1, 'per-mesh table has a row');
   const view = await waitForView(page);
   assert.equal(view.view, 'ready');
-  assert.ok(view.patches >= record.bits.length, `3D view colours ${view.patches} patches for ${record.bits.length} bits`);
+  assert.ok(view.patches >= bits.length, `3D view colours ${view.patches} patches for ${bits.length} bits`);
   const px = await patchPixels(page);
   assert.ok(px.patch > 500 && px.grey > 500, `3D view shows coloured patches on a grey model: ${JSON.stringify(px)}`);
   t.diagnostic(`browser detect time: ${shown.ms} ms (marked.glb)`);
