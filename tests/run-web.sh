@@ -22,7 +22,7 @@ die() { log "error: $*"; exit 1; }
 # ---------------------------------------------------------------- chromium, node
 installed() { dpkg-query -W -f='${Status}\n' "$1" 2>/dev/null | grep -q '^install ok installed'; }
 missing=()
-for p in chromium; do installed "$p" || missing+=("$p"); done
+for p in chromium draco; do installed "$p" || missing+=("$p"); done   # draco: draco_transcoder
 command -v node >/dev/null || missing+=(nodejs)
 command -v npm >/dev/null || missing+=(npm)
 if [ ${#missing[@]} -gt 0 ]; then
@@ -92,6 +92,10 @@ cp "$other" "$fixtures/other.glb"
 log "marking ${asset#"$corpus"/} with $cli"
 "$cli" embed "$fixtures/original.glb" "$fixtures/marked.glb" --record "$fixtures/marked.json" >&2 \
     || die "meshmark embed failed on ${asset#"$corpus"/}"
+# the marked asset Draco-compressed (KHR_draco_mesh_compression), positions
+# quantised to 16 bits: what a pipeline would do to a model after marking
+draco_transcoder -i "$fixtures/marked.glb" -o "$fixtures/marked-draco.glb" -qp 16 >/dev/null \
+    || die "draco_transcoder failed on the marked asset"
 # a corrupt model: the marked file cut in the middle of its binary chunk
 size=$(stat -c %s "$fixtures/marked.glb")
 head -c $((size / 2)) "$fixtures/marked.glb" > "$fixtures/corrupt.glb"

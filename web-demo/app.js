@@ -130,6 +130,15 @@ function formatBytes(n) {
   return `${(n / 1024 / 1024).toFixed(1)} MB`;
 }
 
+// Puts the name of the file an error is about in front of the module's message.
+function nameFile(userError, raw) {
+  if (raw instanceof UserError) return userError;
+  const code = String((raw && raw.code) || '').replace(/\s+/g, '_');
+  const file = code === 'invalid_record' ? state.record : code === 'invalid_mesh' || code === 'io_error' ? state.model : null;
+  if (file && !userError.message.startsWith(file.name)) userError.message = `${file.name}: ${userError.message}`;
+  return userError;
+}
+
 // ------------------------------------------------------------------ run
 async function run(modelChanged) {
   if (!state.mm) return;
@@ -155,7 +164,7 @@ async function run(modelChanged) {
       colourCount = (report.expected_bits || '').length;
     } catch (e) {
       if (id !== state.runId) return;
-      showError(describeModuleError(e, 'Verification failed'));
+      showError(nameFile(describeModuleError(e, 'Verification failed'), e));
       setStatus('Verification failed; see the message above.');
       setState('error');
       // still show the model below when it can be read
@@ -185,9 +194,13 @@ function showReport(r, ms) {
   v.className = `verdict ${detected ? 'detected' : 'not-detected'}`;
   v.replaceChildren(document.createTextNode(detected ? 'Watermark detected' : 'Watermark not detected'));
   const small = document.createElement('small');
+  const bitsRead = String(r.bits || '');
+  const unread = [...bitsRead].filter((c) => c !== '0' && c !== '1').length;
   small.textContent = detected
     ? `The model carries the mark of ${state.record.name}.`
-    : `The bits read from this model do not match ${state.record.name} better than chance.`;
+    : unread * 2 > bitsRead.length
+      ? `Most patches of ${state.record.name} were not found on this model: it is another model, or one changed beyond recognition.`
+      : `The bits read from this model do not match ${state.record.name} better than chance.`;
   v.appendChild(small);
 
   $('ber').textContent = formatRate(r.ber);
@@ -266,14 +279,22 @@ function showPatchTable(r) {
 // fields of the module's per-mesh objects follow.
 const PREFERRED = ['index', 'entry', 'name', 'mesh', 'record_mesh', 'record_name', 'matched_mesh', 'matched_name',
   'vertices', 'vertex_count', 'faces', 'face_count', 'detected', 'bits', 'expected_bits', 'ber', 'p_value', 'patches', 'matched'];
+// bookkeeping fields of the asset report that say nothing to a reader
+const HIDDEN = ['entry', 'by_index', 'kind'];
 const LABELS = {
   p_value: 'p-value', ber: 'BER', ber_read: 'BER of read bits', vertex_count: 'vertices', face_count: 'faces',
-  expected_bits: 'expected', record_mesh: 'record mesh', record_name: 'record name', matched_mesh: 'model mesh',
-  matched_name: 'model mesh name', by_index: 'matched by index',
+  expected_bits: 'expected', record_mesh: 'record mesh', record_name: 'marked mesh', matched_mesh: 'model mesh',
+  matched_name: 'found as',
 };
 
 function showMeshTable(r) {
-  let rows = Array.isArray(r.meshes) && r.meshes.length ? r.meshes : null;
+  // a glTF asset report row keeps the mesh's own report inside: lift its counts
+  let rows = Array.isArray(r.meshes) && r.meshes.length
+    ? r.meshes.map((m) => {
+      const inner = m && m.report && typeof m.report === 'object' ? m.report : {};
+      return { ...m, patches: m.patches ?? inner.patches, matched: m.matched ?? inner.matched };
+    })
+    : null;
   if (!rows) {
     // one mesh: the report itself is the row
     rows = [{ index: 0, detected: r.detected, bits: r.bits, ber: r.ber, p_value: r.p_value, patches: r.patches, matched: r.matched }];
@@ -282,7 +303,7 @@ function showMeshTable(r) {
   for (const row of rows) {
     for (const [k, val] of Object.entries(row)) {
       const scalar = val === null || ['string', 'number', 'boolean'].includes(typeof val);
-      if (scalar && !keys.includes(k)) keys.push(k);
+      if (scalar && !keys.includes(k) && !HIDDEN.includes(k)) keys.push(k);
     }
   }
   keys.sort((a, b) => {
@@ -352,7 +373,7 @@ async function showView(colourCount) {
     document.body.dataset.view = 'none';
     // Without a record, an unreadable model is the main message.
     if (!state.record) {
-      showError(describeModuleError(e, 'The model could not be read'));
+      showError(nameFile(describeModuleError(e, 'The model could not be read'), e));
       setStatus('The model could not be read; see the message above.');
       setState('error');
     }

@@ -4,8 +4,9 @@
 // Environment (tests/run-web.sh sets it):
 //   MESHMARK_WEB_DIST        the built page with its module (web-demo/build.sh)
 //   MESHMARK_WEB_DIST_BARE   the same page built --without-module
-//   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, original.glb, corrupt.glb,
-//                            tampered.json, other.glb (made by run-web.sh with the native CLI)
+//   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, marked-draco.glb, original.glb,
+//                            corrupt.glb, tampered.json, other.glb (made by run-web.sh with the
+//                            native CLI and draco_transcoder)
 //   MESHMARK_CORPUS          the shared corpus (for a .gltf with a separate .bin)
 //   MESHMARK_WEB_ARTIFACTS   where screenshots go
 import { test, before, after } from 'node:test';
@@ -184,6 +185,23 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   await page.close();
 });
 
+test('the marked asset, Draco-compressed after marking, still shows "detected"', { skip: noFixtures }, async () => {
+  const glb = fs.readFileSync(fix('marked-draco.glb'));
+  const jsonChunk = glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8');
+  assert.match(jsonChunk, /KHR_draco_mesh_compression/, 'the fixture really is Draco-compressed');
+  const page = await open(servers.full);
+  await pick(page, fix('marked-draco.glb'), fix('marked.json'));
+  assert.equal(await waitForState(page, ['detected', 'not-detected', 'error']), 'detected', await errorText(page));
+  const bits = recordBits(JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8')));
+  const shown = await bitsShown(page);
+  assert.equal(shown.read, bits);
+  assert.equal((await waitForView(page)).view, 'ready');
+  await shot(page, 'detected-draco');
+  assertOnlyOwnRequests(page, servers.full);
+  assert.deepEqual(page.problems, []);
+  await page.close();
+});
+
 test('the unmarked original shows "not detected"', { skip: noFixtures }, async () => {
   const page = await open(servers.full);
   await pick(page, fix('original.glb'), fix('marked.json'));
@@ -205,6 +223,7 @@ test('a corrupt model shows a readable error, and the page still verifies afterw
   assert.equal(await waitForState(page, ['detected', 'not-detected', 'error']), 'error');
   const msg = await errorText(page);
   assert.ok(msg.length > 20 && !/undefined|\[object/.test(msg), `readable message: ${msg}`);
+  assert.match(msg, /corrupt\.glb/, `the message names the file: ${msg}`);
   assert.ok(await page.locator('#result').isHidden(), 'no verdict shown for a corrupt file');
   await shot(page, 'corrupt-file');
   await pick(page, fix('marked.glb'));
@@ -219,7 +238,8 @@ test('a damaged record shows a readable error', { skip: noFixtures }, async () =
   await pick(page, fix('marked.glb'), fix('tampered.json'));
   assert.equal(await waitForState(page, ['detected', 'not-detected', 'error']), 'error');
   const msg = await errorText(page);
-  assert.match(msg, /record/i, `message names the record: ${msg}`);
+  assert.match(msg, /record/i, `message says the record is at fault: ${msg}`);
+  assert.match(msg, /tampered\.json/, `the message names the file: ${msg}`);
   assert.ok(!/undefined|\[object/.test(msg), msg);
   await shot(page, 'wrong-record');
   assertOnlyOwnRequests(page, servers.full);
