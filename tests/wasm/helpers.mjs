@@ -19,6 +19,12 @@ export const haveNative = existsSync(nativeBin);
  * differ in the last bits, so agreement is expected far below this. */
 export const REL_TOL = 1e-9;
 
+/** Tolerance for what the embedder produces (record gains, salient values of
+ * the marked mesh): these come out of sparse least-squares solves inside a
+ * closed loop, which carry a last-bit libm difference further (measured: a few
+ * 1e-9 at most on the corpus assets of the tests). */
+export const REL_TOL_EMBED = 1e-6;
+
 export async function loadModule() {
   const { createMeshmark } = await import(join(pkgDir, 'meshmark.js'));
   return createMeshmark();

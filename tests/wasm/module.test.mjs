@@ -95,7 +95,7 @@ test('wrong argument types are refused as invalid_argument', () => {
 
 test('embed then detect in WASM reads the payload back; the original does not carry it', () => {
   const bytes = readBytes(corpusFile('classic/correspondence/dragon.obj'));
-  const bits = '10110010';
+  const bits = '101100111000';
   const out = mm.embed(bytes, { bits, seed: '12345' });
   assert.ok(out.bytes instanceof Uint8Array && out.bytes.length > 0);
   const rec = JSON.parse(out.record);

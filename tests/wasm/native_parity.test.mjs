@@ -7,7 +7,7 @@ import assert from 'node:assert/strict';
 import { copyFileSync, readFileSync, writeFileSync } from 'node:fs';
 import { basename, extname, join } from 'node:path';
 import {
-  REL_TOL, corpusFile, haveNative, loadModule, native, nativeBin, nativeDetect, nativeRequired,
+  REL_TOL, REL_TOL_EMBED, corpusFile, haveNative, loadModule, native, nativeBin, nativeDetect, nativeRequired,
   readBytes, relDiff, tempDir,
 } from './helpers.mjs';
 
@@ -18,25 +18,28 @@ const skip = !haveNative && !nativeRequired
   ? `native CLI not found at ${nativeBin} (run make build, or set MESHMARK_NATIVE_BIN)` : false;
 if (nativeRequired && !haveNative) throw new Error(`MESHMARK_NATIVE_BIN=${nativeBin} does not exist`);
 
+// 12-bit payloads: a p-value below the default alpha (1e-3) needs at least 10 bits.
 const assets = [
-  { rel: 'classic/correspondence/dragon.obj', bits: '10110010', seed: '7' },
-  { rel: 'classic/libigl/bunny.off', bits: '0110', seed: '11' },
-  { rel: 'classic/correspondence/kitten.obj', bits: '100111', seed: '3' },
-  { rel: 'classic/threedscans/tennyson_10k.glb', bits: '1011', seed: '5', gltf: true },
-  { rel: 'draco/threedscans_einstein.glb', bits: '1101', seed: '9', gltf: true },
+  { rel: 'classic/correspondence/dragon.obj', bits: '101100111000', seed: '7' },
+  { rel: 'classic/libigl/bunny.off', bits: '011010011101', seed: '11' },
+  { rel: 'classic/alecjacobson/spot.obj', bits: '110001011010', seed: '3' },
+  { rel: 'classic/threedscans/tennyson_10k.glb', bits: '100110101100', seed: '5', gltf: true },
+  { rel: 'draco/threedscans_einstein.glb', bits: '010111001011', seed: '9', gltf: true },
 ];
 
-// Deep comparison: same keys, same strings/booleans, numbers within tolerance.
-function sameValues(n, w, path, diffs) {
+// Deep comparison: same keys, same strings/booleans, numbers within tol.
+let maxRel = 0;
+function sameValues(n, w, path, diffs, tol = REL_TOL) {
   if (typeof n === 'number' && typeof w === 'number') {
-    if (!(Math.abs(n - w) <= REL_TOL * Math.max(Math.abs(n), Math.abs(w)) + ABS_TOL)) {
+    if (Math.abs(n - w) > ABS_TOL) maxRel = Math.max(maxRel, relDiff(n, w));
+    if (!(Math.abs(n - w) <= tol * Math.max(Math.abs(n), Math.abs(w)) + ABS_TOL)) {
       diffs.push(`${path}: native ${n} vs wasm ${w} (rel ${relDiff(n, w).toExponential(2)})`);
     }
     return;
   }
   if (Array.isArray(n) && Array.isArray(w)) {
     if (n.length !== w.length) { diffs.push(`${path}: length ${n.length} vs ${w.length}`); return; }
-    n.forEach((x, i) => sameValues(x, w[i], `${path}[${i}]`, diffs));
+    n.forEach((x, i) => sameValues(x, w[i], `${path}[${i}]`, diffs, tol));
     return;
   }
   if (n && w && typeof n === 'object' && typeof w === 'object') {
@@ -44,16 +47,16 @@ function sameValues(n, w, path, diffs) {
     for (const k of keys) {
       if (k === 'checksum') continue; // a hash of the text: equal only if every last bit is
       if (!(k in n) || !(k in w)) { diffs.push(`${path}.${k}: present only in ${k in n ? 'native' : 'wasm'}`); continue; }
-      sameValues(n[k], w[k], `${path}.${k}`, diffs);
+      sameValues(n[k], w[k], `${path}.${k}`, diffs, tol);
     }
     return;
   }
   if (n !== w) diffs.push(`${path}: native ${JSON.stringify(n)} vs wasm ${JSON.stringify(w)}`);
 }
 
-function assertSame(n, w, what) {
+function assertSame(n, w, what, tol = REL_TOL) {
   const diffs = [];
-  sameValues(n, w, what, diffs);
+  sameValues(n, w, what, diffs, tol);
   assert.deepEqual(diffs, [], `${what} differs:\n${diffs.slice(0, 20).join('\n')}`);
 }
 
@@ -76,6 +79,7 @@ for (const a of assets) {
     if (a.gltf && !mm.hasGltf) {
       assert.fail('this module was built without glTF support, but the library has it');
     }
+    maxRel = 0;
     const dir = tempDir(basename(a.rel, extname(a.rel)));
     const ext = extname(a.rel);
     const input = join(dir, `in${ext}`);
@@ -111,7 +115,11 @@ for (const a of assets) {
     assertSame(nOnW, unlift(wOnW, nOnW), 'report on the WASM-marked file');
 
     // 3. the same embedding on both sides gives the same record
-    assertSame(JSON.parse(nRecText), JSON.parse(w.record), 'record');
+    const reportMaxSoFar = maxRel;
+    maxRel = 0;
+    assertSame(JSON.parse(nRecText), JSON.parse(w.record), 'record', REL_TOL_EMBED);
+    const recordMax = maxRel;
+    maxRel = reportMaxSoFar;
 
     // 4. the unmarked original: the same "not detected" on both sides
     const nOrig = nativeDetect(input, nRec);
@@ -120,6 +128,7 @@ for (const a of assets) {
     assert.equal(wOrig.detected, false);
     assertSame(nOrig, unlift(wOrig, nOrig), 'report on the original');
     t.diagnostic(`${a.rel}: bits ${wRep.bits}, p ${wRep.p_value.toExponential(2)}, ` +
-      `${sv.length} salient values within ${REL_TOL}`);
+      `${sv.length} salient values; largest relative difference: reports ${maxRel.toExponential(2)} ` +
+      `(tol ${REL_TOL}), records ${recordMax.toExponential(2)} (tol ${REL_TOL_EMBED})`);
   });
 }

@@ -14,9 +14,9 @@ test('the installed package imports by name and runs', async () => {
   const bytes = new Uint8Array(readFileSync(`${corpus}/classic/libigl/bunny.off`));
   const info = mm.info(bytes);
   assert.ok(info.vertices > 1000 && info.faces > 1000);
-  const out = mm.embed(bytes, { bits: '0110', seed: '11' });
+  const out = mm.embed(bytes, { bits: '011010011101', seed: '11' });
   const rep = mm.detect(out.bytes, out.record);
   assert.equal(rep.detected, true);
-  assert.equal(rep.bits, '0110');
+  assert.equal(rep.bits, '011010011101');
   assert.throws(() => mm.info(new Uint8Array(3)), MeshmarkError);
 });
