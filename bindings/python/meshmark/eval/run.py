@@ -328,7 +328,7 @@ def evaluate_model(job: dict) -> dict:
                     for rep in range(reps):
                         todo.append((attack, s, rep))
         elif kind == "pair":
-            todo = [("pose_pair", 1.0, 0), ("pose_pair", 0.5, 0)]
+            todo = [("pose_pair", 1.0, 0)]
         else:
             todo = [("skin_pose", f, 0) for f in POSE_FRAMES]
         for attack, s, rep in todo:
@@ -798,7 +798,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     if pose_rows:
         md += ["## Re-posing", "",
                "Pose pairs: the marked first pose carried into the second (displacements rotated by each vertex's "
-               "one-ring rotation; x0.5 = half-way pose). Skinned: the marked bind pose skinned with a frame of "
+               "one-ring rotation). Skinned: the marked bind pose skinned with a frame of "
                "the character's first animation (linear blend skinning, baked positions; the fraction is of "
                "the animation's duration). 'glTF path': the same through the asset path: the .glb marked by "
                "meshmark.gltf.embed_bytes, posed, written back as a .glb and read by meshmark.gltf.detect_bytes "
