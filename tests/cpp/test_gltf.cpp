@@ -13,7 +13,9 @@
 #include "draco/compression/encode.h"
 #include "draco/mesh/triangle_soup_mesh_builder.h"
 #include "meshmark/gltf.hpp"
+#include "meshmark/io.hpp"
 #include "meshmark/meshmark_gltf.h"
+#include <nlohmann/json.hpp>
 #include "test_gltf_util.hpp"
 
 using namespace meshmark;
@@ -597,4 +599,122 @@ TEST(GltfCApi, InfoAndErrors) {
     EXPECT_EQ(meshmark_gltf_detect(glb.data(), glb.size(), "{not json", 0, &r), MESHMARK_INVALID_RECORD);
     EXPECT_EQ(meshmark_gltf_is_asset_record("{\"kind\":\"meshmark-asset-record\"}", 0), 1);
     EXPECT_EQ(meshmark_gltf_is_asset_record("{\"format_version\":1}", 0), 0);
+}
+
+// ---------------------------------------------------------------- asset-level operations
+namespace {
+std::string corpus_file(const std::string& rel) {
+    std::string d = gltf_test::corpus_dir();
+    return d.empty() ? std::string() : d + "/" + rel;
+}
+
+// The corpus bust plus a small terrain as a second mesh (too small to mark).
+std::string two_mesh_asset(const std::string& bust_glb) {
+    tinygltf::Model m = gltf_test::load(bust_glb);
+    Builder t = gltf_test::seam_asset(5, 4, 2);
+    // append the terrain's buffer, views, accessors and mesh to the bust
+    std::size_t boff = m.buffers[0].data.size();
+    while (boff % 4) { m.buffers[0].data.push_back(0); ++boff; }
+    m.buffers[0].data.insert(m.buffers[0].data.end(), t.m.buffers[0].data.begin(), t.m.buffers[0].data.end());
+    int v0 = static_cast<int>(m.bufferViews.size()), a0 = static_cast<int>(m.accessors.size());
+    for (auto v : t.m.bufferViews) { v.byteOffset += boff; m.bufferViews.push_back(v); }
+    for (auto a : t.m.accessors) { a.bufferView += v0; m.accessors.push_back(a); }
+    tinygltf::Mesh me = t.m.meshes[0];
+    for (auto& p : me.primitives) {
+        for (auto& at : p.attributes) at.second += a0;
+        p.indices += a0;
+    }
+    m.meshes.push_back(me);
+    tinygltf::Node n;
+    n.mesh = static_cast<int>(m.meshes.size() - 1);
+    m.nodes.push_back(n);
+    m.scenes[0].nodes.push_back(static_cast<int>(m.nodes.size() - 1));
+    return gltf_test::write_glb(m);
+}
+}  // namespace
+
+TEST(GltfOps, EmbedDetectRecoverOnAnAssetWithTwoMeshes) {
+    std::string bust = corpus_file("classic/threedscans/tennyson_10k.glb");
+    if (bust.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    std::string in = two_mesh_asset(io::read_file(bust));
+    gltf::AssetEmbedOptions eo;
+    eo.embed.seed = 7;
+    gltf::AssetEmbedResult r = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+    ASSERT_EQ(r.meshes.size(), 2u);
+    EXPECT_TRUE(r.meshes[0].marked) << r.meshes[0].reason;
+    EXPECT_FALSE(r.meshes[1].marked);
+    EXPECT_NE(r.meshes[1].reason.find("capacity"), std::string::npos) << r.meshes[1].reason;
+    EXPECT_EQ(r.meshes[0].verify_ber, 0.0);
+    EXPECT_GT(r.meshes[0].psnr, 60.0);
+    EXPECT_TRUE(gltf::is_asset_record(r.record_json));
+    nlohmann::json rec = nlohmann::json::parse(r.record_json);
+    ASSERT_EQ(rec["entries"].size(), 1u);
+    EXPECT_EQ(rec["entries"][0]["mesh"], 0);
+    EXPECT_EQ(rec["entries"][0]["stored_vertices"], 10540);
+    EXPECT_TRUE(rec["entries"][0]["record"].is_object());
+    EXPECT_EQ(rec["skipped"][0]["mesh"], 1);
+    // a core record is not an asset record
+    EXPECT_FALSE(gltf::is_asset_record(rec["entries"][0]["record"].dump()));
+
+    gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0);
+    ASSERT_EQ(d.meshes.size(), 1u);
+    EXPECT_TRUE(d.meshes[0].by_index);
+    nlohmann::json dj = nlohmann::json::parse(d.to_json());
+    for (const char* k : {"detected", "bits", "expected_bits", "ber", "p_value", "patches"})
+        EXPECT_TRUE(dj["overall"].contains(k)) << k;
+
+    // the unmarked input does not read as marked
+    gltf::AssetReport d0 = gltf::detect_memory(in.data(), in.size(), r.record_json);
+    EXPECT_FALSE(d0.detected);
+
+    // meshes reordered (as an exporter may do): found on the other mesh
+    {
+        tinygltf::Model m = gltf_test::load(r.output);
+        std::swap(m.meshes[0], m.meshes[1]);
+        for (auto& n : m.nodes) if (n.mesh >= 0) n.mesh = 1 - n.mesh;
+        std::string sw = gltf_test::write_glb(m);
+        gltf::AssetReport ds = gltf::detect_memory(sw.data(), sw.size(), r.record_json);
+        EXPECT_TRUE(ds.detected);
+        EXPECT_EQ(ds.meshes[0].matched_mesh, 1);
+        EXPECT_FALSE(ds.meshes[0].by_index);
+    }
+    // recover: the restored mesh is closer to the input than the marked one
+    gltf::AssetRecoverResult rr = gltf::recover_memory(r.output.data(), r.output.size(), r.record_json, gltf::Format::glb);
+    gltf::Asset orig = read(in), marked = read(r.output), rec_asset = read(rr.output);
+    const Mesh& o = orig.meshes()[0].surface;
+    double p_marked = psnr(o, marked.meshes()[0].surface.positions.data());
+    double p_rec = psnr(o, rec_asset.meshes()[0].surface.positions.data());
+    EXPECT_GT(p_rec, p_marked);
+    // info
+    gltf::AssetInfo info = gltf::info_memory(r.output.data(), r.output.size());
+    ASSERT_EQ(info.meshes.size(), 2u);
+    EXPECT_GE(info.meshes[0].capacity, 12u);
+    EXPECT_EQ(info.meshes[0].vertices, 10540u);
+    // the C ABI gives the same
+    meshmark_gltf_result* cr = nullptr;
+    ASSERT_EQ(meshmark_gltf_detect(r.output.data(), r.output.size(), r.record_json.c_str(), r.record_json.size(), &cr),
+              MESHMARK_OK);
+    EXPECT_EQ(meshmark_gltf_result_detected(cr), 1);
+    meshmark_gltf_result_destroy(cr);
+}
+
+TEST(GltfOps, NothingMarkableIsACapacityErrorWithReasons) {
+    std::string in = gltf_test::seam_asset(5, 4, 2).glb();
+    try {
+        gltf::embed_memory(in.data(), in.size(), gltf::AssetEmbedOptions(), gltf::Format::glb);
+        ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::capacity);
+        EXPECT_NE(std::string(e.what()).find("mesh 0 'Terrain'"), std::string::npos) << e.what();
+    }
+    // through the file functions: no output file appears
+    std::string dir = temp_dir();
+    std::ofstream(dir + "/in.glb", std::ios::binary) << in;
+    EXPECT_THROW(gltf::embed_file(dir + "/in.glb", dir + "/out.glb", gltf::AssetEmbedOptions()), Error);
+    EXPECT_FALSE(file_exists(dir + "/out.glb"));
+    meshmark_gltf_result* cr = nullptr;
+    EXPECT_EQ(meshmark_gltf_embed(in.data(), in.size(), nullptr, &cr), MESHMARK_CAPACITY);
+    EXPECT_EQ(cr, nullptr);
 }

@@ -90,7 +90,9 @@ int Builder::mesh(const std::string& name, const std::vector<tinygltf::Primitive
     return n.mesh;
 }
 
-std::string Builder::glb() const {
+std::string Builder::glb() const { return write_glb(m); }
+
+std::string write_glb(const tinygltf::Model& m) {
     tinygltf::TinyGLTF t;
     std::ostringstream os;
     if (!t.WriteGltfSceneToStream(&m, os, false, true)) throw std::runtime_error("tinygltf could not write the glb");

@@ -25,7 +25,8 @@ struct Builder {
     std::string gltf() const;  // JSON, buffers as data URIs
 };
 
-tinygltf::Model load(const std::string& bytes);  // .glb or .gltf bytes; throws std::runtime_error
+tinygltf::Model load(const std::string& bytes);
+std::string write_glb(const tinygltf::Model& m);  // .glb or .gltf bytes; throws std::runtime_error
 std::vector<double> values(const tinygltf::Model& m, int accessor);  // dequantized
 std::vector<std::string> raw_elements(const tinygltf::Model& m, int accessor);  // bytes per element
 
