@@ -531,6 +531,55 @@ def _f(x, nd=2):
     return f"{x:.{nd}f}"
 
 
+def _manifest(root: str) -> Dict[str, dict]:
+    """The corpus manifest by file (V, F, closed, ...); empty if unreadable."""
+    try:
+        with open(os.path.join(root, "manifest.json")) as fh:
+            data = json.load(fh)
+    except (OSError, ValueError):
+        return {}
+    items = data if isinstance(data, list) else data.get("files", [])
+    out = {}
+    for it in items:
+        if isinstance(it, dict):
+            key = it.get("file") or it.get("path")
+            if key:
+                out[key] = it
+    return out
+
+
+def _git_state(d: str) -> Optional[str]:
+    import subprocess
+
+    try:
+        top = subprocess.run(["git", "-C", d, "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+        head = subprocess.run(["git", "-C", top, "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", top, "status", "--porcelain", "--", "libmeshmark",
+                                "bindings/python"], capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return f"git {head}" + (" with uncommitted changes in libmeshmark/ or bindings/python/" if dirty else "")
+
+
+def source_state() -> str:
+    """Where the meshmark under test comes from: $MESHMARK_SOURCE if set (e.g. the commit a
+    clean export was built from), else the git state of the package's folder, else unknown;
+    and the git state of the evaluation code."""
+    ev = _git_state(os.path.dirname(os.path.realpath(__file__)))
+    pkg = os.environ.get("MESHMARK_SOURCE")
+    if not pkg:
+        try:
+            import meshmark
+
+            pkg = _git_state(os.path.dirname(os.path.realpath(meshmark.__file__)))
+        except Exception:
+            pkg = None
+    return (f"package {pkg or 'installed, source not recorded'}; evaluation code "
+            f"{ev or 'installed, source not recorded'}")
+
+
 def library_versions() -> Dict[str, str]:
     from importlib import metadata
 
@@ -767,8 +816,10 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            + ("" if settings["nbits"] == NBITS else f" — **not the paper's {NBITS} bits: the goals do not apply as stated**"),
            f"- master seed {settings['seed']}; every other seed is derived from it and the trial's labels "
            "(listed in trials.csv and false_positives.csv)",
-           f"- false-positive trials: {settings['fp_seeds']} would-be records per model, "
-           f"{settings['cross_records']} per model tried on every other model",
+           f"- false-positive trials: {settings['fp_seeds']} would-be records per model "
+           f"({settings['big_fp_seeds']} for models above 20 000 vertices), the first "
+           f"{settings['cross_records']} of each model's tried on every other model",
+           f"- meshmark source: {settings['source']}",
            "- library versions: " + ", ".join(f"{k} {v}" for k, v in settings["versions"].items()), ""]
     md += ["## Goals (issue 4)", "", md_table(["goal", "met", "numbers"],
                                              [[g["goal"], "yes" if g["pass"] else "**NO**", g["detail"]] for g in goals]), ""]
@@ -923,6 +974,9 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     if unknown:
         raise ValueError(f"unknown attack(s) in the plan: {', '.join(unknown)}")
     fp_seeds = (10 if quick else 120) if fp_seeds is None else fp_seeds
+    # embedding a 50 k-vertex model takes 10-25 s: the big models get fewer would-be
+    # records; the cross-model trials (detection only) make up the count
+    big_fp_seeds = min(fp_seeds, 20)
     cross_records = (3 if quick else 10) if cross_records is None else cross_records
     _mm()  # fail early, with the import error, when meshmark is not built
     jobs_list = []
@@ -936,9 +990,16 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     for j in jobs_list:
         j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {})
     chunk = 10
-    fp_jobs = [{"rel": j["rel"], "name": j["name"], "root": root, "master": seed, "nbits": nbits,
-                "cross_records": cross_records, "seeds": list(range(k, min(k + chunk, fp_seeds)))}
-               for j in jobs_list if j["kind"] == "model" for k in range(0, fp_seeds, chunk)]
+    manifest = _manifest(root)
+    fp_jobs = []
+    for j in jobs_list:
+        if j["kind"] != "model":
+            continue
+        n = fp_seeds if manifest.get(j["rel"], {}).get("V", 0) <= 20000 else big_fp_seeds
+        j["fp_seeds"] = n
+        fp_jobs += [{"rel": j["rel"], "name": j["name"], "root": root, "master": seed, "nbits": nbits,
+                     "cross_records": cross_records, "seeds": list(range(k, min(k + chunk, n)))}
+                    for k in range(0, n, chunk)]
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
             futures = [ex.submit(evaluate_model, j) for j in jobs_list]
@@ -972,7 +1033,8 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
 
     settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
                 "jobs": jobs, "nbits": nbits, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
-                "versions": library_versions(), "note": note,
+                "big_fp_seeds": big_fp_seeds, "versions": library_versions(), "note": note,
+                "source": source_state(),
                 "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
     out = Output(out_dir)
     summary = build_report(results, fp_rows, settings, out)
