@@ -1043,6 +1043,9 @@ std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const W
         }
         if (Q.bits > 0) enc.SetAttributeQuantization(i, Q.bits);
     }
+    // speed 0 (best compression): the corpus's Draco assets re-encode to within
+    // 0.02 % of their input size at 0, and 26 % larger at Draco's default 5
+    enc.SetSpeedOptions(0, 0);
     enc.SetEncodingMethod(blob.keep_order ? draco::MESH_SEQUENTIAL_ENCODING
                                           : (blob.method == 0 ? draco::MESH_SEQUENTIAL_ENCODING
                                                               : draco::MESH_EDGEBREAKER_ENCODING));
