@@ -68,7 +68,9 @@ def console_script(mm, script):
 # Models the round-trip tests mark, with the payload each carries (the core
 # reports a capacity per model; these are within it).
 PAYLOADS = {
-    "classic/correspondence/dragon.obj": "1011001110",
+    "classic/alecjacobson/spot.obj": "101100111000",
+    "classic/libigl/fertility.off": "101100111000",
+    "classic/correspondence/dragon.obj": "011010001101",
 }
 ROUNDTRIP_MODELS = list(PAYLOADS)
 # A model that is never marked here (for foreign-record checks).

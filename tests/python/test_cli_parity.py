@@ -39,9 +39,10 @@ def test_embed_matches_cli_bitwise(mm, cli_marked, tmp_path):
     assert py_out.read_bytes() == out.read_bytes()
     cli_positions = mm.load(out).vertices
     assert cli_positions.tobytes() == mm.load(py_out).vertices.tobytes()
-    # and they are the in-memory result as the core's writer stores it
-    # (doubles, or float32 values while io.cpp writes floats)
-    assert any(np.array_equal(cli_positions, w) for w in (m.marked, m.marked.astype(np.float32).astype(np.float64)))
+    # and they are the in-memory result up to the writer's rounding (io.cpp
+    # at present stores float32 values in fixed notation)
+    diag = np.linalg.norm(m.marked.max(axis=0) - m.marked.min(axis=0))
+    assert np.abs(cli_positions - m.marked).max() < 1e-6 * diag
 
 
 def test_detect_matches_cli(mm, native_cli, cli_marked):
@@ -61,8 +62,14 @@ def test_recover_matches_cli(mm, native_cli, cli_marked):
     rest = d / "restored.obj"
     r = run([native_cli, "recover", out, rest, "--record", rec])
     assert r.returncode == 0, r.stderr
-    py = mm.recover(m.marked, m.mesh.faces, m.record)
-    assert np.array_equal(mm.load(rest).vertices, py)
+    # the same computation on the same input (the CLI's marked file) ...
+    marked_file = mm.load(out)
+    py = mm.recover(marked_file, mm.Record.load(rec))
+    assert isinstance(py, mm.Mesh)
+    py.save(d / "py-restored.obj")
+    # ... writes the same file, byte for byte
+    assert (d / "py-restored.obj").read_bytes() == rest.read_bytes()
+    assert np.array_equal(mm.load(rest).vertices, mm.load(d / "py-restored.obj").vertices)
 
 
 def test_info_matches_cli(mm, native_cli, marked_model):

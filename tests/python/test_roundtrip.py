@@ -195,9 +195,11 @@ def test_gil_released_during_embed(mm, marked_model):
     assert gaps.max() < 0.5 * spent["s"], (gaps.max(), spent["s"])
 
 
-def as_written(v):
-    """What the core's writers store: doubles, or (at present) float32 values."""
-    return v, v.astype(np.float32).astype(np.float64)
+def close_to(a, b):
+    """Equal up to the writers' rounding (io.cpp at present stores float32
+    values in fixed notation): within 1e-6 of the bounding-box diagonal."""
+    diag = np.linalg.norm(b.max(axis=0) - b.min(axis=0))
+    return a.shape == b.shape and np.abs(a - b).max() < 1e-6 * diag
 
 
 def test_files_roundtrip(mm, marked_model, tmp_path):
@@ -205,7 +207,7 @@ def test_files_roundtrip(mm, marked_model, tmp_path):
     out = tmp_path / "marked.obj"
     mm.save(out, m.marked, like=m.mesh)
     back = mm.load(out)
-    assert any(np.array_equal(back.vertices, w) for w in as_written(m.marked))
+    assert close_to(back.vertices, m.marked)
     assert np.array_equal(back.faces, m.mesh.faces)
     assert mm.detect(back, m.record).detected
     # other formats, from arrays with no source document
@@ -216,7 +218,7 @@ def test_files_roundtrip(mm, marked_model, tmp_path):
         assert again.faces.shape[0] == m.mesh.faces.shape[0], ext
         if ext != ".stl":  # STL stores triangles, not shared vertices
             assert again.vertices.shape == m.marked.shape, ext
-            assert any(np.array_equal(again.vertices, w) for w in as_written(m.marked)), ext
+            assert close_to(again.vertices, m.marked), ext
     # Mesh.with_vertices / save keep the document
     m2 = m.mesh.with_vertices(m.marked)
     m2.save(tmp_path / "again.obj")
