@@ -673,8 +673,6 @@ void Asset::Impl::build() {
     const json& meshes = doc["meshes"];
     if (!meshes.is_array()) bad("'meshes' is not an array");
     std::map<long long, int> source_of_accessor, blob_of_view;
-    std::size_t nacc = doc.contains("accessors") && doc["accessors"].is_array() ? doc["accessors"].size() : 0;
-    (void)nacc;
     for (std::size_t mi = 0; mi < meshes.size(); ++mi) {
         const json& m = meshes[mi];
         MeshPart part;
@@ -902,6 +900,7 @@ struct Work {
     std::vector<std::string> buffers;
     std::map<int, std::string> view_replace;   // bufferView -> new bytes
     std::vector<std::pair<int, std::string>> new_views;  // (json index, bytes), appended to buffer 0
+    std::map<int, int> new_view_target;                  // json index -> bufferView target
 };
 
 // Per-vertex angle-weighted normals of a source at positions P (3 per vertex).
@@ -1292,6 +1291,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     }
                     int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
                     w.new_views.push_back({vi, bytes});
+                    w.new_view_target[vi] = 34962;
                     ja["bufferView"] = vi;
                     ja["count"] = np;
                     ja.erase("byteOffset");
@@ -1325,6 +1325,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                                              mesh.face(f)[k].value());
                     int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
                     w.new_views.push_back({vi, bytes});
+                    w.new_view_target[vi] = 34963;
                     ja["bufferView"] = vi;
                     ja["count"] = nf * 3;
                     ja.erase("byteOffset");
@@ -1399,6 +1400,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
     }
     for (auto& nv : w.new_views) {
         json v = json::object({{"buffer", 0}, {"byteLength", nv.second.size()}});
+        if (w.new_view_target.count(nv.first)) v["target"] = w.new_view_target[nv.first];
         views.push_back(v);
         w.view_replace[nv.first] = nv.second;
     }
