@@ -209,13 +209,26 @@ int cmd_embed(const Args& a) {
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {
         if (!is_gltf(in) || !is_gltf(out)) throw Usage("glTF input needs a glTF output (.glb or .gltf) and back");
-        gltf::AssetOptions ao;
+        gltf::AssetEmbedOptions ao;
         ao.embed = eo;
-        if (a.has("--draco-qp")) ao.draco_qp = static_cast<int>(unsigned_num(a, "--draco-qp", 0));
-        ao.no_draco = a.has("--no-draco");
-        gltf::EmbedSummary sum = gltf::embed_file(in, out, rec_path, ao);
+        if (a.has("--draco-qp")) throw Usage("--draco-qp is not supported yet: Draco input keeps its quantization");
+        ao.write.no_draco = a.has("--no-draco");
+        gltf::AssetEmbedResult r = gltf::embed_file(in, out, ao);
         t.lap("embed (asset)");
-        std::printf("%s", sum.text.c_str());
+        try {
+            io::write_file_atomic(rec_path, r.record_json);
+        } catch (...) {
+            std::remove(out.c_str());
+            throw;
+        }
+        for (const auto& mo : r.meshes) {
+            if (mo.marked)
+                std::printf("mesh %d '%s': marked, %zu vertices, PSNR %.2f dB, read back from the output with BER %.3f\n",
+                            mo.mesh, mo.name.c_str(), mo.welded_vertices, mo.psnr, mo.verify_ber);
+            else
+                std::printf("mesh %d '%s': skipped: %s\n", mo.mesh, mo.name.c_str(), mo.reason.c_str());
+        }
+        std::printf("marked %s -> %s, record %s\n", in.c_str(), out.c_str(), rec_path.c_str());
         return 0;
     }
 #endif
@@ -244,6 +257,14 @@ int cmd_embed(const Args& a) {
     return 0;
 }
 
+std::string read_record_text(const std::string& path) {
+    try {
+        return io::read_file(path);
+    } catch (const Error& e) {
+        throw Error(Status::invalid_record, std::string("record ") + e.what());
+    }
+}
+
 Record load_record(const std::string& path) {
     std::string text;
     try {
@@ -265,11 +286,18 @@ int cmd_detect(const Args& a) {
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in)) {
-        std::string rec_text = io::read_file(a.get("--record"));
+        std::string rec_text = read_record_text(a.get("--record"));
         gltf::AssetReport rep = gltf::detect_file(in, rec_text);
         t.lap("detect (asset)");
-        if (a.has("--json")) std::printf("%s\n", rep.to_json().c_str());
-        else std::printf("%s", rep.text().c_str());
+        if (a.has("--json")) {
+            std::printf("%s\n", rep.to_json().c_str());
+        } else {
+            std::printf("%s: %s\n", in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found");
+            for (const auto& md : rep.meshes)
+                std::printf("  mesh %d '%s': %s, bits %s (expected %s), BER %.3f, p-value %.3g\n", md.matched_mesh,
+                            md.matched_name.c_str(), md.report.detected ? "detected" : "not detected",
+                            md.report.bits.c_str(), md.report.expected_bits.c_str(), md.report.ber, md.report.p_value);
+        }
         return rep.detected ? 0 : 1;
     }
 #endif
@@ -297,10 +325,10 @@ int cmd_recover(const Args& a) {
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {
         if (!is_gltf(in) || !is_gltf(out)) throw Usage("glTF input needs a glTF output (.glb or .gltf) and back");
-        std::string rec_text = io::read_file(a.get("--record"));
-        std::string msg = gltf::recover_file(in, out, rec_text);
+        std::string rec_text = read_record_text(a.get("--record"));
+        gltf::AssetRecoverResult r = gltf::recover_file(in, out, rec_text);
         t.lap("recover (asset)");
-        std::printf("%s", msg.c_str());
+        std::printf("recovered %s -> %s (%zu mesh entries)\n", in.c_str(), out.c_str(), r.report.meshes.size());
         return 0;
     }
 #endif
@@ -320,7 +348,17 @@ int cmd_info(const Args& a) {
     const std::string in = a.positional[0];
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in)) {
-        std::printf("%s\n", gltf::info_file(in, params_from(a), a.has("--json")).c_str());
+        gltf::AssetInfo info = gltf::info_file(in, params_from(a));
+        if (a.has("--json")) {
+            std::printf("%s\n", info.to_json().c_str());
+        } else {
+            std::printf("%s: %zu meshes\n", in.c_str(), info.meshes.size());
+            for (const auto& mi : info.meshes) {
+                std::printf("  mesh %d '%s': %zu vertices (%zu stored), %zu faces, %zu patches, capacity %zu bits%s%s\n",
+                            mi.mesh, mi.name.c_str(), mi.vertices, mi.stored_vertices, mi.faces, mi.patches, mi.capacity,
+                            mi.unusable.empty() ? "" : ", not markable: ", mi.unusable.c_str());
+            }
+        }
         return 0;
     }
 #endif

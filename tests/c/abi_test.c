@@ -1,0 +1,185 @@
+/* The C ABI driven from C99: embed, detect, recover on a generated model,
+ * and the error paths. Compiled with -std=c99 -pedantic -Werror. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "meshmark/meshmark.h"
+
+static int failures = 0, checks = 0;
+#define CHECK(cond, ...)                                                   \
+    do {                                                                   \
+        ++checks;                                                          \
+        if (!(cond)) {                                                     \
+            ++failures;                                                    \
+            fprintf(stderr, "FAIL %s:%d: %s: ", __FILE__, __LINE__, #cond); \
+            fprintf(stderr, __VA_ARGS__);                                  \
+            fprintf(stderr, "\n");                                         \
+        }                                                                  \
+    } while (0)
+
+/* A latitude-longitude sphere pushed out by Gaussian bumps. */
+static void bumpy_sphere(int nlat, int nlon, double** out_v, size_t* nv, uint32_t** out_f, size_t* nf) {
+    const double pi = 3.14159265358979323846;
+    size_t n = (size_t)(nlat - 1) * nlon + 2, f = 0, i;
+    double* v = malloc(n * 3 * sizeof(double));
+    uint32_t* t = malloc((size_t)nlon * (nlat - 1) * 2 * 3 * sizeof(uint32_t));
+    int a, b, k;
+    double cx[18], cy[18], cz[18], ch[18];
+    for (k = 0; k < 18; ++k) {
+        double y = 1 - 2 * (k + 0.5) / 18, r = sqrt(1 - y * y), th = pi * (3 - sqrt(5.0)) * k;
+        cx[k] = r * cos(th); cy[k] = y; cz[k] = r * sin(th); ch[k] = 0.12 + 0.05 * (k % 4);
+    }
+    v[0] = 0; v[1] = 1; v[2] = 0;
+    for (a = 1; a < nlat; ++a)
+        for (b = 0; b < nlon; ++b) {
+            double th = pi * a / nlat, ph = 2 * pi * b / nlon;
+            double* p = v + 3 * (1 + (size_t)(a - 1) * nlon + b);
+            p[0] = sin(th) * cos(ph); p[1] = cos(th); p[2] = sin(th) * sin(ph);
+        }
+    v[3 * (n - 1)] = 0; v[3 * (n - 1) + 1] = -1; v[3 * (n - 1) + 2] = 0;
+    for (i = 0; i < n; ++i) {
+        double* p = v + 3 * i, rad = 1;
+        for (k = 0; k < 18; ++k) {
+            double d2 = (p[0] - cx[k]) * (p[0] - cx[k]) + (p[1] - cy[k]) * (p[1] - cy[k]) + (p[2] - cz[k]) * (p[2] - cz[k]);
+            rad += ch[k] * exp(-d2 / 0.03);
+        }
+        p[0] *= rad; p[1] *= rad; p[2] *= rad;
+    }
+#define RING(a_, b_) ((uint32_t)(1 + (size_t)((a_) - 1) * nlon + ((b_) % nlon)))
+    for (b = 0; b < nlon; ++b) {
+        t[3 * f] = 0; t[3 * f + 1] = RING(1, b + 1); t[3 * f + 2] = RING(1, b); ++f;
+    }
+    for (a = 1; a < nlat - 1; ++a)
+        for (b = 0; b < nlon; ++b) {
+            t[3 * f] = RING(a, b); t[3 * f + 1] = RING(a, b + 1); t[3 * f + 2] = RING(a + 1, b); ++f;
+            t[3 * f] = RING(a + 1, b); t[3 * f + 1] = RING(a, b + 1); t[3 * f + 2] = RING(a + 1, b + 1); ++f;
+        }
+    for (b = 0; b < nlon; ++b) {
+        t[3 * f] = (uint32_t)(n - 1); t[3 * f + 1] = RING(nlat - 1, b); t[3 * f + 2] = RING(nlat - 1, b + 1); ++f;
+    }
+#undef RING
+    *out_v = v; *nv = n; *out_f = t; *nf = f;
+}
+
+int main(void) {
+    double* v;
+    uint32_t* f;
+    size_t nv, nf, bits = 0;
+    meshmark_mesh_desc mesh;
+    meshmark_embed_options eo;
+    meshmark_record* rec = NULL;
+    meshmark_record* rec2 = NULL;
+    meshmark_report* rep = NULL;
+    meshmark_status st;
+    double *marked, *restored, db = 0;
+
+    CHECK(meshmark_version() == (uint32_t)MESHMARK_VERSION, "runtime %u vs header %u", meshmark_version(), (unsigned)MESHMARK_VERSION);
+    CHECK(strcmp(meshmark_version_string(), MESHMARK_VERSION_STRING) == 0, "%s", meshmark_version_string());
+
+    bumpy_sphere(90, 180, &v, &nv, &f, &nf);
+    memset(&mesh, 0, sizeof mesh);
+    mesh.positions = v; mesh.vertex_count = nv; mesh.indices = f; mesh.face_count = nf;
+
+    st = meshmark_capacity(&mesh, NULL, &bits);
+    CHECK(st == MESHMARK_OK, "capacity: %s", meshmark_last_error());
+    CHECK(bits >= 12, "capacity %zu bits", bits);
+
+    memset(&eo, 0, sizeof eo);
+    eo.size = sizeof eo;
+    eo.bits = "101100111000";
+    eo.seed = 42;
+    marked = malloc(nv * 3 * sizeof(double));
+    restored = malloc(nv * 3 * sizeof(double));
+    st = meshmark_embed(&mesh, &eo, marked, &rec);
+    CHECK(st == MESHMARK_OK && rec != NULL, "embed: %s", meshmark_last_error());
+    if (st != MESHMARK_OK) goto done;
+    CHECK(meshmark_record_bit_count(rec) == 12, "%zu bits", meshmark_record_bit_count(rec));
+    st = meshmark_psnr(&mesh, marked, &db);
+    CHECK(st == MESHMARK_OK && db >= 70.0, "watermarked PSNR %.2f dB", db);
+
+    /* Detect on the marked mesh, through a record parsed back from its JSON. */
+    st = meshmark_record_from_json(meshmark_record_json(rec), strlen(meshmark_record_json(rec)), &rec2);
+    CHECK(st == MESHMARK_OK, "record round trip: %s", meshmark_last_error());
+    {
+        meshmark_mesh_desc m2 = mesh;
+        m2.positions = marked;
+        st = meshmark_detect(&m2, rec2, &rep);
+        CHECK(st == MESHMARK_OK, "detect: %s", meshmark_last_error());
+        CHECK(meshmark_report_detected(rep) == 1, "not detected: %s", meshmark_report_json(rep));
+        CHECK(strcmp(meshmark_report_bits(rep), "101100111000") == 0, "bits %s", meshmark_report_bits(rep));
+        CHECK(meshmark_report_ber(rep) == 0.0, "ber %g", meshmark_report_ber(rep));
+        CHECK(meshmark_report_p_value(rep) < 1e-3, "p %g", meshmark_report_p_value(rep));
+        meshmark_report_destroy(rep);
+        rep = NULL;
+
+        st = meshmark_recover(&m2, rec2, restored);
+        CHECK(st == MESHMARK_OK, "recover: %s", meshmark_last_error());
+        st = meshmark_psnr(&mesh, restored, &db);
+        CHECK(st == MESHMARK_OK && db >= 90.0, "recovered PSNR %.2f dB", db);
+    }
+    /* The unmarked mesh is not detected, and recovery on it is refused. */
+    st = meshmark_detect(&mesh, rec2, &rep);
+    CHECK(st == MESHMARK_OK && meshmark_report_detected(rep) == 0, "unmarked detected: %s", meshmark_report_json(rep));
+    meshmark_report_destroy(rep);
+    rep = NULL;
+    st = meshmark_recover(&mesh, rec2, restored);
+    CHECK(st == MESHMARK_NOT_DETECTED, "recover on unmarked: %d", (int)st);
+    CHECK(strlen(meshmark_last_error()) > 0, "no message");
+
+    /* Error paths: every one a status and a message, none a crash. */
+    {
+        const char* bad = "{\"format\":\"meshmark-record\"";
+        char* damaged;
+        size_t len = strlen(meshmark_record_json(rec));
+        meshmark_record* r3 = NULL;
+        st = meshmark_record_from_json(bad, strlen(bad), &r3);
+        CHECK(st == MESHMARK_INVALID_RECORD && r3 == NULL, "truncated record: %d", (int)st);
+        damaged = malloc(len + 1);
+        memcpy(damaged, meshmark_record_json(rec), len + 1);
+        {
+            char* p = strstr(damaged, "\"salient\":");
+            if (p) p[11] = (char)(p[11] == '1' ? '2' : '1');  /* change a digit */
+        }
+        st = meshmark_record_from_json(damaged, len, &r3);
+        CHECK(st == MESHMARK_INVALID_RECORD, "damaged record accepted: %d", (int)st);
+        CHECK(strstr(meshmark_last_error(), "checksum") != NULL, "message: %s", meshmark_last_error());
+        free(damaged);
+    }
+    {
+        meshmark_mesh_desc m3 = mesh;
+        meshmark_record* none = NULL;
+        uint32_t badf[3] = {0, 1, 99999999u};
+        m3.indices = badf;
+        m3.face_count = 1;
+        st = meshmark_detect(&m3, rec2, &rep);
+        CHECK(st == MESHMARK_INVALID_MESH && rep == NULL, "bad index: %d", (int)st);
+        CHECK(strstr(meshmark_last_error(), "face 0") != NULL, "message: %s", meshmark_last_error());
+        v[5] = NAN;
+        st = meshmark_embed(&mesh, &eo, marked, &none);
+        CHECK(st == MESHMARK_INVALID_MESH, "NaN accepted: %d", (int)st);
+        CHECK(strstr(meshmark_last_error(), "vertex 1") != NULL, "message: %s", meshmark_last_error());
+        v[5] = 0;
+        st = meshmark_embed(NULL, &eo, marked, &none);
+        CHECK(st == MESHMARK_INVALID_ARGUMENT, "NULL mesh: %d", (int)st);
+        eo.bits = "10x1";
+        st = meshmark_embed(&mesh, &eo, marked, &none);
+        CHECK(st == MESHMARK_INVALID_ARGUMENT, "bad bits: %d", (int)st);
+        eo.bits = NULL;
+        eo.nbits = 200; /* more than any capacity */
+        st = meshmark_embed(&mesh, &eo, marked, &none);
+        CHECK(st == MESHMARK_CAPACITY, "over capacity: %d (%s)", (int)st, meshmark_last_error());
+        CHECK(none == NULL, "record on failure");
+    }
+    CHECK(strcmp(meshmark_status_string(MESHMARK_CAPACITY), "not enough capacity") == 0, "status string");
+    meshmark_record_destroy(NULL);
+    meshmark_report_destroy(NULL);
+
+done:
+    meshmark_record_destroy(rec);
+    meshmark_record_destroy(rec2);
+    free(v); free(f); free(marked); free(restored);
+    printf("%d passed, %d failed\n", checks - failures, failures);
+    return failures ? 1 : 0;
+}
