@@ -973,11 +973,11 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     unknown = sorted(set(plan) - set(A.ATTACKS))
     if unknown:
         raise ValueError(f"unknown attack(s) in the plan: {', '.join(unknown)}")
-    fp_seeds = (10 if quick else 120) if fp_seeds is None else fp_seeds
+    fp_seeds = (10 if quick else 60) if fp_seeds is None else fp_seeds
     # embedding a 50 k-vertex model takes 10-25 s: the big models get fewer would-be
     # records; the cross-model trials (detection only) make up the count
-    big_fp_seeds = min(fp_seeds, 20)
-    cross_records = (3 if quick else 10) if cross_records is None else cross_records
+    big_fp_seeds = min(fp_seeds, 10)
+    cross_records = (3 if quick else 15) if cross_records is None else cross_records
     _mm()  # fail early, with the import error, when meshmark is not built
     jobs_list = []
     for rel in model_list:
