@@ -13,6 +13,7 @@ case "$native" in /*) ;; *) native="$root/$native" ;; esac
 work="${MESHMARK_WEB_BUILD:-$root/build-web}"
 artifacts="${MESHMARK_WEB_ARTIFACTS:-$work/artifacts}"
 corpus="${MESHMARK_CORPUS:-$root/../shared/corpus}"
+[ -f "$corpus/manifest.json" ] || { echo "run-web: error: no corpus at $corpus (set MESHMARK_CORPUS)" >&2; exit 1; }
 corpus="$(cd "$corpus" && pwd)"
 SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
 
@@ -96,6 +97,16 @@ log "marking ${asset#"$corpus"/} with $cli"
 # quantised to 16 bits: what a pipeline would do to a model after marking
 draco_transcoder -i "$fixtures/marked.glb" -o "$fixtures/marked-draco.glb" -qp 16 >/dev/null \
     || die "draco_transcoder failed on the marked asset"
+# a 50 k-vertex Draco-compressed scan, marked (the CLI keeps it Draco), and the
+# native detection time on this machine to compare the browser's with
+large="$corpus/draco/threedscans_Hundepaar.glb"
+log "marking ${large#"$corpus"/} (50 k vertices, Draco)"
+"$cli" embed "$large" "$fixtures/large-marked.glb" --record "$fixtures/large-marked.json" >&2 \
+    || die "meshmark embed failed on ${large#"$corpus"/}"
+start=$(date +%s.%N)
+"$cli" detect "$fixtures/large-marked.glb" --record "$fixtures/large-marked.json" --timings \
+    > "$fixtures/large-native.txt" 2>&1 || die "native detect did not detect the mark on large-marked.glb"
+awk -v s="$start" -v e="$(date +%s.%N)" 'BEGIN { printf "wall %.3f s\n", e - s }' >> "$fixtures/large-native.txt"
 # a corrupt model: the marked file cut in the middle of its binary chunk
 size=$(stat -c %s "$fixtures/marked.glb")
 head -c $((size / 2)) "$fixtures/marked.glb" > "$fixtures/corrupt.glb"
@@ -113,11 +124,13 @@ fs.writeFileSync(dst, JSON.stringify(rec, null, 1));
 
 # ---------------------------------------------------------------- run
 mkdir -p "$artifacts"
+rm -f "$artifacts"/*.png
+log "screenshots go to $artifacts"
 cd "$root/tests/web"
+# the runner's summary is the last thing printed
 MESHMARK_WEB_DIST="$work/dist" \
 MESHMARK_WEB_DIST_BARE="$work/dist-bare" \
 MESHMARK_WEB_FIXTURES="$fixtures" \
 MESHMARK_WEB_ARTIFACTS="$artifacts" \
 MESHMARK_CORPUS="$corpus" \
     node --test --test-concurrency=1 lib.test.js page.test.js
-log "screenshots in $artifacts"

@@ -325,7 +325,7 @@ function showMeshTable(r) {
     for (const k of keys) {
       const td = document.createElement('td');
       const val = row[k];
-      if (val === undefined || val === null) td.textContent = '—';
+      if (val === undefined || val === null || val === '') td.textContent = '—';
       else if (k === 'ber') td.textContent = formatRate(val);
       else if (k === 'p_value') td.textContent = formatPValue(val);
       else td.textContent = formatNumber(val);
@@ -424,8 +424,15 @@ function wire() {
   // a file dropped next to the zone must not make the browser navigate to it
   window.addEventListener('dragover', (e) => e.preventDefault());
   window.addEventListener('drop', (e) => e.preventDefault());
-  $('model-input').addEventListener('change', (e) => { if (e.target.files.length) takeFiles(e.target.files); });
-  $('record-input').addEventListener('change', (e) => { if (e.target.files.length) takeFiles(e.target.files); });
+  // The inputs are emptied once read, so that picking the same file again
+  // (after changing it on disk, say) runs again; the chosen names are listed.
+  for (const id of ['model-input', 'record-input']) {
+    $(id).addEventListener('change', (e) => {
+      const files = [...e.target.files];
+      e.target.value = '';
+      if (files.length) takeFiles(files);
+    });
+  }
 }
 
 async function main() {

@@ -202,6 +202,33 @@ test('the marked asset, Draco-compressed after marking, still shows "detected"',
   await page.close();
 });
 
+test('a 50 k-vertex Draco scan marked natively shows "detected"; browser and native detect times', { skip: noFixtures }, async (t) => {
+  const page = await open(servers.full);
+  await pick(page, fix('large-marked.glb'), fix('large-marked.json'));
+  assert.equal(await waitForState(page, ['detected', 'not-detected', 'error'], 300_000), 'detected', await errorText(page));
+  const bits = recordBits(JSON.parse(fs.readFileSync(fix('large-marked.json'), 'utf8')));
+  const shown = await bitsShown(page);
+  assert.equal(shown.read, bits);
+  assert.ok(shown.ms > 0);
+  // the first call runs on a cold module; pick the model again for a warm time
+  const before = await page.evaluate(() => document.body.dataset.detectMs);
+  await page.setInputFiles('#model-input', fix('large-marked.glb'));
+  await page.waitForFunction((b) => document.body.dataset.state === 'detected' && document.body.dataset.detectMs !== b,
+    before, { timeout: 120_000 });
+  const warm = (await bitsShown(page)).ms;
+  const native = fs.readFileSync(fix('large-native.txt'), 'utf8');
+  const core = native.match(/timing: detect[^\n]*?([0-9.]+) s/);
+  const wall = native.match(/^wall ([0-9.]+) s/m);
+  t.diagnostic(`50k-vertex Draco asset: browser detect ${shown.ms.toFixed(0)} ms (first call), ${warm.toFixed(0)} ms (second); native CLI detect ` +
+    `${core ? `${(Number(core[1]) * 1000).toFixed(0)} ms (its own timing)` : 'n/a'}, ` +
+    `${wall ? `${(Number(wall[1]) * 1000).toFixed(0)} ms wall` : ''}`);
+  await waitForView(page);
+  await shot(page, 'detected-50k-draco');
+  assertOnlyOwnRequests(page, servers.full);
+  assert.deepEqual(page.problems, []);
+  await page.close();
+});
+
 test('the unmarked original shows "not detected"', { skip: noFixtures }, async () => {
   const page = await open(servers.full);
   await pick(page, fix('original.glb'), fix('marked.json'));
