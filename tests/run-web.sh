@@ -62,9 +62,10 @@ build_wasm() {
     prefix="$("$root/scripts/build-wasm-deps.sh" | tail -n 1)"
     export NODE_PATH=/usr/share/nodejs   # emcc's optimizer needs acorn from here
     if [ ! -f "$wasm_build/build.ninja" ] || ! grep -q "^MESHMARK_WASM_PREFIX:PATH=$prefix\$" "$wasm_build/CMakeCache.txt"; then
+        mkdir -p "$wasm_build"
         emcmake cmake -S "$root" -B "$wasm_build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-            -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >"$wasm_build.configure.log" 2>&1 \
-            || { cat "$wasm_build.configure.log" >&2; die "configuring the WebAssembly build failed"; }
+            -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >"$wasm_build/configure-web.log" 2>&1 \
+            || { cat "$wasm_build/configure-web.log" >&2; die "configuring the WebAssembly build failed"; }
     fi
     cmake --build "$wasm_build" -j 2 --target meshmark_wasm >&2
 }
