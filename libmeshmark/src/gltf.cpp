@@ -1295,18 +1295,31 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     ja["bufferView"] = vi;
                     ja["count"] = np;
                     ja.erase("byteOffset");
-                    if (it.key() == "POSITION" && ct == 5126) {
-                        std::array<double, 3> lo{}, hi{};
-                        for (int c = 0; c < 3; ++c) { lo[c] = std::numeric_limits<double>::infinity(); hi[c] = -lo[c]; }
+                    if (it.key() == "POSITION" || ja.contains("min") || ja.contains("max")) {
+                        // bounds of what was written (POSITION needs them; the
+                        // others keep theirs only if they had them)
+                        std::vector<double> lo(static_cast<std::size_t>(comps), std::numeric_limits<double>::infinity());
+                        std::vector<double> hi(static_cast<std::size_t>(comps), -std::numeric_limits<double>::infinity());
                         for (std::size_t i = 0; i < np; ++i)
-                            for (int c = 0; c < 3; ++c) {
-                                float f;
-                                std::memcpy(&f, &bytes[(i * 3 + c) * 4], 4);
-                                lo[c] = std::min(lo[c], static_cast<double>(f));
-                                hi[c] = std::max(hi[c], static_cast<double>(f));
+                            for (int c = 0; c < comps; ++c) {
+                                double v = read_component(reinterpret_cast<const unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false);
+                                lo[static_cast<std::size_t>(c)] = std::min(lo[static_cast<std::size_t>(c)], v);
+                                hi[static_cast<std::size_t>(c)] = std::max(hi[static_cast<std::size_t>(c)], v);
                             }
-                        ja["min"] = json::array({lo[0], lo[1], lo[2]});
-                        ja["max"] = json::array({hi[0], hi[1], hi[2]});
+                        json mn = json::array(), mx = json::array();
+                        for (int c = 0; c < comps && np > 0; ++c) {
+                            if (ct == 5126) {
+                                mn.push_back(lo[static_cast<std::size_t>(c)]);
+                                mx.push_back(hi[static_cast<std::size_t>(c)]);
+                            } else {
+                                mn.push_back(static_cast<long long>(lo[static_cast<std::size_t>(c)]));
+                                mx.push_back(static_cast<long long>(hi[static_cast<std::size_t>(c)]));
+                            }
+                        }
+                        if (np > 0) {
+                            ja["min"] = mn;
+                            ja["max"] = mx;
+                        }
                     }
                 }
                 if (jp.contains("indices")) {
@@ -1328,6 +1341,18 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     w.new_view_target[vi] = 34963;
                     ja["bufferView"] = vi;
                     ja["count"] = nf * 3;
+                    if (ja.contains("min") || ja.contains("max")) {
+                        std::uint32_t lo = 0xffffffffu, hi = 0;
+                        for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
+                            for (int k = 0; k < 3; ++k) {
+                                lo = std::min(lo, mesh.face(f)[k].value());
+                                hi = std::max(hi, mesh.face(f)[k].value());
+                            }
+                        if (nf > 0) {
+                            ja["min"] = json::array({lo});
+                            ja["max"] = json::array({hi});
+                        }
+                    }
                     ja.erase("byteOffset");
                 }
                 jp["extensions"].erase("KHR_draco_mesh_compression");
