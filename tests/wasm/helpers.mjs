@@ -16,14 +16,12 @@ export const haveNative = existsSync(nativeBin);
 
 /** Relative tolerance for values computed natively and in WASM. Both use IEEE
  * doubles without fast-math or FMA contraction; only libm (glibc vs musl) may
- * differ in the last bits, so agreement is expected far below this. */
+ * differ in the last bits, so agreement is expected far below this (measured:
+ * reports and records bit-identical when both are built from one source tree;
+ * a native CLI built from older sources shows differences up to ~1e-6 in the
+ * embedder's gains, which is how a stale build shows up here). */
 export const REL_TOL = 1e-9;
 
-/** Tolerance for what the embedder produces (record gains, salient values of
- * the marked mesh): these come out of sparse least-squares solves inside a
- * closed loop, which carry a last-bit libm difference further (measured: a few
- * 1e-9 at most on the corpus assets of the tests). */
-export const REL_TOL_EMBED = 1e-6;
 
 export async function loadModule() {
   const { createMeshmark } = await import(join(pkgDir, 'meshmark.js'));

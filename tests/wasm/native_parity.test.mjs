@@ -1,13 +1,15 @@
 // WASM vs native: on corpus assets, the module and the native CLI read the
 // same bits, reach the same decision and compute the same salient values (to
-// REL_TOL), a record made natively verifies in WASM, and a record made in WASM
-// verifies natively.
+// REL_TOL), a record made natively verifies in WASM, a record made in WASM
+// verifies natively, and the same embedding gives the same record on both.
+// The native CLI must be built from the same sources as the module (make test
+// builds both from the working tree).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { copyFileSync, readFileSync, writeFileSync } from 'node:fs';
 import { basename, extname, join } from 'node:path';
 import {
-  REL_TOL, REL_TOL_EMBED, corpusFile, haveNative, loadModule, native, nativeBin, nativeDetect, nativeRequired,
+  REL_TOL, corpusFile, haveNative, loadModule, native, nativeBin, nativeDetect, nativeRequired,
   readBytes, relDiff, tempDir,
 } from './helpers.mjs';
 
@@ -117,7 +119,13 @@ for (const a of assets) {
     // 3. the same embedding on both sides gives the same record
     const reportMaxSoFar = maxRel;
     maxRel = 0;
-    assertSame(JSON.parse(nRecText), JSON.parse(w.record), 'record', REL_TOL_EMBED);
+    assertSame(JSON.parse(nRecText), JSON.parse(w.record), 'record');
+    const recordIdentical = nRecText.trim() === w.record.trim();
+    if (a.gltf) {
+      // one glTF writer on both sides: the marked assets are the same bytes
+      assert.ok(Buffer.compare(readFileSync(nOut), Buffer.from(w.bytes)) === 0,
+        'the WASM-marked asset differs from the native-marked one');
+    }
     const recordMax = maxRel;
     maxRel = reportMaxSoFar;
 
@@ -129,6 +137,6 @@ for (const a of assets) {
     assertSame(nOrig, unlift(wOrig, nOrig), 'report on the original');
     t.diagnostic(`${a.rel}: bits ${wRep.bits}, p ${wRep.p_value.toExponential(2)}, ` +
       `${sv.length} salient values; largest relative difference: reports ${maxRel.toExponential(2)} ` +
-      `(tol ${REL_TOL}), records ${recordMax.toExponential(2)} (tol ${REL_TOL_EMBED})`);
+      `(tol ${REL_TOL}), records ${recordMax.toExponential(2)}; record text identical: ${recordIdentical}`);
   });
 }
