@@ -107,17 +107,23 @@ def test_embed_dir_marks_reports_and_resumes(mm, mixed_tree, tmp_path):
     assert (r4.marked, r4.skipped) == (3, 0)
 
 
-def test_record_dir_and_manifest_options(mm, corpus, tmp_path):
-    src = tree(corpus, tmp_path / "src", {"a/horse.obj": "corpus:" + MODEL})
+def test_record_dir_manifest_and_gltf(mm, corpus, tmp_path):
+    src = tree(corpus, tmp_path / "src", {"a/model.obj": "corpus:" + MODEL,
+                                          "b/asset.glb": "corpus:classic/threedscans/tennyson_10k.glb"})
     r = mm.embed_dir(
-        src, tmp_path / "out", record_dir=tmp_path / "recs", manifest=tmp_path / "m.jsonl", jobs=1, bits=BITS,
+        src, tmp_path / "out", record_dir=tmp_path / "recs", manifest=tmp_path / "m.jsonl", jobs=2, bits=BITS,
         seed=3, progress=False,
     )
-    assert r.marked == 1
-    assert (tmp_path / "recs/a/horse.obj.record.json").is_file()
-    assert (tmp_path / "out/a/horse.obj").is_file()
-    (e,) = manifest_lines(tmp_path / "m.jsonl")
-    assert e["record"] == "recs/a/horse.obj.record.json" and e["output"] == "out/a/horse.obj"
+    assert (r.marked, r.failed) == (2, 0), r.entries
+    assert (tmp_path / "recs/a/model.obj.record.json").is_file()
+    assert (tmp_path / "out/a/model.obj").is_file()
+    obj, glb = manifest_lines(tmp_path / "m.jsonl")
+    assert obj["record"] == "recs/a/model.obj.record.json" and obj["output"] == "out/a/model.obj"
+    # a glTF asset is marked whole, with an asset record
+    assert glb["path"] == "b/asset.glb" and glb["status"] == "marked" and glb["bits"] == BITS
+    rec = tmp_path / "recs/b/asset.glb.record.json"
+    assert mm.gltf.is_asset_record(rec)
+    assert mm.gltf.detect_file(tmp_path / "out/b/asset.glb", rec).detected
 
 
 def test_cli_exit_codes_and_progress(mm, mixed_tree, tmp_path, script):

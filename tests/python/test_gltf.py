@@ -1,0 +1,80 @@
+"""glTF assets through meshmark.gltf and meshmark.load/save, against the CLI."""
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+ASSET = "classic/threedscans/tennyson_10k.glb"
+BITS = "101100111000"
+SEED = 4242
+
+
+@pytest.fixture(scope="module")
+def gl(mm):
+    if not mm.gltf.available():
+        pytest.fail("this build has no glTF support (libmeshmark was built without gltf.hpp)")
+    return mm.gltf
+
+
+@pytest.fixture(scope="module")
+def asset_marked(gl, corpus, tmp_path_factory):
+    d = tmp_path_factory.mktemp("gltf")
+    src = os.path.join(corpus, ASSET)
+    out, rec = d / "marked.glb", d / "marked.record.json"
+    result = gl.embed_file(src, out, bits=BITS, seed=SEED, record=rec)
+    return src, out, rec, result, d
+
+
+def test_embed_detect_recover_asset(mm, gl, asset_marked):
+    src, out, rec, result, d = asset_marked
+    assert [m["marked"] for m in result["meshes"]] == [True]
+    assert result["meshes"][0]["verify_ber"] == 0.0 and result["meshes"][0]["psnr"] >= 70
+    assert rec.read_text() == result["record_json"]
+    assert gl.is_asset_record(rec) and json.loads(result["record_json"])["kind"] == "meshmark-asset-record"
+    report = gl.detect_file(out, rec)
+    assert report.detected and report.overall.bits == BITS and report.overall.ber == 0
+    assert len(report.meshes) == 1 and report.meshes[0]["report"].detected
+    data = out.read_bytes()
+    by_bytes = gl.detect_bytes(data, rec.read_text())
+    assert by_bytes.to_json() == report.to_json()
+    assert not gl.detect_file(src, rec).detected  # the unmarked original
+    restored, rep = gl.recover_bytes(data, rec)
+    assert rep.detected and restored[:4] == b"glTF"
+    a0 = gl.read_asset(open(src, "rb").read())
+    a1 = gl.read_asset(restored)
+    am = gl.read_asset(out)
+    v0, v1, vm = (a.mesh_vertices(0) for a in (a0, a1, am))
+    assert mm.psnr(v0, v1, a0.mesh_faces(0)) > mm.psnr(v0, vm, a0.mesh_faces(0))
+    with pytest.raises(mm.NotDetectedError):
+        gl.recover_bytes(open(src, "rb").read(), rec)
+
+
+def test_asset_matches_cli(mm, native_cli, asset_marked, tmp_path):
+    src, out, rec, result, d = asset_marked
+    cli_out, cli_rec = tmp_path / "cli.glb", tmp_path / "cli.json"
+    r = subprocess.run([native_cli, "embed", src, cli_out, "--record", cli_rec, "--bits", BITS, "--seed", str(SEED)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert cli_out.read_bytes() == out.read_bytes()
+    assert cli_rec.read_text() == rec.read_text()
+    r = subprocess.run([native_cli, "detect", out, "--record", rec, "--json"], capture_output=True, text=True)
+    assert r.returncode == 0 and json.loads(r.stdout) == json.loads(mm.gltf.detect_file(out, rec).to_json())
+
+
+def test_load_one_mesh_of_an_asset(mm, gl, corpus, tmp_path):
+    src = os.path.join(corpus, ASSET)
+    m = mm.load(src)
+    info = gl.info_file(src)
+    assert len(m.vertices) == info["meshes"][0]["vertices"] and len(m.faces) == info["meshes"][0]["faces"]
+    marked, rec = mm.embed(m.vertices, m.faces, bits=BITS, seed=SEED)
+    mm.save(tmp_path / "one.glb", marked, like=m)
+    back = mm.load(tmp_path / "one.glb")
+    assert back.vertices.shape == marked.shape
+    assert np.abs(back.vertices - marked).max() < 1e-5 * np.ptp(marked, axis=0).max()  # float32 accessors
+    assert mm.detect(back, rec).detected
+    with pytest.raises(mm.InvalidInputError, match="mesh must be an index"):
+        mm.load(src, mesh=3)
+    with pytest.raises(mm.InvalidInputError, match="glTF is written by patching"):
+        mm.save(tmp_path / "x.glb", marked, m.faces)
