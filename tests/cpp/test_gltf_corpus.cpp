@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -56,18 +57,27 @@ struct Diff {
     std::vector<std::string> notes;
 };
 
-std::string element_key(const tinygltf::Model& m, const tinygltf::Primitive& p, std::size_t i,
-                        const std::set<std::string>& skip) {
-    std::string k;
+// Per-vertex text keys of a primitive's attributes (all but `skip`), for
+// comparing vertex sets whose order may differ.
+std::vector<std::string> element_keys(const tinygltf::Model& m, const tinygltf::Primitive& p,
+                                      const std::set<std::string>& skip) {
+    std::vector<std::string> keys;
     for (const auto& a : p.attributes) {
         if (skip.count(a.first)) continue;
         std::vector<double> v = gltf_test::values(m, a.second);
-        const auto& acc = m.accessors[static_cast<std::size_t>(a.second)];
-        std::size_t comps = v.size() / acc.count;
-        k += a.first + ":";
-        for (std::size_t c = 0; c < comps; ++c) k += std::to_string(v[i * comps + c]) + ",";
+        std::size_t n = m.accessors[static_cast<std::size_t>(a.second)].count;
+        if (keys.empty()) keys.assign(n, std::string());
+        std::size_t comps = n ? v.size() / n : 0;
+        char buf[32];
+        for (std::size_t i = 0; i < n && i < keys.size(); ++i) {
+            keys[i] += a.first + ":";
+            for (std::size_t c = 0; c < comps; ++c) {
+                std::snprintf(buf, sizeof buf, "%.9g,", v[i * comps + c]);
+                keys[i] += buf;
+            }
+        }
     }
-    return k;
+    return keys;
 }
 
 Diff diff_assets(const std::string& in_bytes, const std::string& out_bytes) {
@@ -151,30 +161,24 @@ Diff diff_assets(const std::string& in_bytes, const std::string& out_bytes) {
             } else {
                 // sets: the other attributes of all vertices must be the same multiset,
                 // and an output vertex at an input position keeps that vertex's normal
-                std::size_t na = P0.size() / 3, nb = P1.size() / 3;
-                std::multiset<std::string> oa, ob;
                 std::set<std::string> skip{"POSITION", "NORMAL", "TANGENT"};
-                for (std::size_t i = 0; i < na; ++i) oa.insert(element_key(a, pa, i, skip));
-                for (std::size_t i = 0; i < nb; ++i) ob.insert(element_key(b, pb, i, skip));
-                if (oa != ob) {
+                std::vector<std::string> ka0 = element_keys(a, pa, skip), kb0 = element_keys(b, pb, skip);
+                if (std::multiset<std::string>(ka0.begin(), ka0.end()) != std::multiset<std::string>(kb0.begin(), kb0.end())) {
                     ++d.other_attribute_diffs;
                     d.notes.push_back(pw + ": Draco attributes other than position/normal differ");
                 }
-                std::set<std::string> full_a;
-                std::set<std::string> pos_a;
-                std::set<std::string> skip_nt;
+                std::set<std::string> skip_nt;  // keep POSITION, NORMAL, TANGENT
                 for (const auto& at : pa.attributes)
                     if (at.first != "POSITION" && at.first != "NORMAL" && at.first != "TANGENT") skip_nt.insert(at.first);
                 std::set<std::string> skip_all_but_pos = skip_nt;
                 skip_all_but_pos.insert("NORMAL");
                 skip_all_but_pos.insert("TANGENT");
-                for (std::size_t i = 0; i < na; ++i) {
-                    full_a.insert(element_key(a, pa, i, skip_nt));
-                    pos_a.insert(element_key(a, pa, i, skip_all_but_pos));
-                }
-                for (std::size_t i = 0; i < nb; ++i) {
-                    bool at_input = pos_a.count(element_key(b, pb, i, skip_all_but_pos)) > 0;
-                    bool same_normal = full_a.count(element_key(b, pb, i, skip_nt)) > 0;
+                std::vector<std::string> fa = element_keys(a, pa, skip_nt), fb = element_keys(b, pb, skip_nt);
+                std::vector<std::string> qa = element_keys(a, pa, skip_all_but_pos), qb = element_keys(b, pb, skip_all_but_pos);
+                std::set<std::string> full_a(fa.begin(), fa.end()), pos_a(qa.begin(), qa.end());
+                for (std::size_t i = 0; i < fb.size(); ++i) {
+                    bool at_input = pos_a.count(qb[i]) > 0;
+                    bool same_normal = full_a.count(fb[i]) > 0;
                     if (!at_input) {
                         ++d.positions_moved;
                         if (!same_normal) ++d.normals_changed;
