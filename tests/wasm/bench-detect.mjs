@@ -20,7 +20,7 @@ const input = join(dir, `in${extname(rel)}`);
 copyFileSync(corpusFile(rel), input);
 const marked = join(dir, `marked${extname(rel)}`);
 const rec = join(dir, 'record.json');
-let r = spawnSync(nativeBin, ['embed', input, marked, '--record', rec, '--nbits', process.env.BENCH_NBITS || '8',
+let r = spawnSync(nativeBin, ['embed', input, marked, '--record', rec, '--nbits', process.env.BENCH_NBITS || '12',
   '--seed', '1', '--force'], { encoding: 'utf8' });
 if (r.status !== 0) { console.error(`native embed failed: ${r.stderr}`); process.exit(1); }
 const record = readFileSync(rec, 'utf8');
