@@ -28,7 +28,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     sys.stdout.flush()
     sys.stderr.flush()
     rc = int(_core.cli_main(["meshmark", *args]))
-    if not args or args[0] in ("-h", "--help", "help"):
+    if args and args[0] in ("-h", "--help", "help"):
         sys.stdout.write(_EXTRA_HELP)
         sys.stdout.flush()
     return rc
