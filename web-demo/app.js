@@ -91,8 +91,7 @@ async function takeFiles(fileList) {
   try {
     sorted = classifyFiles(Array.from(fileList));
   } catch (e) {
-    showError(e);
-    setState('error');
+    failInput(e);
     return;
   }
   for (const [k, v] of sorted.resources) state.resources.set(k, v);
@@ -111,17 +110,21 @@ async function takeFiles(fileList) {
       $('record-name').textContent = `${sorted.record.name} (${formatBytes(sorted.record.size)})`;
     }
   } catch (e) {
-    showError(e);
-    setState('error');
+    failInput(e);
     return;
   }
   if (!sorted.model && !sorted.record && !sorted.resources.size) {
-    showError(new UserError('Nothing to verify',
+    failInput(new UserError('Nothing to verify',
       `None of the files is a model (.glb, .gltf) or a record (.json): ${sorted.ignored.join(', ')}`));
-    setState('error');
     return;
   }
   await run(sorted.model != null || sorted.resources.size > 0);
+}
+
+function failInput(e) {
+  showError(e);
+  setStatus('The files could not be used; see the message above.');
+  setState('error');
 }
 
 function formatBytes(n) {

@@ -158,6 +158,15 @@ test('without its module the page says so in a readable message', { skip: BARE ?
   await page.close();
 });
 
+// The request check itself: a request made after load must make it fail.
+test('the request recorder catches a request made after the page loaded', { skip: BARE ? false : 'MESHMARK_WEB_DIST_BARE unset' }, async () => {
+  const page = await open(servers.bare, ['module-error']);
+  assertOnlyOwnRequests(page, servers.bare);
+  await page.evaluate(() => fetch('./style.css?late').then((r) => r.text()));
+  assert.throws(() => assertOnlyOwnRequests(page, servers.bare), /requests after the page loaded/);
+  await page.close();
+});
+
 test('a marked corpus asset and its record show "detected" with the right bits', { skip: noFixtures }, async (t) => {
   const page = await open(servers.full);
   await pick(page, fix('marked.glb'), fix('marked.json'));
