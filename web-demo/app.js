@@ -202,7 +202,7 @@ function showReport(r, ms) {
   small.textContent = detected
     ? `The model carries the mark of ${state.record.name}.`
     : unread * 2 > bitsRead.length
-      ? `Most patches of ${state.record.name} were not found on this model: it is another model, or one changed beyond recognition.`
+      ? `Most bits of ${state.record.name} could not be read from this model: it is likely another model, or one changed beyond recognition.`
       : `The bits read from this model do not match ${state.record.name} better than chance.`;
   v.appendChild(small);
 
