@@ -383,10 +383,10 @@ def embed_dir(
         raise InvalidInputError(f"bits has {len(b)} bits but nbits is {nbits}")
     base_seed = seed_value(seed) if seed is not None else None
     resolved = _api.make_params(**params).to_dict()  # checks the names and values now, not in every worker
-    settings = {"bits": b, "nbits": nbits, "seed": base_seed, "params": resolved}
+    settings: Dict[str, Any] = {"bits": b, "nbits": nbits, "seed": base_seed, "params": resolved}
 
     models = find_models(src_s, exclude=(dst_s, rec_s))
-    tasks = []
+    tasks: List[Dict[str, Any]] = []
     for rel in models:
         tasks.append(
             {
@@ -425,7 +425,7 @@ def embed_dir(
         todo = []
         for t in tasks:
             prev = previous.get(t["rel"])
-            if _up_to_date(prev, t):
+            if prev is not None and _up_to_date(prev, t):
                 entry = dict(prev)
                 entry.update(status="skipped", reason="up to date (marked in an earlier run)")
                 done(entry)
