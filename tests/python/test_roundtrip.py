@@ -171,7 +171,7 @@ def test_params_are_passed_through(mm, marked_model):
 
 def test_gil_released_during_embed(mm, marked_model):
     """A Python thread keeps running while another thread is inside the core."""
-    m = marked_model(ROUNDTRIP_MODELS[0])
+    m = marked_model(ROUNDTRIP_MODELS[-1])
     done = threading.Event()
     spent = {}
 
@@ -189,10 +189,11 @@ def test_gil_released_during_embed(mm, marked_model):
         time.sleep(0.002)
     th.join()
     gaps = np.diff(stamps)
-    assert spent["s"] > 0.05, "embedding too quick to tell"
-    assert len(stamps) > 10
-    # with the GIL held for the whole call, one gap would span all of it
-    assert gaps.max() < 0.5 * spent["s"], (gaps.max(), spent["s"])
+    assert spent["s"] > 0.2, "embedding too quick to tell"
+    # with the GIL held for the whole call, the loop would stall for all of it:
+    # one gap spanning the call and a handful of stamps at most
+    assert len(stamps) >= 20, len(stamps)
+    assert gaps.max() < 0.75 * spent["s"], (gaps.max(), spent["s"])
 
 
 def close_to(a, b):
