@@ -456,7 +456,9 @@ async function main() {
   }
   const version = typeof state.mm.version === 'function' ? state.mm.version() : state.mm.version;
   if (version) $('version').textContent = `meshmark ${version}.`;
-  setStatus('Ready. Drop a model and its record, or pick them above.');
+  setStatus(state.mm.hasGltf === false
+    ? 'Ready, but this build of the module reads only OBJ, PLY, OFF and STL (no glTF).'
+    : 'Ready. Drop a model and its record, or pick them above.');
   setState('ready');
   // files picked before the module was ready
   const pending = [...$('model-input').files, ...$('record-input').files];

@@ -182,6 +182,10 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   assert.ok(shown.states.every((s) => s === 'match'), `bit states ${shown.states}`);
   assert.equal(shown.ber, '0.0 %');
   assert.ok(shown.rows >= 1, 'per-mesh table has a row');
+  const perPatch = await page.$$eval('#patch-table tbody tr', (rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
+  assert.equal(perPatch.length, bits.length, 'one per-patch row per bit');
+  assert.deepEqual(perPatch.map((r) => r[5]).join(''), bits, 'per-patch "read" column');
+  assert.ok(perPatch.every((r) => Number(r[2]) > 0 && Number(r[3]) > 0), 'salient values of record and model shown');
   const view = await waitForView(page);
   assert.equal(view.view, 'ready');
   assert.ok(view.patches >= bits.length, `3D view colours ${view.patches} patches for ${bits.length} bits`);
