@@ -1,0 +1,19 @@
+# meshmark-bench: wall/CPU time of embed, detect and recover and the peak
+# resident memory, per corpus model. A benchmark, not a test: nothing here is
+# registered with ctest. `make bench` runs build/bin/meshmark-bench.
+add_executable(meshmark_bench meshmark_bench.cpp)
+set_target_properties(meshmark_bench PROPERTIES OUTPUT_NAME meshmark-bench)
+target_link_libraries(meshmark_bench PRIVATE meshmark::meshmark)
+# Where to look for ../shared/corpus when neither --corpus nor MESHMARK_CORPUS is given,
+# and what the program prints about its own build.
+target_compile_definitions(meshmark_bench PRIVATE
+  MESHMARK_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MESHMARK_BENCH_BUILD_TYPE="${CMAKE_BUILD_TYPE}"
+  MESHMARK_BENCH_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+if(MESHMARK_WITH_GLTF)
+  # .glb/.gltf corpus models are read through meshmark::gltf (first usable mesh).
+  target_compile_definitions(meshmark_bench PRIVATE MESHMARK_BENCH_WITH_GLTF=1)
+endif()
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(meshmark_bench PRIVATE -Wall -Wextra)
+endif()
