@@ -10,3 +10,9 @@ add_executable(meshmark_cli main.cpp)
 set_target_properties(meshmark_cli PROPERTIES OUTPUT_NAME meshmark)
 target_link_libraries(meshmark_cli PRIVATE meshmark_cli_lib)
 install(TARGETS meshmark_cli RUNTIME DESTINATION bin)
+
+# Generated models for the tests and the demo (the repository holds no copied models).
+add_executable(meshmark_fixture ${PROJECT_SOURCE_DIR}/tools/make_fixture.cpp)
+set_target_properties(meshmark_fixture PROPERTIES OUTPUT_NAME meshmark-fixture)
+target_include_directories(meshmark_fixture PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(meshmark_fixture PRIVATE meshmark::meshmark)

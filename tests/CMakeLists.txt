@@ -4,7 +4,7 @@ if(NOT MESHMARK_WITH_GLTF)
   list(FILTER MESHMARK_CPP_TESTS EXCLUDE REGEX "test_gltf")
 endif()
 add_executable(meshmark_tests ${MESHMARK_CPP_TESTS})
-target_include_directories(meshmark_tests PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(meshmark_tests PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(meshmark_tests PRIVATE meshmark::meshmark GTest::gtest GTest::gtest_main Eigen3::Eigen)
 target_compile_definitions(meshmark_tests PRIVATE MESHMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MESHMARK_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")

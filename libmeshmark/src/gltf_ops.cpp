@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <cstdio>
+#include <cstdlib>
 #include <sstream>
+#include <unordered_map>
+#include <array>
 
 #include <nlohmann/json.hpp>
 
@@ -213,6 +217,70 @@ std::vector<Entry> parse_record(const std::string& text) {
     return out;
 }
 
+// The surface with vertices closer than eps (a fraction of the bounding-box
+// diagonal) merged. Tools that re-encode an asset with Draco (draco_transcoder,
+// glTF-Transform) quantize each primitive on its own grid, so the copies of a
+// seam vertex in two primitives no longer share a position and the exact weld
+// of the reader leaves the mesh in pieces. Detection retries on this surface.
+Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
+    const std::size_t n = m.vertex_count();
+    double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            double v = m.positions[3 * i + static_cast<std::size_t>(c)];
+            if (i == 0 || v < lo[c]) lo[c] = v;
+            if (i == 0 || v > hi[c]) hi[c] = v;
+        }
+    double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                            (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    double eps = eps_fraction * diag;
+    if (!(eps > 0)) return m;
+    struct KeyHash {
+        std::size_t operator()(const std::array<long long, 3>& k) const {
+            return std::hash<long long>()(k[0] * 73856093LL ^ k[1] * 19349663LL ^ k[2] * 83492791LL);
+        }
+    };
+    std::unordered_map<std::array<long long, 3>, std::vector<std::uint32_t>, KeyHash> cells;
+    std::vector<std::uint32_t> rep(n);
+    Mesh out;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double* p = &m.positions[3 * i];
+        std::array<long long, 3> k{static_cast<long long>(std::floor(p[0] / eps)),
+                                   static_cast<long long>(std::floor(p[1] / eps)),
+                                   static_cast<long long>(std::floor(p[2] / eps))};
+        long long found = -1;
+        for (int dx = -1; dx <= 1 && found < 0; ++dx)
+            for (int dy = -1; dy <= 1 && found < 0; ++dy)
+                for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+                    auto it = cells.find({k[0] + dx, k[1] + dy, k[2] + dz});
+                    if (it == cells.end()) continue;
+                    for (std::uint32_t r : it->second) {
+                        const double* q = &out.positions[3 * r];
+                        double d2 = (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]);
+                        if (d2 < eps * eps) {
+                            found = r;
+                            break;
+                        }
+                    }
+                }
+        if (found < 0) {
+            found = static_cast<long long>(out.positions.size() / 3);
+            out.positions.insert(out.positions.end(), p, p + 3);
+            cells[k].push_back(static_cast<std::uint32_t>(found));
+        }
+        rep[i] = static_cast<std::uint32_t>(found);
+    }
+    out.faces.reserve(m.faces.size());
+    for (std::size_t f = 0; f + 2 < m.faces.size(); f += 3) {
+        std::uint32_t a = rep[m.faces[f]], b = rep[m.faces[f + 1]], c = rep[m.faces[f + 2]];
+        if (a == b || b == c || a == c) continue;
+        out.faces.insert(out.faces.end(), {a, b, c});
+    }
+    return out;
+}
+
+const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
+
 AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
     const auto& parts = asset.meshes();
     AssetReport rep;
@@ -259,6 +327,33 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
                     have = true;
                 }
                 if (r.detected) break;
+            }
+        }
+        if (!have || !d.report.detected) {
+            // re-encoded copies: retry on surfaces welded with a tolerance,
+            // the recorded mesh first
+            std::vector<std::size_t> order;
+            if (e.mesh >= 0 && static_cast<std::size_t>(e.mesh) < parts.size()) order.push_back(static_cast<std::size_t>(e.mesh));
+            for (std::size_t k = 0; k < parts.size(); ++k)
+                if (static_cast<int>(k) != e.mesh) order.push_back(k);
+            for (std::size_t k : order) {
+                if (!usable(k)) continue;
+                Mesh t = weld_tolerant(parts[k].surface, kToleranceWeld);
+                if (t.vertex_count() == parts[k].surface.vertex_count() || t.face_count() == 0) continue;  // nothing merged
+                Report r;
+                try {
+                    r = meshmark::detect(t, e.record);
+                } catch (const Error& err) {
+                    if (err.code() != Status::invalid_mesh) throw;
+                    continue;
+                }
+                if (r.detected) {
+                    d.report = r;
+                    d.matched_mesh = static_cast<int>(k);
+                    d.tolerant_weld = true;
+                    have = true;
+                    break;
+                }
             }
         }
         if (!have) {
@@ -334,6 +429,7 @@ std::string AssetReport::to_json() const {
         m["matched_mesh"] = d.matched_mesh;
         m["matched_name"] = d.matched_name;
         m["by_index"] = d.by_index;
+        m["tolerant_weld"] = d.tolerant_weld;
         m["detected"] = d.report.detected;
         m["bits"] = d.report.bits;
         m["ber"] = d.report.ber;

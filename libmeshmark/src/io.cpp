@@ -8,6 +8,8 @@
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -34,6 +36,98 @@ std::string lower_ext(const std::string& path) {
     std::string e = path.substr(dot + 1);
     std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     return e;
+}
+
+// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate
+// drops the vertex and shifts every later index; an index past the end drops
+// the face) without telling. For the text formats we check the file first and
+// name the line.
+void prevalidate_text(const std::string& path, const std::string& ext) {
+    if (ext != "obj" && ext != "off") return;
+    std::ifstream f(path);
+    if (!f) return;
+    std::string line;
+    long lineno = 0, nv = 0;
+    auto bad = [&](const std::string& what) {
+        throw Error(Status::invalid_mesh, path + ":" + std::to_string(lineno) + ": " + what);
+    };
+    if (ext == "obj") {
+        while (std::getline(f, line)) {
+            ++lineno;
+            if (line.size() < 2) continue;
+            if (line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) {
+                const char* c = line.c_str() + 2;
+                for (int k = 0; k < 3; ++k) {
+                    char* end = nullptr;
+                    double d = std::strtod(c, &end);
+                    if (end == c) bad("vertex " + std::to_string(nv) + " has fewer than 3 coordinates");
+                    if (!std::isfinite(d)) bad("vertex " + std::to_string(nv) + " has a non-finite coordinate");
+                    c = end;
+                }
+                ++nv;
+            } else if (line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) {
+                std::istringstream is(line.substr(2));
+                std::string tok;
+                int count = 0;
+                while (is >> tok) {
+                    char* end = nullptr;
+                    long idx = std::strtol(tok.c_str(), &end, 10);
+                    if (end == tok.c_str()) bad("face has a non-numeric vertex index '" + tok + "'");
+                    long resolved = idx < 0 ? nv + idx : idx - 1;
+                    if (idx == 0 || resolved < 0 || resolved >= nv)
+                        bad("face refers to vertex " + std::to_string(idx) + " but only " + std::to_string(nv) +
+                            " vertices precede it");
+                    ++count;
+                }
+                if (count < 3) bad("face has fewer than 3 vertices");
+            }
+        }
+    } else {  // off: header, counts, then vertices
+        std::vector<std::string> toks;
+        std::string all, tok;
+        while (std::getline(f, line)) {
+            auto hash = line.find('#');
+            if (hash != std::string::npos) line.erase(hash);
+            all += line + "\n";
+        }
+        std::istringstream is(all);
+        while (is >> tok) toks.push_back(tok);
+        std::size_t i = 0;
+        if (i < toks.size() && toks[i].find("OFF") != std::string::npos) ++i;
+        if (toks.size() < i + 3) { lineno = 1; bad("OFF header is incomplete"); }
+        long v = std::strtol(toks[i].c_str(), nullptr, 10), fc = std::strtol(toks[i + 1].c_str(), nullptr, 10);
+        i += 3;
+        lineno = 0;
+        if (v <= 0 || fc < 0) bad("OFF header has invalid counts");
+        if (toks.size() < i + 3 * static_cast<std::size_t>(v)) bad("file is truncated: fewer vertices than the header says");
+        for (long k = 0; k < 3 * v; ++k) {
+            double d = std::strtod(toks[i + k].c_str(), nullptr);
+            if (!std::isfinite(d)) bad("vertex " + std::to_string(k / 3) + " has a non-finite coordinate");
+        }
+        i += 3 * v;
+        for (long q = 0; q < fc; ++q) {
+            if (i >= toks.size()) bad("file is truncated: fewer faces than the header says");
+            long n = std::strtol(toks[i++].c_str(), nullptr, 10);
+            if (n < 3 || i + n > toks.size()) bad("face " + std::to_string(q) + " is malformed or truncated");
+            for (long k = 0; k < n; ++k) {
+                long idx = std::strtol(toks[i++].c_str(), nullptr, 10);
+                if (idx < 0 || idx >= v)
+                    bad("face " + std::to_string(q) + " refers to vertex " + std::to_string(idx) + " of " + std::to_string(v));
+            }
+            // OFF faces may carry a colour after the indices: skip to the next count
+            while (i < toks.size() && q + 1 < fc && toks[i].find('.') != std::string::npos) ++i;
+        }
+    }
+}
+
+bool ply_has_tristrips(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    std::string line;
+    for (int i = 0; i < 64 && std::getline(f, line); ++i) {
+        if (line.rfind("element tristrips", 0) == 0) return true;
+        if (line.rfind("end_header", 0) == 0) break;
+    }
+    return false;
 }
 
 }  // namespace
@@ -112,6 +206,7 @@ Document Document::read(const std::string& path) {
     Document d;
     Impl& I = *d.impl_;
     I.ext = lower_ext(path);
+    prevalidate_text(path, I.ext);
     I.om.request_vertex_normals();
     I.om.request_vertex_colors();
     I.om.request_vertex_texcoords2D();
@@ -127,7 +222,11 @@ Document Document::read(const std::string& path) {
     std::cerr.rdbuf(old);
     if (!ok) throw Error(Status::invalid_mesh, path + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
     if (I.om.n_vertices() == 0) throw Error(Status::invalid_mesh, path + ": no vertices");
-    if (I.om.n_faces() == 0) throw Error(Status::invalid_mesh, path + ": no faces");
+    if (I.om.n_faces() == 0) {
+        if (I.ext == "ply" && ply_has_tristrips(path))
+            throw Error(Status::invalid_mesh, path + ": no faces (its faces are a PLY 'tristrips' element, which the reader does not support)");
+        throw Error(Status::invalid_mesh, path + ": no faces");
+    }
     if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
     if (!I.opt.check(OpenMesh::IO::Options::VertexColor)) I.om.release_vertex_colors();
     if (!I.opt.check(OpenMesh::IO::Options::VertexTexCoord)) I.om.release_vertex_texcoords2D();

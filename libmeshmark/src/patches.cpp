@@ -70,6 +70,9 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
     // (the paper's literal reading: one patch per connected component) most
     // 10k-vertex models give fewer than 12 patches.
     const double prominence = 0.25;
+    // A peak less than 10% above the threshold is discretisation, not a
+    // feature (a plain sphere's icosahedral pattern reaches 1-3%).
+    const double kMinContrast = 0.10;
     std::vector<int> region(n, -1);
     std::vector<std::uint32_t> peak;        // region -> seed vertex
     std::vector<double> reg_area;
@@ -112,7 +115,7 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
         if (ra == rb) continue;
         auto significant = [&](int r) {
             double h = kappa[peak[r]] - ps.threshold;
-            return area_of[r] >= min_area && kappa[peak[r]] - sd.value >= prominence * h;
+            return area_of[r] >= min_area && kappa[peak[r]] - sd.value >= prominence * h && h >= kMinContrast * ps.threshold;
         };
         if (significant(ra) && significant(rb)) continue;
         // The region with the higher peak absorbs the other.
@@ -138,10 +141,11 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
         std::sort(pt.vertices.begin(), pt.vertices.end());
         pt.area = m.area > 0 ? pt.area / m.area : 0.0;
     }
-    // Filter small ones and renumber.
+    // Filter small and featureless ones and renumber.
     std::vector<Patch> kept;
     for (auto& pt : ps.patches) {
         if (pt.area < p.min_patch) continue;
+        if (kappa[pt.representative] - ps.threshold < kMinContrast * ps.threshold) continue;
         pt.salient = salient_value(pt.vertices, m, kappa, ps.threshold);
         int id = static_cast<int>(kept.size());
         for (std::uint32_t v : pt.vertices) ps.label[v] = id;

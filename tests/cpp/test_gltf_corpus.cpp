@@ -6,6 +6,8 @@
 //    output, compare input and output contents, validate with the Khronos
 //    validator, re-encode with draco_transcoder at qp 11 and 14 and detect
 //    again. Writes one JSON line per asset to <folder>/sweep.jsonl.
+//    MESHMARK_GLTF_SWEEP_ONLY=substring limits the assets,
+//    MESHMARK_GLTF_SWEEP_NBITS=n sets the payload length (default 12).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -252,6 +254,7 @@ TEST(GltfCorpus, Sweep) {
         std::string marked = out + "/" + stem + ".marked" + ext;
         gltf::AssetEmbedOptions eo;
         eo.embed.seed = 20261214;
+        if (const char* nb = std::getenv("MESHMARK_GLTF_SWEEP_NBITS")) eo.embed.nbits = std::atoi(nb);
         auto t0 = std::chrono::steady_clock::now();
         gltf::AssetEmbedResult r;
         try {

@@ -1,0 +1,105 @@
+#!/usr/bin/env bash
+# The meshmark command-line program, end to end: exit codes, JSON output, and
+# the bad-input promises (clear one-line error, non-zero exit, no output file,
+# nothing the user had is lost). Usage: run-cli-tests.sh path/to/meshmark
+set -u
+MM=${1:?usage: run-cli-tests.sh path/to/meshmark}
+BIN=$(dirname "$MM")
+FIX="$BIN/meshmark-fixture"
+CORPUS=${MESHMARK_CORPUS:-$(cd "$(dirname "$0")/../../.." && pwd)/shared/corpus}
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0; fail=0
+ok() { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*" >&2; }
+expect_exit() {  # expect_exit CODE DESCRIPTION -- command...
+  local want=$1 what=$2; shift 3
+  "$@" >"$T/out" 2>"$T/err"; local got=$?
+  if [ "$got" = "$want" ]; then ok; else bad "$what: exit $got, wanted $want; stderr: $(head -c 300 "$T/err")"; fi
+  if [ "$want" -ge 2 ]; then
+    if grep -q '^meshmark: error: ' "$T/err" && [ "$(wc -l <"$T/err")" -eq 1 ]; then ok; else bad "$what: stderr is not one 'meshmark: error:' line: $(cat "$T/err")"; fi
+  fi
+}
+json_field() { python3 -c "import json,sys; print(json.load(open('$1'))['$2'])"; }
+
+DRAGON="$CORPUS/classic/correspondence/dragon.obj"
+KITTEN="$CORPUS/classic/correspondence/kitten.obj"
+[ -f "$DRAGON" ] || { echo "FAIL: corpus not found at $CORPUS (set MESHMARK_CORPUS)"; echo "0 passed, 1 failed"; exit 1; }
+
+# --- the main path --------------------------------------------------------
+expect_exit 0 "embed" -- "$MM" embed "$DRAGON" "$T/m.obj" --record "$T/r.json" --bits 101100111000 --seed 5
+[ -s "$T/m.obj" ] && [ -s "$T/r.json" ] && ok || bad "embed outputs missing"
+grep -q 'PSNR' "$T/out" && ok || bad "embed does not print the PSNR"
+expect_exit 0 "detect marked" -- "$MM" detect "$T/m.obj" --record "$T/r.json" --json
+cp "$T/out" "$T/det.json"
+[ "$(json_field "$T/det.json" detected)" = "True" ] && ok || bad "marked not detected: $(cat "$T/det.json")"
+[ "$(json_field "$T/det.json" bits)" = "101100111000" ] && ok || bad "bits read: $(json_field "$T/det.json" bits)"
+[ "$(json_field "$T/det.json" expected_bits)" = "101100111000" ] && ok || bad "expected_bits"
+[ "$(json_field "$T/det.json" ber)" = "0.0" ] && ok || bad "ber $(json_field "$T/det.json" ber)"
+python3 -c "import json; j=json.load(open('$T/det.json')); assert j['p_value'] < 1e-3 and j['patches'] >= 12" && ok || bad "p_value/patches"
+expect_exit 1 "detect unmarked (own record)" -- "$MM" detect "$DRAGON" --record "$T/r.json" --json
+[ "$(json_field "$T/out" detected)" = "False" ] && ok || bad "unmarked reads detected"
+expect_exit 0 "recover" -- "$MM" recover "$T/m.obj" "$T/rec.obj" --record "$T/r.json"
+[ "$(grep -c '^v ' "$T/rec.obj")" = "$(grep -c '^v ' "$DRAGON")" ] && ok || bad "recovered vertex count differs"
+[ "$(grep -c '^f ' "$T/m.obj")" = "$(grep -c '^f ' "$DRAGON")" ] && ok || bad "marked face count differs"
+expect_exit 0 "info" -- "$MM" info "$DRAGON" --json
+python3 -c "import json; j=json.load(open('$T/out')); assert j['vertices']==10002 and j['faces']==20000 and j['capacity']>=12, j" && ok || bad "info json: $(cat "$T/out")"
+expect_exit 0 "random bits" -- "$MM" embed "$KITTEN" "$T/k.obj" --record "$T/k.json" --seed 9
+[ "$(json_field "$T/k.json" bits | tr -d 01 | wc -c)" = "1" ] && [ "$(json_field "$T/k.json" bits | wc -c)" = "13" ] && ok || bad "random payload is not 12 bits"
+expect_exit 0 "detect kitten" -- "$MM" detect "$T/k.obj" --record "$T/k.json"
+expect_exit 1 "record of another model" -- "$MM" detect "$T/k.obj" --record "$T/r.json" --json
+[ "$(json_field "$T/out" detected)" = "False" ] && ok || bad "other model's record reads detected"
+expect_exit 3 "recover with another model's record" -- "$MM" recover "$T/k.obj" "$T/x.obj" --record "$T/r.json"
+[ ! -e "$T/x.obj" ] && ok || bad "recover left an output"
+# the same seed gives the same mark
+expect_exit 0 "embed again" -- "$MM" embed "$DRAGON" "$T/m2.obj" --record "$T/r2.json" --bits 101100111000 --seed 5
+cmp -s "$T/m.obj" "$T/m2.obj" && cmp -s "$T/r.json" "$T/r2.json" && ok || bad "embedding is not deterministic"
+
+# --- usage ------------------------------------------------------------------
+expect_exit 2 "no command" -- "$MM"
+expect_exit 2 "unknown command" -- "$MM" frobnicate x
+expect_exit 2 "missing record" -- "$MM" detect "$T/m.obj"
+expect_exit 2 "unknown option" -- "$MM" detect "$T/m.obj" --record "$T/r.json" --frob
+expect_exit 2 "bad bits" -- "$MM" embed "$DRAGON" "$T/y.obj" --record "$T/y.json" --bits 10x1
+expect_exit 2 "output is input" -- "$MM" embed "$T/m.obj" "$T/m.obj" --record "$T/z.json"
+cp "$T/r.json" "$T/keep.json"
+expect_exit 2 "existing record kept" -- "$MM" embed "$DRAGON" "$T/w.obj" --record "$T/keep.json"
+cmp -s "$T/r.json" "$T/keep.json" && [ ! -e "$T/w.obj" ] && ok || bad "an existing record was changed or output written"
+expect_exit 2 "unsupported format" -- "$MM" info "$T/r.json"
+"$MM" --help | grep -q "embed IN OUT" && ok || bad "help"
+
+# --- bad input ----------------------------------------------------------------
+: > "$T/empty.obj"
+expect_exit 3 "empty file" -- "$MM" embed "$T/empty.obj" "$T/o1.obj" --record "$T/o1.json"
+head -c 20000 "$DRAGON" > "$T/trunc.obj"
+expect_exit 3 "truncated file" -- "$MM" embed "$T/trunc.obj" "$T/o2.obj" --record "$T/o2.json"
+expect_exit 3 "missing file" -- "$MM" detect "$T/nope.obj" --record "$T/r.json"
+"$FIX" nan "$T/nan.obj"
+expect_exit 3 "NaN coordinate" -- "$MM" embed "$T/nan.obj" "$T/o3.obj" --record "$T/o3.json"
+grep -q "non-finite" "$T/err" && ok || bad "NaN message: $(cat "$T/err")"
+"$FIX" badindex "$T/bi.obj"
+expect_exit 3 "index out of range" -- "$MM" embed "$T/bi.obj" "$T/o4.obj" --record "$T/o4.json"
+"$FIX" tetra "$T/tetra.obj"
+expect_exit 4 "too small" -- "$MM" embed "$T/tetra.obj" "$T/o5.obj" --record "$T/o5.json"
+"$FIX" smooth "$T/smooth.obj"
+expect_exit 4 "too smooth" -- "$MM" embed "$T/smooth.obj" "$T/o6.obj" --record "$T/o6.json"
+grep -q "carries 0 bits" "$T/err" && ok || bad "capacity message: $(cat "$T/err")"
+for o in o1 o2 o3 o4 o5 o6; do [ ! -e "$T/$o.obj" ] && [ ! -e "$T/$o.json" ] && ok || bad "partial output $o left behind"; done
+ls "$T" | grep -q 'tmp-meshmark' && bad "temporary files left behind" || ok
+echo '{"format":"meshmark-record", "format_version": 1' > "$T/trunc.json"
+expect_exit 3 "truncated record" -- "$MM" detect "$T/m.obj" --record "$T/trunc.json"
+sed 's/"salient": 4/"salient": 5/' "$T/r.json" > "$T/edit.json"
+cmp -s "$T/r.json" "$T/edit.json" && sed 's/"gain": 0/"gain": 1/' "$T/r.json" > "$T/edit.json"
+expect_exit 3 "edited record" -- "$MM" detect "$T/m.obj" --record "$T/edit.json"
+grep -q "checksum" "$T/err" && ok || bad "damaged record message: $(cat "$T/err")"
+expect_exit 3 "record is a mesh" -- "$MM" detect "$T/m.obj" --record "$DRAGON"
+
+# --- awkward but valid meshes ---------------------------------------------------
+for k in degenerate nonmanifold two open; do
+  "$FIX" $k "$T/$k.obj"
+  expect_exit 0 "embed $k" -- "$MM" embed "$T/$k.obj" "$T/$k.m.obj" --record "$T/$k.json" --seed 3
+  expect_exit 0 "detect $k" -- "$MM" detect "$T/$k.m.obj" --record "$T/$k.json"
+done
+
+echo "$pass passed, $fail failed"
+[ "$fail" = 0 ]
