@@ -960,7 +960,8 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
 # --------------------------------------------------------------- main
 def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2, nbits: int = NBITS,
         fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
-        note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None) -> dict:
+        note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None,
+        max_reps: Optional[int] = None) -> dict:
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     root = corpus_root(corpus)
@@ -970,6 +971,8 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         if not os.path.isfile(os.path.join(root, rel)):
             raise FileNotFoundError(f"model {rel}: not found under {root}")
     plan = plan or (QUICK_PLAN if quick else FULL_PLAN)
+    if max_reps is not None:
+        plan = {k: (st, min(r, max_reps)) for k, (st, r) in plan.items()}
     unknown = sorted(set(plan) - set(A.ATTACKS))
     if unknown:
         raise ValueError(f"unknown attack(s) in the plan: {', '.join(unknown)}")
@@ -1033,7 +1036,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
 
     settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
                 "jobs": jobs, "nbits": nbits, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
-                "big_fp_seeds": big_fp_seeds, "versions": library_versions(), "note": note,
+                "big_fp_seeds": big_fp_seeds, "max_reps": max_reps, "versions": library_versions(), "note": note,
                 "source": source_state(),
                 "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
     out = Output(out_dir)
@@ -1059,6 +1062,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--fp-seeds", type=int, help="would-be records per model for the false-positive trials")
     p.add_argument("--cross-records", type=int, help="records per model tried on the other models")
+    p.add_argument("--max-reps", type=int, help="at most this many repetitions (seeds) per attack and strength")
     p.add_argument("--model", action="append", help="corpus-relative model path (repeatable; replaces the list)")
     p.add_argument("--note", help="a file whose text is appended to the report's closing note")
     p.add_argument("--check", action="store_true", help="exit 1 when a goal is not met")
@@ -1069,6 +1073,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         p.error(f"--nbits must be in 3..256, got {a.nbits}")
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
+    if a.max_reps is not None and a.max_reps < 1:
+        p.error(f"--max-reps must be >= 1, got {a.max_reps}")
     for opt in ("fp_seeds", "cross_records"):
         v = getattr(a, opt)
         if v is not None and v < 0:
@@ -1085,6 +1091,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
+                      max_reps=a.max_reps,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
         print(f"meshmark.eval: error: {e}", file=sys.stderr)
