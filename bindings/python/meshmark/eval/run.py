@@ -548,32 +548,36 @@ def _manifest(root: str) -> Dict[str, dict]:
     return out
 
 
-def _git_state(d: str) -> Optional[str]:
+def _git_state(path: str, watch: Sequence[str] = ("libmeshmark", "bindings/python")) -> Optional[str]:
+    """'git <commit>' of the repository that tracks the file ``path``, else None
+    (an installed copy inside a venv inside a repository is not tracked)."""
     import subprocess
 
+    d = os.path.dirname(path)
     try:
         top = subprocess.run(["git", "-C", d, "rev-parse", "--show-toplevel"], capture_output=True,
                              text=True, check=True).stdout.strip()
+        subprocess.run(["git", "-C", top, "ls-files", "--error-unmatch", path], capture_output=True, check=True)
         head = subprocess.run(["git", "-C", top, "rev-parse", "--short", "HEAD"], capture_output=True,
                               text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", top, "status", "--porcelain", "--", "libmeshmark",
-                                "bindings/python"], capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", top, "status", "--porcelain", "--", *watch],
+                               capture_output=True, text=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return None
-    return f"git {head}" + (" with uncommitted changes in libmeshmark/ or bindings/python/" if dirty else "")
+    return f"git {head}" + (f" with uncommitted changes in {' or '.join(w + '/' for w in watch)}" if dirty else "")
 
 
 def source_state() -> str:
     """Where the meshmark under test comes from: $MESHMARK_SOURCE if set (e.g. the commit a
     clean export was built from), else the git state of the package's folder, else unknown;
     and the git state of the evaluation code."""
-    ev = _git_state(os.path.dirname(os.path.realpath(__file__)))
+    ev = _git_state(os.path.realpath(__file__), ("bindings/python/meshmark/eval",))
     pkg = os.environ.get("MESHMARK_SOURCE")
     if not pkg:
         try:
             import meshmark
 
-            pkg = _git_state(os.path.dirname(os.path.realpath(meshmark.__file__)))
+            pkg = _git_state(os.path.realpath(meshmark.__file__))
         except Exception:
             pkg = None
     return (f"package {pkg or 'installed, source not recorded'}; evaluation code "
