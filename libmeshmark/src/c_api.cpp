@@ -94,6 +94,13 @@ meshmark::Params read_params(const meshmark_params* p) {
 
 }  // namespace
 
+namespace meshmark {
+namespace detail {
+// For the other C entry points (gltf_c_api.cpp): sets meshmark_last_error().
+void set_last_error(const std::string& message) { g_last_error = message; }
+}  // namespace detail
+}  // namespace meshmark
+
 extern "C" {
 
 uint32_t meshmark_version(void) { return MESHMARK_VERSION; }

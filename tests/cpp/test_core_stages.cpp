@@ -1,0 +1,223 @@
+// Each stage on small generated meshes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <random>
+
+#include "fixtures.hpp"
+#include "internal.hpp"
+
+using namespace meshmark;
+using namespace meshmark::detail;
+
+namespace {
+Mesh model() { return fixtures::bumpy_sphere(5, 16); }
+
+// Random rotation, uniform scale, translation and a permutation of vertices and faces.
+Mesh similar(const Mesh& m, unsigned seed, std::vector<std::uint32_t>* perm_out = nullptr) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> nd;
+    double q[4] = {nd(rng), nd(rng), nd(rng), nd(rng)};
+    double l = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    for (double& x : q) x /= l;
+    double R[3][3] = {{1 - 2 * (q[2] * q[2] + q[3] * q[3]), 2 * (q[1] * q[2] - q[0] * q[3]), 2 * (q[1] * q[3] + q[0] * q[2])},
+                      {2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[1] * q[1] + q[3] * q[3]), 2 * (q[2] * q[3] - q[0] * q[1])},
+                      {2 * (q[1] * q[3] - q[0] * q[2]), 2 * (q[2] * q[3] + q[0] * q[1]), 1 - 2 * (q[1] * q[1] + q[2] * q[2])}};
+    double s = 7.3, t[3] = {3, -20, 11};
+    std::vector<std::uint32_t> perm(m.vertex_count());
+    std::iota(perm.begin(), perm.end(), 0u);
+    std::shuffle(perm.begin(), perm.end(), rng);  // new index -> old index
+    std::vector<std::uint32_t> inv(perm.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) inv[perm[i]] = static_cast<std::uint32_t>(i);
+    Mesh out;
+    out.positions.resize(m.positions.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) {
+        const double* p = &m.positions[3 * perm[i]];
+        for (int r = 0; r < 3; ++r) out.positions[3 * i + r] = s * (R[r][0] * p[0] + R[r][1] * p[1] + R[r][2] * p[2]) + t[r];
+    }
+    std::vector<std::uint32_t> fo(m.face_count());
+    std::iota(fo.begin(), fo.end(), 0u);
+    std::shuffle(fo.begin(), fo.end(), rng);
+    for (std::uint32_t f : fo)
+        for (int k = 0; k < 3; ++k) out.faces.push_back(inv[m.faces[3 * f + (k + f) % 3]]);  // also rotate corners
+    if (perm_out) *perm_out = perm;
+    return out;
+}
+}  // namespace
+
+TEST(Surface, WeldsSplitVerticesAndDropsBadFaces) {
+    // two triangles sharing an edge, with the shared vertices duplicated, plus a
+    // degenerate and a duplicate face
+    Mesh m;
+    m.positions = {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0};
+    m.faces = {0, 1, 2, 3, 5, 4, 0, 0, 1, 0, 1, 2};
+    Surface s = build_surface(m);
+    EXPECT_EQ(s.n(), 4u);
+    EXPECT_EQ(s.T.size(), 2u);
+    EXPECT_EQ(s.dropped_degenerate, 1u);
+    EXPECT_EQ(s.dropped_duplicate, 1u);
+    EXPECT_EQ(s.welded_of_input[3], s.welded_of_input[1]);
+    EXPECT_EQ(s.boundary_edges, 4u);
+    EXPECT_EQ(s.components, 1u);
+}
+
+TEST(Surface, RejectsNonFiniteAndOutOfRange) {
+    Mesh m = model();
+    m.positions[3 * 5 + 2] = std::numeric_limits<double>::infinity();
+    try {
+        build_surface(m);
+        FAIL() << "accepted an infinite coordinate";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_mesh);
+        EXPECT_NE(std::string(e.what()).find("vertex 5"), std::string::npos) << e.what();
+    }
+    m = model();
+    m.faces[3 * 7 + 1] = static_cast<std::uint32_t>(m.vertex_count());
+    EXPECT_THROW(build_surface(m), Error);
+    Mesh empty;
+    EXPECT_THROW(build_surface(empty), Error);
+}
+
+TEST(Curvature, SimilarityInvariant) {
+    Mesh m = model();
+    std::vector<std::uint32_t> perm;
+    Mesh t = similar(m, 11, &perm);
+    Analysis a = analyze(m), b = analyze(t);
+    ASSERT_EQ(a.curvature.size(), b.curvature.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < perm.size(); ++i)
+        worst = std::max(worst, std::fabs(b.curvature[i] - a.curvature[perm[i]]) / (1e-12 + a.curvature[perm[i]]));
+    // the bounding-box diagonal is not rotation-invariant: curvature is
+    // normalised by it (paper), so allow the diagonal's change
+    EXPECT_LT(worst, 0.05);
+    EXPECT_EQ(a.patches.size(), b.patches.size());
+}
+
+TEST(Curvature, BumpsAreMoreCurvedThanTheSphere) {
+    Mesh plain = fixtures::icosphere(5);
+    Analysis a = analyze(plain);
+    double lo = 1e300, hi = 0;
+    for (double k : a.curvature) { lo = std::min(lo, k); hi = std::max(hi, k); }
+    EXPECT_LT((hi - lo) / hi, 0.1) << "a sphere has nearly constant curvature";
+    EXPECT_EQ(a.capacity, 0u) << "and no significant patch";
+    Analysis b = analyze(model());
+    EXPECT_GE(b.capacity, 12u);
+}
+
+TEST(Patches, SizeFilterAndLabels) {
+    Analysis a = analyze(model());
+    std::size_t labelled = 0;
+    for (int l : a.patch_label) labelled += l >= 0;
+    std::size_t in_patches = 0;
+    for (auto& p : a.patches) {
+        EXPECT_GE(p.area, Params().min_patch);
+        in_patches += p.vertices.size();
+    }
+    EXPECT_EQ(labelled, in_patches);
+    // the growing area is 30% of the surface; patches are a subset of it
+    double total = 0;
+    for (auto& p : a.patches) total += p.area;
+    EXPECT_LE(total, 0.30 + 1e-9);
+    EXPECT_GT(total, 0.05);
+}
+
+TEST(Record, RoundTripAndChecksum) {
+    EmbedOptions eo;
+    eo.bits = "110010101100";
+    eo.seed = 3;
+    EmbedResult r = embed(model(), eo);
+    std::string j = r.record.to_json();
+    Record back = Record::from_json(j);
+    EXPECT_EQ(back.to_json(), j);
+    EXPECT_EQ(back.bits, eo.bits);
+    // any change of a value is caught
+    std::string edited = j;
+    auto pos = edited.find("\"salient\":");
+    ASSERT_NE(pos, std::string::npos);
+    edited[pos + 11] = edited[pos + 11] == '1' ? '2' : '1';
+    try {
+        Record::from_json(edited);
+        FAIL() << "edited record accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_record);
+        EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos);
+    }
+    EXPECT_THROW(Record::from_json("{}"), Error);
+    EXPECT_THROW(Record::from_json("not json"), Error);
+    EXPECT_THROW(Record::from_json(j.substr(0, j.size() / 2)), Error);
+}
+
+TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
+    Mesh m = model();
+    EmbedOptions eo;
+    eo.bits = "101100111000";
+    eo.seed = 21;
+    EmbedResult r = embed(m, eo);
+    EXPECT_GE(r.psnr, 70.0);
+    Mesh marked = m;
+    marked.positions = r.positions;
+    Report rep = detect(marked, r.record);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_EQ(rep.bits, eo.bits);
+    EXPECT_EQ(rep.ber, 0.0);
+    Report sim = detect(similar(marked, 5), r.record);
+    EXPECT_EQ(sim.bits, eo.bits) << sim.to_json();
+    EXPECT_TRUE(sim.detected);
+    // never marked: the original against its own would-be record
+    Report un = detect(m, r.record);
+    EXPECT_FALSE(un.detected) << un.to_json();
+    EXPECT_GE(un.ber, 0.25);
+    // the record's embedded pattern is balanced, whatever the payload
+    EmbedOptions zeros = eo;
+    zeros.bits = "000000000000";
+    EmbedResult rz = embed(m, zeros);
+    int ones = 0;
+    for (auto& p : rz.record.patches) ones += p.embedded;
+    EXPECT_EQ(ones, 6);
+    EXPECT_FALSE(detect(m, rz.record).detected) << "an unmarked mesh reads all zeros";
+}
+
+TEST(EmbedDetect, Deterministic) {
+    EmbedOptions eo;
+    eo.seed = 99;
+    EmbedResult a = embed(model(), eo), b = embed(model(), eo);
+    EXPECT_EQ(a.positions, b.positions);
+    EXPECT_EQ(a.record.to_json(), b.record.to_json());
+    EXPECT_EQ(a.record.bits.size(), 12u);
+}
+
+TEST(EmbedDetect, CapacityError) {
+    EmbedOptions eo;
+    eo.nbits = 200;
+    try {
+        embed(model(), eo);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::capacity);
+        EXPECT_NE(std::string(e.what()).find("requested"), std::string::npos);
+    }
+    eo.nbits = 12;
+    EXPECT_THROW(embed(fixtures::icosphere(4), eo), Error);
+    eo.params.h = 5;
+    EXPECT_THROW(embed(model(), eo), Error);
+}
+
+TEST(Recover, AboveNinetyDecibels) {
+    Mesh m = model();
+    EmbedOptions eo;
+    eo.seed = 4;
+    EmbedResult r = embed(m, eo);
+    Mesh marked = m;
+    marked.positions = r.positions;
+    RecoverResult rr = recover(marked, r.record);
+    EXPECT_GE(psnr(m, rr.positions.data()), 90.0);
+    EXPECT_GT(psnr(m, rr.positions.data()), r.psnr + 15);
+    try {
+        recover(m, r.record);
+        FAIL() << "recovered an unmarked mesh";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::not_detected);
+    }
+}
