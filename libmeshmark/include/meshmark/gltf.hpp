@@ -149,6 +149,8 @@ struct MeshDetection {
     int matched_mesh = -1;         // asset mesh the report is about (-1: none usable)
     std::string matched_name;
     bool by_index = true;          // matched_mesh == record_mesh
+    bool tolerant_weld = false;    // found after welding vertices within 1e-3 of the
+                                   // diagonal (per-primitive Draco quantization by other tools)
     Report report;
 };
 
