@@ -93,7 +93,7 @@ std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, co
         Eigen::VectorXd z = impl_->chol.solve(r), p = z;
         double rz = r.dot(z);
         int it = 0;
-        for (; it < 50 && r.squaredNorm() > 1e-16 * bn; ++it) {
+        for (; it < 50 && r.squaredNorm() > 1e-14 * bn; ++it) {
             Eigen::VectorXd q = A * p;
             double pq = p.dot(q);
             if (pq == 0) break;

@@ -85,7 +85,7 @@ Probe probe_patches(const Analyzed& a, const Params& p, const Diffusion& base) {
         for (std::uint32_t v : a.patches.patches[j].vertices) gp[v] = j;
     std::vector<const std::vector<std::uint32_t>*> all;
     for (auto& q : a.patches.patches) all.push_back(&q.vertices);
-    std::vector<double> w = patch_weights(all, a.metrics, a.kappa, a.patches.threshold, s.n());
+    std::vector<double> w = patch_weights(s, all, a.metrics, a.kappa, a.patches.threshold);
     LaplaceSystem probe(s, a.metrics, gp, w, k, p, region_rings());
     const double g0 = 0.2;
     std::vector<std::vector<Vec3>> u(k);
@@ -103,7 +103,7 @@ Probe probe_patches(const Analyzed& a, const Params& p, const Diffusion& base) {
             std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base);
             for (int j = 0; j < k; ++j) {
                 if (group[j] != c) continue;
-                double r = std::log(salient_value(a.patches.patches[j].vertices, mm, kap, a.patches.threshold) / a.patches.patches[j].salient) / g0;
+                double r = std::log(salient_value(s, a.patches.patches[j].vertices, mm, kap, a.patches.threshold) / a.patches.patches[j].salient) / g0;
                 if (sg > 0) pr.sens[j] = r;
                 else if (r > pr.sens[j]) pr.sens[j] = -r;  // minifying raises it more
             }
@@ -191,7 +191,7 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
     const int ng = static_cast<int>(gained.size());
     std::vector<const std::vector<std::uint32_t>*> pl;
     for (int i = 0; i < m; ++i) pl.push_back(&ordered_copy[i].vertices);
-    LaplaceSystem sys(s, a.metrics, gain_patch, patch_weights(pl, a.metrics, a.kappa, a.patches.threshold, s.n()), ng, p, region_rings());
+    LaplaceSystem sys(s, a.metrics, gain_patch, patch_weights(s, pl, a.metrics, a.kappa, a.patches.threshold), ng, p, region_rings());
     std::vector<std::vector<Vec3>> U(ng);
     for (int g = 0; g < ng; ++g) U[g] = sys.response(g, s.P);
     auto positions_for = [&](const std::vector<double>& gv) {
@@ -221,7 +221,7 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
             const int i = gained[g];
-            double r = std::log(salient_value(ordered_copy[i].vertices, mm, kap, a.patches.threshold) / rec.patches[i].salient);
+            double r = std::log(salient_value(s, ordered_copy[i].vertices, mm, kap, a.patches.threshold) / rec.patches[i].salient);
             const double target = E[i] == '1' ? D : 0.0;
             ratio[g] = r;
             if (std::fabs(r - target) > 0.05 * D) ok = false;

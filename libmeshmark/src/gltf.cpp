@@ -785,6 +785,11 @@ void Asset::Impl::build() {
                     for (auto it = da.begin(); it != da.end(); ++it) (void)att_id(it.key().c_str());
                 }
                 if (p.contains("targets")) blob.keep_order = true;
+                {
+                    int qb = blob.quant[static_cast<std::size_t>(blob.pos_att)].bits;
+                    if (qb > 0 && (part.draco_position_bits == 0 || qb < part.draco_position_bits))
+                        part.draco_position_bits = qb;
+                }
                 if (blob.mesh->attribute(blob.pos_att)->num_components() != 3)
                     bad(pw + ": Draco POSITION does not have 3 components");
             } else {

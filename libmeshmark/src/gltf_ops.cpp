@@ -107,7 +107,13 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
             if (!r.detected) {
                 std::ostringstream os;
                 os << "the mark did not read back from the encoded output (BER " << r.ber << ", p " << r.p_value
-                   << "); left unmarked";
+                   << ")";
+                int qb = parts[k].draco_position_bits;
+                if (qb > 0 && opt.write.draco_qp == 0 && !opt.write.no_draco)
+                    os << "; its Draco positions are quantized to " << qb
+                       << " bits, coarser than the mark: a finer --draco-qp (e.g. " << std::max(qb + 3, 14)
+                       << ") or --no-draco keeps it";
+                os << "; left unmarked";
                 o.reason = os.str();
                 o.marked = false;
                 positions[k].clear();
@@ -446,7 +452,8 @@ std::string AssetInfo::to_json() const {
     for (const auto& m : meshes) {
         json j{{"mesh", m.mesh}, {"name", m.name}, {"primitives", m.primitives},
                {"stored_vertices", m.stored_vertices}, {"vertices", m.vertices}, {"faces", m.faces},
-               {"draco", m.draco}, {"quantized", m.quantized}, {"skinned", m.skinned},
+               {"draco", m.draco}, {"draco_position_bits", m.draco_position_bits},
+               {"quantized", m.quantized}, {"skinned", m.skinned},
                {"patches", m.patches}, {"capacity", m.capacity}};
         if (!m.unusable.empty()) j["unusable"] = m.unusable;
         j["warnings"] = m.warnings;
@@ -524,6 +531,7 @@ AssetInfo info_asset(const Asset& a, const Params& params) {
         m.vertices = p.surface.vertex_count();
         m.faces = p.surface.face_count();
         m.draco = p.draco;
+        m.draco_position_bits = p.draco_position_bits;
         m.quantized = p.quantized;
         m.skinned = p.skinned;
         m.unusable = p.unusable;

@@ -94,13 +94,13 @@ struct PatchSet {
 };
 PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
                       const Params& p);
-double salient_value(const std::vector<std::uint32_t>& vertices, const Metrics& m,
+double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertices, const Metrics& m,
                      const std::vector<double>& kappa, double threshold);
 // Per-vertex share of its patch's gain: the height above the threshold relative
 // to the patch's mean height, capped at 1 (0 at the rim, so that vertices that
 // enter or leave a patch with a small change of the surface change nothing).
-std::vector<double> patch_weights(const std::vector<const std::vector<std::uint32_t>*>& patches, const Metrics& m,
-                                  const std::vector<double>& kappa, double threshold, std::size_t n);
+std::vector<double> patch_weights(const Surface& s, const std::vector<const std::vector<std::uint32_t>*>& patches,
+                                  const Metrics& m, const std::vector<double>& kappa, double threshold);
 
 // ---------------------------------------------------------------- ordering.cpp
 // Geodesic distance (edge graph, Dijkstra) between patches: G[a][b] is the

@@ -18,26 +18,58 @@ namespace detail {
 // height of each vertex above the growing-area threshold: vertices at the rim,
 // which come and go with every small change of the threshold, weigh almost
 // nothing, so the value moves continuously with the surface (docs/method.md §2).
-double salient_value(const std::vector<std::uint32_t>& vertices, const Metrics& m,
+// Per listed vertex: (rings to the patch border + 1) / 3, capped at 1. The
+// border is where a patch meets the outside or another patch (a saddle): both
+// move when the surface changes a little, so vertices near them weigh less.
+std::vector<double> border_taper(const Surface& s, const std::vector<std::uint32_t>& vertices) {
+    const int R = 3;
+    std::vector<int> mark(s.n(), -2);  // -2 outside, -1 inside unvisited, else ring
+    for (std::uint32_t v : vertices) mark[v] = -1;
+    std::vector<std::uint32_t> frontier;
+    for (std::uint32_t v : vertices)
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k)
+            if (mark[s.adj[k]] == -2) { mark[v] = 0; frontier.push_back(v); break; }
+    for (int r = 1; r < R && !frontier.empty(); ++r) {
+        std::vector<std::uint32_t> next;
+        for (std::uint32_t u : frontier)
+            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k)
+                if (mark[s.adj[k]] == -1) { mark[s.adj[k]] = r; next.push_back(s.adj[k]); }
+        frontier.swap(next);
+    }
+    std::vector<double> t(vertices.size());
+    for (std::size_t i = 0; i < vertices.size(); ++i) {
+        int d = mark[vertices[i]];
+        t[i] = d < 0 ? 1.0 : std::min(1.0, (d + 1.0) / R);
+    }
+    return t;
+}
+
+double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertices, const Metrics& m,
                      const std::vector<double>& kappa, double threshold) {
     double num = 0, den = 0;
-    for (std::uint32_t v : vertices) {
-        double w = m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
+    std::vector<double> taper = border_taper(s, vertices);
+    for (std::size_t i = 0; i < vertices.size(); ++i) {
+        std::uint32_t v = vertices[i];
+        double w = taper[i] * m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
         num += w * kappa[v];
         den += w;
     }
     return den > 0 ? num / den : 0.0;
 }
 
-std::vector<double> patch_weights(const std::vector<const std::vector<std::uint32_t>*>& patches, const Metrics& m,
-                                  const std::vector<double>& kappa, double threshold, std::size_t n) {
-    std::vector<double> w(n, 0.0);
+std::vector<double> patch_weights(const Surface& s, const std::vector<const std::vector<std::uint32_t>*>& patches,
+                                  const Metrics& m, const std::vector<double>& kappa, double threshold) {
+    std::vector<double> w(s.n(), 0.0);
     for (const auto* pv : patches) {
         double num = 0, den = 0;
         for (std::uint32_t v : *pv) { num += m.vertex_area[v] * std::max(kappa[v] - threshold, 0.0); den += m.vertex_area[v]; }
         double excess = den > 0 ? num / den : 0.0;
-        for (std::uint32_t v : *pv)
-            w[v] = excess > 0 ? std::min(1.0, std::max(kappa[v] - threshold, 0.0) / excess) : 1.0;
+        std::vector<double> taper = border_taper(s, *pv);
+        for (std::size_t i = 0; i < pv->size(); ++i) {
+            std::uint32_t v = (*pv)[i];
+            double h = excess > 0 ? std::min(1.0, std::max(kappa[v] - threshold, 0.0) / excess) : 1.0;
+            w[v] = std::min(h, taper[i]);
+        }
     }
     return w;
 }
@@ -146,7 +178,7 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
     for (auto& pt : ps.patches) {
         if (pt.area < p.min_patch) continue;
         if (kappa[pt.representative] - ps.threshold < kMinContrast * ps.threshold) continue;
-        pt.salient = salient_value(pt.vertices, m, kappa, ps.threshold);
+        pt.salient = salient_value(s, pt.vertices, m, kappa, ps.threshold);
         int id = static_cast<int>(kept.size());
         for (std::uint32_t v : pt.vertices) ps.label[v] = id;
         kept.push_back(std::move(pt));

@@ -54,7 +54,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
         }
         if (!o.gains.empty())
             o.sys.reset(new LaplaceSystem(est.surface, est.metrics, o.gain_patch,
-                                          patch_weights(pl, est.metrics, est.kappa, est.patches.threshold, est.surface.n()),
+                                          patch_weights(est.surface, pl, est.metrics, est.kappa, est.patches.threshold),
                                           static_cast<int>(o.gains.size()), rec.params, region_rings()));
         return o;
     };
@@ -67,7 +67,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     // operators only through the (small) displacement, so this contracts fast,
     // where re-inverting with the estimate's cotangent weights does not
     // (measured in docs/method.md §7).
-    for (int it = 0; it < 3 && ops.sys; ++it) {
+    for (int it = 0; it < 4 && ops.sys; ++it) {
         Analyzed est;
         est.surface = a.surface;
         est.surface.P = X;

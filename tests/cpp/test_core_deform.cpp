@@ -30,7 +30,7 @@ DeformCase make_setup() {
         for (auto v : st.a.patches.patches[j].vertices) st.gp[v] = j;
         pl.push_back(&st.a.patches.patches[j].vertices);
     }
-    st.w = patch_weights(pl, st.a.metrics, st.a.kappa, st.a.patches.threshold, st.a.surface.n());
+    st.w = patch_weights(st.a.surface, pl, st.a.metrics, st.a.kappa, st.a.patches.threshold);
     return st;
 }
 }  // namespace
