@@ -965,13 +965,18 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
 def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2, nbits: int = NBITS,
         fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
         note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None,
-        max_reps: Optional[int] = None) -> dict:
+        max_reps: Optional[int] = None, pairs: Optional[List[Tuple[str, str]]] = None,
+        skinned: Optional[List[str]] = None) -> dict:
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     root = corpus_root(corpus)
     quick = mode == "quick"
     model_list = models or (QUICK_MODELS if quick else FULL_MODELS)
-    for rel in model_list:
+    if models is not None:   # an explicit model list: pose pairs and characters only when named
+        pairs, skinned = pairs or [], skinned or []
+    pair_list = (QUICK_PAIRS if quick else FULL_PAIRS) if pairs is None else pairs
+    skinned_list = (QUICK_SKINNED if quick else FULL_SKINNED) if skinned is None else skinned
+    for rel in model_list + [p for pr in pair_list for p in pr] + skinned_list:
         if not os.path.isfile(os.path.join(root, rel)):
             raise FileNotFoundError(f"model {rel}: not found under {root}")
     plan = plan or (QUICK_PLAN if quick else FULL_PLAN)
@@ -989,11 +994,10 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     jobs_list = []
     for rel in model_list:
         jobs_list.append({"rel": rel, "name": short(rel), "kind": "model"})
-    if models is None:
-        for src, dst in (QUICK_PAIRS if quick else FULL_PAIRS):
-            jobs_list.append({"rel": src, "target": dst, "name": short(src) + "→" + short(dst), "kind": "pair"})
-        for rel in (QUICK_SKINNED if quick else FULL_SKINNED):
-            jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
+    for src, dst in pair_list:
+        jobs_list.append({"rel": src, "target": dst, "name": short(src) + "→" + short(dst), "kind": "pair"})
+    for rel in skinned_list:
+        jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
     for j in jobs_list:
         j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {})
     chunk = 10
@@ -1067,6 +1071,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--fp-seeds", type=int, help="would-be records per model for the false-positive trials")
     p.add_argument("--cross-records", type=int, help="records per model tried on the other models")
     p.add_argument("--max-reps", type=int, help="at most this many repetitions (seeds) per attack and strength")
+    p.add_argument("--pair", action="append", metavar="SRC:DST",
+                   help="a pose pair (corpus-relative, same vertices), repeatable; with --model, none unless named")
+    p.add_argument("--skinned", action="append", metavar="REL",
+                   help="a skinned .glb character, repeatable; with --model, none unless named")
     p.add_argument("--model", action="append", help="corpus-relative model path (repeatable; replaces the list)")
     p.add_argument("--note", help="a file whose text is appended to the report's closing note")
     p.add_argument("--check", action="store_true", help="exit 1 when a goal is not met")
@@ -1077,6 +1085,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         p.error(f"--nbits must be in 3..256, got {a.nbits}")
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
+    pairs = None
+    if a.pair:
+        pairs = []
+        for item in a.pair:
+            src, sep, dst = item.partition(":")
+            if not sep or not src or not dst:
+                p.error(f"--pair {item}: expected SRC:DST")
+            pairs.append((src, dst))
     if a.max_reps is not None and a.max_reps < 1:
         p.error(f"--max-reps must be >= 1, got {a.max_reps}")
     for opt in ("fp_seeds", "cross_records"):
@@ -1095,7 +1111,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
-                      max_reps=a.max_reps,
+                      max_reps=a.max_reps, pairs=pairs, skinned=a.skinned,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
         print(f"meshmark.eval: error: {e}", file=sys.stderr)
