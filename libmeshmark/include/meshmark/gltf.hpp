@@ -54,6 +54,7 @@ struct MeshPart {
     std::size_t stored_vertices = 0;   // distinct stored vertices behind the surface
     std::size_t primitive_vertices = 0;  // sum of the used primitives' vertex counts
     bool draco = false, quantized = false, skinned = false, morph_targets = false;
+    int draco_position_bits = 0;       // coarsest Draco position quantization of the mesh (0: none)
     std::vector<PrimitiveInfo> primitives;
     std::string unusable;              // non-empty: why this mesh cannot be marked
 };
@@ -179,6 +180,7 @@ struct MeshInfo {
     std::string name;
     std::size_t primitives = 0, stored_vertices = 0, vertices = 0, faces = 0;
     bool draco = false, quantized = false, skinned = false;
+    int draco_position_bits = 0;
     std::size_t patches = 0, capacity = 0;
     std::string unusable;          // why the mesh cannot be marked
     std::vector<std::string> warnings;
