@@ -33,9 +33,10 @@ fi
 prefix=$("$repo/scripts/build-wasm-deps.sh" | tail -n 1)
 
 if [ ! -f "$wasm_build/build.ninja" ] || ! grep -q "^MESHMARK_WASM_PREFIX:PATH=$prefix\$" "$wasm_build/CMakeCache.txt"; then
+  mkdir -p "$wasm_build"
   emcmake cmake -S "$repo" -B "$wasm_build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
-    -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >"$wasm_build.configure.log" 2>&1 \
-    || { cat "$wasm_build.configure.log" >&2; echo "run-wasm: configure failed" >&2; exit 1; }
+    -DMESHMARK_BUILD_WASM=ON -DMESHMARK_WASM_PREFIX="$prefix" >"$wasm_build/configure.log" 2>&1 \
+    || { cat "$wasm_build/configure.log" >&2; echo "run-wasm: configure failed" >&2; exit 1; }
 fi
 cmake --build "$wasm_build" -j 2 --target meshmark_wasm
 pkg="$wasm_build/bindings/wasm/pkg"

@@ -62,6 +62,25 @@ test('analyze returns typed arrays sized to the mesh, labels in patch range', ()
   for (const f of m.faces) assert.ok(f < e.V);
 });
 
+test('analyze on a multi-mesh glTF: one entry per glTF mesh, with arrays or a reason', () => {
+  const bytes = readBytes(corpusFile('game/kenney_alien.glb'));
+  const info = mm.info(bytes);
+  const a = mm.analyze(bytes);
+  assert.equal(a.format, 'glb');
+  assert.equal(a.meshes.length, info.meshes.length);
+  a.meshes.forEach((m, i) => {
+    assert.equal(m.index, info.meshes[i].mesh);
+    if (m.unusable !== undefined) {
+      assert.equal(typeof m.unusable, 'string');
+      assert.ok(m.unusable.length > 0);
+    } else {
+      assert.equal(m.positions.length, 3 * info.meshes[i].vertices);
+      assert.equal(m.labels.length, info.meshes[i].vertices);
+      assert.equal(m.faces.length, 3 * info.meshes[i].faces);
+    }
+  });
+});
+
 test('garbage bytes: invalid_mesh error, then the module still works', () => {
   assert.throws(() => mm.info(new Uint8Array([1, 2, 3, 4, 5])),
     (e) => e.name === 'MeshmarkError' && e.code === 'invalid_mesh' && /unrecognised input/.test(e.message));

@@ -291,7 +291,15 @@ val analyze_bytes(std::string bytes, std::string format) {
                     meshes.call<void>("push", m);
                     continue;
                 }
-                meshes.call<void>("push", analyze_mesh_value(part.surface, part.name, part.mesh_index, Params()));
+                try {
+                    meshes.call<void>("push", analyze_mesh_value(part.surface, part.name, part.mesh_index, Params()));
+                } catch (const Error& e) {  // one unusable mesh does not hide the others
+                    val m = val::object();
+                    m.set("index", part.mesh_index);
+                    m.set("name", part.name);
+                    m.set("unusable", std::string(e.what()));
+                    meshes.call<void>("push", m);
+                }
             }
 #else
             no_gltf();
