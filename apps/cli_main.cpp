@@ -47,6 +47,8 @@ const char* kHelp =
     "        undo the mark: write the recovered mesh to OUT\n"
     "  info IN [--json]\n"
     "        vertices, faces, significant patches and capacity in bits\n"
+    "  compare ORIGINAL OTHER\n"
+    "        PSNR of OTHER against ORIGINAL (same vertices), the paper's definition\n"
     "  version\n"
     "\n"
     "parameters (embed, info): --sigma F --growing F --min-patch F --h F --alpha F --beta F\n"
@@ -386,6 +388,19 @@ int cmd_info(const Args& a) {
     return 0;
 }
 
+int cmd_compare(const Args& a) {
+    need_positional(a, 2, "ORIGINAL OTHER");
+    io::Document x = io::Document::read(a.positional[0]);
+    io::Document y = io::Document::read(a.positional[1]);
+    if (x.mesh().vertex_count() != y.mesh().vertex_count())
+        throw Error(Status::invalid_mesh, a.positional[1] + " has " + std::to_string(y.mesh().vertex_count()) +
+                                              " vertices, " + a.positional[0] + " has " +
+                                              std::to_string(x.mesh().vertex_count()));
+    double db = psnr(x.mesh(), y.mesh().positions.data());
+    std::printf("PSNR %.2f dB\n", db);
+    return 0;
+}
+
 int exit_code(Status s) {
     switch (s) {
         case Status::capacity: return 4;
@@ -412,6 +427,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
         if (a.command == "detect") return cmd_detect(a);
         if (a.command == "recover") return cmd_recover(a);
         if (a.command == "info") return cmd_info(a);
+        if (a.command == "compare") return cmd_compare(a);
         throw Usage("unknown command '" + a.command + "'");
     } catch (const Usage& e) {
         std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", e.what());
