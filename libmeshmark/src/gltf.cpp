@@ -1220,9 +1220,18 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
             std::vector<double>& P = newpos[static_cast<std::size_t>(s)];
             std::vector<float> pv(3 * np);
             moved[static_cast<std::size_t>(s)].assign(np, 0);
+            // keep the input's quantization box: positions the mark pushed
+            // outside it are clamped onto it, so that the whole mesh stays on
+            // the input's grid (a new box would move every vertex)
+            const DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(blob.pos_att)];
+            bool clamp = opt.draco_qp == 0 && !opt.no_draco && Q.bits > 0 && Q.origin.size() == 3;
             for (std::size_t i = 0; i < np; ++i) {
                 for (int c = 0; c < 3; ++c) {
                     pv[3 * i + c] = static_cast<float>(P[3 * i + c]);
+                    if (clamp) {
+                        float lo = Q.origin[static_cast<std::size_t>(c)], hi = Q.origin[static_cast<std::size_t>(c)] + Q.range;
+                        pv[3 * i + c] = std::min(hi, std::max(lo, pv[3 * i + c]));
+                    }
                     if (pv[3 * i + c] != static_cast<float>(src.pos[3 * i + c])) moved[static_cast<std::size_t>(s)][i] = 1;
                     P[3 * i + c] = pv[3 * i + c];
                 }
