@@ -246,6 +246,8 @@ struct Result {
     int reps = 0;
     double embed_wall[kMaxReps], detect_wall[kMaxReps], recover_wall[kMaxReps];
     double embed_cpu[kMaxReps], detect_cpu[kMaxReps], recover_cpu[kMaxReps];
+    double analyze_wall[kMaxReps], analyze_cpu[kMaxReps];  // analyze() alone: the share of the fixed analysis
+    std::uint64_t patches = 0, capacity = 0;
     // checks (from every repetition)
     int bits = 0;
     int iterations = 0;
@@ -306,8 +308,21 @@ void run_child(const Options& o, const std::string& path, Result& r) {
     std::vector<double> first_positions;
     std::string first_record;
     for (int rep = 0; rep < o.reps; ++rep) {
-        meshmark::EmbedResult er;
+        // analyze(): curvature, patches and ordering, the part every stage starts with.
         double w0 = wall_now(), c0 = cpu_now();
+        try {
+            const meshmark::Analysis an = meshmark::analyze(view, eo.params);
+            r.analyze_wall[rep] = wall_now() - w0;
+            r.analyze_cpu[rep] = cpu_now() - c0;
+            r.patches = an.patches.size();
+            r.capacity = an.capacity;
+        } catch (const std::exception& e) {
+            r.status = 2;
+            set_message(r, std::string("analyze: ") + e.what());
+            return;
+        }
+        meshmark::EmbedResult er;
+        w0 = wall_now(), c0 = cpu_now();
         try {
             er = meshmark::embed(view, eo);
         } catch (const std::exception& e) {
@@ -464,6 +479,17 @@ int main(int argc, char** argv) {
                 row.failure = "child exited with status " + std::to_string(WEXITSTATUS(wstatus)) +
                               " without a result";
         }
+        {
+            const Result& r = *row.r;
+            if (!row.failure.empty())
+                std::fprintf(stderr, "meshmark-bench:   %s\n", row.failure.c_str());
+            else if (r.reps == 0)
+                std::fprintf(stderr, "meshmark-bench:   %s\n", r.message);
+            else
+                std::fprintf(stderr, "meshmark-bench:   %llu vertices: embed %.2f s, detect %.2f s, recover %.2f s (first run, wall)\n",
+                             static_cast<unsigned long long>(r.vertices), r.embed_wall[0], r.detect_wall[0],
+                             r.recover_wall[0]);
+        }
         rows.push_back(row);
     }
 
@@ -471,6 +497,7 @@ int main(int argc, char** argv) {
     std::printf("### Time per stage (seconds: median / min of the repetitions; CPU = median process CPU time)\n\n");
     std::printf("| model | vertices | faces | load | embed | embed CPU | detect | detect CPU | recover | recover CPU | peak RSS (MiB) | load avg |\n");
     std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
+    std::string analysis_rows;
     std::vector<std::string> notes;
     for (const Row& row : rows) {
         const Result& r = *row.r;
@@ -501,6 +528,15 @@ int main(int argc, char** argv) {
                     static_cast<unsigned long long>(r.faces), r.load_wall, median(ew), minimum(ew), median(ec),
                     median(dw), minimum(dw), median(dc), median(rw), minimum(rw), median(rc),
                     static_cast<double>(r.rss_peak_kib) / 1024.0, r.load_at_start);
+        {
+            std::vector<double> aw(r.analyze_wall, r.analyze_wall + r.reps), ac(r.analyze_cpu, r.analyze_cpu + r.reps);
+            char buf[512];
+            std::snprintf(buf, sizeof buf, "| %s | %llu | %llu | %.3f / %.3f | %.3f | %.0f %% | %.0f %% |\n", name.c_str(),
+                          static_cast<unsigned long long>(r.patches), static_cast<unsigned long long>(r.capacity),
+                          median(aw), minimum(aw), median(ac), 100.0 * median(ac) / median(ec),
+                          100.0 * median(ac) / median(dc));
+            analysis_rows += buf;
+        }
         if (r.status == 3) {
             notes.push_back(basename_of(name) + " failed after " + std::to_string(r.reps) + " repetitions: " + r.message);
             any_failed = true;
@@ -509,6 +545,12 @@ int main(int argc, char** argv) {
             notes.push_back(basename_of(name) + ": " + r.source);
     }
     std::printf("\n");
+    if (!analysis_rows.empty()) {
+        std::printf("### analyze() alone (curvature, patches, ordering; seconds: median / min; CPU median; share of the embed and detect CPU medians)\n\n");
+        std::printf("| model | patches | capacity (bits) | analyze | analyze CPU | of embed | of detect |\n");
+        std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+        std::printf("%s\n", analysis_rows.c_str());
+    }
 
     // ---------------------------------------------------------------- checks table
     std::printf("### Checks (every repetition)\n\n");
