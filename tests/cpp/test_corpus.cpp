@@ -1,0 +1,102 @@
+// Corpus models (../shared/corpus or $MESHMARK_CORPUS): the promises of the
+// core issue on real scans, a fixed subset small enough for every test run.
+// The whole corpus is evaluated by bench/corpus_sweep.py (docs/corpus-results.md).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <sys/stat.h>
+
+#include "meshmark/io.hpp"
+#include "meshmark/meshmark.hpp"
+
+using namespace meshmark;
+
+namespace {
+std::string corpus() {
+    const char* env = std::getenv("MESHMARK_CORPUS");
+    if (env && *env) return env;
+    return std::string(MESHMARK_SOURCE_DIR) + "/../shared/corpus";
+}
+
+Mesh rotated_permuted(const Mesh& m, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    double a = u(rng) * 3.1, b = u(rng) * 3.1, s = 0.1 + 9.9 * (u(rng) + 1) / 2;
+    double ca = std::cos(a), sa = std::sin(a), cb = std::cos(b), sb = std::sin(b);
+    std::vector<std::uint32_t> perm(m.vertex_count());
+    for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<std::uint32_t>(i);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    std::vector<std::uint32_t> inv(perm.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) inv[perm[i]] = static_cast<std::uint32_t>(i);
+    Mesh o;
+    o.positions.resize(m.positions.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) {
+        const double* p = &m.positions[3 * perm[i]];
+        double x = ca * p[0] - sa * p[1], y = sa * p[0] + ca * p[1], z = p[2];
+        double y2 = cb * y - sb * z, z2 = sb * y + cb * z;
+        o.positions[3 * i] = s * x + 12;
+        o.positions[3 * i + 1] = s * y2 - 3;
+        o.positions[3 * i + 2] = s * z2 + 7;
+    }
+    std::vector<std::uint32_t> fo(m.face_count());
+    for (std::size_t f = 0; f < fo.size(); ++f) fo[f] = static_cast<std::uint32_t>(f);
+    std::shuffle(fo.begin(), fo.end(), rng);
+    for (auto f : fo)
+        for (int k = 0; k < 3; ++k) o.faces.push_back(inv[m.faces[3 * f + k]]);
+    return o;
+}
+
+struct Marked {
+    Mesh original, marked;
+    Record record;
+    double psnr = 0;
+};
+
+Marked mark(const std::string& rel, std::uint64_t seed) {
+    std::string path = corpus() + "/" + rel;
+    struct stat st;
+    if (stat(path.c_str(), &st) != 0) throw std::runtime_error("corpus model missing: " + path);
+    Marked mk;
+    mk.original = io::Document::read(path).mesh();
+    EmbedOptions eo;
+    eo.seed = seed;
+    EmbedResult r = embed(mk.original, eo);
+    mk.marked = mk.original;
+    mk.marked.positions = r.positions;
+    mk.record = r.record;
+    mk.psnr = r.psnr;
+    return mk;
+}
+}  // namespace
+
+class CorpusModel : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(CorpusModel, MarksReadsSurvivesSimilarityAndRecovers) {
+    Marked mk = mark(GetParam(), 1234);
+    EXPECT_EQ(mk.record.bits.size(), 12u);
+    EXPECT_GE(mk.psnr, 70.0);
+    Report rep = detect(mk.marked, mk.record);
+    EXPECT_TRUE(rep.detected) << rep.to_json();
+    EXPECT_EQ(rep.ber, 0.0);
+    Report sim = detect(rotated_permuted(mk.marked, 77), mk.record);
+    EXPECT_EQ(sim.ber, 0.0) << sim.to_json();
+    EXPECT_TRUE(sim.detected);
+    Report un = detect(mk.original, mk.record);
+    EXPECT_FALSE(un.detected) << "never-marked model detected: " << un.to_json();
+    RecoverResult rr = recover(mk.marked, mk.record);
+    EXPECT_GE(psnr(mk.original, rr.positions.data()), 90.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Closed10k, CorpusModel,
+                         ::testing::Values("classic/correspondence/dragon.obj", "classic/correspondence/kitten.obj",
+                                           "classic/alecjacobson/rocker-arm.obj"));
+
+TEST(Corpus, OtherModelsRecordIsNotDetected) {
+    Marked a = mark("classic/correspondence/dragon.obj", 5);
+    Marked b = mark("classic/correspondence/kitten.obj", 6);
+    EXPECT_FALSE(detect(b.marked, a.record).detected);
+    EXPECT_FALSE(detect(a.marked, b.record).detected);
+    EXPECT_FALSE(detect(b.original, a.record).detected);
+}
