@@ -1230,7 +1230,14 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                     pv[3 * i + c] = static_cast<float>(P[3 * i + c]);
                     if (clamp) {
                         float lo = Q.origin[static_cast<std::size_t>(c)], hi = Q.origin[static_cast<std::size_t>(c)] + Q.range;
-                        pv[3 * i + c] = std::min(hi, std::max(lo, pv[3 * i + c]));
+                        float x = std::min(hi, std::max(lo, pv[3 * i + c]));
+                        // snap onto the grid as Draco's quantizer and dequantizer do, so
+                        // that "moved" (and the normals rotated) means moved in the output
+                        float maxq = static_cast<float>((1u << Q.bits) - 1);
+                        float inv_delta = maxq / Q.range, delta = Q.range / maxq;
+                        float v = (x - lo) * inv_delta;
+                        std::int32_t q = static_cast<std::int32_t>(std::floor(v + 0.5f));
+                        pv[3 * i + c] = static_cast<float>(q) * delta + lo;
                     }
                     if (pv[3 * i + c] != static_cast<float>(src.pos[3 * i + c])) moved[static_cast<std::size_t>(s)][i] = 1;
                     P[3 * i + c] = pv[3 * i + c];
