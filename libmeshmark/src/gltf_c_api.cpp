@@ -17,21 +17,14 @@ struct meshmark_gltf_result {
 
 namespace meshmark {
 namespace detail {
-// Sets the message meshmark_last_error() returns on this thread. Defined by
-// c_api.cpp; declared weak so that this file links (without messages) until
-// it is.
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((weak))
-#endif
+// Sets the message meshmark_last_error() returns on this thread (c_api.cpp).
 void set_last_error(const std::string& message);
 }  // namespace detail
 }  // namespace meshmark
 
 namespace {
 
-void set_error(const std::string& msg) {
-    if (meshmark::detail::set_last_error) meshmark::detail::set_last_error(msg);
-}
+void set_error(const std::string& msg) { meshmark::detail::set_last_error(msg); }
 
 meshmark_status to_c(meshmark::Status s) {
     switch (s) {
