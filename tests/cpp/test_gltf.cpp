@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
@@ -54,6 +55,13 @@ std::vector<double> displaced(const Mesh& m, int every, double amount) {
     std::vector<double> p = m.positions;
     for (std::size_t v = 0; v < m.vertex_count(); v += static_cast<std::size_t>(every)) p[3 * v + 2] += amount;
     return p;
+}
+
+// With MESHMARK_GLTF_TEST_OUT set, tests leave their input/output assets
+// there (tests/gltf/validate-unit.sh runs the validator on them).
+void keep(const std::string& name, const std::string& bytes) {
+    const char* d = std::getenv("MESHMARK_GLTF_TEST_OUT");
+    if (d && *d) std::ofstream(std::string(d) + "/" + name, std::ios::binary) << bytes;
 }
 
 }  // namespace
@@ -162,6 +170,8 @@ TEST(Gltf, WriteMovesEverySplitCopyAndKeepsTheRest) {
             np[3 * v + 2] -= 0.015;
     gltf::WriteStats st;
     std::string out = a.encode({np}, gltf::Format::glb, gltf::WriteOptions(), &st);
+    keep("seam.in.glb", glb);
+    keep("seam.out.glb", out);
 
     tinygltf::Model in = gltf_test::load(glb), o = gltf_test::load(out);
     ASSERT_EQ(o.meshes.size(), 1u);
@@ -309,6 +319,8 @@ TEST(Gltf, QuantizedPositionsAndNormals) {
     std::vector<double> np = m.surface.positions;
     np[3 * 7 + 2] += 0.01;
     std::string out = a.encode({np}, gltf::Format::glb);
+    keep("quantized.in.glb", glb);
+    keep("quantized.out.glb", out);
     tinygltf::Model o = gltf_test::load(out);
     const auto& oa = o.accessors[static_cast<std::size_t>(o.meshes[0].primitives[0].attributes.at("POSITION"))];
     EXPECT_EQ(oa.componentType, TINYGLTF_COMPONENT_TYPE_SHORT);
@@ -476,6 +488,9 @@ TEST(Gltf, DracoReadAndReencodeKeepsQuantizationGrid) {
     gltf::WriteOptions plain;
     plain.no_draco = true;
     std::string out2 = a.encode({newp}, gltf::Format::glb, plain);
+    keep("draco.in.glb", glb);
+    keep("draco.out.glb", out);
+    keep("draco.nodraco.glb", out2);
     EXPECT_EQ(out2.find("KHR_draco_mesh_compression"), std::string::npos);
     gltf::Asset c = read(out2);
     EXPECT_FALSE(c.meshes()[0].draco);
