@@ -85,6 +85,7 @@ py::dict part_dict(const gltf::MeshPart& p) {
     d["quantized"] = p.quantized;
     d["skinned"] = p.skinned;
     d["morph_targets"] = p.morph_targets;
+    d["draco_position_bits"] = p.draco_position_bits;
     py::list prims;
     for (const auto& q : p.primitives) {
         py::dict e;
@@ -228,6 +229,7 @@ void bind_gltf(py::module_& m) {
                                        e["matched_mesh"] = d.matched_mesh;
                                        e["matched_name"] = d.matched_name;
                                        e["by_index"] = d.by_index;
+                                       e["tolerant_weld"] = d.tolerant_weld;
                                        e["report"] = py::cast(d.report);
                                        l.append(e);
                                    }
@@ -324,6 +326,7 @@ void bind_gltf(py::module_& m) {
             e["draco"] = mi.draco;
             e["quantized"] = mi.quantized;
             e["skinned"] = mi.skinned;
+            e["draco_position_bits"] = mi.draco_position_bits;
             e["patches"] = mi.patches;
             e["capacity"] = mi.capacity;
             e["unusable"] = mi.unusable;
