@@ -1047,8 +1047,8 @@ std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const W
         }
         if (Q.bits > 0) enc.SetAttributeQuantization(i, Q.bits);
     }
-    // speed 0 (best compression): the corpus's Draco assets re-encode to within
-    // 0.02 % of their input size at 0, and 26 % larger at Draco's default 5
+    // speed 0 (best compression): marked corpus Draco assets come out 0.1-16 %
+    // larger than their inputs; at Draco's default speed 5 about 26 %
     enc.SetSpeedOptions(0, 0);
     enc.SetEncodingMethod(blob.keep_order ? draco::MESH_SEQUENTIAL_ENCODING
                                           : (blob.method == 0 ? draco::MESH_SEQUENTIAL_ENCODING
