@@ -878,10 +878,13 @@ void Asset::Impl::build() {
                 md.weld[si][i] = ins.first->second;
             }
         }
+        part.surface_vertex.assign(part.primitives.size(), std::vector<std::uint32_t>());
         for (int pi : md.prims) {
             const Prim& p = prims[static_cast<std::size_t>(pi)];
             std::size_t si = static_cast<std::size_t>(std::find(md.sources.begin(), md.sources.end(), p.source) - md.sources.begin());
             for (std::uint32_t v : p.tris) part.surface.faces.push_back(md.weld[si][v]);
+            for (std::size_t k = 0; k < part.primitives.size(); ++k)
+                if (part.primitives[k].index == p.index) part.surface_vertex[k] = md.weld[si];
         }
         if (md.prims.empty()) {
             std::string why = "no triangle primitives";

@@ -83,6 +83,23 @@ TEST(Gltf, SeamWeldsIntoOneSurface) {
     // across the seam: some face of each primitive touches a seam vertex
     std::set<std::uint32_t> used(m.surface.faces.begin(), m.surface.faces.end());
     EXPECT_EQ(used.size(), m.surface.vertex_count());
+    // the mapping back: every stored vertex of both primitives, seam copies
+    // onto the same surface vertex at the same position
+    tinygltf::Model tm = gltf_test::load(glb);
+    ASSERT_EQ(m.surface_vertex.size(), 2u);
+    std::map<std::uint32_t, int> copies;
+    for (int p = 0; p < 2; ++p) {
+        std::vector<double> P = gltf_test::values(tm, tm.meshes[0].primitives[static_cast<std::size_t>(p)].attributes.at("POSITION"));
+        ASSERT_EQ(m.surface_vertex[static_cast<std::size_t>(p)].size(), P.size() / 3);
+        for (std::size_t i = 0; i < P.size() / 3; ++i) {
+            std::uint32_t w = m.surface_vertex[static_cast<std::size_t>(p)][i];
+            ++copies[w];
+            for (int c = 0; c < 3; ++c) EXPECT_EQ(m.surface.positions[3 * w + static_cast<std::size_t>(c)], P[3 * i + static_cast<std::size_t>(c)]);
+        }
+    }
+    std::size_t doubled = 0;
+    for (const auto& kv : copies) doubled += kv.second == 2 ? 1 : 0;
+    EXPECT_EQ(doubled, static_cast<std::size_t>(ny + 1));  // the seam column
 }
 
 TEST(Gltf, GltfTextWithDataUriAndExternalBin) {

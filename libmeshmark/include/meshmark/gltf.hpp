@@ -56,6 +56,9 @@ struct MeshPart {
     bool draco = false, quantized = false, skinned = false, morph_targets = false;
     int draco_position_bits = 0;       // coarsest Draco position quantization of the mesh (0: none)
     std::vector<PrimitiveInfo> primitives;
+    // per entry of primitives: stored vertex (accessor element, or decoded
+    // Draco point) -> surface vertex; empty for primitives not in the surface
+    std::vector<std::vector<std::uint32_t>> surface_vertex;
     std::string unusable;              // non-empty: why this mesh cannot be marked
 };
 
