@@ -120,6 +120,38 @@ void prevalidate_text(const std::string& path, const std::string& ext) {
     }
 }
 
+// OpenMesh's PLY reader trusts the header: a truncated header or a count far
+// beyond the file's size makes it allocate without bound. Check the header is
+// complete and the file can hold the declared elements (at least 4 bytes per
+// binary scalar, 2 characters per ASCII number).
+void prevalidate_ply(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) return;
+    f.seekg(0, std::ios::end);
+    const long long size = static_cast<long long>(f.tellg());
+    f.seekg(0);
+    std::string line;
+    bool binary = false, ended = false;
+    long long min_bytes = 0, count = 0;
+    int props = 0;
+    auto flush = [&]() { min_bytes += count * props * (binary ? 1 : 2); };
+    for (int i = 0; i < 200 && std::getline(f, line); ++i) {
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        std::istringstream is(line);
+        std::string w;
+        is >> w;
+        if (w == "format") { std::string kind; is >> kind; binary = kind.rfind("binary", 0) == 0; }
+        else if (w == "element") { flush(); std::string name; is >> name >> count; props = 0;
+            if (count < 0 || count > (1LL << 32)) throw Error(Status::invalid_mesh, path + ": PLY header declares " + std::to_string(count) + " " + name + " elements"); }
+        else if (w == "property") { ++props; }
+        else if (w == "end_header") { flush(); ended = true; break; }
+    }
+    if (!ended) throw Error(Status::invalid_mesh, path + ": PLY header is truncated (no end_header)");
+    if (min_bytes > size)
+        throw Error(Status::invalid_mesh, path + ": file is truncated: " + std::to_string(size) +
+                                              " bytes cannot hold the elements its PLY header declares");
+}
+
 bool ply_has_tristrips(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     std::string line;
@@ -137,7 +169,46 @@ struct Document::Impl {
     OpenMesh::IO::Options opt;
     Mesh mesh;
     std::string ext;
+    std::string source_path;
 };
+
+namespace {
+// OBJ in, OBJ out: the input's lines are copied and only the coordinates of
+// its `v` lines are replaced, so materials, groups, texture coordinates,
+// normals, comments and the vertex order survive byte for byte (OpenMesh's
+// writer re-indexes texture coordinates, and its output with face texture
+// coordinates does not always read back). Vertices OpenMesh appended for
+// non-manifold faces are copies of file vertices and are not written.
+std::string rewrite_obj(const std::string& source, const double* positions, std::size_t vertex_count) {
+    std::string in = read_file(source), out;
+    out.reserve(in.size() + in.size() / 8);
+    std::size_t pos = 0, v = 0;
+    char buf[128];
+    while (pos < in.size()) {
+        std::size_t end = in.find('\n', pos);
+        if (end == std::string::npos) end = in.size();
+        const char* line = in.data() + pos;
+        std::size_t len = end - pos;
+        if (len >= 2 && line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) {
+            if (v >= vertex_count) throw Error(Status::internal, source + ": more vertices than were read");
+            // skip "v" and the three numbers; keep whatever follows (vertex colours)
+            std::string l(line, len);
+            const char* c = l.c_str() + 1;
+            char* e = nullptr;
+            for (int k = 0; k < 3; ++k) { std::strtod(c, &e); c = e; }
+            std::snprintf(buf, sizeof buf, "v %.17g %.17g %.17g", positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]);
+            out += buf;
+            out.append(c, l.c_str() + l.size() - c);
+            ++v;
+        } else {
+            out.append(line, len);
+        }
+        if (end < in.size()) out += '\n';
+        pos = end + 1;
+    }
+    return out;
+}
+}  // namespace
 
 Document::Document() : impl_(new Impl) {}
 Document::~Document() = default;
@@ -206,7 +277,9 @@ Document Document::read(const std::string& path) {
     Document d;
     Impl& I = *d.impl_;
     I.ext = lower_ext(path);
+    I.source_path = path;
     prevalidate_text(path, I.ext);
+    if (I.ext == "ply") prevalidate_ply(path);
     I.om.request_vertex_normals();
     I.om.request_vertex_colors();
     I.om.request_vertex_texcoords2D();
@@ -266,6 +339,10 @@ void Document::write(const std::string& path, const double* positions) const {
     Impl& I = *impl_;
     std::string ext = lower_ext(path);
     if (!handles(path)) throw Error(Status::invalid_argument, path + ": unsupported output file type");
+    if (ext == "obj" && I.ext == "obj") {
+        write_file_atomic(path, rewrite_obj(I.source_path, positions, I.om.n_vertices()));
+        return;
+    }
     OMesh om = I.om;  // copy: the document stays as read
     for (auto v : om.vertices())
         om.set_point(v, OMesh::Point(positions[3 * v.idx()], positions[3 * v.idx() + 1], positions[3 * v.idx() + 2]));
