@@ -712,6 +712,46 @@ TEST(GltfOps, EmbedDetectRecoverOnAnAssetWithTwoMeshes) {
         EXPECT_EQ(ds.meshes[0].matched_mesh, 1);
         EXPECT_FALSE(ds.meshes[0].by_index);
     }
+    // re-encoded per primitive (what draco_transcoder does to multi-primitive
+    // meshes): split the mesh into two primitives whose shared vertices no
+    // longer coincide exactly; still detected
+    {
+        tinygltf::Model m = gltf_test::load(r.output);
+        auto& prim = m.meshes[0].primitives[0];
+        std::vector<double> P = gltf_test::values(m, prim.attributes.at("POSITION"));
+        std::vector<double> I = gltf_test::values(m, prim.indices);
+        Builder b2;
+        std::vector<tinygltf::Primitive> halves;
+        std::size_t nf = I.size() / 3;
+        for (int h = 0; h < 2; ++h) {
+            std::map<std::uint32_t, std::uint32_t> local;
+            std::vector<float> HP;
+            std::vector<std::uint32_t> HI;
+            for (std::size_t f = h == 0 ? 0 : nf / 2; f < (h == 0 ? nf / 2 : nf); ++f)
+                for (int k = 0; k < 3; ++k) {
+                    std::uint32_t v = static_cast<std::uint32_t>(I[3 * f + static_cast<std::size_t>(k)]);
+                    auto ins = local.emplace(v, static_cast<std::uint32_t>(local.size()));
+                    if (ins.second)
+                        for (int c = 0; c < 3; ++c)  // the second half on a grid offset by ~1e-6 of the size
+                            HP.push_back(static_cast<float>(P[3 * v + static_cast<std::size_t>(c)] + (h == 1 ? 3e-6 : 0.0)));
+                    HI.push_back(ins.first->second);
+                }
+            tinygltf::Primitive hp;
+            hp.mode = TINYGLTF_MODE_TRIANGLES;
+            hp.attributes["POSITION"] = b2.floats(HP, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+            hp.indices = b2.indices(HI);
+            halves.push_back(hp);
+        }
+        b2.mesh("split", halves);
+        std::string split = b2.glb();
+        gltf::Asset sa = read(split);
+        EXPECT_GT(sa.meshes()[0].surface.vertex_count(), 10540u);  // the exact weld leaves the seam open
+        gltf::AssetReport dsplit = gltf::detect_memory(split.data(), split.size(), r.record_json);
+        EXPECT_TRUE(dsplit.detected);
+        EXPECT_EQ(dsplit.overall.ber, 0.0);
+        std::printf("split asset: detected %d, tolerant weld %d\n", dsplit.detected ? 1 : 0,
+                    dsplit.meshes[0].tolerant_weld ? 1 : 0);
+    }
     // recover: the restored mesh is closer to the input than the marked one
     gltf::AssetRecoverResult rr = gltf::recover_memory(r.output.data(), r.output.size(), r.record_json, gltf::Format::glb);
     gltf::Asset orig = read(in), marked = read(r.output), rec_asset = read(rr.output);
