@@ -6,13 +6,14 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 venv="$here/.venv"
 req="$here/scripts/requirements-dev.txt"
+req_eval="$here/scripts/requirements-eval.txt"
 py=${PYTHON:-python3}
 if [ ! -x "$venv/bin/python" ]; then
   "$py" -m venv "$venv"
 fi
-stamp="$venv/.req-$(sha256sum "$req" | cut -c1-16)"
+stamp="$venv/.req-$(cat "$req" "$req_eval" | sha256sum | cut -c1-16)"
 if [ ! -f "$stamp" ]; then
   "$venv/bin/python" -m pip install -q --upgrade pip
-  "$venv/bin/python" -m pip install -q -r "$req"
+  "$venv/bin/python" -m pip install -q -r "$req" -r "$req_eval"
   rm -f "$venv"/.req-*; touch "$stamp"
 fi
