@@ -8,6 +8,9 @@ target_include_directories(meshmark_tests PRIVATE ${PROJECT_SOURCE_DIR}/libmeshm
 target_link_libraries(meshmark_tests PRIVATE meshmark::meshmark GTest::gtest GTest::gtest_main Eigen3::Eigen)
 target_compile_definitions(meshmark_tests PRIVATE MESHMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MESHMARK_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+if(MESHMARK_WITH_GLTF)
+  target_link_libraries(meshmark_tests PRIVATE draco::draco)
+endif()
 include(GoogleTest)
 gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MESHMARK_CORPUS=$ENV{MESHMARK_CORPUS}")
 
@@ -22,6 +25,10 @@ endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
+endif()
+if(MESHMARK_WITH_GLTF AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.sh)
+  # the Khronos validator (npm gltf-validator, installed by tests/gltf/setup.sh) on our outputs
+  add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.sh ${CMAKE_BINARY_DIR})
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/consumer/CMakeLists.txt)
   add_test(NAME cmake_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
