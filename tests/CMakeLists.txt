@@ -12,7 +12,9 @@ if(MESHMARK_WITH_GLTF)
   target_link_libraries(meshmark_tests PRIVATE draco::draco)
 endif()
 include(GoogleTest)
-gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "MESHMARK_CORPUS=$ENV{MESHMARK_CORPUS}")
+gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60
+  TEST_FILTER "-GltfCorpus.Sweep"  # the whole-corpus glTF sweep is an evaluation (tests/gltf/corpus-check.sh), not a test
+  PROPERTIES ENVIRONMENT "MESHMARK_CORPUS=$ENV{MESHMARK_CORPUS}")
 
 # The C ABI, compiled as strict C99.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_test.c)
