@@ -7,6 +7,7 @@
 #include <string>
 
 #include "meshmark/meshmark.hpp"
+#include "c_api_common.hpp"
 
 struct meshmark_record {
     meshmark::Record record;
@@ -18,44 +19,17 @@ struct meshmark_report {
     std::string json;
 };
 
+namespace meshmark {
 namespace {
-
 thread_local std::string g_last_error;
+}  // namespace
+}  // namespace meshmark
 
-meshmark_status to_c(meshmark::Status s) {
-    switch (s) {
-        case meshmark::Status::ok: return MESHMARK_OK;
-        case meshmark::Status::invalid_argument: return MESHMARK_INVALID_ARGUMENT;
-        case meshmark::Status::invalid_mesh: return MESHMARK_INVALID_MESH;
-        case meshmark::Status::invalid_record: return MESHMARK_INVALID_RECORD;
-        case meshmark::Status::capacity: return MESHMARK_CAPACITY;
-        case meshmark::Status::io_error: return MESHMARK_IO_ERROR;
-        case meshmark::Status::not_detected: return MESHMARK_NOT_DETECTED;
-        case meshmark::Status::internal: return MESHMARK_INTERNAL;
-    }
-    return MESHMARK_INTERNAL;
-}
+namespace {
+using meshmark::g_last_error;
 
-meshmark_status fail(meshmark_status s, const std::string& msg) {
-    g_last_error = msg;
-    return s;
-}
-
-template <class F>
-meshmark_status guard(F&& f) {
-    try {
-        g_last_error.clear();
-        return f();
-    } catch (const meshmark::Error& e) {
-        return fail(to_c(e.code()), e.what());
-    } catch (const std::bad_alloc&) {
-        return fail(MESHMARK_OUT_OF_MEMORY, "out of memory");
-    } catch (const std::exception& e) {
-        return fail(MESHMARK_INTERNAL, std::string("internal error: ") + e.what());
-    } catch (...) {
-        return fail(MESHMARK_INTERNAL, "internal error");
-    }
-}
+using meshmark::capi::fail;
+using meshmark::capi::guard;
 
 // Copies a strided caller mesh into a packed one.
 meshmark_status read_desc(const meshmark_mesh_desc* d, meshmark::Mesh& out) {
@@ -71,26 +45,6 @@ meshmark_status read_desc(const meshmark_mesh_desc* d, meshmark::Mesh& out) {
     return MESHMARK_OK;
 }
 
-meshmark::Params read_params(const meshmark_params* p) {
-    meshmark::Params q;
-    if (!p) return q;
-    if (p->size != 0 && p->size < sizeof(std::size_t))
-        throw meshmark::Error(meshmark::Status::invalid_argument, "meshmark_params.size is too small");
-    // Fields beyond the caller's struct size keep their defaults.
-    std::size_t n = p->size ? p->size : sizeof(meshmark_params);
-    auto has = [&](const void* field, std::size_t len) {
-        return static_cast<std::size_t>(reinterpret_cast<const char*>(field) - reinterpret_cast<const char*>(p)) + len <= n;
-    };
-    if (has(&p->sigma, 8) && p->sigma != 0) q.sigma = p->sigma;
-    if (has(&p->growing_fraction, 8) && p->growing_fraction != 0) q.growing_fraction = p->growing_fraction;
-    if (has(&p->min_patch, 8) && p->min_patch != 0) q.min_patch = p->min_patch;
-    if (has(&p->h, 8) && p->h != 0) q.h = p->h;
-    if (has(&p->alpha, 8) && p->alpha != 0) q.alpha = p->alpha;
-    if (has(&p->beta, 8) && p->beta != 0) q.beta = p->beta;
-    if (has(&p->min_psnr, 8) && p->min_psnr != 0) q.min_psnr = p->min_psnr;
-    if (has(&p->alpha_detect, 8) && p->alpha_detect != 0) q.alpha_detect = p->alpha_detect;
-    return q;
-}
 
 }  // namespace
 
@@ -147,15 +101,7 @@ meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh, const meshmark_em
         meshmark::Mesh m;
         meshmark_status st = read_desc(mesh, m);
         if (st != MESHMARK_OK) return st;
-        meshmark::EmbedOptions eo;
-        if (options) {
-            if (options->size != 0 && options->size < sizeof(size_t))
-                return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_embed_options.size is too small");
-            if (options->bits) eo.bits = options->bits;
-            if (options->nbits) eo.nbits = static_cast<int>(options->nbits);
-            eo.seed = options->seed;
-            eo.params = read_params(options->params);
-        }
+        meshmark::EmbedOptions eo = meshmark::capi::read_embed(options);
         meshmark::EmbedResult r = meshmark::embed(m, eo);
         std::memcpy(out_positions, r.positions.data(), r.positions.size() * sizeof(double));
         meshmark_record* rec = new meshmark_record{r.record, std::string()};
@@ -208,7 +154,7 @@ meshmark_status meshmark_capacity(const meshmark_mesh_desc* mesh, const meshmark
         meshmark::Mesh m;
         meshmark_status st = read_desc(mesh, m);
         if (st != MESHMARK_OK) return st;
-        *out_bits = meshmark::analyze(m, read_params(params)).capacity;
+        *out_bits = meshmark::analyze(m, meshmark::capi::read_params(params)).capacity;
         return MESHMARK_OK;
     });
 }
