@@ -45,6 +45,12 @@ if(EMSCRIPTEN)
   add_link_options(-fwasm-exceptions)
 else()
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  # Pin Debian's Draco: DracoPy's wheel (used by the evaluation) installs a
+  # Draco CMake package of its own into the venv, which find_package would
+  # otherwise pick up inside `pip install .` (it lacks what gltf.cpp uses).
+  if(NOT draco_DIR AND CMAKE_LIBRARY_ARCHITECTURE AND EXISTS "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/draco/draco-config.cmake")
+    set(draco_DIR "/usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/draco" CACHE PATH "Draco CMake package (Debian's)")
+  endif()
 endif()
 find_package(OpenMesh REQUIRED)
 if(MESHMARK_WITH_GLTF)
