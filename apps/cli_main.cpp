@@ -268,12 +268,7 @@ std::string read_record_text(const std::string& path) {
 }
 
 Record load_record(const std::string& path) {
-    std::string text;
-    try {
-        text = io::read_file(path);
-    } catch (const Error& e) {
-        throw Error(Status::invalid_record, std::string("record ") + e.what());
-    }
+    const std::string text = read_record_text(path);
     try {
         return Record::from_json(text);
     } catch (const Error& e) {

@@ -350,13 +350,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     }
 
     EmbedResult res;
-    res.positions.resize(s.input_vertex_count * 3);
-    for (std::size_t v = 0; v < s.input_vertex_count; ++v) {
-        const Vec3& q = best.P[s.welded_of_input[v]];
-        res.positions[3 * v] = q.x;
-        res.positions[3 * v + 1] = q.y;
-        res.positions[3 * v + 2] = q.z;
-    }
+    res.positions = input_positions(s, best.P);
     res.psnr = psnr(mesh, res.positions.data());
     if (res.psnr < p.min_psnr)
         capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +

@@ -52,6 +52,8 @@ struct Surface {
 // Throws Error(invalid_mesh) naming the first bad element.
 Surface build_surface(const MeshView& mesh);
 void set_positions(Surface& s, const std::vector<Vec3>& P);  // same connectivity
+// Surface positions back to the caller's vertices (every welded copy moves alike).
+std::vector<double> input_positions(const Surface& s, const std::vector<Vec3>& P);
 
 struct Metrics {  // geometric quantities of a surface at its current positions
     std::vector<double> vertex_area;   // lumped (1/3 of incident face areas)

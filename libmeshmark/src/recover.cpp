@@ -91,13 +91,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
             std::fprintf(stderr, "recover round %d: residual %.1f dB\n", it,
                          20 * std::log10(a.metrics.bbox_diag / std::sqrt(se / X.size() + 1e-300)));
     }
-    res.positions.resize(a.surface.input_vertex_count * 3);
-    for (std::size_t v = 0; v < a.surface.input_vertex_count; ++v) {
-        const Vec3& q = X[a.surface.welded_of_input[v]];
-        res.positions[3 * v] = q.x;
-        res.positions[3 * v + 1] = q.y;
-        res.positions[3 * v + 2] = q.z;
-    }
+    res.positions = input_positions(a.surface, X);
     return res;
 }
 

@@ -181,6 +181,17 @@ Surface build_surface(const MeshView& mesh) {
 
 void set_positions(Surface& s, const std::vector<Vec3>& P) { s.P = P; }
 
+std::vector<double> input_positions(const Surface& s, const std::vector<Vec3>& P) {
+    std::vector<double> out(s.input_vertex_count * 3);
+    for (std::size_t v = 0; v < s.input_vertex_count; ++v) {
+        const Vec3& q = P[s.welded_of_input[v]];
+        out[3 * v] = q.x;
+        out[3 * v + 1] = q.y;
+        out[3 * v + 2] = q.z;
+    }
+    return out;
+}
+
 Metrics compute_metrics(const Surface& s) {
     Metrics m;
     const std::size_t n = s.n();
