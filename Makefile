@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 export MESHMARK_CORPUS ?= $(abspath ../shared/corpus)
 
-.PHONY: all deps build demo test test-cpp test-python test-wasm test-web bench clean
+.PHONY: all deps build demo test test-cpp test-python test-wasm test-web bench renders clean
 
 all: build
 
@@ -37,6 +37,11 @@ test-web: build
 
 bench: build
 	$(BUILD)/bin/meshmark-bench
+
+# Before/after renders of marked corpus assets for docs/gltf.md (documentation,
+# not a test): writes docs/renders/*.png and docs/renders/renders.json.
+renders: build
+	tools/render/make-renders.sh $(BUILD)
 
 clean:
 	rm -rf $(BUILD)
