@@ -18,7 +18,10 @@ def read_obj(p):
             if l.startswith('v '):
                 V.append([float(x) for x in l.split()[1:4]])
             elif l.startswith('f '):
-                F.append([int(x.split('/')[0]) - 1 for x in l.split()[1:4]])
+                # Polygons are fanned into triangles (beast.obj has quads):
+                # keeping only the first three corners drops half its surface.
+                idx = [int(x.split('/')[0]) - 1 for x in l.split()[1:]]
+                F.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
     return np.array(V), np.array(F, dtype=np.int64)
 
 def write_obj(p, V, F):

@@ -256,13 +256,15 @@ function perPatchOf(r) {
 
 function showPatchTable(r) {
   const rows = perPatchOf(r) || [];
+  // A patch's window can be read without a matched patch (registration).
+  const isLocated = (e) => (typeof e.located === 'boolean' ? e.located : e.found_patch >= 0);
   $('per-patch').hidden = rows.length === 0;
   const cols = [
     ['bit', (e, i) => String((e.record_index ?? e.index ?? i) + 1)],
     ['patch on model', (e) => (typeof e.found_patch === 'number' && e.found_patch >= 0 ? String(e.found_patch + 1) : '—')],
     ['S (record)', (e) => formatNumber(e.salient_record)],
-    ['S* (model)', (e) => (e.found_patch >= 0 ? formatNumber(e.salient_found) : '—')],
-    ['relative change', (e) => (e.found_patch >= 0 && typeof e.relative_change === 'number' ? `${(e.relative_change * 100).toFixed(2)} %` : '—')],
+    ['S* (model)', (e) => (isLocated(e) ? formatNumber(e.salient_found) : '—')],
+    ['relative change', (e) => (isLocated(e) && typeof e.relative_change === 'number' ? `${(e.relative_change * 100).toFixed(2)} %` : '—')],
     ['read', (e) => String(e.bit ?? '?')],
     ['expected', (e) => String(e.expected ?? '?')],
   ];

@@ -20,10 +20,9 @@
 namespace meshmark {
 namespace detail {
 
-int region_rings() {
-    static int r = std::getenv("MESHMARK_RINGS") ? std::atoi(std::getenv("MESHMARK_RINGS")) : 8;
-    return r;
-}
+// Rings of free vertices around the gained patches (measured: 8 keeps the
+// deformation smooth at the region's edge; fewer rings raise the distortion).
+int region_rings() { return 8; }
 
 struct LaplaceSystem::Impl {
     const Surface* s = nullptr;

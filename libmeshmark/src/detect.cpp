@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "internal.hpp"
 
 namespace meshmark {
@@ -50,22 +52,163 @@ double fit_offset(const std::vector<double>& l, double D, double ones_fraction) 
     return best_o;
 }
 
+// A similarity transform x -> s R x + t (Umeyama's least squares).
+struct Similarity {
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    double s = 1;
+    Eigen::Vector3d apply(const Eigen::Vector3d& x) const { return s * (R * x) + t; }
+};
+
+bool fit_similarity(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector3d>& Y,
+                    const std::vector<int>& use, Similarity& out) {
+    const double n = static_cast<double>(use.size());
+    if (use.size() < 3) return false;
+    Eigen::Vector3d mx = Eigen::Vector3d::Zero(), my = Eigen::Vector3d::Zero();
+    for (int i : use) { mx += X[i]; my += Y[i]; }
+    mx /= n;
+    my /= n;
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    double vx = 0;
+    for (int i : use) {
+        C += (Y[i] - my) * (X[i] - mx).transpose();
+        vx += (X[i] - mx).squaredNorm();
+    }
+    C /= n;
+    vx /= n;
+    if (!(vx > 0)) return false;
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Vector3d sv = svd.singularValues();
+    if (!(sv(1) > 1e-9 * sv(0))) return false;  // collinear centres fix no rotation
+    Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
+    if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) S(2, 2) = -1;
+    out.R = svd.matrixU() * S * svd.matrixV().transpose();
+    out.s = (sv.asDiagonal() * S).trace() / vx;
+    out.t = my - out.s * (out.R * mx);
+    return out.s > 0 && std::isfinite(out.s);
+}
+
+Eigen::Vector3d ev(const Vec3& v) { return Eigen::Vector3d(v.x, v.y, v.z); }
+Vec3 vv(const Eigen::Vector3d& v) { return Vec3(v(0), v(1), v(2)); }
+
+// Registration (docs/method.md §5): the matched patches' centres on the
+// suspect against the record's centres. Every triple of the best-matched
+// pairs proposes a similarity; the one most pairs agree with (within 0.3 of a
+// window radius) is refitted on them. Accepted with at least 4 agreeing pairs
+// (a wrong transform that 4 pairs agree with by chance is rare).
+bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<Eigen::Vector3d> X, Y;
+    std::vector<double> tol, cost;
+    for (int i = 0; i < m; ++i) {
+        int j = match.found[i];
+        if (j < 0) continue;
+        const RecordPatch& rp = rec.patches[i];
+        X.emplace_back(rp.centre[0], rp.centre[1], rp.centre[2]);
+        Y.push_back(ev(patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[j].vertices, a.patches.threshold)));
+        tol.push_back(0.3 * rp.radius);
+        cost.push_back(match.cost[i]);
+    }
+    const int n = static_cast<int>(X.size());
+    if (n < 4) return false;
+    std::vector<int> by_cost(n);
+    for (int i = 0; i < n; ++i) by_cost[i] = i;
+    std::stable_sort(by_cost.begin(), by_cost.end(), [&](int x, int y) { return cost[x] < cost[y]; });
+    const int c = std::min(n, 14);
+    auto inliers_of = [&](const Similarity& S, double* resid) {
+        std::vector<int> in;
+        double r = 0;
+        for (int i = 0; i < n; ++i) {
+            double d = (S.apply(X[i]) - Y[i]).norm();
+            if (d < tol[i] * S.s) { in.push_back(i); r += d / (tol[i] * S.s); }
+        }
+        if (resid) *resid = r;
+        return in;
+    };
+    std::vector<int> best_in;
+    double best_r = 0;
+    for (int x = 0; x < c; ++x)
+        for (int y = x + 1; y < c; ++y)
+            for (int z = y + 1; z < c; ++z) {
+                Similarity S;
+                if (!fit_similarity(X, Y, {by_cost[x], by_cost[y], by_cost[z]}, S)) continue;
+                double r;
+                std::vector<int> in = inliers_of(S, &r);
+                if (in.size() > best_in.size() || (in.size() == best_in.size() && !in.empty() && r < best_r)) {
+                    best_in = in;
+                    best_r = r;
+                }
+            }
+    if (best_in.size() < 4) return false;
+    Similarity S;
+    std::vector<int> in = best_in;
+    for (int round = 0; round < 3; ++round) {  // refit on the agreeing pairs until they settle
+        if (!fit_similarity(X, Y, in, S)) return false;
+        std::vector<int> next = inliers_of(S, nullptr);
+        if (next == in) break;
+        in = next;
+        if (in.size() < 4) return false;
+    }
+    if (in.size() < 4) return false;
+    T = S;
+    return true;
+}
+
+// Suspect length per record length unit (anchor-normalised), from the matched anchors.
+double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
+    double sd = 0, sr = 0;
+    for (int p = 0; p < 3; ++p)
+        for (int q = p + 1; q < 3; ++q) {
+            int bp = match.found[rec.anchors[p]], bq = match.found[rec.anchors[q]];
+            if (bp < 0 || bq < 0 || !std::isfinite(a.G[bp][bq])) continue;
+            sd += a.G[bp][bq];
+            sr += rec.patches[rec.anchors[p]].dist[q];
+        }
+    return sd > 0 && sr > 0 ? sd / sr : 0.0;
+}
+
 }  // namespace
 
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
+    // Where to measure each record patch: through the registration if it
+    // holds, else around the matched suspect patch's own centre (poses, heavy
+    // attacks), with the radius scaled by the anchors' distances.
+    Similarity T;
+    const bool registered = register_centres(rec, a, match, T);
+    const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
+    const double scale = match_scale(rec, a, match);
+    std::vector<double> found_s(m, 0.0);
     std::vector<double> l;
+    std::vector<int> l_of(m, -1);
     int ones = 0;
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
-        int j = match.found[i];
-        if (j >= 0) l.push_back(std::log(a.patches.patches[j].salient / rec.patches[i].salient));
+        const RecordPatch& rp = rec.patches[i];
+        Vec3 c;
+        double r = 0;
+        if (registered) {
+            c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
+            r = T.s * rp.radius;
+        } else if (match.found[i] >= 0 && scale > 0 && L_rec > 0) {
+            c = patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[match.found[i]].vertices, a.patches.threshold);
+            r = rp.radius / L_rec * scale;
+        } else {
+            continue;
+        }
+        double snap = 0;
+        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap);
+        if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
+        found_s[i] = sv;
+        l_of[i] = static_cast<int>(l.size());
+        l.push_back(std::log(sv / rp.salient));
     }
     double o = fit_offset(l, D, static_cast<double>(ones) / m);
     Report rep;
     rep.patches = a.patches.patches.size();
+    rep.registered = registered;
     rep.offset = o;
     rep.expected_bits = rec.bits;
     rep.bits.assign(m, '?');
@@ -77,10 +220,12 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
         pr.salient_record = rec.patches[i].salient;
         pr.match_cost = match.cost[i];
         pr.expected = rec.bits[i];
-        if (pr.found_patch >= 0) {
-            ++rep.matched;
-            pr.salient_found = a.patches.patches[pr.found_patch].salient;
-            double x = std::log(pr.salient_found / pr.salient_record) - o;
+        if (pr.found_patch >= 0) ++rep.matched;
+        if (l_of[i] >= 0) {
+            ++rep.located;
+            pr.located = true;
+            pr.salient_found = found_s[i];
+            double x = l[l_of[i]] - o;
             pr.relative_change = std::expm1(x);
             int e = -1;
             if (x >= 0.5 * D && x < 1.5 * D) e = 1;

@@ -56,6 +56,23 @@ std::string balanced_pattern(std::uint64_t seed, int n) {
 namespace detail {
 namespace {
 
+// Where each patch's salient value is measured (window_salient): centre,
+// radius, and the value on the original mesh.
+struct Windows {
+    std::vector<Vec3> centre;
+    std::vector<double> radius, s0;
+};
+
+Windows patch_windows(const Analyzed& a) {
+    Windows w;
+    for (const Patch& pt : a.patches.patches) {
+        w.centre.push_back(patch_centre(a.surface, a.metrics, a.kappa, pt.vertices, a.patches.threshold));
+        w.radius.push_back(window_radius(pt.area * a.metrics.area));
+        w.s0.push_back(window_salient(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
+    }
+    return w;
+}
+
 struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
     std::vector<double> cost;  // squared displacement per unit gain
@@ -64,7 +81,7 @@ struct Probe {
 // Every patch gained by +-g0 (patches closer than a few filter widths in
 // different rounds, so that their effects do not mix) gives each patch's
 // sensitivity and the displacement its gain costs.
-Probe probe_patches(const Analyzed& a, const Params& p, const Diffusion& base) {
+Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, const Diffusion& base) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     Probe pr;
@@ -103,7 +120,8 @@ Probe probe_patches(const Analyzed& a, const Params& p, const Diffusion& base) {
             std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base);
             for (int j = 0; j < k; ++j) {
                 if (group[j] != c) continue;
-                double r = std::log(salient_value(s, a.patches.patches[j].vertices, mm, kap, a.patches.threshold) / a.patches.patches[j].salient) / g0;
+                double sv = window_salient(t, mm, kap, win.centre[j], win.radius[j], a.patches.threshold);
+                double r = sv > 0 && win.s0[j] > 0 ? std::log(sv / win.s0[j]) / g0 : 0.0;
                 if (sg > 0) pr.sens[j] = r;
                 else if (r > pr.sens[j]) pr.sens[j] = -r;  // minifying raises it more
             }
@@ -120,7 +138,7 @@ struct Attempt {
     int iterations = 0;
 };
 
-Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
+Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
                 int m, const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
@@ -169,10 +187,16 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
     rec.anchor_length = anc.length / sqrtA;
     rec.vertex_count = s.input_vertex_count;
     rec.face_count = s.input_face_count;
+    rec.surface_area = a.metrics.area;
+    rec.threshold = a.patches.threshold;
     rec.patches.resize(m);
     for (int i = 0; i < m; ++i) {
         RecordPatch& rp = rec.patches[i];
-        rp.salient = ordered_copy[i].salient;
+        rp.salient = win.s0[pid[i]];
+        rp.centre[0] = win.centre[pid[i]].x;
+        rp.centre[1] = win.centre[pid[i]].y;
+        rp.centre[2] = win.centre[pid[i]].z;
+        rp.radius = win.radius[pid[i]];
         rp.area = ordered_copy[i].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
         rp.embedded = E[i] - '0';
@@ -221,7 +245,8 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
             const int i = gained[g];
-            double r = std::log(salient_value(s, ordered_copy[i].vertices, mm, kap, a.patches.threshold) / rec.patches[i].salient);
+            double sv = window_salient(marked, mm, kap, win.centre[pid[i]], win.radius[pid[i]], a.patches.threshold);
+            double r = sv > 0 ? std::log(sv / rec.patches[i].salient) : -10.0;
             const double target = E[i] == '1' ? D : 0.0;
             ratio[g] = r;
             if (std::fabs(r - target) > 0.05 * D) ok = false;
@@ -264,7 +289,7 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
         for (int i = 0; i < m; ++i) {
             const PatchReport& q = rep.per_patch[i];
             double err = 10;
-            if (q.found_patch >= 0) {
+            if (q.located) {
                 double x = std::log1p(q.relative_change);
                 err = std::fabs(x - (E[i] == '1' ? D : 0.0)) / D;
                 if (q.bit != bits[i]) err = std::max(err, 1.0);
@@ -279,14 +304,14 @@ Attempt attempt(const Analyzed& a, const Probe& pr, const Diffusion& base, const
             return out;
         }
         out.bad_patch = pid[worst];
-        out.why = rep.per_patch[worst].found_patch < 0
+        out.why = !rep.per_patch[worst].located
                       ? "patch " + std::to_string(worst) + " is not found again on the marked mesh"
                       : "patch " + std::to_string(worst) + " reads a relative change of " +
                             std::to_string(rep.per_patch[worst].relative_change) + " (target " +
                             (E[worst] == '1' ? std::to_string(p.h) : std::string("0")) + ")";
         for (int g = 0; g < ng; ++g) {
             const PatchReport& q = rep.per_patch[gained[g]];
-            if (q.found_patch < 0) continue;
+            if (!q.located) continue;
             double x = std::log1p(q.relative_change);  // aligned, as the detector reads it
             double target = E[gained[g]] == '1' ? D : 0.0;
             gains[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - x) / pr.sens[pid[gained[g]]])));
@@ -327,11 +352,12 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
                        " significant patches), " + std::to_string(m) + " requested");
     const double sig_abs = p.sigma * a.ref_length;
     Diffusion base(s, a.metrics, sig_abs * sig_abs / 4.0);
-    Probe pr = probe_patches(a, p, base);
+    Windows win = patch_windows(a);
+    Probe pr = probe_patches(a, win, p, base);
     std::vector<std::uint8_t> excluded(k, 0);
     int usable = 0;
     for (int j = 0; j < k; ++j) {
-        if (std::fabs(pr.sens[j]) < 1e-3) excluded[j] = 1;
+        if (std::fabs(pr.sens[j]) < 1e-3 || !(win.s0[j] > 0)) excluded[j] = 1;
         else ++usable;
     }
     Attempt best;
@@ -341,7 +367,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
                            (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-        best = attempt(a, pr, base, excluded, m, bits, seed, p, debug);
+        best = attempt(a, win, pr, base, excluded, m, bits, seed, p, debug);
         iterations += best.iterations;
         if (best.ok) break;
         if (debug) std::fprintf(stderr, "attempt failed: %s\n", best.why.c_str());

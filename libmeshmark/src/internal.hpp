@@ -98,6 +98,22 @@ PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<doub
                       const Params& p);
 double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertices, const Metrics& m,
                      const std::vector<double>& kappa, double threshold);
+// The window a patch's salient value is measured in (docs/method.md §2): the
+// mean curvature over the geodesic disc of `radius` around `centre`, weighted
+// by area, by (1 - (d/r)^2)^2 and by the height above `threshold` (the
+// original's growing-area threshold, a constant: no segmentation decision).
+// Distances start from the surface vertex nearest to the centre and its ring
+// (Euclidean to the centre), so the value moves continuously with the centre. Returns 0 if no vertex is within
+// `radius` of the centre. `snap` (optional) receives that nearest distance.
+double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
+                      double radius, double threshold, double* snap = nullptr);
+// The centre of a patch: the position of its vertex nearest to the patch's
+// mean position weighted by area and by the height of curvature above the
+// threshold (a point on the surface, unlike the weighted mean itself).
+Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
+                  const std::vector<std::uint32_t>& vertices, double threshold);
+// The window radius for a patch of `area` (absolute): 1.5 x the radius of a disc of that area.
+double window_radius(double area);
 // Per-vertex share of its patch's gain: the height above the threshold relative
 // to the patch's mean height, capped at 1 (0 at the rim, so that vertices that
 // enter or leave a patch with a small change of the surface change nothing).

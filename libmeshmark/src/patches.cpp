@@ -6,8 +6,10 @@
 // component of the growing area that holds a seed. Patches smaller than
 // `min_patch` of the surface area are dropped.
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <numeric>
+#include <queue>
 
 #include "internal.hpp"
 
@@ -54,6 +56,76 @@ double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertice
         num += w * kappa[v];
         den += w;
     }
+    return den > 0 ? num / den : 0.0;
+}
+
+Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
+                  const std::vector<std::uint32_t>& vertices, double threshold) {
+    // The weighted centroid can lie off the surface (a patch that rings a hole
+    // or wraps a ridge); the patch vertex nearest to it is on the surface.
+    Vec3 c, plain;
+    double w_sum = 0, a_sum = 0;
+    for (std::uint32_t v : vertices) {
+        double w = m.vertex_area[v] * std::max(kappa[v] - threshold, 0.0);
+        c += s.P[v] * w;
+        w_sum += w;
+        plain += s.P[v] * m.vertex_area[v];
+        a_sum += m.vertex_area[v];
+    }
+    if (w_sum > 0) c = c * (1.0 / w_sum);
+    else if (a_sum > 0) c = plain * (1.0 / a_sum);
+    double best = -1;
+    Vec3 out = c;
+    for (std::uint32_t v : vertices) {  // sorted by index: ties go to the lowest
+        Vec3 d = s.P[v] - c;
+        double dd = d.dot(d);
+        if (best < 0 || dd < best) { best = dd; out = s.P[v]; }
+    }
+    return out;
+}
+
+double window_radius(double area) { return 1.5 * std::sqrt(area / 3.14159265358979323846); }
+
+double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
+                      double radius, double threshold, double* snap) {
+    const std::size_t n = s.n();
+    std::uint32_t v0 = 0;
+    double best = -1;
+    for (std::uint32_t v = 0; v < n; ++v) {
+        if (!s.used[v]) continue;
+        Vec3 d = s.P[v] - centre;
+        double dd = d.dot(d);
+        if (best < 0 || dd < best) { best = dd; v0 = v; }
+    }
+    if (snap) *snap = best < 0 ? INFINITY : std::sqrt(best);
+    if (best < 0 || !(radius > 0) || std::sqrt(best) >= radius) return 0.0;
+    // Bounded Dijkstra; the visited set is kept so only it is reset.
+    thread_local std::vector<double> dist;
+    if (dist.size() < n) dist.assign(n, INFINITY);
+    std::vector<std::uint32_t> visited;
+    using Item = std::pair<double, std::uint32_t>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
+    auto push = [&](std::uint32_t v, double d) {
+        if (d < radius && d < dist[v]) {
+            if (dist[v] == INFINITY) visited.push_back(v);
+            dist[v] = d;
+            pq.push({d, v});
+        }
+    };
+    push(v0, std::sqrt(best));
+    for (std::uint32_t k = s.adj_start[v0]; k < s.adj_start[v0 + 1]; ++k) push(s.adj[k], (s.P[s.adj[k]] - centre).norm());
+    double num = 0, den = 0;
+    while (!pq.empty()) {
+        auto [d, v] = pq.top();
+        pq.pop();
+        if (d > dist[v]) continue;
+        double x = d / radius;
+        double w = (1 - x * x) * (1 - x * x) * m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
+        num += w * kappa[v];
+        den += w;
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) push(s.adj[k], d + m.edge_length[s.edge_of_adj[k]]);
+    }
+    for (std::uint32_t v : visited) dist[v] = INFINITY;
     return den > 0 ? num / den : 0.0;
 }
 

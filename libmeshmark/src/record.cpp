@@ -64,6 +64,8 @@ json body_json(const Record& r) {
                                {"gain", p.gain},
                                {"area", p.area},
                                {"dist", json::array({enc(p.dist[0]), enc(p.dist[1]), enc(p.dist[2])})},
+                               {"centre", json::array({p.centre[0], p.centre[1], p.centre[2]})},
+                               {"radius", p.radius},
                                {"embedded", p.embedded}});
     }
     return json{{"format", "meshmark-record"},
@@ -75,7 +77,9 @@ json body_json(const Record& r) {
                 {"seed", std::to_string(r.seed)},
                 {"anchors", json::array({r.anchors[0], r.anchors[1], r.anchors[2]})},
                 {"reference", json{{"diag_over_sqrt_area", r.diag_over_sqrt_area},
-                                   {"anchor_length", r.anchor_length}}},
+                                   {"anchor_length", r.anchor_length},
+                                   {"surface_area", r.surface_area},
+                                   {"threshold", r.threshold}}},
                 {"mesh", json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
                 {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
                 {"patches", patches}};
@@ -101,7 +105,9 @@ Record Record::from_json(const std::string& text) {
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
     int version = get<int>(j, "format_version", "the record");
-    if (version != 1) bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 1)");
+    if (version != 2)
+        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 2" +
+                   (version == 1 ? "; version 1 came from development builds before 0.1.0: embed again)" : ")"));
     auto cs = j.find("checksum");
     if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
     std::string claimed = cs->get<std::string>();
@@ -149,7 +155,11 @@ Record Record::from_json(const std::string& text) {
     const json& ref = j.at("reference");
     r.diag_over_sqrt_area = get_num(ref, "diag_over_sqrt_area", "reference");
     r.anchor_length = get_num(ref, "anchor_length", "reference");
+    r.surface_area = get_num(ref, "surface_area", "reference");
+    r.threshold = get_num(ref, "threshold", "reference");
+    if (!(r.threshold >= 0)) bad_record("reference.threshold must not be negative");
     if (!(r.diag_over_sqrt_area > 0)) bad_record("reference.diag_over_sqrt_area must be positive");
+    if (!(r.surface_area > 0)) bad_record("reference.surface_area must be positive");
     const json& mesh = j.at("mesh");
     r.vertex_count = get<std::size_t>(mesh, "vertices", "mesh");
     r.face_count = get<std::size_t>(mesh, "faces", "mesh");
@@ -172,6 +182,14 @@ Record Record::from_json(const std::string& text) {
             if (!d[k].is_number()) bad_record(where + ": 'dist' must hold 3 numbers");
             rp.dist[k] = dec(d[k].get<double>());
         }
+        const json& c = q.at("centre");
+        if (!c.is_array() || c.size() != 3) bad_record(where + ": 'centre' must hold 3 numbers");
+        for (int k = 0; k < 3; ++k) {
+            if (!c[k].is_number() || !std::isfinite(c[k].get<double>())) bad_record(where + ": 'centre' must hold 3 finite numbers");
+            rp.centre[k] = c[k].get<double>();
+        }
+        rp.radius = get_num(q, "radius", where.c_str());
+        if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
         rp.embedded = get<int>(q, "embedded", where.c_str());
         if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
         if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
@@ -194,12 +212,14 @@ std::string Report::to_json() const {
                           {"salient_found", p.salient_found},
                           {"relative_change", p.relative_change},
                           {"match_cost", p.match_cost},
+                          {"located", p.located},
                           {"bit", std::string(1, p.bit)},
                           {"expected", std::string(1, p.expected)}});
     }
     json j{{"detected", detected}, {"bits", bits},         {"expected_bits", expected_bits},
            {"ber", ber},           {"ber_read", ber_read}, {"p_value", p_value},
-           {"patches", patches},   {"matched", matched},   {"offset", offset},
+           {"patches", patches},   {"matched", matched},   {"located", located},
+           {"registered", registered}, {"offset", offset},
            {"per_patch", pp}};
     return j.dump();
 }

@@ -139,6 +139,8 @@ py::dict record_patch_dict(const meshmark::RecordPatch& p) {
     d["gain"] = p.gain;
     d["area"] = p.area;
     d["dist"] = py::make_tuple(p.dist[0], p.dist[1], p.dist[2]);
+    d["centre"] = py::make_tuple(p.centre[0], p.centre[1], p.centre[2]);
+    d["radius"] = p.radius;
     d["embedded"] = p.embedded;
     return d;
 }
@@ -151,6 +153,7 @@ py::dict patch_report_dict(const meshmark::PatchReport& p) {
     d["salient_found"] = p.salient_found;
     d["relative_change"] = p.relative_change;
     d["match_cost"] = p.match_cost;
+    d["located"] = p.located;
     d["bit"] = std::string(1, p.bit);
     d["expected"] = std::string(1, p.expected);
     return d;
@@ -181,6 +184,8 @@ py::dict report_dict(const meshmark::Report& r) {
     d["p_value"] = r.p_value;
     d["patches"] = r.patches;
     d["matched"] = r.matched;
+    d["located"] = r.located;
+    d["registered"] = r.registered;
     d["offset"] = r.offset;
     d["per_patch"] = report_per_patch(r);
     return d;
@@ -378,6 +383,8 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("p_value", &meshmark::Report::p_value)
         .def_readonly("patches", &meshmark::Report::patches)
         .def_readonly("matched", &meshmark::Report::matched)
+        .def_readonly("located", &meshmark::Report::located)
+        .def_readonly("registered", &meshmark::Report::registered)
         .def_readonly("offset", &meshmark::Report::offset)
         .def_property_readonly("per_patch", &report_per_patch)
         .def("to_json", &meshmark::Report::to_json)

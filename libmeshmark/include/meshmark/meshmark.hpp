@@ -86,11 +86,13 @@ struct RecordPatch {
     double gain = 0;         // g_i: the Laplacian gain the closed loop chose (0 for held patches)
     double area = 0;         // patch area / mesh area
     double dist[3] = {0, 0, 0};  // geodesic distances to the three anchor patches / reference length
+    double centre[3] = {0, 0, 0};  // where S_i is measured: the patch's centre, original-mesh coordinates
+    double radius = 0;       // radius of the window S_i is measured in, original-mesh units
     int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
 };
 
 struct Record {
-    int format_version = 1;
+    int format_version = 2;
     Params params;
     std::string bits;        // the payload, '0'/'1' characters, in embedding order
     std::string mask;        // keyed mask: embedded pattern = bits xor mask (balanced on purpose)
@@ -98,6 +100,8 @@ struct Record {
     int anchors[3] = {0, 1, 2};  // indices (into patches) of the three anchor patches
     double diag_over_sqrt_area = 0;  // bbox diagonal / sqrt(area) of the original, to rebuild sigma
     double anchor_length = 0;    // sum of the three anchor-pair distances / sqrt(area)
+    double surface_area = 0;     // surface area of the original (units of the patch centres)
+    double threshold = 0;        // growing-area curvature threshold of the original (weights S_i)
     std::size_t vertex_count = 0;   // of the original (informative)
     std::size_t face_count = 0;
     double psnr = 0;             // watermarked PSNR measured at embedding
@@ -158,6 +162,7 @@ struct PatchReport {
     double salient_found = 0;   // S*_i (0 if not found)
     double relative_change = 0; // after alignment: S*_i * exp(-offset) / S_i - 1
     double match_cost = 0;      // geometric matching residual
+    bool located = false;       // the window of this patch was found on the suspect (S*_i valid)
     char bit = '?';             // payload bit read
     char expected = '0';
 };
@@ -171,6 +176,8 @@ struct Report {
     double p_value = 1;         // P(an unmarked mesh reads at least this well)
     std::size_t patches = 0;    // significant patches found on the suspect
     std::size_t matched = 0;    // record patches matched to suspect patches
+    std::size_t located = 0;    // record patches whose window was found (matched or registered)
+    bool registered = false;    // the record's centres were mapped by one similarity transform
     double offset = 0;          // salient-value alignment (log scale), eq. 7 generalised
     std::vector<PatchReport> per_patch;
     std::string to_json() const;
