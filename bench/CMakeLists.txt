@@ -17,3 +17,11 @@ endif()
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(meshmark_bench PRIVATE -Wall -Wextra)
 endif()
+
+# meshmark-stages: per-stage timings of the analysis (curvature filter, its
+# closed-loop variant, patches, patch distances) on one model; uses the
+# library's internal stage functions.
+add_executable(meshmark_stages stage_bench.cpp)
+set_target_properties(meshmark_stages PROPERTIES OUTPUT_NAME meshmark-stages)
+target_include_directories(meshmark_stages PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src)
+target_link_libraries(meshmark_stages PRIVATE meshmark::meshmark Eigen3::Eigen)

@@ -6,14 +6,27 @@
 // field, (M + t L) N = M n, with the lumped mass matrix M, the (clamped)
 // cotangent stiffness L and t = sigma^2 / 4 (the heat kernel of time t has the
 // spread of exp(-d^2 / sigma^2)). This is independent of the triangulation and
-// costs one sparse factorisation instead of a neighbourhood search per vertex.
+// costs one sparse solve instead of a neighbourhood search per vertex.
 //
-// The closed-loop embedder evaluates the curvature of many slightly moved
-// copies of one surface: it factorises once and solves the moved systems by
-// conjugate gradients preconditioned with that factorisation (2-4 steps).
+// The solves (docs/benchmarks.md has the measurements):
+// - a one-off filter (analysis, detection): A = M + tL is symmetric positive
+//   definite and well conditioned, so conjugate gradients preconditioned by
+//   symmetric Gauss-Seidel (in Eisenstat's form: one forward and one backward
+//   sweep per iteration, no separate product with A) reach a relative residual
+//   of 1e-10 in about 50 iterations, from the unfiltered field; about 1.4
+//   times cheaper than a sparse LDLT factorisation and solve on 50 k vertices.
+//   No matrix is assembled: the operator is applied from the surface's adjacency.
+// - many slightly moved copies of one surface (the closed-loop embedder,
+//   Diffusion::solve_nearby): the original is factorised once (LDLT) and each
+//   moved system is solved by CG preconditioned with that factorisation,
+//   started from the original's filtered normals (5 to 15 iterations to the
+//   same tolerance), the three columns at once through the factor.
+//
+// Determinism: every reduction is a plain sequential loop in vertex order and
+// the iteration rule is fixed (each column stops at the first iteration whose
+// residual is below the tolerance), so a native and a WebAssembly build
+// perform the same floating-point operations.
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
@@ -25,94 +38,428 @@ namespace detail {
 
 namespace {
 
-Eigen::SparseMatrix<double> diffusion_matrix(const Surface& s, const Metrics& m, double t) {
+// Relative residual |b - A x| / |b| at which CG stops, per column.
+const double kTolerance = 1e-10;
+// A hard cap on iterations (never reached on the corpus; a guard against
+// pathological input, where the result is then still the best iterate).
+const int kMaxIterations = 2000;
+
+// A = M + t L in the surface's CSR adjacency layout (neighbours sorted by
+// index, so the entries j < i of row i come first).
+struct Operator {
+    std::vector<std::uint32_t> adj_start, adj;  // a copy of the surface's adjacency
+    std::vector<std::uint32_t> upper;           // per row: first adjacency entry with j > i
+    std::vector<double> diag;                   // per vertex
+    std::vector<double> inv_diag;
+    std::vector<double> off;                    // per adjacency entry: t * w_e > 0; A_ij = -off
+};
+
+Operator make_operator(const Surface& s, const Metrics& m, double t) {
     const std::size_t n = s.n();
-    std::vector<Eigen::Triplet<double>> tr;
-    tr.reserve(n + s.adj.size());
-    double mean_area = m.area / static_cast<double>(n);
+    Operator op;
+    op.adj_start = s.adj_start;
+    op.adj = s.adj;
+    op.upper.resize(n);
+    op.diag.resize(n);
+    op.inv_diag.resize(n);
+    op.off.resize(s.adj.size());
+    const double mean_area = m.area / static_cast<double>(n);
     for (std::size_t i = 0; i < n; ++i) {
         double d = m.vertex_area[i];
+        std::uint32_t up = s.adj_start[i];
         for (std::uint32_t k = s.adj_start[i]; k < s.adj_start[i + 1]; ++k) {
             double w = t * m.cot_weight[s.edge_of_adj[k]];
+            op.off[k] = w;
             d += w;
-            tr.emplace_back(static_cast<int>(i), static_cast<int>(s.adj[k]), -w);
+            if (s.adj[k] < i) up = k + 1;
         }
         if (!(d > 1e-30 * mean_area)) d = mean_area;  // unreferenced vertex: identity row
-        tr.emplace_back(static_cast<int>(i), static_cast<int>(i), d);
+        op.upper[i] = up;
+        op.diag[i] = d;
+        op.inv_diag[i] = 1.0 / d;
+    }
+    return op;
+}
+
+// Fields are n x 3, interleaved (x0 y0 z0 x1 ...).
+using Field = std::vector<double>;
+
+// y = A x for the three columns at once.
+void apply(const Operator& op, const Field& x, Field& y) {
+    const std::size_t n = op.diag.size();
+    const std::uint32_t* start = op.adj_start.data();
+    const std::uint32_t* adj = op.adj.data();
+    const double* off = op.off.data();
+    const double* X = x.data();
+    double* Y = y.data();
+    for (std::size_t i = 0; i < n; ++i) {
+        double ax = 0, ay = 0, az = 0;
+        for (std::uint32_t k = start[i]; k < start[i + 1]; ++k) {
+            const double* xj = X + 3 * static_cast<std::size_t>(adj[k]);
+            ax += off[k] * xj[0];
+            ay += off[k] * xj[1];
+            az += off[k] * xj[2];
+        }
+        const double d = op.diag[i];
+        Y[3 * i] = d * X[3 * i] - ax;
+        Y[3 * i + 1] = d * X[3 * i + 1] - ay;
+        Y[3 * i + 2] = d * X[3 * i + 2] - az;
+    }
+}
+
+// Preconditioned CG on the three columns in lockstep, each column with its own
+// step lengths and its own stopping test (a column that has converged keeps
+// its iterate: its step lengths are zero from then on). x holds the start.
+template <class Precondition>
+void solve_cg(const Operator& op, const Field& b, Field& x, Precondition&& precondition) {
+    const std::size_t n = op.diag.size(), N = 3 * n;
+    Field r(N), z(N), p(N), q(N);
+    apply(op, x, q);
+    for (std::size_t i = 0; i < N; ++i) r[i] = b[i] - q[i];
+    precondition(r, z);
+    p = z;
+    double bn[3] = {0, 0, 0}, rr[3] = {0, 0, 0}, rz[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            const std::size_t j = 3 * i + c;
+            bn[c] += b[j] * b[j];
+            rr[c] += r[j] * r[j];
+            rz[c] += r[j] * z[j];
+        }
+    bool active[3];
+    for (int c = 0; c < 3; ++c) {
+        active[c] = rr[c] > kTolerance * kTolerance * bn[c];
+        if (bn[c] == 0)  // zero right-hand side: the solution is zero
+            for (std::size_t i = 0; i < n; ++i) x[3 * i + c] = 0;
+    }
+    int it = 0;
+    for (; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
+        apply(op, p, q);
+        double pq[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) pq[c] += p[3 * i + c] * q[3 * i + c];
+        double alpha[3] = {0, 0, 0};
+        for (int c = 0; c < 3; ++c) {
+            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
+            if (active[c]) alpha[c] = rz[c] / pq[c];
+        }
+        double rr2[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) {
+                const std::size_t j = 3 * i + c;
+                x[j] += alpha[c] * p[j];
+                r[j] -= alpha[c] * q[j];
+                rr2[c] += r[j] * r[j];
+            }
+        for (int c = 0; c < 3; ++c)
+            if (active[c] && !(rr2[c] > kTolerance * kTolerance * bn[c])) active[c] = false;
+        if (!(active[0] || active[1] || active[2])) { ++it; break; }
+        precondition(r, z);
+        double rz2[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) rz2[c] += r[3 * i + c] * z[3 * i + c];
+        double beta[3] = {0, 0, 0};
+        for (int c = 0; c < 3; ++c)
+            if (active[c]) { beta[c] = rz2[c] / rz[c]; rz[c] = rz2[c]; }
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) p[3 * i + c] = z[3 * i + c] + beta[c] * p[3 * i + c];
+    }
+}
+
+// CG preconditioned by symmetric Gauss-Seidel, in Eisenstat's form. With
+// A = D - E - E^T (E: the strict lower off-diagonal weights) and the split
+// preconditioner S = (D - E) D^-1/2, CG runs on the SPD system
+//   S^-1 A S^-T y = S^-1 b,  x = S^-T y,
+// and since A = (D - E) + (D - E^T) - D, a product with S^-1 A S^-T is one
+// forward and one backward sweep, no separate product with A:
+//   w = D^1/2 v;  t = (D - E^T)^-1 w;  u = (D - E)^-1 (w - D t);  result D^1/2 (t + u).
+// The three columns run in lockstep, each with its own step lengths and its
+// own stopping test on the transformed residual (a converged column keeps its
+// iterate: its steps are zero from then on).
+struct Sweeps {
+    const Operator& op;
+    std::vector<double> sqrt_d, inv_sqrt_d;
+    explicit Sweeps(const Operator& o) : op(o), sqrt_d(o.diag.size()), inv_sqrt_d(o.diag.size()) {
+        for (std::size_t i = 0; i < o.diag.size(); ++i) {
+            sqrt_d[i] = std::sqrt(o.diag[i]);
+            inv_sqrt_d[i] = 1.0 / sqrt_d[i];
+        }
+    }
+    // u = (D - E)^-1 w (u may not alias w)
+    void forward(const double* W, double* U) const {
+        const std::size_t n = op.diag.size();
+        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
+        const double* off = op.off.data();
+        for (std::size_t i = 0; i < n; ++i) {
+            double sx = W[3 * i], sy = W[3 * i + 1], sz = W[3 * i + 2];
+            for (std::uint32_t k = start[i]; k < upper[i]; ++k) {
+                const double* uj = U + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * uj[0];
+                sy += off[k] * uj[1];
+                sz += off[k] * uj[2];
+            }
+            const double di = op.inv_diag[i];
+            U[3 * i] = sx * di;
+            U[3 * i + 1] = sy * di;
+            U[3 * i + 2] = sz * di;
+        }
+    }
+    // t = (D - E^T)^-1 w (t may not alias w)
+    void backward(const double* W, double* T) const {
+        const std::size_t n = op.diag.size();
+        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
+        const double* off = op.off.data();
+        for (std::size_t i = n; i-- > 0;) {
+            double sx = W[3 * i], sy = W[3 * i + 1], sz = W[3 * i + 2];
+            for (std::uint32_t k = upper[i]; k < start[i + 1]; ++k) {
+                const double* tj = T + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * tj[0];
+                sy += off[k] * tj[1];
+                sz += off[k] * tj[2];
+            }
+            const double di = op.inv_diag[i];
+            T[3 * i] = sx * di;
+            T[3 * i + 1] = sy * di;
+            T[3 * i + 2] = sz * di;
+        }
+    }
+};
+
+void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
+    const std::size_t n = op.diag.size(), N = 3 * n;
+    const Sweeps sw(op);
+    Field w(N), t(N), u(N), r(N), p(N), q(N), y(N);
+    // y0 = S^T x0 = D^-1/2 (D - E^T) x0
+    {
+        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
+        const double* off = op.off.data();
+        for (std::size_t i = 0; i < n; ++i) {
+            double sx = op.diag[i] * x[3 * i], sy = op.diag[i] * x[3 * i + 1], sz = op.diag[i] * x[3 * i + 2];
+            for (std::uint32_t k = upper[i]; k < start[i + 1]; ++k) {
+                const double* xj = &x[3 * static_cast<std::size_t>(adj[k])];
+                sx -= off[k] * xj[0];
+                sy -= off[k] * xj[1];
+                sz -= off[k] * xj[2];
+            }
+            y[3 * i] = sx * sw.inv_sqrt_d[i];
+            y[3 * i + 1] = sy * sw.inv_sqrt_d[i];
+            y[3 * i + 2] = sz * sw.inv_sqrt_d[i];
+        }
+    }
+    // q = M v with M = S^-1 A S^-T
+    auto product = [&](const Field& v, Field& out) {
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) w[3 * i + c] = sw.sqrt_d[i] * v[3 * i + c];
+        sw.backward(w.data(), t.data());
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) w[3 * i + c] -= op.diag[i] * t[3 * i + c];
+        sw.forward(w.data(), u.data());
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) out[3 * i + c] = sw.sqrt_d[i] * (t[3 * i + c] + u[3 * i + c]);
+    };
+    // transformed right-hand side bh = S^-1 b = D^1/2 (D - E)^-1 b, into r (then r = bh - M y)
+    sw.forward(b.data(), u.data());
+    double bn[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            const double bh = sw.sqrt_d[i] * u[3 * i + c];
+            r[3 * i + c] = bh;
+            bn[c] += bh * bh;
+        }
+    product(y, q);
+    double rr[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            const std::size_t j = 3 * i + c;
+            r[j] -= q[j];
+            rr[c] += r[j] * r[j];
+        }
+    p = r;
+    bool active[3];
+    for (int c = 0; c < 3; ++c) active[c] = bn[c] > 0 && rr[c] > kTolerance * kTolerance * bn[c];
+    for (int it = 0; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
+        product(p, q);
+        double pq[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) pq[c] += p[3 * i + c] * q[3 * i + c];
+        double alpha[3] = {0, 0, 0};
+        for (int c = 0; c < 3; ++c) {
+            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
+            if (active[c]) alpha[c] = rr[c] / pq[c];
+        }
+        double rr2[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) {
+                const std::size_t j = 3 * i + c;
+                y[j] += alpha[c] * p[j];
+                r[j] -= alpha[c] * q[j];
+                rr2[c] += r[j] * r[j];
+            }
+        double beta[3] = {0, 0, 0};
+        for (int c = 0; c < 3; ++c) {
+            if (!active[c]) continue;
+            if (!(rr2[c] > kTolerance * kTolerance * bn[c])) { active[c] = false; continue; }
+            beta[c] = rr2[c] / rr[c];
+            rr[c] = rr2[c];
+        }
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) p[3 * i + c] = r[3 * i + c] + beta[c] * p[3 * i + c];
+    }
+    // x = S^-T y = (D - E^T)^-1 D^1/2 y
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) w[3 * i + c] = sw.sqrt_d[i] * y[3 * i + c];
+    sw.backward(w.data(), x.data());
+    for (int c = 0; c < 3; ++c)
+        if (bn[c] == 0)  // zero right-hand side: the solution is zero
+            for (std::size_t i = 0; i < n; ++i) x[3 * i + c] = 0;
+}
+
+Field rhs_of(const Metrics& m, const std::vector<Vec3>& field) {
+    Field b(3 * field.size());
+    for (std::size_t i = 0; i < field.size(); ++i) {
+        b[3 * i] = field[i].x * m.vertex_area[i];
+        b[3 * i + 1] = field[i].y * m.vertex_area[i];
+        b[3 * i + 2] = field[i].z * m.vertex_area[i];
+    }
+    return b;
+}
+
+std::vector<Vec3> to_vec3(const Field& x) {
+    std::vector<Vec3> out(x.size() / 3);
+    for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    for (const Vec3& v : out)
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
+            throw Error(Status::invalid_mesh, "curvature filter could not be solved (degenerate geometry)");
+    return out;
+}
+
+Field solve_fresh(const Operator& op, const Metrics& m, const std::vector<Vec3>& field) {
+    Field b = rhs_of(m, field);
+    // Start from the field itself: the filter keeps its smooth part (L F ~ 0),
+    // which is what CG would be slowest to build up, so the first residual
+    // -t L F is mostly of high frequency.
+    Field x(b.size());
+    for (std::size_t i = 0; i < field.size(); ++i) {
+        x[3 * i] = field[i].x;
+        x[3 * i + 1] = field[i].y;
+        x[3 * i + 2] = field[i].z;
+    }
+    solve_sgs_cg(op, b, x);
+    return x;
+}
+
+// The operator as an Eigen matrix, for the factorisation.
+Eigen::SparseMatrix<double> to_sparse(const Operator& op) {
+    const std::size_t n = op.diag.size();
+    std::vector<Eigen::Triplet<double>> tr;
+    tr.reserve(n + op.adj.size());
+    for (std::size_t i = 0; i < n; ++i) {
+        for (std::uint32_t k = op.adj_start[i]; k < op.adj_start[i + 1]; ++k)
+            tr.emplace_back(static_cast<int>(i), static_cast<int>(op.adj[k]), -op.off[k]);
+        tr.emplace_back(static_cast<int>(i), static_cast<int>(i), op.diag[i]);
     }
     Eigen::SparseMatrix<double> A(static_cast<int>(n), static_cast<int>(n));
     A.setFromTriplets(tr.begin(), tr.end());
     return A;
 }
 
-Eigen::MatrixXd rhs_of(const Metrics& m, const std::vector<Vec3>& field) {
-    Eigen::MatrixXd b(static_cast<int>(field.size()), 3);
-    for (std::size_t i = 0; i < field.size(); ++i) {
-        b(i, 0) = field[i].x * m.vertex_area[i];
-        b(i, 1) = field[i].y * m.vertex_area[i];
-        b(i, 2) = field[i].z * m.vertex_area[i];
-    }
-    return b;
-}
+using LDLT = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
 
-std::vector<Vec3> to_vec3(const Eigen::MatrixXd& x) {
-    std::vector<Vec3> out(static_cast<std::size_t>(x.rows()));
-    for (Eigen::Index i = 0; i < x.rows(); ++i) out[i] = Vec3(x(i, 0), x(i, 1), x(i, 2));
-    return out;
+// z = A0^-1 r with the factorisation P A0 P^T = L D L^T, on the three
+// interleaved columns in one pass over L per triangular solve (L is far
+// larger than the caches; Eigen's own solve streams it once per column).
+void ldlt_solve(const LDLT& chol, const Field& r, Field& z) {
+    const auto& L = chol.matrixL().nestedExpression();  // strictly lower, unit diagonal implied
+    const auto& D = chol.vectorD();
+    const auto& P = chol.permutationP().indices();
+    const auto& Pinv = chol.permutationPinv().indices();
+    const std::size_t n = static_cast<std::size_t>(L.cols());
+    const int* Lp = L.outerIndexPtr();
+    const int* Li = L.innerIndexPtr();
+    const double* Lx = L.valuePtr();
+    Field y(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t j = static_cast<std::size_t>(P[i]);
+        y[3 * j] = r[3 * i];
+        y[3 * j + 1] = r[3 * i + 1];
+        y[3 * j + 2] = r[3 * i + 2];
+    }
+    for (std::size_t j = 0; j < n; ++j) {  // L y = y
+        const double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
+        for (int p = Lp[j]; p < Lp[j + 1]; ++p) {
+            double* yi = &y[3 * static_cast<std::size_t>(Li[p])];
+            yi[0] -= Lx[p] * y0;
+            yi[1] -= Lx[p] * y1;
+            yi[2] -= Lx[p] * y2;
+        }
+    }
+    for (std::size_t j = 0; j < n; ++j) {  // D y = y
+        const double d = D[static_cast<Eigen::Index>(j)];
+        y[3 * j] /= d;
+        y[3 * j + 1] /= d;
+        y[3 * j + 2] /= d;
+    }
+    for (std::size_t j = n; j-- > 0;) {  // L^T y = y
+        double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
+        for (int p = Lp[j]; p < Lp[j + 1]; ++p) {
+            const double* yi = &y[3 * static_cast<std::size_t>(Li[p])];
+            y0 -= Lx[p] * yi[0];
+            y1 -= Lx[p] * yi[1];
+            y2 -= Lx[p] * yi[2];
+        }
+        y[3 * j] = y0;
+        y[3 * j + 1] = y1;
+        y[3 * j + 2] = y2;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t j = static_cast<std::size_t>(Pinv[i]);
+        z[3 * j] = y[3 * i];
+        z[3 * j + 1] = y[3 * i + 1];
+        z[3 * j + 2] = y[3 * i + 2];
+    }
 }
 
 }  // namespace
 
 struct Diffusion::Impl {
     double t = 0;
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
+    Operator op;
+    LDLT chol;
+    Field base;  // the filtered vertex normals of the original surface
 };
 
 Diffusion::Diffusion(const Surface& s, const Metrics& m, double t) : impl_(new Impl) {
     impl_->t = t;
-    impl_->chol.compute(diffusion_matrix(s, m, t));
+    impl_->op = make_operator(s, m, t);
+    impl_->chol.compute(to_sparse(impl_->op));
     if (impl_->chol.info() != Eigen::Success)
         throw Error(Status::invalid_mesh, "curvature filter could not be factorised (degenerate geometry)");
+    Field b = rhs_of(m, m.vertex_normal);
+    impl_->base = b;
+    ldlt_solve(impl_->chol, b, impl_->base);
 }
 Diffusion::~Diffusion() = default;
 
 std::vector<Vec3> Diffusion::solve(const Metrics& m, const std::vector<Vec3>& field) const {
-    return to_vec3(impl_->chol.solve(rhs_of(m, field)));
+    Field b = rhs_of(m, field), x(b.size());
+    ldlt_solve(impl_->chol, b, x);
+    return to_vec3(x);
 }
 
 std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field) const {
-    // Preconditioned CG on the moved system, one column at a time.
-    Eigen::SparseMatrix<double> A = diffusion_matrix(s, m, impl_->t);
-    Eigen::MatrixXd B = rhs_of(m, field);
-    Eigen::MatrixXd X = impl_->chol.solve(B);
-    for (int c = 0; c < 3; ++c) {
-        Eigen::VectorXd b = B.col(c), x = X.col(c);
-        Eigen::VectorXd r = b - A * x;
-        double bn = b.squaredNorm();
-        if (bn == 0) continue;
-        Eigen::VectorXd z = impl_->chol.solve(r), p = z;
-        double rz = r.dot(z);
-        int it = 0;
-        for (; it < 50 && r.squaredNorm() > 1e-14 * bn; ++it) {
-            Eigen::VectorXd q = A * p;
-            double pq = p.dot(q);
-            if (pq == 0) break;
-            double al = rz / pq;
-            x += al * p;
-            r -= al * q;
-            z = impl_->chol.solve(r);
-            double rz2 = r.dot(z);
-            p = z + (rz2 / rz) * p;
-            rz = rz2;
-        }
-        X.col(c) = x;
-        if (std::getenv("MESHMARK_DEBUG_CG")) std::fprintf(stderr, "pcg %d\n", it);
-    }
-    return to_vec3(X);
+    // CG on the moved system, preconditioned by the original's factorisation
+    // (a few iterations), from the original's filtered normals.
+    Operator op = make_operator(s, m, impl_->t);
+    Field b = rhs_of(m, field);
+    Field x = impl_->base;
+    if (x.size() != b.size() || op.off.size() != impl_->op.off.size())
+        throw Error(Status::internal, "Diffusion::solve_nearby: the surface's connectivity is not the original's");
+    solve_cg(op, b, x, [&](const Field& r, Field& z) { ldlt_solve(impl_->chol, r, z); });
+    return to_vec3(x);
 }
 
 std::vector<Vec3> diffuse(const Surface& s, const Metrics& m, double t, const std::vector<Vec3>& field) {
-    return Diffusion(s, m, t).solve(m, field);
+    return to_vec3(solve_fresh(make_operator(s, m, t), m, field));
 }
 
 std::vector<double> curvature_from_normals(const Surface& s, const Metrics& m, std::vector<Vec3> x, double ref_length) {

@@ -18,7 +18,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <queue>
 
 #include "internal.hpp"
 
@@ -28,28 +27,113 @@ namespace detail {
 namespace {
 const double kInf = std::numeric_limits<double>::infinity();
 
-// Multi-source Dijkstra; stops when every vertex flagged in `targets` is settled.
-void dijkstra(const Surface& s, const Metrics& m, const std::vector<std::uint32_t>& sources,
-              const std::vector<std::uint8_t>& is_target, std::size_t target_count, std::vector<double>& dist) {
-    dist.assign(s.n(), kInf);
-    using Item = std::pair<double, std::uint32_t>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
-    for (std::uint32_t v : sources) { dist[v] = 0; pq.push({0.0, v}); }
-    std::size_t settled_targets = 0;
-    std::vector<std::uint8_t> done(s.n(), 0);
-    while (!pq.empty()) {
-        auto [d, u] = pq.top();
-        pq.pop();
-        if (done[u]) continue;
-        done[u] = 1;
-        if (is_target[u] && ++settled_targets == target_count) break;
-        for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
-            std::uint32_t w = s.adj[k];
-            double nd = d + m.edge_length[s.edge_of_adj[k]];
-            if (nd < dist[w]) { dist[w] = nd; pq.push({nd, w}); }
-        }
+// Multi-source Dijkstra on the edge graph with an indexed 4-ary min-heap
+// (decrease-key in place, so each vertex is in the heap at most once), and
+// buffers reused across the sources of one patch_distances call. Any correct
+// label-setting order gives the same distances bit for bit: a settled vertex's
+// distance is the minimum over its settled neighbours of dist + edge length,
+// whatever the order of equal keys.
+class Dijkstra {
+public:
+    Dijkstra(const Surface& s, const Metrics& m)
+        : start_(s.adj_start.data()), arcs_(s.adj.size()), dist_(s.n(), kInf), pos_(s.n(), kUnseen) {
+        for (std::size_t k = 0; k < s.adj.size(); ++k) arcs_[k] = Arc{m.edge_length[s.edge_of_adj[k]], s.adj[k]};
+        heap_.reserve(s.n());
     }
-}
+
+    // Distances from the source set; stops once every vertex flagged in
+    // is_target is settled (the others may then be left at +inf or too large).
+    const std::vector<double>& run(const std::vector<std::uint32_t>& sources, const std::vector<std::uint8_t>& is_target,
+                                   std::size_t target_count) {
+        for (std::uint32_t v : touched_) { dist_[v] = kInf; pos_[v] = kUnseen; }
+        touched_.clear();
+        heap_.clear();
+        for (std::uint32_t v : sources) {
+            if (pos_[v] != kUnseen) continue;
+            dist_[v] = 0;
+            touched_.push_back(v);
+            push(Entry{0.0, v});
+        }
+        std::size_t settled_targets = 0;
+        while (!heap_.empty()) {
+            const Entry top = pop();
+            const std::uint32_t u = top.v;
+            const double d = top.d;
+            if (is_target[u] && ++settled_targets == target_count) break;
+            for (std::uint32_t k = start_[u]; k < start_[u + 1]; ++k) {
+                const Arc a = arcs_[k];
+                const double nd = d + a.len;
+                if (nd < dist_[a.to]) {
+                    dist_[a.to] = nd;
+                    const std::uint32_t at = pos_[a.to];
+                    if (at == kUnseen) {
+                        touched_.push_back(a.to);
+                        push(Entry{nd, a.to});
+                    } else {
+                        sift_up(at, Entry{nd, a.to});  // a settled vertex never improves
+                    }
+                }
+            }
+        }
+        return dist_;
+    }
+
+private:
+    static constexpr std::uint32_t kUnseen = 0xffffffffu, kSettled = 0xfffffffeu;
+    struct Arc { double len; std::uint32_t to; };
+    struct Entry { double d; std::uint32_t v; };
+    // (distance, vertex index): a strict order, so the heap is deterministic.
+    static bool less(const Entry& a, const Entry& b) { return a.d < b.d || (a.d == b.d && a.v < b.v); }
+
+    void push(const Entry& e) {
+        heap_.push_back(e);
+        sift_up(static_cast<std::uint32_t>(heap_.size() - 1), e);
+    }
+    Entry pop() {
+        const Entry top = heap_[0];
+        pos_[top.v] = kSettled;
+        const Entry last = heap_.back();
+        heap_.pop_back();
+        if (!heap_.empty()) sift_down(last);
+        return top;
+    }
+    void sift_up(std::uint32_t i, const Entry& e) {
+        while (i > 0) {
+            const std::uint32_t parent = (i - 1) / 4;
+            if (!less(e, heap_[parent])) break;
+            heap_[i] = heap_[parent];
+            pos_[heap_[i].v] = i;
+            i = parent;
+        }
+        heap_[i] = e;
+        pos_[e.v] = i;
+    }
+    void sift_down(const Entry& e) {  // e goes in at the root
+        const std::uint32_t size = static_cast<std::uint32_t>(heap_.size());
+        std::uint32_t i = 0;
+        for (;;) {
+            const std::uint32_t first = 4 * i + 1;
+            if (first >= size) break;
+            std::uint32_t best = first;
+            const std::uint32_t end = std::min(first + 4, size);
+            for (std::uint32_t c = first + 1; c < end; ++c)
+                if (less(heap_[c], heap_[best])) best = c;
+            if (!less(heap_[best], e)) break;
+            heap_[i] = heap_[best];
+            pos_[heap_[i].v] = i;
+            i = best;
+        }
+        heap_[i] = e;
+        pos_[e.v] = i;
+    }
+
+    const std::uint32_t* start_;
+    std::vector<Arc> arcs_;               // per adjacency entry: edge length, neighbour
+    std::vector<double> dist_;
+    std::vector<std::uint32_t> pos_;      // heap position, kUnseen or kSettled
+    std::vector<Entry> heap_;
+    std::vector<std::uint32_t> touched_;  // vertices whose dist_/pos_ were set
+};
 }  // namespace
 
 std::vector<std::vector<double>> patch_distances(const Surface& s, const Metrics& m, const PatchSet& ps) {
@@ -58,9 +142,9 @@ std::vector<std::vector<double>> patch_distances(const Surface& s, const Metrics
     std::vector<std::uint8_t> is_target(s.n(), 0);
     std::size_t targets = 0;
     for (auto& p : ps.patches) for (std::uint32_t v : p.vertices) { is_target[v] = 1; ++targets; }
-    std::vector<double> dist;
+    Dijkstra dijkstra(s, m);
     for (std::size_t a = 0; a < k; ++a) {
-        dijkstra(s, m, ps.patches[a].vertices, is_target, targets, dist);
+        const std::vector<double>& dist = dijkstra.run(ps.patches[a].vertices, is_target, targets);
         for (std::size_t b = 0; b < k; ++b) {
             if (a == b) continue;
             double num = 0, den = 0;
