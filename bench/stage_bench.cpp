@@ -182,7 +182,8 @@ int main(int argc, char** argv) {
     double t_surface = median_time(reps, [&] { s = build_surface(view); });
     double t_metrics = median_time(reps, [&] { m = compute_metrics(s); });
     const double ref = m.bbox_diag, sig = p.sigma * ref, t = sig * sig / 4.0;
-    double t_curv = median_time(reps, [&] { kappa = curvature(s, m, sig, ref); });
+    double t_curv = 0;
+    t_curv = median_time(reps, [&] { kappa = curvature(s, m, sig, ref); });
     double t_base = median_time(reps, [&] { Diffusion d(s, m, t); });
     Diffusion base(s, m, t);
     const char* amp = std::getenv("MM_AMP");
@@ -206,7 +207,16 @@ int main(int argc, char** argv) {
     // distances bit for bit.
     std::vector<double> kref;
     std::vector<std::vector<double>> Gref;
-    double t_kref = median_time(reps, [&] { kref = reference_curvature(s, m, t, ref); });
+    // The two filters interleaved, so that a change of the machine's load hits both alike.
+    std::vector<double> ta, tb;
+    for (int r = 0; r < reps; ++r) {
+        ta.push_back(median_time(1, [&] { kappa = curvature(s, m, sig, ref); }));
+        tb.push_back(median_time(1, [&] { kref = reference_curvature(s, m, t, ref); }));
+    }
+    std::sort(ta.begin(), ta.end());
+    std::sort(tb.begin(), tb.end());
+    t_curv = ta[ta.size() / 2];
+    double t_kref = tb[tb.size() / 2];
     double t_gref = median_time(reps, [&] { Gref = reference_distances(s, m, ps); });
     std::printf("  reference: curvature by direct LDLT %8.1f, distances by textbook Dijkstra %8.1f\n", 1e3 * t_kref, 1e3 * t_gref);
     std::size_t gdiff = 0;
