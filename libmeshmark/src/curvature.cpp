@@ -26,7 +26,9 @@
 // the iteration rule is fixed (each column stops at the first iteration whose
 // residual is below the tolerance), so a native and a WebAssembly build
 // perform the same floating-point operations.
+#include <array>
 #include <cmath>
+#include <type_traits>
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
@@ -107,34 +109,55 @@ void apply(const Operator& op, const Field& x, Field& y) {
     }
 }
 
+// The preconditioner of a CG run without one (z = r, and r itself is used).
+struct Unpreconditioned {};
+
+// What pcg3 does with a column whose right-hand side is zero (its solution is zero).
+enum class ZeroRhs {
+    // Zero that column of x and iterate it like the others, from the residual
+    // of the start it was given (Diffusion::solve_nearby's rule).
+    zero_start,
+    // Leave the column inactive and untouched: the caller sets its solution.
+    skip,
+};
+
 // Preconditioned CG on the three columns in lockstep, each column with its own
 // step lengths and its own stopping test (a column that has converged keeps
 // its iterate: its step lengths are zero from then on). x holds the start.
-template <class Precondition>
-void solve_cg(const Operator& op, const Field& b, Field& x, Precondition&& precondition) {
-    const std::size_t n = op.diag.size(), N = 3 * n;
-    Field r(N), z(N), p(N), q(N);
-    apply(op, x, q);
+// product(v, out): out = A v; precondition(r, z): z = P^-1 r, or Unpreconditioned.
+// Every reduction is a sequential loop in vertex order, per column. Returns
+// which columns have a zero right-hand side.
+template <class Product, class Precondition>
+std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const Field& b, Field& x, ZeroRhs zero_rhs) {
+    constexpr bool plain = std::is_same<std::decay_t<Precondition>, Unpreconditioned>::value;
+    const std::size_t N = b.size(), n = N / 3;
+    Field r(N), z(plain ? 0 : N), p(N), q(N);
+    const Field& zr = plain ? r : z;  // the preconditioned residual
+    product(x, q);
     for (std::size_t i = 0; i < N; ++i) r[i] = b[i] - q[i];
-    precondition(r, z);
-    p = z;
+    if constexpr (!plain) precondition(r, z);
+    p = zr;
     double bn[3] = {0, 0, 0}, rr[3] = {0, 0, 0}, rz[3] = {0, 0, 0};
     for (std::size_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) {
             const std::size_t j = 3 * i + c;
             bn[c] += b[j] * b[j];
             rr[c] += r[j] * r[j];
-            rz[c] += r[j] * z[j];
+            rz[c] += r[j] * zr[j];
         }
     bool active[3];
+    std::array<bool, 3> zero{};
     for (int c = 0; c < 3; ++c) {
         active[c] = rr[c] > kTolerance * kTolerance * bn[c];
-        if (bn[c] == 0)  // zero right-hand side: the solution is zero
-            for (std::size_t i = 0; i < n; ++i) x[3 * i + c] = 0;
+        zero[c] = bn[c] == 0;
+        if (zero[c]) {
+            if (zero_rhs == ZeroRhs::skip) active[c] = false;
+            else
+                for (std::size_t i = 0; i < n; ++i) x[3 * i + c] = 0;
+        }
     }
-    int it = 0;
-    for (; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
-        apply(op, p, q);
+    for (int it = 0; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
+        product(p, q);
         double pq[3] = {0, 0, 0};
         for (std::size_t i = 0; i < n; ++i)
             for (int c = 0; c < 3; ++c) pq[c] += p[3 * i + c] * q[3 * i + c];
@@ -153,17 +176,21 @@ void solve_cg(const Operator& op, const Field& b, Field& x, Precondition&& preco
             }
         for (int c = 0; c < 3; ++c)
             if (active[c] && !(rr2[c] > kTolerance * kTolerance * bn[c])) active[c] = false;
-        if (!(active[0] || active[1] || active[2])) { ++it; break; }
-        precondition(r, z);
-        double rz2[3] = {0, 0, 0};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) rz2[c] += r[3 * i + c] * z[3 * i + c];
+        if (!(active[0] || active[1] || active[2])) break;
+        double rz2[3] = {rr2[0], rr2[1], rr2[2]};  // r . r when unpreconditioned
+        if constexpr (!plain) {
+            precondition(r, z);
+            rz2[0] = rz2[1] = rz2[2] = 0;
+            for (std::size_t i = 0; i < n; ++i)
+                for (int c = 0; c < 3; ++c) rz2[c] += r[3 * i + c] * z[3 * i + c];
+        }
         double beta[3] = {0, 0, 0};
         for (int c = 0; c < 3; ++c)
             if (active[c]) { beta[c] = rz2[c] / rz[c]; rz[c] = rz2[c]; }
         for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) p[3 * i + c] = z[3 * i + c] + beta[c] * p[3 * i + c];
+            for (int c = 0; c < 3; ++c) p[3 * i + c] = zr[3 * i + c] + beta[c] * p[3 * i + c];
     }
+    return zero;
 }
 
 // CG preconditioned by symmetric Gauss-Seidel, in Eisenstat's form. With
@@ -228,7 +255,7 @@ struct Sweeps {
 void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
     const std::size_t n = op.diag.size(), N = 3 * n;
     const Sweeps sw(op);
-    Field w(N), t(N), u(N), r(N), p(N), q(N), y(N);
+    Field w(N), t(N), u(N), y(N), bh(N);
     // y0 = S^T x0 = D^-1/2 (D - E^T) x0
     {
         const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
@@ -257,60 +284,17 @@ void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
         for (std::size_t i = 0; i < n; ++i)
             for (int c = 0; c < 3; ++c) out[3 * i + c] = sw.sqrt_d[i] * (t[3 * i + c] + u[3 * i + c]);
     };
-    // transformed right-hand side bh = S^-1 b = D^1/2 (D - E)^-1 b, into r (then r = bh - M y)
+    // transformed right-hand side bh = S^-1 b = D^1/2 (D - E)^-1 b
     sw.forward(b.data(), u.data());
-    double bn[3] = {0, 0, 0};
     for (std::size_t i = 0; i < n; ++i)
-        for (int c = 0; c < 3; ++c) {
-            const double bh = sw.sqrt_d[i] * u[3 * i + c];
-            r[3 * i + c] = bh;
-            bn[c] += bh * bh;
-        }
-    product(y, q);
-    double rr[3] = {0, 0, 0};
-    for (std::size_t i = 0; i < n; ++i)
-        for (int c = 0; c < 3; ++c) {
-            const std::size_t j = 3 * i + c;
-            r[j] -= q[j];
-            rr[c] += r[j] * r[j];
-        }
-    p = r;
-    bool active[3];
-    for (int c = 0; c < 3; ++c) active[c] = bn[c] > 0 && rr[c] > kTolerance * kTolerance * bn[c];
-    for (int it = 0; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
-        product(p, q);
-        double pq[3] = {0, 0, 0};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) pq[c] += p[3 * i + c] * q[3 * i + c];
-        double alpha[3] = {0, 0, 0};
-        for (int c = 0; c < 3; ++c) {
-            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
-            if (active[c]) alpha[c] = rr[c] / pq[c];
-        }
-        double rr2[3] = {0, 0, 0};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) {
-                const std::size_t j = 3 * i + c;
-                y[j] += alpha[c] * p[j];
-                r[j] -= alpha[c] * q[j];
-                rr2[c] += r[j] * r[j];
-            }
-        double beta[3] = {0, 0, 0};
-        for (int c = 0; c < 3; ++c) {
-            if (!active[c]) continue;
-            if (!(rr2[c] > kTolerance * kTolerance * bn[c])) { active[c] = false; continue; }
-            beta[c] = rr2[c] / rr[c];
-            rr[c] = rr2[c];
-        }
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) p[3 * i + c] = r[3 * i + c] + beta[c] * p[3 * i + c];
-    }
+        for (int c = 0; c < 3; ++c) bh[3 * i + c] = sw.sqrt_d[i] * u[3 * i + c];
+    const std::array<bool, 3> zero = pcg3(product, Unpreconditioned{}, bh, y, ZeroRhs::skip);
     // x = S^-T y = (D - E^T)^-1 D^1/2 y
     for (std::size_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) w[3 * i + c] = sw.sqrt_d[i] * y[3 * i + c];
     sw.backward(w.data(), x.data());
     for (int c = 0; c < 3; ++c)
-        if (bn[c] == 0)  // zero right-hand side: the solution is zero
+        if (zero[c])  // zero right-hand side: the solution is zero
             for (std::size_t i = 0; i < n; ++i) x[3 * i + c] = 0;
 }
 
@@ -454,7 +438,8 @@ std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, co
     Field x = impl_->base;
     if (x.size() != b.size() || op.off.size() != impl_->op.off.size())
         throw Error(Status::internal, "Diffusion::solve_nearby: the surface's connectivity is not the original's");
-    solve_cg(op, b, x, [&](const Field& r, Field& z) { ldlt_solve(impl_->chol, r, z); });
+    pcg3([&](const Field& v, Field& out) { apply(op, v, out); },
+         [&](const Field& r, Field& z) { ldlt_solve(impl_->chol, r, z); }, b, x, ZeroRhs::zero_start);
     return to_vec3(x);
 }
 
