@@ -1,7 +1,11 @@
 // File I/O through OpenMesh (OBJ, PLY, OFF, STL). Positions are read into
 // double precision; what else the file had and OpenMesh reads (vertex
 // normals, colours, texture coordinates) is kept and written back unchanged.
+// PLY files whose faces are triangle strips, which OpenMesh does not read, go
+// through ply_strips.cpp instead.
 #include "meshmark/io.hpp"
+
+#include "ply_strips.hpp"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/System/omstream.hh>
@@ -152,16 +156,6 @@ void prevalidate_ply(const std::string& path) {
                                               " bytes cannot hold the elements its PLY header declares");
 }
 
-bool ply_has_tristrips(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::string line;
-    for (int i = 0; i < 64 && std::getline(f, line); ++i) {
-        if (line.rfind("element tristrips", 0) == 0) return true;
-        if (line.rfind("end_header", 0) == 0) break;
-    }
-    return false;
-}
-
 }  // namespace
 
 struct Document::Impl {
@@ -170,6 +164,7 @@ struct Document::Impl {
     Mesh mesh;
     std::string ext;
     std::string source_path;
+    std::unique_ptr<ply::StripFile> strips;  // set for a PLY with triangle strips (om is then empty)
 };
 
 namespace {
@@ -280,6 +275,12 @@ Document Document::read(const std::string& path) {
     I.source_path = path;
     prevalidate_text(path, I.ext);
     if (I.ext == "ply") prevalidate_ply(path);
+    if (I.ext == "ply" && ply::has_tristrips(path)) {
+        I.strips.reset(new ply::StripFile(ply::read(path)));
+        I.mesh.positions = I.strips->positions;
+        I.mesh.faces = I.strips->triangles;
+        return d;
+    }
     I.om.request_vertex_normals();
     I.om.request_vertex_colors();
     I.om.request_vertex_texcoords2D();
@@ -295,11 +296,7 @@ Document Document::read(const std::string& path) {
     std::cerr.rdbuf(old);
     if (!ok) throw Error(Status::invalid_mesh, path + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
     if (I.om.n_vertices() == 0) throw Error(Status::invalid_mesh, path + ": no vertices");
-    if (I.om.n_faces() == 0) {
-        if (I.ext == "ply" && ply_has_tristrips(path))
-            throw Error(Status::invalid_mesh, path + ": no faces (its faces are a PLY 'tristrips' element, which the reader does not support)");
-        throw Error(Status::invalid_mesh, path + ": no faces");
-    }
+    if (I.om.n_faces() == 0) throw Error(Status::invalid_mesh, path + ": no faces");
     if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
     if (!I.opt.check(OpenMesh::IO::Options::VertexColor)) I.om.release_vertex_colors();
     if (!I.opt.check(OpenMesh::IO::Options::VertexTexCoord)) I.om.release_vertex_texcoords2D();
@@ -343,10 +340,34 @@ void Document::write(const std::string& path, const double* positions) const {
         write_file_atomic(path, rewrite_obj(I.source_path, positions, I.om.n_vertices()));
         return;
     }
-    OMesh om = I.om;  // copy: the document stays as read
-    for (auto v : om.vertices())
-        om.set_point(v, OMesh::Point(positions[3 * v.idx()], positions[3 * v.idx() + 1], positions[3 * v.idx() + 2]));
-    OpenMesh::IO::Options wopt = I.opt;
+    if (I.strips && ext == "ply") {
+        // the input's bytes, header and strips included, with new x, y, z
+        write_file_atomic(path, ply::rewrite(*I.strips, positions));
+        return;
+    }
+    OMesh om;
+    OpenMesh::IO::Options wopt;
+    if (I.strips) {
+        // Another format: positions and the decoded triangles only. A triangle
+        // OpenMesh cannot attach (non-manifold) gets copies of its vertices,
+        // appended after the file's, as OpenMesh's own readers do.
+        const std::size_t nv = I.mesh.vertex_count();
+        for (std::size_t i = 0; i < nv; ++i)
+            om.add_vertex(OMesh::Point(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]));
+        for (std::size_t t = 0; t < I.mesh.face_count(); ++t) {
+            OMesh::VertexHandle h[3];
+            for (int k = 0; k < 3; ++k) h[k] = om.vertex_handle(static_cast<int>(I.mesh.faces[3 * t + k]));
+            if (om.add_face(h[0], h[1], h[2]).is_valid()) continue;
+            OMesh::VertexHandle c[3];
+            for (int k = 0; k < 3; ++k) c[k] = om.add_vertex(om.point(h[k]));
+            om.add_face(c[0], c[1], c[2]);
+        }
+    } else {
+        om = I.om;  // copy: the document stays as read
+        for (auto v : om.vertices())
+            om.set_point(v, OMesh::Point(positions[3 * v.idx()], positions[3 * v.idx() + 1], positions[3 * v.idx() + 2]));
+        wopt = I.opt;
+    }
     if (om.has_vertex_normals() && wopt.check(OpenMesh::IO::Options::VertexNormal)) {
         // Keep normals consistent with the moved surface.
         om.request_face_normals();

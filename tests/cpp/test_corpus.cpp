@@ -3,10 +3,13 @@
 // The whole corpus is evaluated by bench/corpus_sweep.py (docs/corpus-results.md).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <random>
 #include <string>
 #include <sys/stat.h>
+#include <unistd.h>
+#include <unordered_set>
 
 #include "meshmark/io.hpp"
 #include "meshmark/meshmark.hpp"
@@ -99,4 +102,44 @@ TEST(Corpus, OtherModelsRecordIsNotDetected) {
     EXPECT_FALSE(detect(b.marked, a.record).detected);
     EXPECT_FALSE(detect(a.marked, b.record).detected);
     EXPECT_FALSE(detect(b.original, a.record).detected);
+}
+
+// igea.ply stores its faces as PLY triangle strips (one strip, -1 restarts),
+// which OpenMesh does not read: decoded, it is one closed surface whose
+// triangles are consistently oriented (every directed edge once, its reverse
+// once), and writing it back unchanged reproduces the file.
+TEST(Corpus, TristripPlyIsRead) {
+    const std::string path = corpus() + "/classic/alecjacobson/igea.ply";
+    struct stat st;
+    ASSERT_EQ(stat(path.c_str(), &st), 0) << "corpus model missing: " << path;
+    io::Document d = io::Document::read(path);
+    const Mesh& m = d.mesh();
+    EXPECT_EQ(m.vertex_count(), 134345u);
+    EXPECT_EQ(m.face_count(), 268686u);  // 2V - 4: closed, genus 0
+    std::unordered_set<std::uint64_t> directed;
+    bool repeated = false;
+    for (std::size_t t = 0; t < m.face_count(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            std::uint64_t a = m.faces[3 * t + k], b = m.faces[3 * t + (k + 1) % 3];
+            repeated |= !directed.insert(a << 32 | b).second;
+        }
+    EXPECT_FALSE(repeated) << "two triangles share a directed edge: winding not consistent";
+    std::size_t unpaired = 0;
+    for (std::uint64_t e : directed) unpaired += !directed.count((e & 0xffffffffu) << 32 | e >> 32);
+    EXPECT_EQ(unpaired, 0u);
+    double volume = 0;
+    for (std::size_t t = 0; t < m.face_count(); ++t) {
+        const double* a = &m.positions[3 * m.faces[3 * t]];
+        const double* b = &m.positions[3 * m.faces[3 * t + 1]];
+        const double* c = &m.positions[3 * m.faces[3 * t + 2]];
+        volume += a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    }
+    EXPECT_GT(volume, 0) << "triangles face inwards";
+    char tmpl[] = "/tmp/meshmark-igea-XXXXXX";
+    ASSERT_TRUE(mkdtemp(tmpl));
+    const std::string out = std::string(tmpl) + "/igea.ply";
+    d.write(out, m.positions.data());
+    EXPECT_TRUE(io::read_file(out) == io::read_file(path)) << "unchanged positions did not write the same file";
+    std::remove(out.c_str());
+    rmdir(tmpl);
 }

@@ -2,6 +2,14 @@
 // A Document keeps what the file had besides positions (normals, colours,
 // texture coordinates as OpenMesh reads them) so that writing back changes
 // only the positions.
+//
+// PLY files whose faces are triangle strips (element "tristrips", list
+// vertex_indices, -1 restarting a strip; ascii or binary) are read by meshmark
+// itself: the strips are decoded into triangles (odd triangles of a strip
+// rewound, triangles with a repeated index skipped). Written as .ply, the
+// output is the input file with only the vertices' x, y, z replaced (same
+// header, same strips, every other property byte for byte); written as
+// another format, it has the positions and the decoded triangles only.
 #pragma once
 
 #include <memory>
