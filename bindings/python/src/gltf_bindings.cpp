@@ -14,22 +14,14 @@
 #include "meshmark/gltf.hpp"
 #include "meshmark/meshmark.hpp"
 
+#include "arrays.hpp"
+
 namespace py = pybind11;
 namespace gltf = meshmark::gltf;
+using meshmark_py::faces_array;
+using meshmark_py::positions_array;
 
 namespace {
-
-py::array_t<double> positions_of(const meshmark::Mesh& m) {
-    py::array_t<double> out({static_cast<py::ssize_t>(m.vertex_count()), py::ssize_t(3)});
-    if (!m.positions.empty()) std::memcpy(out.mutable_data(), m.positions.data(), m.positions.size() * sizeof(double));
-    return out;
-}
-
-py::array_t<std::uint32_t> faces_of(const meshmark::Mesh& m) {
-    py::array_t<std::uint32_t> out({static_cast<py::ssize_t>(m.face_count()), py::ssize_t(3)});
-    if (!m.faces.empty()) std::memcpy(out.mutable_data(), m.faces.data(), m.faces.size() * sizeof(std::uint32_t));
-    return out;
-}
 
 gltf::Format format_of(const std::string& name) {
     if (name == "glb") return gltf::Format::glb;
@@ -77,8 +69,8 @@ py::dict part_dict(const gltf::MeshPart& p) {
     py::dict d;
     d["mesh"] = p.mesh_index;
     d["name"] = p.name;
-    d["vertices"] = positions_of(p.surface);
-    d["faces"] = faces_of(p.surface);
+    d["vertices"] = positions_array(p.surface.positions);
+    d["faces"] = faces_array(p.surface.faces);
     d["stored_vertices"] = p.stored_vertices;
     d["primitive_vertices"] = p.primitive_vertices;
     d["draco"] = p.draco;
@@ -178,8 +170,9 @@ void bind_gltf(py::module_& m) {
                                    return l;
                                })
         .def_property_readonly("mesh_count", [](const gltf::Asset& a) { return a.meshes().size(); })
-        .def("mesh_vertices", [](const gltf::Asset& a, std::size_t k) { return positions_of(a.meshes().at(k).surface); })
-        .def("mesh_faces", [](const gltf::Asset& a, std::size_t k) { return faces_of(a.meshes().at(k).surface); })
+        .def("mesh_vertices",
+             [](const gltf::Asset& a, std::size_t k) { return positions_array(a.meshes().at(k).surface.positions); })
+        .def("mesh_faces", [](const gltf::Asset& a, std::size_t k) { return faces_array(a.meshes().at(k).surface.faces); })
         .def_property_readonly("had_draco", &gltf::Asset::had_draco)
         .def(
             "encode",

@@ -28,6 +28,8 @@
 #include "meshmark/meshmark.hpp"
 #include "meshmark/version.h"
 
+#include "arrays.hpp"
+
 #if defined(MESHMARK_PY_HAVE_CLI)
 #include "cli_main.h"
 #endif
@@ -38,6 +40,9 @@ void bind_gltf(pybind11::module_& m);  // gltf_bindings.cpp
 namespace py = pybind11;
 using meshmark::Error;
 using meshmark::Status;
+using meshmark_py::faces_array;
+using meshmark_py::positions_array;
+using meshmark_py::vector_array;
 
 namespace {
 
@@ -93,27 +98,6 @@ meshmark::Mesh copy_mesh(const py::array& positions, const py::array& faces) {
     m.positions = copy_positions(positions);
     m.faces = copy_faces(faces);
     return m;
-}
-
-py::array_t<double> positions_array(const std::vector<double>& p) {
-    const py::ssize_t n = static_cast<py::ssize_t>(p.size() / 3);
-    py::array_t<double> out({n, py::ssize_t(3)});
-    if (!p.empty()) std::memcpy(out.mutable_data(), p.data(), p.size() * sizeof(double));
-    return out;
-}
-
-py::array_t<std::uint32_t> faces_array(const std::vector<std::uint32_t>& f) {
-    const py::ssize_t n = static_cast<py::ssize_t>(f.size() / 3);
-    py::array_t<std::uint32_t> out({n, py::ssize_t(3)});
-    if (!f.empty()) std::memcpy(out.mutable_data(), f.data(), f.size() * sizeof(std::uint32_t));
-    return out;
-}
-
-template <typename T>
-py::array_t<T> vector_array(const std::vector<T>& v) {
-    py::array_t<T> out(static_cast<py::ssize_t>(v.size()));
-    if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(T));
-    return out;
 }
 
 // ------------------------------------------------------------ dict views
