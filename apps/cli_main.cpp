@@ -3,17 +3,20 @@
 //   meshmark detect IN --record REC.json [--json]
 //   meshmark recover IN OUT --record REC.json
 //   meshmark info IN [--json]
+//   meshmark compare ORIGINAL OTHER
 // Exit codes: 0 ok (detect: detected), 1 detect: not detected, 2 bad usage,
 // 3 unreadable or invalid input (mesh or record), 4 not enough capacity,
 // 5 internal error. Errors are one line on stderr starting "meshmark: error:".
 #include "cli_main.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
@@ -49,6 +52,7 @@ const char* kHelp =
     "        vertices, faces, significant patches and capacity in bits\n"
     "  compare ORIGINAL OTHER\n"
     "        PSNR of OTHER against ORIGINAL (same vertices), the paper's definition\n"
+    "        (glTF: per mesh, over its welded surface vertices, and the lowest)\n"
     "  version\n"
     "\n"
     "parameters (embed, info): --sigma F --growing F --min-patch F --h F --alpha F --beta F\n"
@@ -383,14 +387,143 @@ int cmd_info(const Args& a) {
     return 0;
 }
 
+#ifdef MESHMARK_CLI_WITH_GLTF
+// Sum over the points of b of the squared distance to the nearest point of a
+// (exact: a uniform grid over a, searched in growing shells of cells). Stops
+// early, returning more than limit, once the sum exceeds limit.
+double nearest_se(const std::vector<double>& a, const std::vector<double>& b, double limit) {
+    const std::size_t na = a.size() / 3, nb = b.size() / 3;
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < na; ++i)
+        for (int k = 0; k < 3; ++k) { lo[k] = std::min(lo[k], a[3 * i + k]); hi[k] = std::max(hi[k], a[3 * i + k]); }
+    const double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) + (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    const double h = std::max(diag / std::max(1.0, std::cbrt(static_cast<double>(na))), 1e-300);
+    long dim[3];
+    for (int k = 0; k < 3; ++k) dim[k] = std::min(1L << 20, static_cast<long>((hi[k] - lo[k]) / h) + 1);
+    auto cell = [&](const double* p, long c[3]) {
+        for (int k = 0; k < 3; ++k) c[k] = std::max(0L, std::min(dim[k] - 1, static_cast<long>(std::floor((p[k] - lo[k]) / h))));
+    };
+    auto key = [&](long x, long y, long z) { return (static_cast<std::uint64_t>(x) * dim[1] + y) * dim[2] + z; };
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> cells(na);
+    for (std::size_t i = 0; i < na; ++i) {
+        long c[3];
+        cell(&a[3 * i], c);
+        cells[i] = {key(c[0], c[1], c[2]), static_cast<std::uint32_t>(i)};
+    }
+    std::sort(cells.begin(), cells.end());
+    const long rmax = std::max(dim[0], std::max(dim[1], dim[2]));
+    double total = 0;
+    for (std::size_t j = 0; j < nb && total <= limit; ++j) {
+        const double* q = &b[3 * j];
+        long c[3];
+        cell(q, c);
+        double best = std::numeric_limits<double>::infinity();
+        auto scan = [&](long x, long y, long z) {
+            if (x < 0 || y < 0 || z < 0 || x >= dim[0] || y >= dim[1] || z >= dim[2]) return;
+            const std::uint64_t k = key(x, y, z);
+            for (auto it = std::lower_bound(cells.begin(), cells.end(), std::make_pair(k, std::uint32_t(0)));
+                 it != cells.end() && it->first == k; ++it) {
+                const double* p = &a[3 * it->second];
+                best = std::min(best, (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
+            }
+        };
+        for (long r = 0; r <= rmax; ++r) {
+            for (long x = -r; x <= r; ++x)  // the cells at Chebyshev distance r
+                for (long y = -r; y <= r; ++y) {
+                    if (std::labs(x) == r || std::labs(y) == r) {
+                        for (long z = -r; z <= r; ++z) scan(c[0] + x, c[1] + y, c[2] + z);
+                    } else {
+                        scan(c[0] + x, c[1] + y, c[2] - r);
+                        scan(c[0] + x, c[1] + y, c[2] + r);
+                    }
+                }
+            // every point outside the cells searched is at least `reach` away
+            // (none if q, clamped onto the grid, is still outside them)
+            double reach = 1e300;
+            for (int k = 0; k < 3; ++k)
+                reach = std::min(reach, std::min(q[k] - (lo[k] + (c[k] - r) * h), lo[k] + (c[k] + r + 1) * h - q[k]));
+            if (reach > 0 && best <= reach * reach) break;
+            if (reach > 0 && total + std::min(best, reach * reach) > limit) { best = std::min(best, reach * reach); break; }  // loses anyway
+        }
+        total += best;
+    }
+    return total;
+}
+
+// compare for two glTF assets: mesh k of OTHER against mesh k of ORIGINAL,
+// each over its welded surface vertices (as embed reports its PSNR).
+int compare_gltf(const std::string& pa, const std::string& pb) {
+    gltf::Asset x = gltf::Asset::read_file(pa), y = gltf::Asset::read_file(pb);
+    if (x.meshes().size() != y.meshes().size())
+        throw Error(Status::invalid_mesh, pb + " has " + std::to_string(y.meshes().size()) + " meshes, " + pa + " has " +
+                                              std::to_string(x.meshes().size()));
+    double lowest = std::numeric_limits<double>::infinity();
+    std::size_t compared = 0;
+    std::string why_not;
+    for (std::size_t k = 0; k < x.meshes().size(); ++k) {
+        const gltf::MeshPart& mx = x.meshes()[k];
+        const gltf::MeshPart& my = y.meshes()[k];
+        const std::size_t n = mx.surface.vertex_count();
+        std::printf("mesh %d '%s': ", mx.mesh_index, mx.name.c_str());
+        std::string skip;
+        if (n == 0 || my.surface.vertex_count() == 0) skip = "no triangle surface";
+        else if (my.surface.vertex_count() != n)
+            skip = std::to_string(my.surface.vertex_count()) + " vertices, the original has " + std::to_string(n);
+        if (!skip.empty()) {
+            std::printf("not compared: %s\n", skip.c_str());
+            if (why_not.empty()) why_not = "mesh " + std::to_string(mx.mesh_index) + ": " + skip;
+            continue;
+        }
+        // By index; but a Draco re-encode may store the points in another
+        // order: then pair each vertex of OTHER with its nearest original
+        // vertex when that explains the data far better (a mark moves
+        // vertices much less than their spacing).
+        const std::vector<double>& A = mx.surface.positions;
+        const std::vector<double>& B = my.surface.positions;
+        double se = 0;
+        std::size_t moved = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            double d = 0;
+            for (int c = 0; c < 3; ++c) d += (A[3 * i + c] - B[3 * i + c]) * (A[3 * i + c] - B[3 * i + c]);
+            se += d;
+            moved += d > 0;
+        }
+        bool by_nearest = false;
+        if (moved > n / 2) {
+            const double se_near = nearest_se(A, B, se / 100);
+            if (se_near < se / 100) { se = se_near; by_nearest = true; }
+        }
+        double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) { lo[c] = std::min(lo[c], A[3 * i + c]); hi[c] = std::max(hi[c], A[3 * i + c]); }
+        const double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) + (hi[2] - lo[2]) * (hi[2] - lo[2]));
+        const double db = se == 0 ? std::numeric_limits<double>::infinity()
+                                  : 20.0 * std::log10(diag / std::sqrt(se / static_cast<double>(n)));
+        std::printf("PSNR %.2f dB over %zu vertices%s\n", db, n,
+                    by_nearest ? " (paired by nearest position: the other file stores them in another order)" : "");
+        lowest = std::min(lowest, db);
+        ++compared;
+    }
+    if (compared == 0) throw Error(Status::invalid_mesh, "no mesh of " + pb + " can be compared with " + pa + " (" + why_not + ")");
+    std::printf("PSNR %.2f dB (lowest of %zu compared mesh%s)\n", lowest, compared, compared == 1 ? "" : "es");
+    return 0;
+}
+#endif
+
 int cmd_compare(const Args& a) {
     need_positional(a, 2, "ORIGINAL OTHER");
-    io::Document x = io::Document::read(a.positional[0]);
-    io::Document y = io::Document::read(a.positional[1]);
+    const std::string pa = a.positional[0], pb = a.positional[1];
+#ifdef MESHMARK_CLI_WITH_GLTF
+    if (is_gltf(pa) || is_gltf(pb)) {
+        if (!is_gltf(pa) || !is_gltf(pb)) throw Usage("compare needs two glTF files (.glb or .gltf) or two mesh files");
+        return compare_gltf(pa, pb);
+    }
+#endif
+    io::Document x = io::Document::read(pa);
+    io::Document y = io::Document::read(pb);
     if (x.mesh().vertex_count() != y.mesh().vertex_count())
-        throw Error(Status::invalid_mesh, a.positional[1] + " has " + std::to_string(y.mesh().vertex_count()) +
-                                              " vertices, " + a.positional[0] + " has " +
-                                              std::to_string(x.mesh().vertex_count()));
+        throw Error(Status::invalid_mesh, pb + " has " + std::to_string(y.mesh().vertex_count()) + " vertices, " + pa +
+                                              " has " + std::to_string(x.mesh().vertex_count()));
     double db = psnr(x.mesh(), y.mesh().positions.data());
     std::printf("PSNR %.2f dB\n", db);
     return 0;

@@ -101,5 +101,36 @@ for k in degenerate nonmanifold two open; do
   expect_exit 0 "detect $k" -- "$MM" detect "$T/$k.m.obj" --record "$T/$k.json"
 done
 
+# --- compare on glTF assets (per mesh, over the welded surface vertices) ----------
+if "$MM" --help | grep -q '\.glb'; then
+  TENNYSON="$CORPUS/classic/threedscans/tennyson_10k.glb"
+  HUNDE="$CORPUS/draco/threedscans_Hundepaar.glb"
+  ROBOT="$CORPUS/game/RobotExpressive.glb"
+  psnr_of() { sed -n 's/.*PSNR \([0-9.]*\) dB.*/\1/p' "$1" | head -1; }
+  expect_exit 0 "embed glb" -- "$MM" embed "$TENNYSON" "$T/t.glb" --record "$T/t.json" --seed 2
+  want=$(psnr_of "$T/out")
+  expect_exit 0 "compare glb" -- "$MM" compare "$TENNYSON" "$T/t.glb"
+  grep -qx "mesh 0 'OUT_tennyson': PSNR $want dB over 10540 vertices" "$T/out" && ok || bad "glb compare: $(cat "$T/out") (embed: $want)"
+  [ "$(tail -1 "$T/out")" = "PSNR $want dB (lowest of 1 compared mesh)" ] && ok || bad "glb compare summary: $(tail -1 "$T/out")"
+  expect_exit 0 "embed to gltf" -- "$MM" embed "$TENNYSON" "$T/t.gltf" --record "$T/t2.json" --seed 2
+  expect_exit 0 "compare glb with gltf" -- "$MM" compare "$T/t.glb" "$T/t.gltf"
+  [ "$(tail -1 "$T/out")" = "PSNR inf dB (lowest of 1 compared mesh)" ] && ok || bad "glb and gltf outputs differ: $(cat "$T/out")"
+  # the Draco re-encode stores the points in another order: paired by position
+  expect_exit 0 "embed draco" -- "$MM" embed "$HUNDE" "$T/h.glb" --record "$T/h.json" --seed 2
+  want=$(psnr_of "$T/out")
+  expect_exit 0 "compare draco" -- "$MM" compare "$HUNDE" "$T/h.glb"
+  grep -q "paired by nearest position" "$T/out" && ok || bad "draco compare did not pair by position: $(cat "$T/out")"
+  python3 -c "import sys; a, b = float(sys.argv[1]), float(sys.argv[2]); assert abs(a - b) < 0.5, (a, b)" "$want" "$(psnr_of "$T/out")" \
+    && ok || bad "draco compare PSNR $(psnr_of "$T/out") far from the embedder's $want"
+  expect_exit 0 "compare multi-mesh asset with itself" -- "$MM" compare "$ROBOT" "$ROBOT"
+  [ "$(grep -c '^mesh .*: PSNR inf dB over' "$T/out")" = 19 ] && [ "$(tail -1 "$T/out")" = "PSNR inf dB (lowest of 19 compared meshes)" ] \
+    && ok || bad "multi-mesh compare: $(cat "$T/out")"
+  expect_exit 3 "compare assets with different meshes" -- "$MM" compare "$ROBOT" "$T/t.glb"
+  grep -q "has 1 meshes" "$T/err" && ok || bad "mesh count message: $(cat "$T/err")"
+  expect_exit 2 "compare glTF with OBJ" -- "$MM" compare "$T/t.glb" "$DRAGON"
+  echo junk > "$T/junk.glb"
+  expect_exit 3 "compare broken glb" -- "$MM" compare "$T/junk.glb" "$T/t.glb"
+fi
+
 echo "$pass passed, $fail failed"
 [ "$fail" = 0 ]
