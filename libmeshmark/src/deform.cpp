@@ -30,25 +30,40 @@ struct LaplaceSystem::Impl {
     std::vector<std::uint32_t> vert;    // unknown -> surface vertex
     std::vector<std::uint32_t> lrows;   // vertices with a Laplacian row
     std::vector<std::vector<std::pair<std::uint32_t, double>>> lap;  // per row: (vertex, coeff) incl. diagonal
-    std::vector<int> row_patch;         // gained patch of the row's vertex or -1
-    std::vector<double> row_weight;     // share of the patch gain
+    std::vector<std::vector<std::pair<int, double>>> row_gain;  // per row: (patch, share) of its vertex
+    std::vector<std::vector<std::pair<int, double>>> patch_rows; // per patch: (row, share)
     Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
     Eigen::SparseMatrix<double> K;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
 };
 
+namespace {
+Support support_of(const std::vector<int>& gain_patch, const std::vector<double>& weight, int patch_count) {
+    Support sup(patch_count);
+    for (std::uint32_t v = 0; v < gain_patch.size(); ++v)
+        if (gain_patch[v] >= 0) sup[gain_patch[v]].push_back({v, weight[v]});
+    return sup;
+}
+}  // namespace
+
 LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
                              const std::vector<double>& weight, int patch_count, const Params& p, int rings)
+    : LaplaceSystem(s, m, support_of(gain_patch, weight, patch_count), p, rings) {}
+
+LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& support, const Params& p, int rings)
     : impl_(new Impl) {
-    (void)patch_count;
     Impl& I = *impl_;
     I.s = &s;
     const std::size_t n = s.n();
+    // Each vertex's gains: (patch, share), in patch order.
+    std::vector<std::vector<std::pair<int, double>>> vgain(n);
+    for (std::size_t k = 0; k < support.size(); ++k)
+        for (auto [v, w] : support[k]) vgain[v].push_back({static_cast<int>(k), w});
     // Region: BFS `rings` deep from the gained vertices.
     std::vector<int> depth(n, -1);
     std::vector<std::uint32_t> frontier;
     for (std::uint32_t v = 0; v < n; ++v)
-        if (gain_patch[v] >= 0) { depth[v] = 0; frontier.push_back(v); }
+        if (!vgain[v].empty()) { depth[v] = 0; frontier.push_back(v); }
     for (int r = 1; r <= rings; ++r) {
         std::vector<std::uint32_t> next;
         for (std::uint32_t u : frontier)
@@ -72,8 +87,8 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vect
         if (has_row[v]) I.lrows.push_back(v);
     std::vector<Eigen::Triplet<double>> tl;
     I.lap.resize(I.lrows.size());
-    I.row_patch.resize(I.lrows.size());
-    I.row_weight.resize(I.lrows.size());
+    I.row_gain.resize(I.lrows.size());
+    I.patch_rows.resize(support.size());
     auto wt = [&](std::uint32_t k) { return m.cot_weight[s.edge_of_adj[k]]; };
     for (std::size_t r = 0; r < I.lrows.size(); ++r) {
         std::uint32_t i = I.lrows[r];
@@ -84,8 +99,8 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vect
             I.lap[r].push_back({s.adj[k], W > 0 ? -wt(k) / W : 0.0});
         for (auto& [v, c] : I.lap[r])
             if (I.var[v] >= 0) tl.emplace_back(static_cast<int>(r), I.var[v], c);
-        I.row_patch[r] = gain_patch[i];
-        I.row_weight[r] = gain_patch[i] >= 0 ? weight[i] : 0.0;
+        I.row_gain[r] = vgain[i];
+        for (auto [k, w] : vgain[i]) I.patch_rows[k].push_back({static_cast<int>(r), w});
     }
     I.LR.resize(static_cast<int>(I.lrows.size()), nu);
     I.LR.setFromTriplets(tl.begin(), tl.end());
@@ -101,7 +116,8 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vect
     }
     for (int u = 0; u < nu; ++u) {
         std::uint32_t v = I.vert[u];
-        double wv = gain_patch[v] >= 0 ? weight[v] : 0.0;
+        double wv = 0;
+        for (auto& kw : vgain[v]) wv += kw.second;
         if (wv < 1) tk.emplace_back(u, u, b * (1 - wv));
     }
     Eigen::SparseMatrix<double> EC(nu, nu);
@@ -120,11 +136,10 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
     const Impl& I = *impl_;
     const int nr = static_cast<int>(I.lrows.size());
     Eigen::MatrixXd rhs_rows = Eigen::MatrixXd::Zero(nr, 3);
-    for (int r = 0; r < nr; ++r) {
-        if (I.row_patch[r] != k) continue;
+    for (auto [r, w] : I.patch_rows[k]) {
         Vec3 d;
         for (auto& [v, c] : I.lap[r]) d += P[v] * c;
-        d = d * I.row_weight[r];
+        d = d * w;
         rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
     }
     Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
@@ -141,7 +156,7 @@ std::vector<Vec3> LaplaceSystem::invert(const std::vector<Vec3>& Y, const std::v
     // (K + LR^T G LR) x = K y - LR^T G L_out y_out
     std::vector<double> g(nr, 0.0);
     for (int r = 0; r < nr; ++r)
-        if (I.row_patch[r] >= 0) g[r] = gains[I.row_patch[r]] * I.row_weight[r];
+        for (auto [k, w] : I.row_gain[r]) g[r] += gains[k] * w;
     Eigen::SparseMatrix<double> Gm(nr, nr);
     {
         std::vector<Eigen::Triplet<double>> t;

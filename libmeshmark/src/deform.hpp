@@ -15,13 +15,19 @@ namespace detail {
 // them the displacement of the paper's global solve is negligible.
 int region_rings();
 
+// Per gained patch k: the vertices its gain acts on, each with its share in
+// (0, 1] (window_support). Supports may overlap; a vertex in several takes the
+// sum of their gains times its shares.
+using Support = std::vector<std::vector<std::pair<std::uint32_t, double>>>;
+
 class LaplaceSystem {
 public:
-    // gain_patch[v]: index of the gained patch vertex v belongs to, or -1;
-    // weight[v] in [0, 1]: how much of its patch's gain vertex v takes (0 at
-    // the rim, 1 inside; see patch_weights). Vertices take the vertex
-    // constraint with weight beta * (1 - weight[v]). Vertices farther than
-    // `rings` edges from every gained vertex are fixed.
+    // Vertices take the vertex constraint with weight beta * (1 - share), the
+    // share summed over supports and capped at 1. Vertices farther than
+    // `rings` edges from every supported vertex are fixed.
+    LaplaceSystem(const Surface& s, const Metrics& m, const Support& support, const Params& p, int rings);
+    // The same for disjoint patches: gain_patch[v] is the patch vertex v
+    // belongs to or -1, weight[v] its share (see patch_weights).
     LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
                   const std::vector<double>& weight, int patch_count, const Params& p, int rings);
     ~LaplaceSystem();

@@ -154,6 +154,89 @@ bool register_centres(const Record& rec, const Analyzed& a, const Match& match, 
     return true;
 }
 
+// The record's centres are vertices of the original. Where the suspect still
+// has those vertices (the marked mesh, moved by the mark only, transformed,
+// reordered, noised), the registration is refined to them: snap each mapped
+// centre to its nearest vertex, refit on the snaps that lie within a fifth of
+// an edge of their mapped centre, repeat until the snaps settle. The windows
+// are then read at the original's own vertices with the exact scale, which
+// recovery needs (a window moved by a vertex, or a radius off by 0.4 %, leaves
+// a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
+// vertex lies that close and the registration stays as it was.
+void snap_registration(const Record& rec, const Analyzed& a, Similarity& T) {
+    const Surface& s = a.surface;
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<Eigen::Vector3d> X(m), Y(m);
+    for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
+    auto local_edge = [&](long v) {
+        double edge = 0;
+        int deg = 0;
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
+        return deg > 0 ? edge / deg : 0.0;
+    };
+    // The record's vertex indices first: right whenever the suspect kept the
+    // original's vertex order (the marked file itself, transformed or not).
+    {
+        std::vector<int> use;
+        for (int i = 0; i < m; ++i) {
+            long v = rec.patches[i].centre_vertex;
+            if (v < 0 || v >= static_cast<long>(s.n()) || !s.used[v]) continue;
+            Y[i] = ev(s.P[v]);
+            use.push_back(i);
+        }
+        Similarity F;
+        if (use.size() >= 4 && fit_similarity(X, Y, use, F)) {
+            std::vector<int> close;
+            for (int i : use)
+                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * local_edge(rec.patches[i].centre_vertex)) close.push_back(i);
+            if (close.size() >= 4 && close.size() * 4 >= use.size() * 3 && fit_similarity(X, Y, close, F)) {
+                T = F;
+                return;
+            }
+        }
+    }
+    Similarity S = T;
+    std::vector<int> prev;
+    for (int round = 0; round < 6; ++round) {
+        // Snaps and their distances, in units of the local mean edge length.
+        std::vector<std::pair<double, int>> near;
+        for (int i = 0; i < m; ++i) {
+            long v = -1;
+            double snap = 0;
+            geodesic_disc(s, a.metrics, vv(S.apply(X[i])), 0.0, &snap, &v);
+            if (v < 0) continue;
+            double edge = 0;
+            int deg = 0;
+            for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
+            if (deg == 0 || !(edge > 0)) continue;
+            Y[i] = ev(s.P[v]);
+            near.push_back({snap * deg / edge, i});
+        }
+        // The first round starts from the patch-centre registration, which can
+        // be off by most of an edge: it keeps the closer half; later rounds
+        // keep the snaps within a fifth of an edge.
+        std::vector<int> use;
+        if (round == 0) {
+            std::stable_sort(near.begin(), near.end());
+            for (std::size_t q = 0; q < near.size() && q < (near.size() + 1) / 2; ++q)
+                if (near[q].first < 0.5) use.push_back(near[q].second);
+            std::sort(use.begin(), use.end());
+        } else {
+            for (auto& [d, i] : near)
+                if (d < 0.2) use.push_back(i);
+        }
+        if (use.size() < 4) return;
+        if (round > 0 && use == prev) break;
+        Similarity F;
+        if (!fit_similarity(X, Y, use, F)) return;
+        S = F;
+        prev = use;
+    }
+    // Accepted only when the strict test held at the end.
+    if (prev.size() < 4) return;
+    T = S;
+}
+
 // Suspect length per record length unit (anchor-normalised), from the matched anchors.
 double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
     double sd = 0, sr = 0;
@@ -178,11 +261,14 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
     // attacks), with the radius scaled by the anchors' distances.
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
+    if (registered) snap_registration(rec, a, T);
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
     std::vector<double> l;
     std::vector<int> l_of(m, -1);
+    match.window_vertex.assign(m, -1);
+    match.window_radius.assign(m, 0.0);
     int ones = 0;
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
@@ -199,8 +285,11 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
             continue;
         }
         double snap = 0;
-        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap);
+        long at = -1;
+        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at);
         if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
+        match.window_vertex[i] = at;
+        match.window_radius[i] = r;
         found_s[i] = sv;
         l_of[i] = static_cast<int>(l.size());
         l.push_back(std::log(sv / rp.salient));

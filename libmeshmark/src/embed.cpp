@@ -60,15 +60,20 @@ namespace {
 // radius, and the value on the original mesh.
 struct Windows {
     std::vector<Vec3> centre;
+    std::vector<long> centre_vertex;
     std::vector<double> radius, s0;
+    Support support;  // where a gain on the patch acts (window_support)
 };
 
 Windows patch_windows(const Analyzed& a) {
     Windows w;
     for (const Patch& pt : a.patches.patches) {
-        w.centre.push_back(patch_centre(a.surface, a.metrics, a.kappa, pt.vertices, a.patches.threshold));
+        long cv = -1;
+        w.centre.push_back(patch_centre(a.surface, a.metrics, a.kappa, pt.vertices, a.patches.threshold, &cv));
+        w.centre_vertex.push_back(cv);
         w.radius.push_back(window_radius(pt.area * a.metrics.area));
         w.s0.push_back(window_salient(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
+        w.support.push_back(window_support(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
     }
     return w;
 }
@@ -97,13 +102,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
                 if (group[q] == c && a.G[j][q] < 8 * sig_abs) clash = true;
             if (!clash) { group[j] = c; groups = std::max(groups, c + 1); break; }
         }
-    std::vector<int> gp(s.n(), -1);
-    for (int j = 0; j < k; ++j)
-        for (std::uint32_t v : a.patches.patches[j].vertices) gp[v] = j;
-    std::vector<const std::vector<std::uint32_t>*> all;
-    for (auto& q : a.patches.patches) all.push_back(&q.vertices);
-    std::vector<double> w = patch_weights(s, all, a.metrics, a.kappa, a.patches.threshold);
-    LaplaceSystem probe(s, a.metrics, gp, w, k, p, region_rings());
+    LaplaceSystem probe(s, a.metrics, win.support, p, region_rings());
     const double g0 = 0.2;
     std::vector<std::vector<Vec3>> u(k);
     for (int j = 0; j < k; ++j) {
@@ -197,25 +196,24 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         rp.centre[1] = win.centre[pid[i]].y;
         rp.centre[2] = win.centre[pid[i]].z;
         rp.radius = win.radius[pid[i]];
+        rp.centre_vertex = win.centre_vertex[pid[i]];
         rp.area = ordered_copy[i].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
         rp.embedded = E[i] - '0';
     }
 
-    // Deformation system over the 1-patches; its response is linear in the gains.
-    std::vector<int> gained;  // embedding positions of 1-patches
-    std::vector<int> gain_patch(s.n(), -1);
+    // Deformation system over the bit patches' windows; its response is linear in the gains.
     // Every bit patch is steered: 1-patches to a rise of h, 0-patches to no
     // change (the paper holds them, but the 1-patches' deformation and the
     // shift of the growing-area threshold move them too).
+    std::vector<int> gained;  // embedding positions of steered patches
+    Support sup;
     for (int i = 0; i < m; ++i) {
-        for (std::uint32_t v : ordered_copy[i].vertices) gain_patch[v] = static_cast<int>(gained.size());
+        sup.push_back(win.support[pid[i]]);
         gained.push_back(i);
     }
     const int ng = static_cast<int>(gained.size());
-    std::vector<const std::vector<std::uint32_t>*> pl;
-    for (int i = 0; i < m; ++i) pl.push_back(&ordered_copy[i].vertices);
-    LaplaceSystem sys(s, a.metrics, gain_patch, patch_weights(s, pl, a.metrics, a.kappa, a.patches.threshold), ng, p, region_rings());
+    LaplaceSystem sys(s, a.metrics, sup, p, region_rings());
     std::vector<std::vector<Vec3>> U(ng);
     for (int g = 0; g < ng; ++g) U[g] = sys.response(g, s.P);
     auto positions_for = [&](const std::vector<double>& gv) {

@@ -106,12 +106,25 @@ double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertice
 // (Euclidean to the centre), so the value moves continuously with the centre. Returns 0 if no vertex is within
 // `radius` of the centre. `snap` (optional) receives that nearest distance.
 double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap = nullptr);
+                      double radius, double threshold, double* snap = nullptr, long* at = nullptr);
+// The vertices within geodesic `radius` of `centre` with their distances, in
+// the order Dijkstra settles them (the distance model of window_salient).
+std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, const Metrics& m, const Vec3& centre,
+                                                            double radius, double* snap = nullptr, long* at = nullptr);
+// Where a window's gain acts (docs/method.md §4): per vertex of the window's
+// disc, sorted by vertex, the share (0, 1] of the gain it takes: a taper (1
+// inside r/2, smoothstep to 0 at r) times the height of curvature above the
+// threshold relative to the disc's taper-weighted mean height, capped at 1. It depends on the
+// surface, the centre, the radius and the record's threshold only, never on a
+// segmentation, so recovery rebuilds the embedding's operators.
+std::vector<std::pair<std::uint32_t, double>> window_support(const Surface& s, const Metrics& m,
+                                                             const std::vector<double>& kappa, const Vec3& centre,
+                                                             double radius, double threshold);
 // The centre of a patch: the position of its vertex nearest to the patch's
 // mean position weighted by area and by the height of curvature above the
 // threshold (a point on the surface, unlike the weighted mean itself).
 Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
-                  const std::vector<std::uint32_t>& vertices, double threshold);
+                  const std::vector<std::uint32_t>& vertices, double threshold, long* index = nullptr);
 // The window radius for a patch of `area` (absolute): 1.5 x the radius of a disc of that area.
 double window_radius(double area);
 // Per-vertex share of its patch's gain: the height above the threshold relative
@@ -140,6 +153,8 @@ Anchors choose_anchors(const std::vector<Patch>& ordered, const std::vector<std:
 struct Match {
     std::vector<int> found;        // per record patch: suspect patch index or -1
     std::vector<double> cost;      // per record patch: descriptor residual
+    std::vector<long> window_vertex;     // per record patch: suspect vertex its window was read at, or -1 (detect)
+    std::vector<double> window_radius;   // per record patch: the radius it was read with (detect)
     double score = 0;
 };
 Match match_patches(const Record& rec, const PatchSet& suspect,

@@ -60,7 +60,7 @@ double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertice
 }
 
 Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>& kappa,
-                  const std::vector<std::uint32_t>& vertices, double threshold) {
+                  const std::vector<std::uint32_t>& vertices, double threshold, long* index) {
     // The weighted centroid can lie off the surface (a patch that rings a hole
     // or wraps a ridge); the patch vertex nearest to it is on the surface.
     Vec3 c, plain;
@@ -79,15 +79,15 @@ Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>&
     for (std::uint32_t v : vertices) {  // sorted by index: ties go to the lowest
         Vec3 d = s.P[v] - c;
         double dd = d.dot(d);
-        if (best < 0 || dd < best) { best = dd; out = s.P[v]; }
+        if (best < 0 || dd < best) { best = dd; out = s.P[v]; if (index) *index = v; }
     }
     return out;
 }
 
 double window_radius(double area) { return 1.5 * std::sqrt(area / 3.14159265358979323846); }
 
-double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap) {
+std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, const Metrics& m, const Vec3& centre,
+                                                            double radius, double* snap, long* at) {
     const std::size_t n = s.n();
     std::uint32_t v0 = 0;
     double best = -1;
@@ -98,7 +98,9 @@ double window_salient(const Surface& s, const Metrics& m, const std::vector<doub
         if (best < 0 || dd < best) { best = dd; v0 = v; }
     }
     if (snap) *snap = best < 0 ? INFINITY : std::sqrt(best);
-    if (best < 0 || !(radius > 0) || std::sqrt(best) >= radius) return 0.0;
+    if (at) *at = best < 0 ? -1 : static_cast<long>(v0);
+    std::vector<std::pair<std::uint32_t, double>> out;
+    if (best < 0 || !(radius > 0) || std::sqrt(best) >= radius) return out;
     // Bounded Dijkstra; the visited set is kept so only it is reset.
     thread_local std::vector<double> dist;
     if (dist.size() < n) dist.assign(n, INFINITY);
@@ -114,19 +116,53 @@ double window_salient(const Surface& s, const Metrics& m, const std::vector<doub
     };
     push(v0, std::sqrt(best));
     for (std::uint32_t k = s.adj_start[v0]; k < s.adj_start[v0 + 1]; ++k) push(s.adj[k], (s.P[s.adj[k]] - centre).norm());
-    double num = 0, den = 0;
     while (!pq.empty()) {
         auto [d, v] = pq.top();
         pq.pop();
         if (d > dist[v]) continue;
+        out.push_back({v, d});
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) push(s.adj[k], d + m.edge_length[s.edge_of_adj[k]]);
+    }
+    for (std::uint32_t v : visited) dist[v] = INFINITY;
+    return out;
+}
+
+double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
+                      double radius, double threshold, double* snap, long* at) {
+    double num = 0, den = 0;
+    for (auto [v, d] : geodesic_disc(s, m, centre, radius, snap, at)) {
         double x = d / radius;
         double w = (1 - x * x) * (1 - x * x) * m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
         num += w * kappa[v];
         den += w;
-        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) push(s.adj[k], d + m.edge_length[s.edge_of_adj[k]]);
     }
-    for (std::uint32_t v : visited) dist[v] = INFINITY;
     return den > 0 ? num / den : 0.0;
+}
+
+std::vector<std::pair<std::uint32_t, double>> window_support(const Surface& s, const Metrics& m,
+                                                             const std::vector<double>& kappa, const Vec3& centre,
+                                                             double radius, double threshold) {
+    std::vector<std::pair<std::uint32_t, double>> disc = geodesic_disc(s, m, centre, radius, nullptr, nullptr);
+    std::vector<double> taper(disc.size());
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < disc.size(); ++i) {
+        double x = disc[i].second / radius;
+        double t = std::min(1.0, std::max(0.0, 2 * (1 - x)));  // 1 inside half the radius, 0 at the rim
+        taper[i] = t * t * (3 - 2 * t);
+        double a = m.vertex_area[disc[i].first] * taper[i];
+        num += a * std::max(kappa[disc[i].first] - threshold, 0.0);
+        den += a;
+    }
+    const double excess = den > 0 ? num / den : 0.0;
+    std::vector<std::pair<std::uint32_t, double>> out;
+    if (!(excess > 0)) return out;
+    for (std::size_t i = 0; i < disc.size(); ++i) {
+        double h = std::min(1.0, std::max(kappa[disc[i].first] - threshold, 0.0) / excess);
+        double w = h * taper[i];
+        if (w > 0) out.push_back({disc[i].first, w});
+    }
+    std::sort(out.begin(), out.end());
+    return out;
 }
 
 std::vector<double> patch_weights(const Surface& s, const std::vector<const std::vector<std::uint32_t>*>& patches,

@@ -66,6 +66,7 @@ json body_json(const Record& r) {
                                {"dist", json::array({enc(p.dist[0]), enc(p.dist[1]), enc(p.dist[2])})},
                                {"centre", json::array({p.centre[0], p.centre[1], p.centre[2]})},
                                {"radius", p.radius},
+                               {"centre_vertex", p.centre_vertex},
                                {"embedded", p.embedded}});
     }
     return json{{"format", "meshmark-record"},
@@ -105,9 +106,10 @@ Record Record::from_json(const std::string& text) {
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
     int version = get<int>(j, "format_version", "the record");
-    if (version != 2)
-        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 2" +
-                   (version == 1 ? "; version 1 came from development builds before 0.1.0: embed again)" : ")"));
+    if (version != 3)
+        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 3" +
+                   (version == 1 || version == 2 ? "; versions 1 and 2 came from development builds before 0.1.0: embed again)"
+                                                 : ")"));
     auto cs = j.find("checksum");
     if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
     std::string claimed = cs->get<std::string>();
@@ -190,6 +192,10 @@ Record Record::from_json(const std::string& text) {
         }
         rp.radius = get_num(q, "radius", where.c_str());
         if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
+        auto cv = q.find("centre_vertex");
+        if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
+            bad_record(where + ": 'centre_vertex' must be a vertex index or -1");
+        rp.centre_vertex = static_cast<long>(cv->get<long long>());
         rp.embedded = get<int>(q, "embedded", where.c_str());
         if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
         if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");

@@ -3,9 +3,12 @@
 // The embedding solved K d = L^T G L V for the displacement d (deform.cpp).
 // Given the marked positions Y and the gains in the record, the original
 // satisfies (K + L^T G L) X = K Y (restricted to the region), one sparse solve.
-// The operators (cotangent weights, patch sets) must be those of the original,
-// which recovery does not have: it starts from the marked mesh's and repeats
-// with the operators of its own estimate, which converge to the original's.
+// The operators (cotangent weights, the windows' supports) must be those of the
+// original, which recovery does not have: it starts from the marked mesh's and
+// repeats with the operators of its own estimate, which converge to the
+// original's. The supports depend on the surface near each window only, never
+// on a segmentation (which can hand a sub-region from one patch to its
+// neighbour and so break the inverse; measured in docs/method.md §7).
 #include <cmath>
 #include <memory>
 #include <cstdio>
@@ -35,46 +38,46 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     const std::vector<Vec3> Y = a.surface.P;
     const int m = static_cast<int>(rec.patches.size());
     const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
-    // The system of the current estimate (patches matched on it, its weights).
+    // The system of the current estimate: every window detection read, at
+    // the vertex it was read at (the record's centre is a vertex of the
+    // original) with the radius it was read with.
     struct Ops {
-        std::vector<int> gain_patch;
         std::vector<double> gains;
         std::unique_ptr<LaplaceSystem> sys;
     };
-    auto build = [&](const Analyzed& est, const Match& mt) {
+    auto build = [&](const Analyzed& est) {
         Ops o;
-        o.gain_patch.assign(est.surface.n(), -1);
-        std::vector<const std::vector<std::uint32_t>*> pl;
+        Support sup;
         for (int i = 0; i < m; ++i) {
-            if (mt.found[i] < 0) continue;  // every bit patch was steered (embed.cpp)
-            for (std::uint32_t v : est.patches.patches[mt.found[i]].vertices)
-                o.gain_patch[v] = static_cast<int>(o.gains.size());
+            const long v = match.window_vertex[i];
+            if (v < 0) continue;  // unread (cropped away): nothing to invert there
+            sup.push_back(window_support(est.surface, est.metrics, est.kappa, est.surface.P[v], match.window_radius[i],
+                                         rec.threshold));
             o.gains.push_back(rec.patches[i].gain);
-            pl.push_back(&est.patches.patches[mt.found[i]].vertices);
         }
-        if (!o.gains.empty())
-            o.sys.reset(new LaplaceSystem(est.surface, est.metrics, o.gain_patch,
-                                          patch_weights(est.surface, pl, est.metrics, est.kappa, est.patches.threshold),
-                                          static_cast<int>(o.gains.size()), rec.params, region_rings()));
+        if (debug) std::fprintf(stderr, "recover: %zu of %d windows inverted\n", o.gains.size(), m);
+        if (!o.gains.empty()) o.sys.reset(new LaplaceSystem(est.surface, est.metrics, sup, rec.params, region_rings()));
         return o;
     };
     // Round 0: invert with the marked mesh's operators.
-    Ops ops = build(a, match);
+    Ops ops = build(a);
     std::vector<Vec3> X = Y;
     if (ops.sys) X = ops.sys->invert(Y, ops.gains);
     // Then correct the residual of the forward embedding with the estimate's
-    // own operators: X <- X + (Y - embed(X)). The forward map depends on the
-    // operators only through the (small) displacement, so this contracts fast,
-    // where re-inverting with the estimate's cotangent weights does not
-    // (measured in docs/method.md §7).
-    for (int it = 0; it < 4 && ops.sys; ++it) {
+    // own operators: X <- X + (Y - embed(X)) / 2. Undamped, the correction
+    // overshoots where the gains are large or negative (horse: residual 89.6 ->
+    // 93.3 -> 91.7 -> 89.5 dB); halved, it contracts by about 5.5 dB a round
+    // (to 151 dB in 12), measured in docs/method.md §7. Each round needs the
+    // estimate's curvature only: the supports do not depend on patches.
+    const double diag = a.metrics.bbox_diag;
+    for (int it = 0; it < 16 && ops.sys; ++it) {
         Analyzed est;
         est.surface = a.surface;
         est.surface.P = X;
         est.metrics = compute_metrics(est.surface);
-        analyze_surface(est, rec.params, reference_length_for(est.metrics, rec));
-        Match me = match_patches(rec, est.patches, est.G);
-        Ops eo = build(est, me);
+        const double ref = reference_length_for(est.metrics, rec);
+        est.kappa = curvature(est.surface, est.metrics, rec.params.sigma * ref, ref);
+        Ops eo = build(est);
         if (!eo.sys) break;
         std::vector<Vec3> E = X;
         for (std::size_t g = 0; g < eo.gains.size(); ++g) {
@@ -84,12 +87,12 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
         double se = 0;
         for (std::size_t v = 0; v < X.size(); ++v) {
             Vec3 r = Y[v] - E[v];
-            X[v] += r;
+            X[v] += r * 0.5;
             se += r.dot(r);
         }
-        if (debug)
-            std::fprintf(stderr, "recover round %d: residual %.1f dB\n", it,
-                         20 * std::log10(a.metrics.bbox_diag / std::sqrt(se / X.size() + 1e-300)));
+        const double rms = std::sqrt(se / static_cast<double>(X.size()));
+        if (debug) std::fprintf(stderr, "recover round %d: residual %.1f dB\n", it, 20 * std::log10(diag / (rms + 1e-300)));
+        if (rms < 1e-7 * diag) break;  // 140 dB: far below anything a file stores
     }
     res.positions = input_positions(a.surface, X);
     return res;

@@ -88,11 +88,12 @@ struct RecordPatch {
     double dist[3] = {0, 0, 0};  // geodesic distances to the three anchor patches / reference length
     double centre[3] = {0, 0, 0};  // where S_i is measured: the patch's centre, original-mesh coordinates
     double radius = 0;       // radius of the window S_i is measured in, original-mesh units
+    long centre_vertex = -1; // the original's (welded surface) vertex at the centre; a hint, checked geometrically (-1: none)
     int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
 };
 
 struct Record {
-    int format_version = 2;
+    int format_version = 3;
     Params params;
     std::string bits;        // the payload, '0'/'1' characters, in embedding order
     std::string mask;        // keyed mask: embedded pattern = bits xor mask (balanced on purpose)
