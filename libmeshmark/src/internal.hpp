@@ -36,6 +36,9 @@ struct Surface {
     std::vector<std::uint32_t> welded_of_input;   // input vertex -> surface vertex
     std::vector<Vec3> P;                          // surface positions
     std::vector<std::array<std::uint32_t, 3>> T;  // surface triangles
+    // per triangle: 1 where duplicates of it came in both windings and nothing
+    // decided between them; such a triangle adds nothing to vertex normals
+    std::vector<std::uint8_t> unoriented;
     // vertex adjacency, CSR, neighbours sorted by index
     std::vector<std::uint32_t> adj_start, adj;
     // undirected edges (a < b), CSR-aligned lookup: edge_of_adj[k] is the edge
@@ -173,7 +176,9 @@ struct Analyzed {
 void analyze_surface(Analyzed& a, const Params& p, double ref_length);
 
 // ---------------------------------------------------------------- detect.cpp
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr);
+// exact_windows: also place the windows by the record's centre_vertex hints
+// (recovery, which needs the original's own vertices; not detection).
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false);
 double reference_length_for(const Metrics& m, const Record& rec);
 
 // ---------------------------------------------------------------- embed.cpp / recover.cpp

@@ -104,13 +104,65 @@ Surface build_surface(const MeshView& mesh) {
         std::sort(fo.begin(), fo.end(), [&](std::uint32_t a, std::uint32_t b) {
             return sorted[a] != sorted[b] ? sorted[a] < sorted[b] : a < b;
         });
-        std::vector<std::uint8_t> keep(s.T.size(), 1);
+        // Of a run of duplicates one is kept. Which one must not depend on the
+        // order of the faces (a reordered copy of a scan must give the same
+        // surface), and the kept winding enters the vertex normals: the
+        // majority winding; on a tie, the winding its neighbours (faces that
+        // are not duplicated) agree with across its edges; on a tie again,
+        // the face is kept without a normal contribution.
+        auto even = [](const std::array<std::uint32_t, 3>& t) {  // winding class of a triangle
+            std::array<std::uint32_t, 3> r = t;
+            while (r[0] != std::min({t[0], t[1], t[2]})) r = {r[1], r[2], r[0]};
+            return r[1] < r[2];
+        };
+        std::vector<std::uint8_t> keep(s.T.size(), 1), flat(s.T.size(), 0);
+        std::vector<std::uint8_t> duplicated(s.T.size(), 0);
         for (std::size_t i = 1; i < fo.size(); ++i)
-            if (sorted[fo[i]] == sorted[fo[i - 1]]) keep[fo[i]] = 0;
+            if (sorted[fo[i]] == sorted[fo[i - 1]]) duplicated[fo[i]] = duplicated[fo[i - 1]] = 1;
+        std::vector<std::uint64_t> directed;  // half-edges of the faces that are not duplicated
+        for (std::size_t f = 0; f < s.T.size(); ++f)
+            if (!duplicated[f])
+                for (int k = 0; k < 3; ++k)
+                    directed.push_back(std::uint64_t(s.T[f][k]) << 32 | s.T[f][(k + 1) % 3]);
+        std::sort(directed.begin(), directed.end());
+        auto count_he = [&](std::uint32_t a, std::uint32_t b) {
+            std::uint64_t key = std::uint64_t(a) << 32 | b;
+            auto r = std::equal_range(directed.begin(), directed.end(), key);
+            return static_cast<long>(r.second - r.first);
+        };
+        for (std::size_t i = 0; i < fo.size();) {
+            std::size_t j = i + 1;
+            while (j < fo.size() && sorted[fo[j]] == sorted[fo[i]]) ++j;
+            if (j - i > 1) {
+                long ne = 0, no = 0;
+                std::uint32_t first_even = 0xffffffffu, first_odd = 0xffffffffu;  // lowest input position of each
+                for (std::size_t q = i; q < j; ++q) {
+                    std::uint32_t f = fo[q];  // ascending within the run
+                    if (even(s.T[f])) { ++ne; if (first_even == 0xffffffffu) first_even = f; }
+                    else { ++no; if (first_odd == 0xffffffffu) first_odd = f; }
+                }
+                int choice = ne > no ? 1 : no > ne ? -1 : 0;
+                if (choice == 0) {
+                    // neighbours' vote for the even winding: an edge a->b of it agrees with a face holding b->a
+                    const auto& t = s.T[first_even];
+                    long vote = 0;
+                    for (int k = 0; k < 3; ++k) {
+                        std::uint32_t a = t[k], b = t[(k + 1) % 3];
+                        vote += count_he(b, a) - count_he(a, b);
+                    }
+                    choice = vote > 0 ? 1 : vote < 0 ? -1 : 0;
+                }
+                std::uint32_t kept = choice >= 0 ? first_even : first_odd;
+                for (std::size_t q = i; q < j; ++q)
+                    if (fo[q] != kept) keep[fo[q]] = 0;
+                if (choice == 0) flat[kept] = 1;
+            }
+            i = j;
+        }
         std::vector<std::array<std::uint32_t, 3>> T2;
         T2.reserve(s.T.size());
         for (std::size_t f = 0; f < s.T.size(); ++f) {
-            if (keep[f]) T2.push_back(s.T[f]);
+            if (keep[f]) { T2.push_back(s.T[f]); s.unoriented.push_back(flat[f]); }
             else ++s.dropped_duplicate;
         }
         s.T.swap(T2);
@@ -204,7 +256,9 @@ Metrics compute_metrics(const Surface& s) {
         auto it = std::lower_bound(s.adj.begin() + lo, s.adj.begin() + hi, b);
         return s.edge_of_adj[static_cast<std::size_t>(it - s.adj.begin())];
     };
-    for (auto& t : s.T) {
+    for (std::size_t f = 0; f < s.T.size(); ++f) {
+        const auto& t = s.T[f];
+        const bool oriented = f >= s.unoriented.size() || !s.unoriented[f];
         const Vec3 &a = s.P[t[0]], &b = s.P[t[1]], &c = s.P[t[2]];
         Vec3 cr = (b - a).cross(c - a);
         double area2 = cr.norm();
@@ -212,7 +266,7 @@ Metrics compute_metrics(const Surface& s) {
         m.area += area;
         for (int k = 0; k < 3; ++k) {
             m.vertex_area[t[k]] += area / 3.0;
-            m.vertex_normal[t[k]] += cr;
+            if (oriented) m.vertex_normal[t[k]] += cr;
         }
         if (area2 <= 0) continue;
         // cot of the angle at each corner, given to the opposite edge

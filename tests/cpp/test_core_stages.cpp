@@ -63,6 +63,47 @@ TEST(Surface, WeldsSplitVerticesAndDropsBadFaces) {
     EXPECT_EQ(s.components, 1u);
 }
 
+// Scans repeat faces, sometimes with the opposite winding; which copy is kept
+// enters the vertex normals, so it must not depend on the order of the faces.
+TEST(Surface, DuplicateWindingDoesNotDependOnFaceOrder) {
+    Mesh m = model();
+    const std::size_t nf = m.face_count();
+    // face 3 repeated reversed once (tie: the neighbours decide for the
+    // original winding), face 11 reversed twice (majority: reversed)
+    auto add_reversed = [&](std::size_t f) {
+        m.faces.insert(m.faces.end(), {m.faces[3 * f], m.faces[3 * f + 2], m.faces[3 * f + 1]});
+    };
+    add_reversed(3);
+    add_reversed(11);
+    add_reversed(11);
+    Surface a = build_surface(m);
+    Metrics ma = compute_metrics(a);
+    EXPECT_EQ(a.dropped_duplicate, 3u);
+    std::mt19937 rng(5);
+    for (int trial = 0; trial < 4; ++trial) {
+        std::vector<std::uint32_t> fo(m.face_count());
+        std::iota(fo.begin(), fo.end(), 0u);
+        std::shuffle(fo.begin(), fo.end(), rng);
+        Mesh r = m;
+        r.faces.clear();
+        for (std::uint32_t f : fo) r.faces.insert(r.faces.end(), {m.faces[3 * f], m.faces[3 * f + 1], m.faces[3 * f + 2]});
+        Surface b = build_surface(r);
+        Metrics mb = compute_metrics(b);
+        ASSERT_EQ(b.n(), a.n());
+        double worst = 0;
+        for (std::size_t v = 0; v < a.n(); ++v) worst = std::max(worst, (ma.vertex_normal[v] - mb.vertex_normal[v]).norm());
+        EXPECT_LT(worst, 1e-12) << "face order " << trial << " changed a vertex normal";
+    }
+    // the tie went to the neighbours' winding: face 3's vertices keep the normals of the clean model
+    Mesh clean = model();
+    Metrics mc = compute_metrics(build_surface(clean));
+    for (int k = 0; k < 3; ++k) {
+        std::uint32_t v = a.welded_of_input[m.faces[3 * 3 + k]];
+        EXPECT_LT((mc.vertex_normal[v] - ma.vertex_normal[v]).norm(), 1e-12);
+    }
+    (void)nf;
+}
+
 TEST(Surface, RejectsNonFiniteAndOutOfRange) {
     Mesh m = model();
     m.positions[3 * 5 + 2] = std::numeric_limits<double>::infinity();
