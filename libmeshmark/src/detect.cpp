@@ -163,7 +163,7 @@ bool register_centres(const Record& rec, const Analyzed& a, const Match& match, 
 // recovery needs (a window moved by a vertex, or a radius off by 0.4 %, leaves
 // a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
 // vertex lies that close and the registration stays as it was.
-void snap_registration(const Record& rec, const Analyzed& a, Similarity& T) {
+void snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Similarity& T) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m), Y(m);
@@ -174,9 +174,12 @@ void snap_registration(const Record& rec, const Analyzed& a, Similarity& T) {
         for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
         return deg > 0 ? edge / deg : 0.0;
     };
-    // The record's vertex indices first: right whenever the suspect kept the
-    // original's vertex order (the marked file itself, transformed or not).
-    {
+    // The record's vertex indices first (recovery only): right whenever the
+    // suspect kept the original's vertex order (the marked file itself,
+    // transformed or not). Detection does not use them: a reordered copy must
+    // read exactly as the marked file does, and the embedder verifies the
+    // reading detection makes.
+    if (use_hint) {
         std::vector<int> use;
         for (int i = 0; i < m; ++i) {
             long v = rec.patches[i].centre_vertex;
@@ -252,7 +255,7 @@ double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
 
 }  // namespace
 
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
@@ -261,7 +264,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out) {
     // attacks), with the radius scaled by the anchors' distances.
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
-    if (registered) snap_registration(rec, a, T);
+    if (registered) snap_registration(rec, a, exact_windows, T);
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);

@@ -28,7 +28,8 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     analyze_surface(a, rec.params, reference_length_for(a.metrics, rec));
     Match match;
     RecoverResult res;
-    res.report = detect_analyzed(a, rec, &match);
+    res.report = detect_analyzed(a, rec);
+    detect_analyzed(a, rec, &match, true);  // the windows at the original's vertices, for the operators
     // Recovery needs the mark located; a short payload can read perfectly and
     // still not reach the detection threshold, so a perfect read also counts.
     if (!res.report.detected && res.report.ber > 0)
