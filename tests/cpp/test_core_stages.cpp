@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -255,6 +256,17 @@ TEST(Recover, AboveNinetyDecibels) {
     RecoverResult rr = recover(marked, r.record);
     EXPECT_GE(psnr(m, rr.positions.data()), 90.0);
     EXPECT_GT(psnr(m, rr.positions.data()), r.psnr + 15);
+    std::printf("recovered %.1f dB (marked %.1f dB)\n", psnr(m, rr.positions.data()), r.psnr);
+    // The marked mesh rotated, scaled, moved and reordered recovers to the
+    // original under the same transform (PSNR is relative to the diagonal).
+    Mesh moved = similar(marked, 21);
+    RecoverResult rm = recover(moved, r.record);
+    Mesh target = similar(m, 21);
+    std::printf("recovered after similarity + reordering %.1f dB\n", psnr(target, rm.positions.data()));
+    // Measured 137.6 and 137.8 dB: the operators are rebuilt exactly (docs/method.md §7);
+    // 110 dB leaves room for other fixtures and flags a return to inexact operators.
+    EXPECT_GE(psnr(m, rr.positions.data()), 110.0);
+    EXPECT_GE(psnr(target, rm.positions.data()), 110.0);
     try {
         recover(m, r.record);
         FAIL() << "recovered an unmarked mesh";
