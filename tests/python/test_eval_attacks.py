@@ -446,3 +446,35 @@ def test_derived_seeds_are_stable_and_distinct():
     others = {R.derive_seed(2026, "dragon", "noise_gaussian", 0.0004, 0), R.derive_seed(2027, "dragon", "noise_gaussian", 0.0002, 0),
               R.derive_seed(2026, "horse", "noise_gaussian", 0.0002, 0), R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 1)}
     assert a not in others and len(others) == 4
+
+
+def test_bit_accounting_counts_windows_read_without_a_matched_patch():
+    """The detector reads a bit in its window wherever the registration places it, also for a
+    patch the matching missed (found_patch -1, located True): that bit is not lost. Lost bits are
+    the unlocated + unread + wrong ones, BER x bits (they were counted by found_patch before)."""
+    from types import SimpleNamespace as NS
+
+    R = importlib.import_module(EV.__name__ + ".run")
+    h = 0.02
+    record = NS(params=NS(h=h), patches=[{"salient": 10.0, "salient_marked": 10.0 * (1 + h * b)} for b in (1, 0, 1, 0, 1)])
+    per = [  # record index, found patch, located, bit read, expected, relative change
+        (0, 3, True, "1", "1", h),        # matched and read right
+        (1, -1, True, "0", "0", 0.0),     # matching missed it, the registered window reads it right
+        (2, -1, True, "0", "1", 0.0),     # registered window, read wrong (drift 1 h)
+        (3, 5, True, "?", "0", 0.05),     # located, outside every band (drift 2.5 h)
+        (4, -1, False, "?", "1", 0.0),    # not located: lost
+    ]
+    pp = [{"record_index": i, "found_patch": f, "located": loc, "bit": b, "expected": e, "relative_change": c}
+          for i, f, loc, b, e, c in per]
+    report = NS(per_patch=pp, ber=3 / 5)
+    t = R.Trial("m", "a", "f", 0, "", 0, 1)
+    R._diagnose(t, report, record)
+    assert (t.unmatched, t.unlocated, t.unread, t.wrong) == (3, 1, 1, 1)
+    assert t.unlocated + t.unread + t.wrong == round(report.ber * len(pp))
+    assert t.drift_h == pytest.approx(0.5)                 # median over the 4 located windows: 0, 0, 1, 2.5
+    # a core without per-patch 'located' (before the windows): located means matched
+    for p in pp:
+        del p["located"]
+    t2 = R.Trial("m", "a", "f", 0, "", 0, 1)
+    R._diagnose(t2, report, record)
+    assert (t2.unmatched, t2.unlocated) == (3, 3)

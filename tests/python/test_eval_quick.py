@@ -4,6 +4,7 @@ attacks it, detects, writes the report, and asserts the issue's goals on it.
 Skipped (cleanly) until the meshmark extension is built; runs for real once it is.
 A few minutes on 2 cores."""
 import csv
+import math
 
 import pytest
 
@@ -52,6 +53,19 @@ def test_quick_mode_marks_and_keeps_the_met_goals(quick):
         low = name.lower()
         if any(k in low for k in ("similarity", "reorder", "false")):
             assert g["pass"], f"{name}: {g['detail']}"
+
+
+def test_quick_bit_accounting_adds_up_to_the_ber(quick):
+    """Every detected trial's lost bits (windows not located, located but unread, read wrong)
+    add up to its BER times the payload: the report's "where the bits go" is the BER's split."""
+    _, summary = quick
+    checked = 0
+    for t in summary["trials"]:
+        if t.error or t.attack in ("fp", "skin_pose_asset") or math.isnan(t.ber):
+            continue   # (the glTF-path trials read through meshmark.gltf, without the per-patch split)
+        assert t.unlocated + t.unread + t.wrong == round(t.ber * run.NBITS), (t.model, t.attack, t.label)
+        checked += 1
+    assert checked > 0
 
 
 @pytest.mark.xfail(reason="issue 4 is open: the robustness goals are not met yet (docs/robustness/report.md)", strict=False)

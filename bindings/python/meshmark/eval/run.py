@@ -136,10 +136,12 @@ class Trial:
     patches_found: int = 0
     vertices_after: int = 0
     patches_left: float = float("nan")    # crops: fraction of the original's patches that survive
-    unmatched: int = 0        # record patches not found again on the suspect
-    unread: int = 0           # found, but the salient change fell outside every bit's band
+    unmatched: int = 0        # record patches not matched to a suspect patch (their window may still be read)
+    located: int = 0          # record patches whose window was placed on the suspect (matched or registered)
+    unlocated: int = 0        # record patches whose window was not placed: their bit is lost
+    unread: int = 0           # located, but the salient change fell outside every bit's band
     wrong: int = 0            # read as the other bit
-    drift_h: float = float("nan")  # median |salient change - its value on the marked mesh| / h, found patches
+    drift_h: float = float("nan")  # median |salient change - its value on the marked mesh| / h, located windows
     attack_seconds: float = 0.0
     detect_seconds: float = 0.0
     error: str = ""
@@ -225,6 +227,7 @@ def _run_detect(trial: Trial, V, F, record):
         trial.ber, trial.ber_read = float(r.ber), float(r.ber_read)
         trial.detected, trial.p_value = bool(r.detected), float(r.p_value)
         trial.matched, trial.patches_found = int(r.matched), int(r.patches)
+        trial.located = int(getattr(r, "located", r.matched))
     except Exception as e:  # the core's errors are data here: the cell shows E
         trial.error = f"detect: {type(e).__name__}: {e}"
         trial.detect_seconds = time.perf_counter() - t
@@ -234,16 +237,27 @@ def _run_detect(trial: Trial, V, F, record):
 
 
 def _diagnose(trial: Trial, report, record) -> None:
-    """Where the bits went: patches not found again, found but unread, read wrong;
-    and how far the found patches' salient change moved from the marked mesh's."""
+    """Where the bits went: windows not located on the suspect, located but unread, read
+    wrong; and how far the located windows' salient change moved from the marked mesh's.
+
+    The detector reads each bit in its patch's window, placed by registering the record's
+    window centres onto the suspect (or, without a registration, at the matched patch): a
+    patch the matching missed is still read when its window is located (per-patch
+    ``located``; cores before the windows had no such field, there a patch is located when
+    matched). So unlocated + unread + wrong is the number of wrong or unread bits, BER x bits."""
     try:
         pp = list(report.per_patch)
         rp = list(record.patches)
         h = float(record.params.h)
     except Exception:
         return
-    found = [p for p in pp if p["found_patch"] >= 0]
-    trial.unmatched = len(pp) - len(found)
+
+    def is_located(p) -> bool:
+        return bool(p["located"]) if "located" in p else p["found_patch"] >= 0
+
+    found = [p for p in pp if is_located(p)]
+    trial.unmatched = sum(p["found_patch"] < 0 for p in pp)
+    trial.unlocated = len(pp) - len(found)
     trial.unread = sum(p["bit"] == "?" for p in found)
     trial.wrong = sum(p["bit"] not in ("?",) and p["bit"] != p["expected"] for p in found)
     drift = []
@@ -798,12 +812,13 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         if t.model in goal_names and t.attack not in ("none", "fp") and not t.error:
             loss.setdefault(t.attack, []).append(t)
     for attack, ts in loss.items():
-        bits = sum(t.unmatched + t.unread + t.wrong for t in ts)
+        bits = sum(t.unlocated + t.unread + t.wrong for t in ts)
         d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
-        loss_rows.append([attack, len(ts), bits, sum(t.unmatched for t in ts), sum(t.unread for t in ts),
-                          sum(t.wrong for t in ts), _f(float(np.median(d)) if d else float("nan"), 2)])
-    loss_header = ["attack", "trials", "bits lost", "patch not found", "found, unread", "read wrong",
-                   "median salient drift (h)"]
+        loss_rows.append([attack, len(ts), bits, sum(t.unlocated for t in ts), sum(t.unread for t in ts),
+                          sum(t.wrong for t in ts), sum(t.unmatched for t in ts),
+                          _f(float(np.median(d)) if d else float("nan"), 2)])
+    loss_header = ["attack", "trials", "bits lost", "window not located", "located, unread", "read wrong",
+                   "patch not matched (window still read if located)", "median salient drift (h)"]
     out.csv("bit_losses.csv", loss_header, loss_rows)
 
     # ---- plots
@@ -872,10 +887,13 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                     fp_summary), ""]
     if loss_rows:
         md += ["## Where the bits go", "",
-               "Per attack over the goal models (all strengths and repetitions): record patches the detector did "
-               "not find again; found but with a salient change outside every bit's band; read as the other "
-               "bit; and the median distance of the found patches' salient change from its value on the marked "
-               "mesh, in units of h (the embedding amplitude).", "", md_table(loss_header, loss_rows), ""]
+               "Per attack over the goal models (all strengths and repetitions), the bits lost (wrong or unread): "
+               "record patches whose window the detector could not place on the suspect (neither by the "
+               "registration of the record's window centres nor at a matched patch); windows placed but with a "
+               "salient change outside every bit's band; read as the other bit. For reference, the record "
+               "patches the matching missed (their window is still read when the registration places it), and "
+               "the median distance of the located windows' salient change from its value on the marked mesh, "
+               "in units of h (the embedding amplitude).", "", md_table(loss_header, loss_rows), ""]
     if plots:
         md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     md += ["## Closing note", ""]
@@ -888,18 +906,19 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     if weakest:
         k = weakest[0][1]
         ts = [t for t in trials if (t.attack, t.strength) == k and t.model in goal_names and not t.error]
-        lost = sum(t.unmatched + t.unread + t.wrong for t in ts)
+        lost = sum(t.unlocated + t.unread + t.wrong for t in ts)
         if lost:
             d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
-            um, ur, wr = (sum(t.unmatched for t in ts), sum(t.unread for t in ts), sum(t.wrong for t in ts))
+            um, ur, wr = (sum(t.unlocated for t in ts), sum(t.unread for t in ts), sum(t.wrong for t in ts))
             med = float(np.median(d)) if d else float("nan")
-            cause = ("the marked patches are not found again (segmentation or matching)" if um >= max(ur, wr) else
-                     "the patches matched are not the marked ones, or their extent changed: their salient values "
-                     "moved by more than h" if med >= 1 else
+            cause = ("the marked windows are not located on the suspect (no registration and no matched patch)"
+                     if um >= max(ur, wr) else
+                     "the windows read are misplaced or the attack changes their curvature wholesale: their "
+                     "salient values moved by more than h" if med >= 1 else
                      "the salient values move out of the bit bands: the attack changes curvature by more than "
                      "the mark's margin")
             md += ["", f"The weakest, {k[0]} at {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}, loses "
-                   f"{lost} bits over {len(ts)} trial(s): {um} patches not found again, {ur} found but unread, {wr} "
+                   f"{lost} bits over {len(ts)} trial(s): {um} windows not located, {ur} located but unread, {wr} "
                    f"read wrong; median salient drift {_f(float(np.median(d)) if d else float('nan'))} h. What limits "
                    f"it: {cause}."]
     if settings.get("note"):
