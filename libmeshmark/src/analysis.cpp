@@ -9,6 +9,10 @@ namespace detail {
 
 void analyze_surface(Analyzed& a, const Params& p, double ref_length) {
     a.metrics = compute_metrics(a.surface);
+    analyze_with_metrics(a, p, ref_length);
+}
+
+void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length) {
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
     a.ref_length = ref_length > 0 ? ref_length : a.metrics.bbox_diag;
     a.kappa = curvature(a.surface, a.metrics, p.sigma * a.ref_length, a.ref_length);

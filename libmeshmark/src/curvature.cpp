@@ -34,6 +34,7 @@
 #include <Eigen/SparseCholesky>
 
 #include "internal.hpp"
+#include "ldlt3.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -231,6 +232,51 @@ struct Sweeps {
             U[3 * i + 2] = sz * di;
         }
     }
+    // out = S^-1 A S^-T v, i.e. w = D^1/2 v; t = (D - E^T)^-1 w; w -= D t;
+    // u = (D - E)^-1 w; out = D^1/2 (t + u), in one backward and one forward
+    // sweep (each row's operations are those of the separate passes, in the
+    // same order). t, w, u: work buffers.
+    void product(const double* V, double* T, double* W, double* U, double* OUT) const {
+        const std::size_t n = op.diag.size();
+        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
+        const double* off = op.off.data();
+        for (std::size_t i = n; i-- > 0;) {
+            const double s = sqrt_d[i];
+            const double w0 = s * V[3 * i], w1 = s * V[3 * i + 1], w2 = s * V[3 * i + 2];
+            double sx = w0, sy = w1, sz = w2;
+            for (std::uint32_t k = upper[i]; k < start[i + 1]; ++k) {
+                const double* tj = T + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * tj[0];
+                sy += off[k] * tj[1];
+                sz += off[k] * tj[2];
+            }
+            const double di = op.inv_diag[i], dd = op.diag[i];
+            const double t0 = sx * di, t1 = sy * di, t2 = sz * di;
+            T[3 * i] = t0;
+            T[3 * i + 1] = t1;
+            T[3 * i + 2] = t2;
+            W[3 * i] = w0 - dd * t0;
+            W[3 * i + 1] = w1 - dd * t1;
+            W[3 * i + 2] = w2 - dd * t2;
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            double sx = W[3 * i], sy = W[3 * i + 1], sz = W[3 * i + 2];
+            for (std::uint32_t k = start[i]; k < upper[i]; ++k) {
+                const double* uj = U + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * uj[0];
+                sy += off[k] * uj[1];
+                sz += off[k] * uj[2];
+            }
+            const double di = op.inv_diag[i], s = sqrt_d[i];
+            const double u0 = sx * di, u1 = sy * di, u2 = sz * di;
+            U[3 * i] = u0;
+            U[3 * i + 1] = u1;
+            U[3 * i + 2] = u2;
+            OUT[3 * i] = s * (T[3 * i] + u0);
+            OUT[3 * i + 1] = s * (T[3 * i + 1] + u1);
+            OUT[3 * i + 2] = s * (T[3 * i + 2] + u2);
+        }
+    }
     // t = (D - E^T)^-1 w (t may not alias w)
     void backward(const double* W, double* T) const {
         const std::size_t n = op.diag.size();
@@ -274,16 +320,7 @@ void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
         }
     }
     // q = M v with M = S^-1 A S^-T
-    auto product = [&](const Field& v, Field& out) {
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) w[3 * i + c] = sw.sqrt_d[i] * v[3 * i + c];
-        sw.backward(w.data(), t.data());
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) w[3 * i + c] -= op.diag[i] * t[3 * i + c];
-        sw.forward(w.data(), u.data());
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) out[3 * i + c] = sw.sqrt_d[i] * (t[3 * i + c] + u[3 * i + c]);
-    };
+    auto product = [&](const Field& v, Field& out) { sw.product(v.data(), t.data(), w.data(), u.data(), out.data()); };
     // transformed right-hand side bh = S^-1 b = D^1/2 (D - E)^-1 b
     sw.forward(b.data(), u.data());
     for (std::size_t i = 0; i < n; ++i)
@@ -349,66 +386,13 @@ Eigen::SparseMatrix<double> to_sparse(const Operator& op) {
 
 using LDLT = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
 
-// z = A0^-1 r with the factorisation P A0 P^T = L D L^T, on the three
-// interleaved columns in one pass over L per triangular solve (L is far
-// larger than the caches; Eigen's own solve streams it once per column).
-void ldlt_solve(const LDLT& chol, const Field& r, Field& z) {
-    const auto& L = chol.matrixL().nestedExpression();  // strictly lower, unit diagonal implied
-    const auto& D = chol.vectorD();
-    const auto& P = chol.permutationP().indices();
-    const auto& Pinv = chol.permutationPinv().indices();
-    const std::size_t n = static_cast<std::size_t>(L.cols());
-    const int* Lp = L.outerIndexPtr();
-    const int* Li = L.innerIndexPtr();
-    const double* Lx = L.valuePtr();
-    Field y(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-        const std::size_t j = static_cast<std::size_t>(P[i]);
-        y[3 * j] = r[3 * i];
-        y[3 * j + 1] = r[3 * i + 1];
-        y[3 * j + 2] = r[3 * i + 2];
-    }
-    for (std::size_t j = 0; j < n; ++j) {  // L y = y
-        const double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
-        for (int p = Lp[j]; p < Lp[j + 1]; ++p) {
-            double* yi = &y[3 * static_cast<std::size_t>(Li[p])];
-            yi[0] -= Lx[p] * y0;
-            yi[1] -= Lx[p] * y1;
-            yi[2] -= Lx[p] * y2;
-        }
-    }
-    for (std::size_t j = 0; j < n; ++j) {  // D y = y
-        const double d = D[static_cast<Eigen::Index>(j)];
-        y[3 * j] /= d;
-        y[3 * j + 1] /= d;
-        y[3 * j + 2] /= d;
-    }
-    for (std::size_t j = n; j-- > 0;) {  // L^T y = y
-        double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
-        for (int p = Lp[j]; p < Lp[j + 1]; ++p) {
-            const double* yi = &y[3 * static_cast<std::size_t>(Li[p])];
-            y0 -= Lx[p] * yi[0];
-            y1 -= Lx[p] * yi[1];
-            y2 -= Lx[p] * yi[2];
-        }
-        y[3 * j] = y0;
-        y[3 * j + 1] = y1;
-        y[3 * j + 2] = y2;
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-        const std::size_t j = static_cast<std::size_t>(Pinv[i]);
-        z[3 * j] = y[3 * i];
-        z[3 * j + 1] = y[3 * i + 1];
-        z[3 * j + 2] = y[3 * i + 2];
-    }
-}
-
 }  // namespace
 
 struct Diffusion::Impl {
     double t = 0;
     Operator op;
     LDLT chol;
+    Ldlt3 solver;  // z = A0^-1 r through chol, three columns at once
     Field base;  // the filtered vertex normals of the original surface
 };
 
@@ -418,15 +402,16 @@ Diffusion::Diffusion(const Surface& s, const Metrics& m, double t) : impl_(new I
     impl_->chol.compute(to_sparse(impl_->op));
     if (impl_->chol.info() != Eigen::Success)
         throw Error(Status::invalid_mesh, "curvature filter could not be factorised (degenerate geometry)");
+    impl_->solver.init(impl_->chol, Ldlt3::Arithmetic::divide);
     Field b = rhs_of(m, m.vertex_normal);
     impl_->base = b;
-    ldlt_solve(impl_->chol, b, impl_->base);
+    impl_->solver.solve(b.data(), impl_->base.data());
 }
 Diffusion::~Diffusion() = default;
 
 std::vector<Vec3> Diffusion::solve(const Metrics& m, const std::vector<Vec3>& field) const {
     Field b = rhs_of(m, field), x(b.size());
-    ldlt_solve(impl_->chol, b, x);
+    impl_->solver.solve(b.data(), x.data());
     return to_vec3(x);
 }
 
@@ -439,7 +424,7 @@ std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, co
     if (x.size() != b.size() || op.off.size() != impl_->op.off.size())
         throw Error(Status::internal, "Diffusion::solve_nearby: the surface's connectivity is not the original's");
     pcg3([&](const Field& v, Field& out) { apply(op, v, out); },
-         [&](const Field& r, Field& z) { ldlt_solve(impl_->chol, r, z); }, b, x, ZeroRhs::zero_start);
+         [&](const Field& r, Field& z) { impl_->solver.solve(r.data(), z.data()); }, b, x, ZeroRhs::zero_start);
     return to_vec3(x);
 }
 

@@ -11,6 +11,7 @@
 // factorisation of K = L_R^T L_R + alpha E^T E + beta C^T C is reused for x,
 // y, z and for every gain the closed loop tries.
 #include "deform.hpp"
+#include "ldlt3.hpp"
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
@@ -35,6 +36,7 @@ struct LaplaceSystem::Impl {
     Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
     Eigen::SparseMatrix<double> K;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
+    Ldlt3 solver;  // chol.solve, three columns at once, the same result bit for bit
 };
 
 namespace {
@@ -126,6 +128,7 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& 
     I.chol.compute(I.K);
     if (I.chol.info() != Eigen::Success)
         throw Error(Status::internal, "deformation system could not be factorised (degenerate geometry?)");
+    I.solver.init(I.chol, Ldlt3::Arithmetic::eigen);
 }
 
 LaplaceSystem::~LaplaceSystem() = default;
@@ -143,9 +146,13 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
         rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
     }
     Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
-    Eigen::MatrixXd u = I.chol.solve(rhs);
+    const std::size_t nu = I.vert.size();
+    std::vector<double> u(3 * nu);
+    for (std::size_t q = 0; q < nu; ++q)
+        for (int c = 0; c < 3; ++c) u[3 * q + c] = rhs(static_cast<Eigen::Index>(q), c);
+    I.solver.solve(u.data(), u.data());
     std::vector<Vec3> out(I.s->n());
-    for (std::size_t q = 0; q < I.vert.size(); ++q) out[I.vert[q]] = Vec3(u(q, 0), u(q, 1), u(q, 2));
+    for (std::size_t q = 0; q < nu; ++q) out[I.vert[q]] = Vec3(u[3 * q], u[3 * q + 1], u[3 * q + 2]);
     return out;
 }
 

@@ -109,9 +109,10 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         u[j] = probe.response(j, s.P);
         for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
     }
+    Surface t = s;
     for (int c = 0; c < groups; ++c)
         for (double sg : {+1.0, -1.0}) {
-            Surface t = s;
+            t.P = s.P;
             for (int j = 0; j < k; ++j)
                 if (group[j] == c)
                     for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
@@ -278,7 +279,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         out.P = positions_for(gains);
         check.surface.P = out.P;
         check.metrics = compute_metrics(check.surface);
-        analyze_surface(check, p, reference_length_for(check.metrics, rec));
+        analyze_with_metrics(check, p, reference_length_for(check.metrics, rec));
         Report rep = detect_analyzed(check, rec);
         if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
         bool good = true;

@@ -174,6 +174,8 @@ struct Analyzed {
 };
 // ref_length <= 0: use the bounding-box diagonal.
 void analyze_surface(Analyzed& a, const Params& p, double ref_length);
+// The same with a.metrics already computed for a.surface's positions.
+void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length);
 
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints

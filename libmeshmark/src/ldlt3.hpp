@@ -1,0 +1,188 @@
+// Solves with an Eigen SimplicialLDLT factor on three right-hand sides at once,
+// stored interleaved (x0 y0 z0 x1 ...). Internal to libmeshmark.
+//
+// The factor (P A P^T = L D L^T, L strictly lower in compressed columns) is
+// far larger than the caches; Eigen's own solve streams it once per column.
+// Here each triangular solve is one pass over L for the three columns, with
+// the diagonal and both permutations fused into the passes. Each entry of the
+// result is computed by the same floating-point operations in the same order
+// as in the column-wise algorithm it replaces, so the results are identical
+// bit for bit:
+//   - Arithmetic::divide: what curvature.cpp's solve did (y_j / d_j, every
+//     entry subtracted). The forward substitution runs row by row through a
+//     compressed-row copy of L (a gather into registers; row i subtracts
+//     L_ij y_j in increasing j, as the column sweep does): about 10 % faster
+//     for one more copy of L.
+//   - Arithmetic::eigen: what Eigen 3.4's SimplicialLDLT::solve does (y_j
+//     times the rounded 1 / d_j; in the forward substitution a column j whose
+//     value is exactly zero is skipped, which can only change the sign of a
+//     zero). The forward substitution runs column by column, as Eigen's.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include <Eigen/SparseCholesky>
+
+namespace meshmark {
+namespace detail {
+
+class Ldlt3 {
+public:
+    using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
+    enum class Arithmetic { divide, eigen };
+
+    Ldlt3() = default;
+    // `chol` must outlive this object and stay unchanged (its L is read in place).
+    Ldlt3(const Factor& chol, Arithmetic arith) { init(chol, arith); }
+    void init(const Factor& chol, Arithmetic arith) {
+        arith_ = arith;
+        const auto& L = chol.matrixL().nestedExpression();
+        n_ = static_cast<std::size_t>(L.cols());
+        Cp_ = L.outerIndexPtr();
+        Ci_ = L.innerIndexPtr();
+        Cx_ = L.valuePtr();
+        const auto& D = chol.vectorD();
+        d_.resize(n_);
+        inv_d_.resize(n_);
+        for (std::size_t j = 0; j < n_; ++j) {
+            d_[j] = D[static_cast<Eigen::Index>(j)];
+            inv_d_[j] = 1.0 / d_[j];  // Eigen: m_diag.asDiagonal().inverse() * dest
+        }
+        // Eigen: dest = P b (dest[P[i]] = b[i]); result = Pinv dest (out[Pinv[i]] = dest[i]).
+        // Row j of the permuted system reads b[src_[j]] and writes out[dst_[j]].
+        src_.assign(n_, 0);
+        dst_.assign(n_, 0);
+        const auto& P = chol.permutationP().indices();
+        const auto& Pinv = chol.permutationPinv().indices();
+        const bool permuted = P.size() > 0;
+        for (std::size_t i = 0; i < n_; ++i) {
+            if (permuted) {
+                src_[static_cast<std::size_t>(P[static_cast<Eigen::Index>(i)])] = static_cast<int>(i);
+                dst_[i] = Pinv[static_cast<Eigen::Index>(i)];
+            } else {
+                src_[i] = static_cast<int>(i);
+                dst_[i] = static_cast<int>(i);
+            }
+        }
+        if (arith_ == Arithmetic::divide) {
+            // Compressed rows of the strictly lower L; within a row, columns ascend
+            // (filled in column order).
+            const std::size_t nnz = n_ ? static_cast<std::size_t>(Cp_[n_]) : 0;
+            Rp_.assign(n_ + 1, 0);
+            for (std::size_t j = 0; j < n_; ++j)
+                for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) ++Rp_[static_cast<std::size_t>(Ci_[p]) + 1];
+            for (std::size_t i = 0; i < n_; ++i) Rp_[i + 1] += Rp_[i];
+            Rj_.resize(nnz);
+            Rx_.resize(nnz);
+            std::vector<int> next(Rp_.begin(), Rp_.end() - 1);
+            for (std::size_t j = 0; j < n_; ++j)
+                for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) {
+                    const int q = next[static_cast<std::size_t>(Ci_[p])]++;
+                    Rj_[static_cast<std::size_t>(q)] = static_cast<int>(j);
+                    Rx_[static_cast<std::size_t>(q)] = Cx_[p];
+                }
+        }
+        y_.assign(3 * n_, 0.0);
+    }
+
+    std::size_t size() const { return n_; }
+
+    // z = A^-1 r on three interleaved columns (z may alias r). Not reentrant:
+    // it uses a work buffer of this object.
+    void solve(const double* r, double* z) const {
+        double* y = y_.data();
+        const bool eigen = arith_ == Arithmetic::eigen;
+        if (eigen) {
+            // y = P r; L y = y column by column, a zero y_j skipped (per column of the right-hand side).
+            for (std::size_t j = 0; j < n_; ++j) {
+                const double* rj = r + 3 * static_cast<std::size_t>(src_[j]);
+                y[3 * j] = rj[0];
+                y[3 * j + 1] = rj[1];
+                y[3 * j + 2] = rj[2];
+            }
+            for (std::size_t j = 0; j < n_; ++j) {
+                const double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
+                const int end = Cp_[j + 1];
+                if (y0 != 0 && y1 != 0 && y2 != 0) {
+                    for (int p = Cp_[j]; p < end; ++p) {
+                        double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
+                        const double l = Cx_[p];
+                        yi[0] -= y0 * l;
+                        yi[1] -= y1 * l;
+                        yi[2] -= y2 * l;
+                    }
+                } else if (y0 != 0 || y1 != 0 || y2 != 0) {
+                    for (int p = Cp_[j]; p < end; ++p) {
+                        double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
+                        const double l = Cx_[p];
+                        if (y0 != 0) yi[0] -= y0 * l;
+                        if (y1 != 0) yi[1] -= y1 * l;
+                        if (y2 != 0) yi[2] -= y2 * l;
+                    }
+                }
+            }
+        } else {
+            // L y = P r, row by row.
+            for (std::size_t i = 0; i < n_; ++i) {
+                const double* ri = r + 3 * static_cast<std::size_t>(src_[i]);
+                double t0 = ri[0], t1 = ri[1], t2 = ri[2];
+                const int end = Rp_[i + 1];
+                for (int p = Rp_[i]; p < end; ++p) {
+                    const double* yj = y + 3 * static_cast<std::size_t>(Rj_[p]);
+                    const double l = Rx_[p];
+                    t0 -= l * yj[0];
+                    t1 -= l * yj[1];
+                    t2 -= l * yj[2];
+                }
+                y[3 * i] = t0;
+                y[3 * i + 1] = t1;
+                y[3 * i + 2] = t2;
+            }
+        }
+        // D, then L^T y = y column by column, then the inverse permutation.
+        for (std::size_t j = n_; j-- > 0;) {
+            double y0, y1, y2;
+            if (eigen) {
+                const double s = inv_d_[j];
+                y0 = s * y[3 * j];
+                y1 = s * y[3 * j + 1];
+                y2 = s * y[3 * j + 2];
+            } else {
+                const double d = d_[j];
+                y0 = y[3 * j] / d;
+                y1 = y[3 * j + 1] / d;
+                y2 = y[3 * j + 2] / d;
+            }
+            for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) {
+                const double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
+                y0 -= Cx_[p] * yi[0];
+                y1 -= Cx_[p] * yi[1];
+                y2 -= Cx_[p] * yi[2];
+            }
+            y[3 * j] = y0;
+            y[3 * j + 1] = y1;
+            y[3 * j + 2] = y2;
+        }
+        for (std::size_t i = 0; i < n_; ++i) {
+            double* zi = z + 3 * static_cast<std::size_t>(dst_[i]);
+            zi[0] = y[3 * i];
+            zi[1] = y[3 * i + 1];
+            zi[2] = y[3 * i + 2];
+        }
+    }
+
+private:
+    Arithmetic arith_ = Arithmetic::divide;
+    std::size_t n_ = 0;
+    const int *Cp_ = nullptr, *Ci_ = nullptr;
+    const double* Cx_ = nullptr;
+    std::vector<double> d_, inv_d_;
+    std::vector<int> src_, dst_;
+    std::vector<int> Rp_, Rj_;       // Arithmetic::divide: L in compressed rows
+    std::vector<double> Rx_;
+    mutable std::vector<double> y_;
+};
+
+}  // namespace detail
+}  // namespace meshmark
