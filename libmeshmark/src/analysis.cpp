@@ -12,10 +12,11 @@ void analyze_surface(Analyzed& a, const Params& p, double ref_length) {
     analyze_with_metrics(a, p, ref_length);
 }
 
-void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length) {
+void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length, const Diffusion* nearby,
+                          std::vector<Vec3>* filtered) {
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
     a.ref_length = ref_length > 0 ? ref_length : a.metrics.bbox_diag;
-    a.kappa = curvature(a.surface, a.metrics, p.sigma * a.ref_length, a.ref_length);
+    a.kappa = curvature(a.surface, a.metrics, p.sigma * a.ref_length, a.ref_length, nearby, kFilterTolerance, filtered);
     a.patches = find_patches(a.surface, a.metrics, a.kappa, p);
     a.G = patch_distances(a.surface, a.metrics, a.patches);
 }

@@ -19,8 +19,10 @@
 // - many slightly moved copies of one surface (the closed-loop embedder,
 //   Diffusion::solve_nearby): the original is factorised once (LDLT) and each
 //   moved system is solved by CG preconditioned with that factorisation,
-//   started from the original's filtered normals (5 to 15 iterations to the
-//   same tolerance), the three columns at once through the factor.
+//   started from the original's filtered normals or from the caller's start
+//   (a nearby copy's solution), to the caller's tolerance (3 to 8 iterations
+//   to 1e-10 from the original's), the three columns at once through the
+//   factor (ldlt3.hpp). The original itself is solved directly by the factor.
 //
 // Determinism: every reduction is a plain sequential loop in vertex order and
 // the iteration rule is fixed (each column stops at the first iteration whose
@@ -42,7 +44,7 @@ namespace detail {
 namespace {
 
 // Relative residual |b - A x| / |b| at which CG stops, per column.
-const double kTolerance = 1e-10;
+const double kTolerance = kFilterTolerance;
 // A hard cap on iterations (never reached on the corpus; a guard against
 // pathological input, where the result is then still the best iterate).
 const int kMaxIterations = 2000;
@@ -129,7 +131,8 @@ enum class ZeroRhs {
 // Every reduction is a sequential loop in vertex order, per column. Returns
 // which columns have a zero right-hand side.
 template <class Product, class Precondition>
-std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const Field& b, Field& x, ZeroRhs zero_rhs) {
+std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const Field& b, Field& x, ZeroRhs zero_rhs,
+                         double tolerance = kTolerance) {
     constexpr bool plain = std::is_same<std::decay_t<Precondition>, Unpreconditioned>::value;
     const std::size_t N = b.size(), n = N / 3;
     Field r(N), z(plain ? 0 : N), p(N), q(N);
@@ -149,7 +152,7 @@ std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const F
     bool active[3];
     std::array<bool, 3> zero{};
     for (int c = 0; c < 3; ++c) {
-        active[c] = rr[c] > kTolerance * kTolerance * bn[c];
+        active[c] = rr[c] > tolerance * tolerance * bn[c];
         zero[c] = bn[c] == 0;
         if (zero[c]) {
             if (zero_rhs == ZeroRhs::skip) active[c] = false;
@@ -176,7 +179,7 @@ std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const F
                 rr2[c] += r[j] * r[j];
             }
         for (int c = 0; c < 3; ++c)
-            if (active[c] && !(rr2[c] > kTolerance * kTolerance * bn[c])) active[c] = false;
+            if (active[c] && !(rr2[c] > tolerance * tolerance * bn[c])) active[c] = false;
         if (!(active[0] || active[1] || active[2])) break;
         double rz2[3] = {rr2[0], rr2[1], rr2[2]};  // r . r when unpreconditioned
         if constexpr (!plain) {
@@ -277,6 +280,62 @@ struct Sweeps {
             OUT[3 * i + 2] = s * (T[3 * i + 2] + u2);
         }
     }
+    // The same product inside CG (cg3_sgs): first the deferred direction
+    // update P = R + beta P (beta null: none) at each row of the backward
+    // sweep, where the row reads its P; then OUT = S^-1 A S^-T P, and
+    // pq[c] += P . OUT per column in vertex order, during the forward sweep.
+    // Each entry gets the operations of the separate passes, in their order.
+    void product_fused(const double* R, const double* beta, double* P, double* T, double* W, double* U, double* OUT,
+                       double pq[3]) const {
+        const std::size_t n = op.diag.size();
+        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
+        const double* off = op.off.data();
+        for (std::size_t i = n; i-- > 0;) {
+            if (beta) {
+                P[3 * i] = R[3 * i] + beta[0] * P[3 * i];
+                P[3 * i + 1] = R[3 * i + 1] + beta[1] * P[3 * i + 1];
+                P[3 * i + 2] = R[3 * i + 2] + beta[2] * P[3 * i + 2];
+            }
+            const double s = sqrt_d[i];
+            const double w0 = s * P[3 * i], w1 = s * P[3 * i + 1], w2 = s * P[3 * i + 2];
+            double sx = w0, sy = w1, sz = w2;
+            for (std::uint32_t k = upper[i]; k < start[i + 1]; ++k) {
+                const double* tj = T + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * tj[0];
+                sy += off[k] * tj[1];
+                sz += off[k] * tj[2];
+            }
+            const double di = op.inv_diag[i], dd = op.diag[i];
+            const double t0 = sx * di, t1 = sy * di, t2 = sz * di;
+            T[3 * i] = t0;
+            T[3 * i + 1] = t1;
+            T[3 * i + 2] = t2;
+            W[3 * i] = w0 - dd * t0;
+            W[3 * i + 1] = w1 - dd * t1;
+            W[3 * i + 2] = w2 - dd * t2;
+        }
+        for (std::size_t i = 0; i < n; ++i) {
+            double sx = W[3 * i], sy = W[3 * i + 1], sz = W[3 * i + 2];
+            for (std::uint32_t k = start[i]; k < upper[i]; ++k) {
+                const double* uj = U + 3 * static_cast<std::size_t>(adj[k]);
+                sx += off[k] * uj[0];
+                sy += off[k] * uj[1];
+                sz += off[k] * uj[2];
+            }
+            const double di = op.inv_diag[i], s = sqrt_d[i];
+            const double u0 = sx * di, u1 = sy * di, u2 = sz * di;
+            U[3 * i] = u0;
+            U[3 * i + 1] = u1;
+            U[3 * i + 2] = u2;
+            const double q0 = s * (T[3 * i] + u0), q1 = s * (T[3 * i + 1] + u1), q2 = s * (T[3 * i + 2] + u2);
+            OUT[3 * i] = q0;
+            OUT[3 * i + 1] = q1;
+            OUT[3 * i + 2] = q2;
+            pq[0] += P[3 * i] * q0;
+            pq[1] += P[3 * i + 1] * q1;
+            pq[2] += P[3 * i + 2] * q2;
+        }
+    }
     // t = (D - E^T)^-1 w (t may not alias w)
     void backward(const double* W, double* T) const {
         const std::size_t n = op.diag.size();
@@ -297,6 +356,63 @@ struct Sweeps {
         }
     }
 };
+
+// pcg3 without a preconditioner (ZeroRhs::skip), on the transformed system of
+// solve_sgs_cg, with the passes fused into the sweeps (Sweeps::product_fused):
+// the same floating-point operations in the same order as pcg3, so the same
+// iterates bit for bit, with two passes over the vectors fewer per iteration.
+std::array<bool, 3> cg3_sgs(const Sweeps& sw, Field& t, Field& w, Field& u, const Field& b, Field& x) {
+    const std::size_t N = b.size(), n = N / 3;
+    const double tolerance = kTolerance;
+    Field r(N), p(N), q(N);
+    sw.product(x.data(), t.data(), w.data(), u.data(), q.data());
+    for (std::size_t i = 0; i < N; ++i) r[i] = b[i] - q[i];
+    p = r;
+    double bn[3] = {0, 0, 0}, rr[3] = {0, 0, 0}, rz[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            const std::size_t j = 3 * i + c;
+            bn[c] += b[j] * b[j];
+            rr[c] += r[j] * r[j];
+            rz[c] += r[j] * r[j];
+        }
+    bool active[3];
+    std::array<bool, 3> zero{};
+    for (int c = 0; c < 3; ++c) {
+        active[c] = rr[c] > tolerance * tolerance * bn[c];
+        zero[c] = bn[c] == 0;
+        if (zero[c]) active[c] = false;
+    }
+    double beta[3] = {0, 0, 0};
+    bool first = true;
+    for (int it = 0; it < kMaxIterations && (active[0] || active[1] || active[2]); ++it) {
+        double pq[3] = {0, 0, 0};
+        sw.product_fused(r.data(), first ? nullptr : beta, p.data(), t.data(), w.data(), u.data(), q.data(), pq);
+        first = false;
+        double alpha[3] = {0, 0, 0};
+        for (int c = 0; c < 3; ++c) {
+            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
+            if (active[c]) alpha[c] = rz[c] / pq[c];
+        }
+        double rr2[3] = {0, 0, 0};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int c = 0; c < 3; ++c) {
+                const std::size_t j = 3 * i + c;
+                x[j] += alpha[c] * p[j];
+                r[j] -= alpha[c] * q[j];
+                rr2[c] += r[j] * r[j];
+            }
+        for (int c = 0; c < 3; ++c)
+            if (active[c] && !(rr2[c] > tolerance * tolerance * bn[c])) active[c] = false;
+        if (!(active[0] || active[1] || active[2])) break;
+        for (int c = 0; c < 3; ++c) {
+            beta[c] = 0;
+            if (active[c]) { beta[c] = rr2[c] / rz[c]; rz[c] = rr2[c]; }
+        }
+        // p = r + beta p: deferred into the next product
+    }
+    return zero;
+}
 
 void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
     const std::size_t n = op.diag.size(), N = 3 * n;
@@ -319,13 +435,11 @@ void solve_sgs_cg(const Operator& op, const Field& b, Field& x) {
             y[3 * i + 2] = sz * sw.inv_sqrt_d[i];
         }
     }
-    // q = M v with M = S^-1 A S^-T
-    auto product = [&](const Field& v, Field& out) { sw.product(v.data(), t.data(), w.data(), u.data(), out.data()); };
     // transformed right-hand side bh = S^-1 b = D^1/2 (D - E)^-1 b
     sw.forward(b.data(), u.data());
     for (std::size_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) bh[3 * i + c] = sw.sqrt_d[i] * u[3 * i + c];
-    const std::array<bool, 3> zero = pcg3(product, Unpreconditioned{}, bh, y, ZeroRhs::skip);
+    const std::array<bool, 3> zero = cg3_sgs(sw, t, w, u, bh, y);
     // x = S^-T y = (D - E^T)^-1 D^1/2 y
     for (std::size_t i = 0; i < n; ++i)
         for (int c = 0; c < 3; ++c) w[3 * i + c] = sw.sqrt_d[i] * y[3 * i + c];
@@ -415,16 +529,23 @@ std::vector<Vec3> Diffusion::solve(const Metrics& m, const std::vector<Vec3>& fi
     return to_vec3(x);
 }
 
-std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field) const {
+std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field,
+                                          double tolerance, const std::vector<Vec3>* start) const {
     // CG on the moved system, preconditioned by the original's factorisation
-    // (a few iterations), from the original's filtered normals.
+    // (a few iterations), from the original's filtered normals or the given start.
     Operator op = make_operator(s, m, impl_->t);
     Field b = rhs_of(m, field);
     Field x = impl_->base;
     if (x.size() != b.size() || op.off.size() != impl_->op.off.size())
         throw Error(Status::internal, "Diffusion::solve_nearby: the surface's connectivity is not the original's");
+    if (start && start->size() * 3 == x.size())
+        for (std::size_t i = 0; i < start->size(); ++i) {
+            x[3 * i] = (*start)[i].x;
+            x[3 * i + 1] = (*start)[i].y;
+            x[3 * i + 2] = (*start)[i].z;
+        }
     pcg3([&](const Field& v, Field& out) { apply(op, v, out); },
-         [&](const Field& r, Field& z) { impl_->solver.solve(r.data(), z.data()); }, b, x, ZeroRhs::zero_start);
+         [&](const Field& r, Field& z) { impl_->solver.solve(r.data(), z.data()); }, b, x, ZeroRhs::zero_start, tolerance);
     return to_vec3(x);
 }
 
@@ -453,9 +574,11 @@ std::vector<double> curvature_from_normals(const Surface& s, const Metrics& m, s
 }
 
 std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length,
-                              const Diffusion* nearby) {
-    std::vector<Vec3> x = nearby ? nearby->solve_nearby(s, m, m.vertex_normal)
+                              const Diffusion* nearby, double tolerance, std::vector<Vec3>* filtered) {
+    std::vector<Vec3> x = nearby ? nearby->solve_nearby(s, m, m.vertex_normal, tolerance,
+                                                        filtered && !filtered->empty() ? filtered : nullptr)
                                  : diffuse(s, m, sigma * sigma / 4.0, m.vertex_normal);
+    if (filtered) *filtered = x;
     return curvature_from_normals(s, m, std::move(x), ref_length);
 }
 

@@ -78,6 +78,12 @@ Windows patch_windows(const Analyzed& a) {
     return w;
 }
 
+// The relative residual of the filter's solves in the probe and in phase 1
+// (steering only): 1e-7 moves a salient value by about 1e-7 of itself, against
+// a target band of 5 % of h = 0.02. Phase 2, the verdict, solves to the
+// detector's kFilterTolerance.
+constexpr double kLoopTolerance = 1e-7;
+
 struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
     std::vector<double> cost;  // squared displacement per unit gain
@@ -117,7 +123,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
                 if (group[j] == c)
                     for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
             Metrics mm = compute_metrics(t);
-            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base);
+            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kLoopTolerance);
             for (int j = 0; j < k; ++j) {
                 if (group[j] != c) continue;
                 double sv = window_salient(t, mm, kap, win.centre[j], win.radius[j], a.patches.threshold);
@@ -234,13 +240,14 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // Phase 1: secant steps per patch on the original patch sets.
     std::vector<double> last_ratio(ng, 0), last_gain(ng, 0), ratio(ng, 0);
     Surface marked = s;
+    std::vector<Vec3> filtered;  // the last iteration's filtered normals: the next one starts from them
     for (int it = 0; it < p.max_iterations; ++it) {
         ++out.iterations;
         marked.P = positions_for(gains);
         Metrics mm = compute_metrics(marked);
         double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
-        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref, &base);
-        bool ok = true;
+        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref, &base, kLoopTolerance, &filtered);
+        bool ok = true, stuck = false;
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
             const int i = gained[g];
@@ -256,10 +263,16 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
                 if (std::fabs(sl) > 1e-3) slope = sl;
             }
             next[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - r) / slope)));
+            // Held at a bound of the gain (the step asks for more) and far from
+            // the target now and at the last iteration: the check below will
+            // fail this attempt, whatever more iterations do to the others.
+            if (it > 0 && (gains[g] == gmin || gains[g] == gmax) && next[g] == gains[g] &&
+                std::fabs(r - target) > 0.25 * D && std::fabs(last_ratio[g] - target) > 0.25 * D)
+                stuck = true;
             last_ratio[g] = r;
             last_gain[g] = gains[g];
         }
-        if (ok) break;
+        if (ok || stuck) break;
         gains = next;
     }
     // A 1-patch that cannot be brought near the target is a poor carrier.
@@ -279,7 +292,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         out.P = positions_for(gains);
         check.surface.P = out.P;
         check.metrics = compute_metrics(check.surface);
-        analyze_with_metrics(check, p, reference_length_for(check.metrics, rec));
+        analyze_with_metrics(check, p, reference_length_for(check.metrics, rec), &base, &filtered);
         Report rep = detect_analyzed(check, rec);
         if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
         bool good = true;
@@ -343,14 +356,19 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
 
     Analyzed a;
     a.surface = build_surface(mesh);
-    analyze_surface(a, p, 0);
+    a.metrics = compute_metrics(a.surface);
+    if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
+    // The filter factorised once: the analysis of the original takes its
+    // curvature from it (a direct solve), and so does every marked copy the
+    // closed loop measures (docs/method.md §4, "cost").
+    const double sig_abs = p.sigma * a.metrics.bbox_diag;
+    Diffusion base(a.surface, a.metrics, sig_abs * sig_abs / 4.0);
+    analyze_with_metrics(a, p, 0, &base);
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     if (k < m)
         capacity_error("the mesh carries " + std::to_string(k) + " bits at these parameters (" + std::to_string(k) +
                        " significant patches), " + std::to_string(m) + " requested");
-    const double sig_abs = p.sigma * a.ref_length;
-    Diffusion base(s, a.metrics, sig_abs * sig_abs / 4.0);
     Windows win = patch_windows(a);
     Probe pr = probe_patches(a, win, p, base);
     std::vector<std::uint8_t> excluded(k, 0);

@@ -81,13 +81,21 @@ public:
     Diffusion(const Surface& s, const Metrics& m, double t);
     ~Diffusion();
     std::vector<Vec3> solve(const Metrics& m, const std::vector<Vec3>& field) const;
-    std::vector<Vec3> solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field) const;
+    // tolerance: relative residual per column; start: the solution of a
+    // nearby system (default: the original's filtered field).
+    std::vector<Vec3> solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field,
+                                   double tolerance, const std::vector<Vec3>* start = nullptr) const;
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
+// The relative residual the filter is solved to (per column), by both paths.
+constexpr double kFilterTolerance = 1e-10;
+// With `nearby`: solved by nearby->solve_nearby to `tolerance`, started from
+// *filtered if it is given and not empty; *filtered receives the filtered field.
 std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length,
-                              const Diffusion* nearby = nullptr);
+                              const Diffusion* nearby = nullptr, double tolerance = kFilterTolerance,
+                              std::vector<Vec3>* filtered = nullptr);
 // One implicit diffusion step (M + t L) X = M F of a per-vertex vector field.
 std::vector<Vec3> diffuse(const Surface& s, const Metrics& m, double t, const std::vector<Vec3>& field);
 
@@ -174,8 +182,12 @@ struct Analyzed {
 };
 // ref_length <= 0: use the bounding-box diagonal.
 void analyze_surface(Analyzed& a, const Params& p, double ref_length);
-// The same with a.metrics already computed for a.surface's positions.
-void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length);
+// The same with a.metrics already computed for a.surface's positions. With
+// `nearby` (the filter of a surface of the same connectivity, e.g. the
+// original of a marked copy), the curvature filter is solved through it to
+// kFilterTolerance, started from *filtered if given and not empty (see curvature()).
+void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length, const Diffusion* nearby = nullptr,
+                          std::vector<Vec3>* filtered = nullptr);
 
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints

@@ -2,21 +2,20 @@
 // stored interleaved (x0 y0 z0 x1 ...). Internal to libmeshmark.
 //
 // The factor (P A P^T = L D L^T, L strictly lower in compressed columns) is
-// far larger than the caches; Eigen's own solve streams it once per column.
-// Here each triangular solve is one pass over L for the three columns, with
-// the diagonal and both permutations fused into the passes. Each entry of the
-// result is computed by the same floating-point operations in the same order
-// as in the column-wise algorithm it replaces, so the results are identical
-// bit for bit:
+// far larger than the caches; Eigen's own solve streams it once per column of
+// the right-hand side. Here each triangular solve is one pass over L for the
+// three columns, with the diagonal and both permutations fused into the
+// passes. Each entry of the result is computed by the same floating-point
+// operations in the same order as in the column-wise algorithm it replaces, so
+// the results are identical bit for bit:
 //   - Arithmetic::divide: what curvature.cpp's solve did (y_j / d_j, every
-//     entry subtracted). The forward substitution runs row by row through a
-//     compressed-row copy of L (a gather into registers; row i subtracts
-//     L_ij y_j in increasing j, as the column sweep does): about 10 % faster
-//     for one more copy of L.
+//     entry subtracted);
 //   - Arithmetic::eigen: what Eigen 3.4's SimplicialLDLT::solve does (y_j
 //     times the rounded 1 / d_j; in the forward substitution a column j whose
 //     value is exactly zero is skipped, which can only change the sign of a
-//     zero). The forward substitution runs column by column, as Eigen's.
+//     zero). About 2.5 times faster than Eigen's solve on three columns.
+// (A row-oriented forward substitution through a compressed-row copy of L was
+// measured no faster inside the library, for 12 bytes per entry more.)
 #pragma once
 
 #include <cstddef>
@@ -65,24 +64,6 @@ public:
                 dst_[i] = static_cast<int>(i);
             }
         }
-        if (arith_ == Arithmetic::divide) {
-            // Compressed rows of the strictly lower L; within a row, columns ascend
-            // (filled in column order).
-            const std::size_t nnz = n_ ? static_cast<std::size_t>(Cp_[n_]) : 0;
-            Rp_.assign(n_ + 1, 0);
-            for (std::size_t j = 0; j < n_; ++j)
-                for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) ++Rp_[static_cast<std::size_t>(Ci_[p]) + 1];
-            for (std::size_t i = 0; i < n_; ++i) Rp_[i + 1] += Rp_[i];
-            Rj_.resize(nnz);
-            Rx_.resize(nnz);
-            std::vector<int> next(Rp_.begin(), Rp_.end() - 1);
-            for (std::size_t j = 0; j < n_; ++j)
-                for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) {
-                    const int q = next[static_cast<std::size_t>(Ci_[p])]++;
-                    Rj_[static_cast<std::size_t>(q)] = static_cast<int>(j);
-                    Rx_[static_cast<std::size_t>(q)] = Cx_[p];
-                }
-        }
         y_.assign(3 * n_, 0.0);
     }
 
@@ -93,51 +74,32 @@ public:
     void solve(const double* r, double* z) const {
         double* y = y_.data();
         const bool eigen = arith_ == Arithmetic::eigen;
-        if (eigen) {
-            // y = P r; L y = y column by column, a zero y_j skipped (per column of the right-hand side).
-            for (std::size_t j = 0; j < n_; ++j) {
-                const double* rj = r + 3 * static_cast<std::size_t>(src_[j]);
-                y[3 * j] = rj[0];
-                y[3 * j + 1] = rj[1];
-                y[3 * j + 2] = rj[2];
-            }
-            for (std::size_t j = 0; j < n_; ++j) {
-                const double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
-                const int end = Cp_[j + 1];
-                if (y0 != 0 && y1 != 0 && y2 != 0) {
-                    for (int p = Cp_[j]; p < end; ++p) {
-                        double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
-                        const double l = Cx_[p];
-                        yi[0] -= y0 * l;
-                        yi[1] -= y1 * l;
-                        yi[2] -= y2 * l;
-                    }
-                } else if (y0 != 0 || y1 != 0 || y2 != 0) {
-                    for (int p = Cp_[j]; p < end; ++p) {
-                        double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
-                        const double l = Cx_[p];
-                        if (y0 != 0) yi[0] -= y0 * l;
-                        if (y1 != 0) yi[1] -= y1 * l;
-                        if (y2 != 0) yi[2] -= y2 * l;
-                    }
+        // y = P r; L y = y column by column.
+        for (std::size_t j = 0; j < n_; ++j) {
+            const double* rj = r + 3 * static_cast<std::size_t>(src_[j]);
+            y[3 * j] = rj[0];
+            y[3 * j + 1] = rj[1];
+            y[3 * j + 2] = rj[2];
+        }
+        for (std::size_t j = 0; j < n_; ++j) {
+            const double y0 = y[3 * j], y1 = y[3 * j + 1], y2 = y[3 * j + 2];
+            const int end = Cp_[j + 1];
+            if (!eigen || (y0 != 0 && y1 != 0 && y2 != 0)) {
+                for (int p = Cp_[j]; p < end; ++p) {
+                    double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
+                    const double l = Cx_[p];
+                    yi[0] -= l * y0;
+                    yi[1] -= l * y1;
+                    yi[2] -= l * y2;
                 }
-            }
-        } else {
-            // L y = P r, row by row.
-            for (std::size_t i = 0; i < n_; ++i) {
-                const double* ri = r + 3 * static_cast<std::size_t>(src_[i]);
-                double t0 = ri[0], t1 = ri[1], t2 = ri[2];
-                const int end = Rp_[i + 1];
-                for (int p = Rp_[i]; p < end; ++p) {
-                    const double* yj = y + 3 * static_cast<std::size_t>(Rj_[p]);
-                    const double l = Rx_[p];
-                    t0 -= l * yj[0];
-                    t1 -= l * yj[1];
-                    t2 -= l * yj[2];
+            } else if (y0 != 0 || y1 != 0 || y2 != 0) {  // Eigen skips a column whose value is zero
+                for (int p = Cp_[j]; p < end; ++p) {
+                    double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
+                    const double l = Cx_[p];
+                    if (y0 != 0) yi[0] -= l * y0;
+                    if (y1 != 0) yi[1] -= l * y1;
+                    if (y2 != 0) yi[2] -= l * y2;
                 }
-                y[3 * i] = t0;
-                y[3 * i + 1] = t1;
-                y[3 * i + 2] = t2;
             }
         }
         // D, then L^T y = y column by column, then the inverse permutation.
@@ -179,8 +141,6 @@ private:
     const double* Cx_ = nullptr;
     std::vector<double> d_, inv_d_;
     std::vector<int> src_, dst_;
-    std::vector<int> Rp_, Rj_;       // Arithmetic::divide: L in compressed rows
-    std::vector<double> Rx_;
     mutable std::vector<double> y_;
 };
 
