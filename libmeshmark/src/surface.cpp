@@ -119,8 +119,9 @@ Surface build_surface(const MeshView& mesh) {
         std::vector<std::uint8_t> duplicated(s.T.size(), 0);
         for (std::size_t i = 1; i < fo.size(); ++i)
             if (sorted[fo[i]] == sorted[fo[i - 1]]) duplicated[fo[i]] = duplicated[fo[i - 1]] = 1;
-        std::vector<std::uint64_t> directed;  // half-edges of the faces that are not duplicated
-        for (std::size_t f = 0; f < s.T.size(); ++f)
+        const bool any_duplicate = std::find(duplicated.begin(), duplicated.end(), 1) != duplicated.end();
+        std::vector<std::uint64_t> directed;  // half-edges of the faces that are not duplicated (only needed if any is)
+        for (std::size_t f = 0; any_duplicate && f < s.T.size(); ++f)
             if (!duplicated[f])
                 for (int k = 0; k < 3; ++k)
                     directed.push_back(std::uint64_t(s.T[f][k]) << 32 | s.T[f][(k + 1) % 3]);
