@@ -96,7 +96,7 @@ Vec3 vv(const Eigen::Vector3d& v) { return Vec3(v(0), v(1), v(2)); }
 // pairs proposes a similarity; the one most pairs agree with (within 0.3 of a
 // window radius) is refitted on them. Accepted with at least 4 agreeing pairs
 // (a wrong transform that 4 pairs agree with by chance is rare).
-bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
+bool register_matched(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X, Y;
     std::vector<double> tol, cost;
@@ -152,6 +152,109 @@ bool register_centres(const Record& rec, const Analyzed& a, const Match& match, 
     if (in.size() < 4) return false;
     T = S;
     return true;
+}
+
+// Registration without the matching (docs/method.md §5): when noise or a
+// crop changes the segmentation, the anchor matching can collapse (dragon,
+// 0.02 % noise: 26 patches -> 22, 5 matched) although most patch centres are
+// still where they were. Every triple of record centres is tried against
+// every ordered triple of suspect patch centres whose side lengths agree at
+// the scale the areas suggest (within 35 %, and 0.3 window radius per side
+// between themselves); each fitted similarity is scored by the record
+// centres that land within 0.3 radius of a suspect centre; the best one
+// (most inliers, then smallest residual) is refitted on its inliers and
+// accepted with at least 5. Bit-blind like the rest of the registration.
+bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T) {
+    const int m = static_cast<int>(rec.patches.size());
+    const int k = static_cast<int>(a.patches.patches.size());
+    if (m < 5 || k < 5 || !(rec.surface_area > 0)) return false;
+    std::vector<Eigen::Vector3d> X(m), Y(k);
+    std::vector<double> rad(m);
+    for (int i = 0; i < m; ++i) {
+        X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
+        rad[i] = rec.patches[i].radius;
+    }
+    for (int j = 0; j < k; ++j)
+        Y[j] = ev(patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[j].vertices, a.patches.threshold));
+    const double s0 = std::sqrt(a.metrics.area / rec.surface_area);
+    std::vector<double> DY(static_cast<std::size_t>(k) * k);
+    for (int p = 0; p < k; ++p)
+        for (int q = 0; q < k; ++q) DY[p * k + q] = (Y[p] - Y[q]).norm();
+    auto score = [&](const Similarity& S, std::vector<int>* in_out, std::vector<int>* partner) {
+        int in = 0;
+        double res = 0;
+        std::vector<int> used(k, 0);
+        for (int i = 0; i < m; ++i) {
+            Eigen::Vector3d z = S.apply(X[i]);
+            int best = -1;
+            double bd = 0.3 * rad[i] * S.s;
+            for (int j = 0; j < k; ++j) {
+                double d = (Y[j] - z).norm();
+                if (d < bd) { bd = d; best = j; }
+            }
+            if (best >= 0 && !used[best]) {
+                used[best] = 1;
+                ++in;
+                res += bd / (0.3 * rad[i] * S.s);
+                if (in_out) in_out->push_back(i);
+                if (partner) partner->push_back(best);
+            }
+        }
+        return std::make_pair(in, res);
+    };
+    int best_in = 0;
+    double best_res = 0;
+    Similarity best;
+    std::vector<Eigen::Vector3d> Xs(3), Ys(3);
+    for (int i = 0; i < m; ++i)
+        for (int j = i + 1; j < m; ++j)
+            for (int l = j + 1; l < m; ++l) {
+                const double dij = (X[i] - X[j]).norm(), dil = (X[i] - X[l]).norm(), djl = (X[j] - X[l]).norm();
+                auto close = [&](double dy, double dx, double r) {
+                    return dy > 0.65 * s0 * dx && dy < 1.35 * s0 * dx;
+                };
+                (void)close;
+                for (int p = 0; p < k; ++p)
+                    for (int q = 0; q < k; ++q) {
+                        if (q == p) continue;
+                        const double dpq = DY[p * k + q];
+                        if (!(dpq > 0.65 * s0 * dij && dpq < 1.35 * s0 * dij)) continue;
+                        const double sc = dpq / dij;  // this pair's scale
+                        for (int r = 0; r < k; ++r) {
+                            if (r == p || r == q) continue;
+                            if (std::fabs(DY[p * k + r] - sc * dil) > 0.3 * sc * (rad[i] + rad[l])) continue;
+                            if (std::fabs(DY[q * k + r] - sc * djl) > 0.3 * sc * (rad[j] + rad[l])) continue;
+                            Xs = {X[i], X[j], X[l]};
+                            Ys = {Y[p], Y[q], Y[r]};
+                            Similarity S;
+                            if (!fit_similarity(Xs, Ys, {0, 1, 2}, S)) continue;
+                            auto [in, res] = score(S, nullptr, nullptr);
+                            if (in > best_in || (in == best_in && in > 0 && res < best_res)) {
+                                best_in = in;
+                                best_res = res;
+                                best = S;
+                            }
+                        }
+                    }
+            }
+    if (best_in < 5) return false;
+    for (int round = 0; round < 3; ++round) {  // refit on the inliers
+        std::vector<int> in, partner;
+        score(best, &in, &partner);
+        if (in.size() < 5) return false;
+        std::vector<Eigen::Vector3d> XI, YI;
+        std::vector<int> idx;
+        for (std::size_t t = 0; t < in.size(); ++t) { XI.push_back(X[in[t]]); YI.push_back(Y[partner[t]]); idx.push_back(static_cast<int>(t)); }
+        Similarity S;
+        if (!fit_similarity(XI, YI, idx, S)) return false;
+        best = S;
+    }
+    T = best;
+    return true;
+}
+
+bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
+    return register_matched(rec, a, match, T) || register_pattern(rec, a, T);
 }
 
 // The record's centres are vertices of the original. Where the suspect still
@@ -255,7 +358,7 @@ double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
 
 }  // namespace
 
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows) {
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
@@ -265,6 +368,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
+    if (scale_out) *scale_out = registered ? T.s : 0.0;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
@@ -344,12 +448,49 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
 }  // namespace detail
 
 Report detect(const MeshView& mesh, const Record& rec) {
-    detail::Analyzed a;
-    a.surface = detail::build_surface(mesh);
-    a.metrics = detail::compute_metrics(a.surface);
+    using namespace detail;
+    Analyzed a;
+    a.surface = build_surface(mesh);
+    a.metrics = compute_metrics(a.surface);
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
-    detail::analyze_surface(a, rec.params, detail::reference_length_for(a.metrics, rec));
-    return detail::detect_analyzed(a, rec);
+    // The filter scale comes from the suspect's area, which a crop (or any
+    // added or removed part) changes everywhere, not only at the cut
+    // (docs/method.md §5: a detached square of 5 % of the area costs the
+    // dragon its registration). The registration, computed from the patches'
+    // positions without looking at any bit, gives the scale directly: where
+    // it disagrees with the area's by more than the registration's own error,
+    // the analysis is redone at the registered scale. Where no registration
+    // holds, the scales of a suspect that lost 15 % or 30 % of its area are
+    // tried and the one the most record centres register at is kept (again
+    // bit-blind, so the decision's false-positive analysis is unchanged).
+    const double ref_area = reference_length_for(a.metrics, rec);
+    const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
+    analyze_with_metrics(a, rec.params, ref_area);
+    double s = 0;
+    Report rep = detect_analyzed(a, rec, nullptr, false, &s);
+    auto redo = [&](double ref, double* s_out) {
+        Analyzed b;
+        b.surface = a.surface;
+        b.metrics = a.metrics;
+        analyze_with_metrics(b, rec.params, ref);
+        Report r = detect_analyzed(b, rec, nullptr, false, s_out);
+        return r;
+    };
+    if (!(ref_orig > 0)) return rep;
+    if (!(s > 0)) {
+        int best_located = -1;
+        for (double lost : {0.15, 0.30}) {
+            double sc = 0;
+            Report r = redo(ref_area / std::sqrt(1 - lost), &sc);
+            if (sc > 0 && r.located > best_located) { best_located = r.located; s = sc; }
+        }
+        if (!(s > 0)) return rep;
+    }
+    const double ref_reg = s * ref_orig;
+    if (std::fabs(ref_reg / ref_area - 1) <= 0.02) return rep;
+    double s2 = 0;
+    Report r2 = redo(ref_reg, &s2);
+    return s2 > 0 ? r2 : rep;
 }
 
 }  // namespace meshmark

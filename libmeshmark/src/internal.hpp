@@ -192,7 +192,9 @@ void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length, const
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints
 // (recovery, which needs the original's own vertices; not detection).
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false);
+// scale_out: the registration's scale (suspect length per original length), 0 if none held.
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
+                       double* scale_out = nullptr);
 double reference_length_for(const Metrics& m, const Record& rec);
 
 // ---------------------------------------------------------------- embed.cpp / recover.cpp
