@@ -238,50 +238,14 @@ struct Sweeps {
     // out = S^-1 A S^-T v, i.e. w = D^1/2 v; t = (D - E^T)^-1 w; w -= D t;
     // u = (D - E)^-1 w; out = D^1/2 (t + u), in one backward and one forward
     // sweep (each row's operations are those of the separate passes, in the
-    // same order). t, w, u: work buffers.
+    // same order). t, w, u: work buffers. The product of product_fused
+    // without the direction update (v is only read then) and without pq.
     void product(const double* V, double* T, double* W, double* U, double* OUT) const {
-        const std::size_t n = op.diag.size();
-        const std::uint32_t *start = op.adj_start.data(), *upper = op.upper.data(), *adj = op.adj.data();
-        const double* off = op.off.data();
-        for (std::size_t i = n; i-- > 0;) {
-            const double s = sqrt_d[i];
-            const double w0 = s * V[3 * i], w1 = s * V[3 * i + 1], w2 = s * V[3 * i + 2];
-            double sx = w0, sy = w1, sz = w2;
-            for (std::uint32_t k = upper[i]; k < start[i + 1]; ++k) {
-                const double* tj = T + 3 * static_cast<std::size_t>(adj[k]);
-                sx += off[k] * tj[0];
-                sy += off[k] * tj[1];
-                sz += off[k] * tj[2];
-            }
-            const double di = op.inv_diag[i], dd = op.diag[i];
-            const double t0 = sx * di, t1 = sy * di, t2 = sz * di;
-            T[3 * i] = t0;
-            T[3 * i + 1] = t1;
-            T[3 * i + 2] = t2;
-            W[3 * i] = w0 - dd * t0;
-            W[3 * i + 1] = w1 - dd * t1;
-            W[3 * i + 2] = w2 - dd * t2;
-        }
-        for (std::size_t i = 0; i < n; ++i) {
-            double sx = W[3 * i], sy = W[3 * i + 1], sz = W[3 * i + 2];
-            for (std::uint32_t k = start[i]; k < upper[i]; ++k) {
-                const double* uj = U + 3 * static_cast<std::size_t>(adj[k]);
-                sx += off[k] * uj[0];
-                sy += off[k] * uj[1];
-                sz += off[k] * uj[2];
-            }
-            const double di = op.inv_diag[i], s = sqrt_d[i];
-            const double u0 = sx * di, u1 = sy * di, u2 = sz * di;
-            U[3 * i] = u0;
-            U[3 * i + 1] = u1;
-            U[3 * i + 2] = u2;
-            OUT[3 * i] = s * (T[3 * i] + u0);
-            OUT[3 * i + 1] = s * (T[3 * i + 1] + u1);
-            OUT[3 * i + 2] = s * (T[3 * i + 2] + u2);
-        }
+        double unused[3] = {0, 0, 0};
+        product_fused(nullptr, nullptr, const_cast<double*>(V), T, W, U, OUT, unused);
     }
-    // The same product inside CG (cg3_sgs): first the deferred direction
-    // update P = R + beta P (beta null: none) at each row of the backward
+    // The product inside CG (cg3_sgs): first the deferred direction
+    // update P = R + beta P (beta null: none, P only read) at each row of the backward
     // sweep, where the row reads its P; then OUT = S^-1 A S^-T P, and
     // pq[c] += P . OUT per column in vertex order, during the forward sweep.
     // Each entry gets the operations of the separate passes, in their order.
