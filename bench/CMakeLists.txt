@@ -23,5 +23,5 @@ endif()
 # library's internal stage functions.
 add_executable(meshmark_stages stage_bench.cpp)
 set_target_properties(meshmark_stages PROPERTIES OUTPUT_NAME meshmark-stages)
-target_include_directories(meshmark_stages PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src)
+target_include_directories(meshmark_stages PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(meshmark_stages PRIVATE meshmark::meshmark Eigen3::Eigen)

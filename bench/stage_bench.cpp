@@ -26,6 +26,7 @@
 #include <Eigen/SparseCholesky>
 
 #include "internal.hpp"
+#include "textbook_distances.hpp"
 #include "meshmark/io.hpp"
 #include "meshmark/meshmark.hpp"
 
@@ -114,41 +115,6 @@ std::vector<double> reference_curvature(const Surface& s, const Metrics& m, doub
     return kappa;
 }
 
-std::vector<std::vector<double>> reference_distances(const Surface& s, const Metrics& m, const PatchSet& ps) {
-    const double inf = std::numeric_limits<double>::infinity();
-    const std::size_t k = ps.patches.size();
-    std::vector<std::vector<double>> D(k, std::vector<double>(k, 0.0)), G = D;
-    for (std::size_t a = 0; a < k; ++a) {
-        std::vector<double> dist(s.n(), inf);
-        using Item = std::pair<double, std::uint32_t>;
-        std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
-        for (std::uint32_t v : ps.patches[a].vertices) { dist[v] = 0; pq.push({0.0, v}); }
-        while (!pq.empty()) {
-            auto [d, u] = pq.top();
-            pq.pop();
-            if (d > dist[u]) continue;
-            for (std::uint32_t e = s.adj_start[u]; e < s.adj_start[u + 1]; ++e) {
-                double nd = d + m.edge_length[s.edge_of_adj[e]];
-                if (nd < dist[s.adj[e]]) { dist[s.adj[e]] = nd; pq.push({nd, s.adj[e]}); }
-            }
-        }
-        for (std::size_t b = 0; b < k; ++b) {
-            if (a == b) continue;
-            double num = 0, den = 0;
-            bool reach = true;
-            for (std::uint32_t v : ps.patches[b].vertices) {
-                if (dist[v] == inf) { reach = false; break; }
-                num += m.vertex_area[v] * dist[v];
-                den += m.vertex_area[v];
-            }
-            D[a][b] = reach && den > 0 ? num / den : inf;
-        }
-    }
-    for (std::size_t a = 0; a < k; ++a)
-        for (std::size_t b = 0; b < k; ++b) G[a][b] = a == b ? 0.0 : 0.5 * (D[a][b] + D[b][a]);
-    return G;
-}
-
 double max_rel_diff(const std::vector<double>& a, const std::vector<double>& b) {
     double mx = 0, d = 0;
     for (std::size_t i = 0; i < a.size(); ++i) {
@@ -217,7 +183,7 @@ int main(int argc, char** argv) {
     std::sort(tb.begin(), tb.end());
     t_curv = ta[ta.size() / 2];
     double t_kref = tb[tb.size() / 2];
-    double t_gref = median_time(reps, [&] { Gref = reference_distances(s, m, ps); });
+    double t_gref = median_time(reps, [&] { Gref = testref::textbook_distances(s, m, ps); });
     std::printf("  reference: curvature by direct LDLT %8.1f, distances by textbook Dijkstra %8.1f\n", 1e3 * t_kref, 1e3 * t_gref);
     std::size_t gdiff = 0;
     for (std::size_t a = 0; a < G.size(); ++a)
