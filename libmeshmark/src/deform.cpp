@@ -1,11 +1,12 @@
-// Laplacian deformation (paper eq. 2-5) on the region around the gained patches.
+// Laplacian deformation (paper eq. 2-5) on the region around the gained windows.
 //
 // Energy, for the displacement d = V' - V of the unknown vertices R:
 //   sum_i |L_i d - g(i) delta_i|^2 + alpha sum_edges |d_j - d_i|^2 + beta sum_{i in U} |d_i|^2
 // L: cotangent Laplacian with L_ii = 1, L_ij = -w_ij / sum_j w_ij (paper eq. 5);
-// delta = L V; g(i) = the gain of i's patch (0 outside gained patches); U: held
-// vertices (everything not in a gained patch). Vertices more than `rings` edges
-// from a gained patch are held exactly (their displacement in the paper's
+// delta = L V; g(i) = sum over the windows whose support holds i of gain x
+// share (window_support; 0 outside them); U: held vertices, weighted by
+// 1 - sum of shares. Vertices more than `rings` edges from a supported vertex
+// are held exactly (their displacement in the paper's
 // global solve is below 1e-6 of the patch displacement at 3 rings; measured in
 // docs/method.md), which keeps the system small: one sparse Cholesky
 // factorisation of K = L_R^T L_R + alpha E^T E + beta C^T C is reused for x,
@@ -38,19 +39,6 @@ struct LaplaceSystem::Impl {
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
     Ldlt3 solver;  // chol.solve, three columns at once, the same result bit for bit
 };
-
-namespace {
-Support support_of(const std::vector<int>& gain_patch, const std::vector<double>& weight, int patch_count) {
-    Support sup(patch_count);
-    for (std::uint32_t v = 0; v < gain_patch.size(); ++v)
-        if (gain_patch[v] >= 0) sup[gain_patch[v]].push_back({v, weight[v]});
-    return sup;
-}
-}  // namespace
-
-LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
-                             const std::vector<double>& weight, int patch_count, const Params& p, int rings)
-    : LaplaceSystem(s, m, support_of(gain_patch, weight, patch_count), p, rings) {}
 
 LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& support, const Params& p, int rings)
     : impl_(new Impl) {

@@ -26,10 +26,6 @@ public:
     // share summed over supports and capped at 1. Vertices farther than
     // `rings` edges from every supported vertex are fixed.
     LaplaceSystem(const Surface& s, const Metrics& m, const Support& support, const Params& p, int rings);
-    // The same for disjoint patches: gain_patch[v] is the patch vertex v
-    // belongs to or -1, weight[v] its share (see patch_weights).
-    LaplaceSystem(const Surface& s, const Metrics& m, const std::vector<int>& gain_patch,
-                  const std::vector<double>& weight, int patch_count, const Params& p, int rings);
     ~LaplaceSystem();
 
     // Displacement field of surface vertices caused by gain 1 on patch k (the

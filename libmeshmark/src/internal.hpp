@@ -138,11 +138,6 @@ Vec3 patch_centre(const Surface& s, const Metrics& m, const std::vector<double>&
                   const std::vector<std::uint32_t>& vertices, double threshold, long* index = nullptr);
 // The window radius for a patch of `area` (absolute): 1.5 x the radius of a disc of that area.
 double window_radius(double area);
-// Per-vertex share of its patch's gain: the height above the threshold relative
-// to the patch's mean height, capped at 1 (0 at the rim, so that vertices that
-// enter or leave a patch with a small change of the surface change nothing).
-std::vector<double> patch_weights(const Surface& s, const std::vector<const std::vector<std::uint32_t>*>& patches,
-                                  const Metrics& m, const std::vector<double>& kappa, double threshold);
 
 // ---------------------------------------------------------------- ordering.cpp
 // Geodesic distance (edge graph, Dijkstra) between patches: G[a][b] is the

@@ -165,23 +165,6 @@ std::vector<std::pair<std::uint32_t, double>> window_support(const Surface& s, c
     return out;
 }
 
-std::vector<double> patch_weights(const Surface& s, const std::vector<const std::vector<std::uint32_t>*>& patches,
-                                  const Metrics& m, const std::vector<double>& kappa, double threshold) {
-    std::vector<double> w(s.n(), 0.0);
-    for (const auto* pv : patches) {
-        double num = 0, den = 0;
-        for (std::uint32_t v : *pv) { num += m.vertex_area[v] * std::max(kappa[v] - threshold, 0.0); den += m.vertex_area[v]; }
-        double excess = den > 0 ? num / den : 0.0;
-        std::vector<double> taper = border_taper(s, *pv);
-        for (std::size_t i = 0; i < pv->size(); ++i) {
-            std::uint32_t v = (*pv)[i];
-            double h = excess > 0 ? std::min(1.0, std::max(kappa[v] - threshold, 0.0) / excess) : 1.0;
-            w[v] = std::min(h, taper[i]);
-        }
-    }
-    return w;
-}
-
 PatchSet find_patches(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Params& p) {
     const std::size_t n = s.n();
     PatchSet ps;

@@ -12,10 +12,10 @@ using namespace meshmark;
 using namespace meshmark::detail;
 
 namespace {
+// The supports embedding uses: every patch's window (they may overlap).
 struct DeformCase {
     Analyzed a;
-    std::vector<int> gp;
-    std::vector<double> w;
+    Support sup;
     int k = 0;
 };
 DeformCase make_setup() {
@@ -24,13 +24,11 @@ DeformCase make_setup() {
     st.a.surface = build_surface(mesh);
     analyze_surface(st.a, Params(), 0);
     st.k = static_cast<int>(st.a.patches.patches.size());
-    st.gp.assign(st.a.surface.n(), -1);
-    std::vector<const std::vector<std::uint32_t>*> pl;
-    for (int j = 0; j < st.k; ++j) {
-        for (auto v : st.a.patches.patches[j].vertices) st.gp[v] = j;
-        pl.push_back(&st.a.patches.patches[j].vertices);
+    for (const Patch& pt : st.a.patches.patches) {
+        Vec3 c = patch_centre(st.a.surface, st.a.metrics, st.a.kappa, pt.vertices, st.a.patches.threshold);
+        st.sup.push_back(window_support(st.a.surface, st.a.metrics, st.a.kappa, c, window_radius(pt.area * st.a.metrics.area),
+                                        st.a.patches.threshold));
     }
-    st.w = patch_weights(st.a.surface, pl, st.a.metrics, st.a.kappa, st.a.patches.threshold);
     return st;
 }
 }  // namespace
@@ -43,7 +41,7 @@ TEST(Deform, FixtureHasPatches) {
 TEST(Deform, ZeroGainMovesNothingAndInverseIsExact) {
     DeformCase st = make_setup();
     const Surface& s = st.a.surface;
-    LaplaceSystem sys(s, st.a.metrics, st.gp, st.w, st.k, Params(), 3);
+    LaplaceSystem sys(s, st.a.metrics, st.sup, Params(), 3);
     std::vector<double> gains(st.k);
     for (int j = 0; j < st.k; ++j) gains[j] = 0.3 * ((j % 3) - 1) + 0.05 * j;
     std::vector<Vec3> Y = s.P;
