@@ -210,10 +210,6 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T) {
         for (int j = i + 1; j < m; ++j)
             for (int l = j + 1; l < m; ++l) {
                 const double dij = (X[i] - X[j]).norm(), dil = (X[i] - X[l]).norm(), djl = (X[j] - X[l]).norm();
-                auto close = [&](double dy, double dx, double r) {
-                    return dy > 0.65 * s0 * dx && dy < 1.35 * s0 * dx;
-                };
-                (void)close;
                 for (int p = 0; p < k; ++p)
                     for (int q = 0; q < k; ++q) {
                         if (q == p) continue;
