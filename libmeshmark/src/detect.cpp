@@ -474,11 +474,11 @@ Report detect(const MeshView& mesh, const Record& rec) {
     };
     if (!(ref_orig > 0)) return rep;
     if (!(s > 0)) {
-        int best_located = -1;
+        long best_located = -1;
         for (double lost : {0.15, 0.30}) {
             double sc = 0;
             Report r = redo(ref_area / std::sqrt(1 - lost), &sc);
-            if (sc > 0 && r.located > best_located) { best_located = r.located; s = sc; }
+            if (sc > 0 && static_cast<long>(r.located) > best_located) { best_located = static_cast<long>(r.located); s = sc; }
         }
         if (!(s > 0)) return rep;
     }
