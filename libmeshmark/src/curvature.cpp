@@ -493,11 +493,15 @@ std::vector<Vec3> Diffusion::solve(const Metrics& m, const std::vector<Vec3>& fi
     return to_vec3(x);
 }
 
-std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field,
+std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field, double t,
                                           double tolerance, const std::vector<Vec3>* start) const {
     // CG on the moved system, preconditioned by the original's factorisation
     // (a few iterations), from the original's filtered normals or the given start.
-    Operator op = make_operator(s, m, impl_->t);
+    // The moved system has its own filter time: the detector's scale follows
+    // the area, which the mark changes (solving at the original's time made
+    // the embedder's check read salient values the detector does not: a
+    // carrier of armadillo off by 10 % of h).
+    Operator op = make_operator(s, m, t);
     Field b = rhs_of(m, field);
     Field x = impl_->base;
     if (x.size() != b.size() || op.off.size() != impl_->op.off.size())
@@ -539,7 +543,7 @@ std::vector<double> curvature_from_normals(const Surface& s, const Metrics& m, s
 
 std::vector<double> curvature(const Surface& s, const Metrics& m, double sigma, double ref_length,
                               const Diffusion* nearby, double tolerance, std::vector<Vec3>* filtered) {
-    std::vector<Vec3> x = nearby ? nearby->solve_nearby(s, m, m.vertex_normal, tolerance,
+    std::vector<Vec3> x = nearby ? nearby->solve_nearby(s, m, m.vertex_normal, sigma * sigma / 4.0, tolerance,
                                                         filtered && !filtered->empty() ? filtered : nullptr)
                                  : diffuse(s, m, sigma * sigma / 4.0, m.vertex_normal);
     if (filtered) *filtered = x;

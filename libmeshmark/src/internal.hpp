@@ -81,9 +81,11 @@ public:
     Diffusion(const Surface& s, const Metrics& m, double t);
     ~Diffusion();
     std::vector<Vec3> solve(const Metrics& m, const std::vector<Vec3>& field) const;
-    // tolerance: relative residual per column; start: the solution of a
-    // nearby system (default: the original's filtered field).
-    std::vector<Vec3> solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field,
+    // The filter of time t on a moved copy s (same connectivity), the
+    // factorisation as preconditioner. tolerance: relative residual per
+    // column; start: the solution of a nearby system (default: the
+    // original's filtered field).
+    std::vector<Vec3> solve_nearby(const Surface& s, const Metrics& m, const std::vector<Vec3>& field, double t,
                                    double tolerance, const std::vector<Vec3>* start = nullptr) const;
 private:
     struct Impl;
