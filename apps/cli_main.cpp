@@ -42,7 +42,7 @@ const char* kHelp =
     "usage: meshmark <command> [options]\n"
     "\n"
     "commands:\n"
-    "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--force]\n"
+    "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--carriers N] [--force]\n"
     "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
     "  detect IN --record REC.json [--json]\n"
     "        look for the record's watermark in IN (exit 0 detected, 1 not detected)\n"
@@ -57,6 +57,7 @@ const char* kHelp =
     "\n"
     "parameters (embed, info): --sigma F --growing F --min-patch F --h F --alpha F --beta F\n"
     "                          --min-psnr DB --alpha-detect P --max-iterations N\n"
+    "embed: --carriers N  patches carrying the payload (default: up to twice the bits, as capacity allows)\n"
     "other options: --timings (print stage times to stderr)\n"
     "formats: .obj .ply .off .stl"
 #ifdef MESHMARK_CLI_WITH_GLTF
@@ -78,7 +79,7 @@ struct Args {
 
 const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
-                         "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp"};
+                         "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers"};
 
 Args parse(int argc, char** argv) {
     Args a;
@@ -211,6 +212,7 @@ int cmd_embed(const Args& a) {
     if (a.has("--bits") && a.has("--nbits")) throw Usage("give --bits or --nbits, not both");
     eo.nbits = static_cast<int>(unsigned_num(a, "--nbits", 12));
     eo.seed = unsigned_num(a, "--seed", 0);
+    eo.carriers = static_cast<int>(unsigned_num(a, "--carriers", 0));
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {

@@ -260,7 +260,8 @@ function showPatchTable(r) {
   const isLocated = (e) => (typeof e.located === 'boolean' ? e.located : e.found_patch >= 0);
   $('per-patch').hidden = rows.length === 0;
   const cols = [
-    ['bit', (e, i) => String((e.record_index ?? e.index ?? i) + 1)],
+    ['carrier', (e, i) => String((e.record_index ?? e.index ?? i) + 1)],
+    ['bit', (e, i) => String((e.payload_bit ?? e.record_index ?? e.index ?? i) + 1)],
     ['patch on model', (e) => (typeof e.found_patch === 'number' && e.found_patch >= 0 ? String(e.found_patch + 1) : '—')],
     ['S (record)', (e) => formatNumber(e.salient_record)],
     ['S* (model)', (e) => (isLocated(e) ? formatNumber(e.salient_found) : '—')],
@@ -355,7 +356,8 @@ function recolourBitChips(meshCount, count) {
     const idx = cell.querySelector('.idx');
     let p = i;
     if (perPatch) {
-      const entry = perPatch.find((e) => (e.record_index ?? e.index) === i) || perPatch[i];
+      // the bit's first carrier (a payload bit may have several)
+      const entry = perPatch.find((e) => (e.payload_bit ?? e.record_index ?? e.index) === i) || perPatch[i];
       p = entry && typeof entry.found_patch === 'number' ? entry.found_patch : -1;
       cell.title += p >= 0 ? `; read from patch ${p + 1} of the model` : '; no matching patch on the model';
     }

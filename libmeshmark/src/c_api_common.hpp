@@ -87,6 +87,7 @@ inline meshmark::EmbedOptions read_embed(const meshmark_embed_options* o) {
     if (has_field(o, &o->nbits, sizeof(o->nbits)) && o->nbits) eo.nbits = static_cast<int>(o->nbits);
     if (has_field(o, &o->seed, sizeof(o->seed))) eo.seed = o->seed;
     if (has_field(o, &o->params, sizeof(o->params))) eo.params = read_params(o->params);
+    if (has_field(o, &o->carriers, sizeof(o->carriers))) eo.carriers = static_cast<int>(o->carriers);
     return eo;
 }
 

@@ -16,6 +16,10 @@ double reference_length_for(const Metrics& m, const Record& rec) {
 
 namespace {
 
+// A window is read only where at least this fraction of its (tapered) area
+// on the original is still there (docs/method.md §5).
+constexpr double kMinWindowArea = 0.85;
+
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
 // every suspect value fell (smoothing); we fit o over all candidates, which
@@ -28,10 +32,19 @@ double fit_offset(const std::vector<double>& l, double D, double ones_fraction) 
     double best_o = 0, best_cost = 1e300;
     for (double o0 : cand) {
         double o = o0;
+        // Refined on the values this offset explains (within D/2 of a
+        // level): one window far off (cut by a crop, say) must not drag it.
         for (int it = 0; it < 3; ++it) {
             double sum = 0;
-            for (double x : l) sum += x - o >= 0.5 * D ? x - D : x;
-            o = sum / static_cast<double>(l.size());
+            int cnt = 0;
+            for (double x : l) {
+                double r = x - o;
+                if (r <= -0.5 * D || r >= 1.5 * D) continue;
+                sum += r >= 0.5 * D ? x - D : x;
+                ++cnt;
+            }
+            if (cnt == 0) break;
+            o = sum / cnt;
         }
         double cost = 0;
         int ones = 0;
@@ -96,7 +109,7 @@ Vec3 vv(const Eigen::Vector3d& v) { return Vec3(v(0), v(1), v(2)); }
 // pairs proposes a similarity; the one most pairs agree with (within 0.3 of a
 // window radius) is refitted on them. Accepted with at least 4 agreeing pairs
 // (a wrong transform that 4 pairs agree with by chance is rare).
-bool register_matched(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
+bool register_matched(const Record& rec, const Analyzed& a, const Match& match, Similarity& T, int* inliers = nullptr) {
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X, Y;
     std::vector<double> tol, cost;
@@ -151,6 +164,7 @@ bool register_matched(const Record& rec, const Analyzed& a, const Match& match, 
     }
     if (in.size() < 4) return false;
     T = S;
+    if (inliers) *inliers = static_cast<int>(in.size());
     return true;
 }
 
@@ -164,7 +178,7 @@ bool register_matched(const Record& rec, const Analyzed& a, const Match& match, 
 // centres that land within 0.3 radius of a suspect centre; the best one
 // (most inliers, then smallest residual) is refitted on its inliers and
 // accepted with at least 5. Bit-blind like the rest of the registration.
-bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T) {
+bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* inliers = nullptr) {
     const int m = static_cast<int>(rec.patches.size());
     const int k = static_cast<int>(a.patches.patches.size());
     if (m < 5 || k < 5 || !(rec.surface_area > 0)) return false;
@@ -238,6 +252,7 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T) {
         std::vector<int> in, partner;
         score(best, &in, &partner);
         if (in.size() < 5) return false;
+        if (inliers) *inliers = static_cast<int>(in.size());
         std::vector<Eigen::Vector3d> XI, YI;
         std::vector<int> idx;
         for (std::size_t t = 0; t < in.size(); ++t) { XI.push_back(X[in[t]]); YI.push_back(Y[partner[t]]); idx.push_back(static_cast<int>(t)); }
@@ -249,8 +264,20 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T) {
     return true;
 }
 
+// The matched registration when most record centres agree with it; else the
+// one of the two that more centres agree with (a symmetric part can match 4
+// pairs under a wrong rotation: rocker-arm after a 10 % crop, scale 1.4 and
+// 71 degrees off, where the pattern registration finds the right one).
 bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
-    return register_matched(rec, a, match, T) || register_pattern(rec, a, T);
+    const int m = static_cast<int>(rec.patches.size());
+    int in_m = 0, in_p = 0;
+    Similarity Tm, Tp;
+    const bool ok_m = register_matched(rec, a, match, Tm, &in_m);
+    if (ok_m && 2 * in_m >= m) { T = Tm; return true; }
+    const bool ok_p = register_pattern(rec, a, Tp, &in_p);
+    if (ok_p && (!ok_m || in_p > in_m)) { T = Tp; return true; }
+    if (ok_m) { T = Tm; return true; }
+    return false;
 }
 
 // The record's centres are vertices of the original. Where the suspect still
@@ -387,10 +414,14 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         } else {
             continue;
         }
-        double snap = 0;
+        double snap = 0, area = 0;
         long at = -1;
-        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at);
+        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at, &area);
+        const double area_ratio = area / (rp.window_area * (r / rp.radius) * (r / rp.radius));
         if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
+        // A window that lost part of its disc (a crop or a hole cut into it)
+        // reads another value: not read rather than misread.
+        if (area_ratio < kMinWindowArea) continue;
         match.window_vertex[i] = at;
         match.window_radius[i] = r;
         found_s[i] = sv;
@@ -403,15 +434,22 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     rep.registered = registered;
     rep.offset = o;
     rep.expected_bits = rec.bits;
-    rep.bits.assign(m, '?');
-    int correct = 0, read = 0, wrong = 0;
+    const int nb = static_cast<int>(rec.bits.size());
+    rep.carrier_bits.assign(m, '?');
+    // Each payload bit is the soft vote of its carriers (docs/method.md §6):
+    // a carrier's confidence is how far its aligned value sits from the
+    // midpoint between the two levels, in units of D, at most 1/2.
+    std::vector<double> vote(nb, 0.0);
+    std::vector<int> voters(nb, 0);
+    int correct = 0, read = 0;
     for (int i = 0; i < m; ++i) {
         PatchReport pr;
         pr.record_index = i;
         pr.found_patch = match.found[i];
         pr.salient_record = rec.patches[i].salient;
         pr.match_cost = match.cost[i];
-        pr.expected = rec.bits[i];
+        pr.payload_bit = rec.patches[i].payload_bit;
+        pr.expected = rec.bits[pr.payload_bit];
         if (pr.found_patch >= 0) ++rep.matched;
         if (l_of[i] >= 0) {
             ++rep.located;
@@ -423,19 +461,35 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
             if (x >= 0.5 * D && x < 1.5 * D) e = 1;
             else if (x > -0.5 * D && x < 0.5 * D) e = 0;
             if (e >= 0) {
-                int bit = e ^ (rec.mask[i] - '0');
+                const int flip = rec.mask[i] - '0';
+                int bit = e ^ flip;
                 pr.bit = static_cast<char>('0' + bit);
                 ++read;
                 if (pr.bit == pr.expected) ++correct;
-                else ++wrong;
+                double conf = std::min(0.5, std::fabs(x / D - 0.5));
+                vote[pr.payload_bit] += bit ? conf : -conf;
+                ++voters[pr.payload_bit];
             }
         }
-        rep.bits[i] = pr.bit;
+        rep.carrier_bits[i] = pr.bit;
         rep.per_patch.push_back(pr);
     }
-    rep.ber = static_cast<double>(m - correct) / m;
-    rep.ber_read = read > 0 ? static_cast<double>(wrong) / read : 1.0;
-    rep.p_value = binomial_tail_half(m, correct);
+    rep.bits.assign(nb, '?');
+    int bits_right = 0, bits_wrong = 0;
+    for (int b = 0; b < nb; ++b) {
+        if (!voters[b] || vote[b] == 0) continue;
+        rep.bits[b] = vote[b] > 0 ? '1' : '0';
+        if (rep.bits[b] == rec.bits[b]) ++bits_right;
+        else ++bits_wrong;
+    }
+    rep.carriers_read = static_cast<std::size_t>(read);
+    rep.carriers_correct = static_cast<std::size_t>(correct);
+    rep.ber = static_cast<double>(nb - bits_right) / nb;
+    rep.ber_read = bits_right + bits_wrong > 0 ? static_cast<double>(bits_wrong) / (bits_right + bits_wrong) : 1.0;
+    // The chance that an unmarked mesh agrees with the record's carriers at
+    // least this often, given how many carriers gave a bit: each reading of an
+    // unmarked mesh matches a balanced keyed pattern with probability 1/2.
+    rep.p_value = binomial_tail_half(read, correct);
     rep.detected = rep.p_value <= rec.params.alpha_detect;
     if (match_out) *match_out = match;
     return rep;
@@ -482,11 +536,21 @@ Report detect(const MeshView& mesh, const Record& rec) {
         }
         if (!(s > 0)) return rep;
     }
-    const double ref_reg = s * ref_orig;
-    if (std::fabs(ref_reg / ref_area - 1) <= 0.02) return rep;
-    double s2 = 0;
-    Report r2 = redo(ref_reg, &s2);
-    return s2 > 0 ? r2 : rep;
+    // The analysis at the registered scale registers again, at a scale of its
+    // own: accepted when the two agree (a wrong first registration, from a
+    // mis-scaled analysis, is corrected by the second), else once more.
+    double ref_cur = ref_area;
+    for (int round = 0; round < 3; ++round) {
+        const double ref_reg = s * ref_orig;
+        if (std::fabs(ref_reg / ref_cur - 1) <= 0.02) return rep;
+        double s2 = 0;
+        Report r2 = redo(ref_reg, &s2);
+        if (!(s2 > 0)) return rep;
+        rep = std::move(r2);
+        s = s2;
+        ref_cur = ref_reg;
+    }
+    return rep;
 }
 
 }  // namespace meshmark

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <cstdio>
 #include <cstdlib>
@@ -61,7 +62,7 @@ namespace {
 struct Windows {
     std::vector<Vec3> centre;
     std::vector<long> centre_vertex;
-    std::vector<double> radius, s0;
+    std::vector<double> radius, s0, area;
     Support support;  // where a gain on the patch acts (window_support)
 };
 
@@ -72,7 +73,10 @@ Windows patch_windows(const Analyzed& a) {
         w.centre.push_back(patch_centre(a.surface, a.metrics, a.kappa, pt.vertices, a.patches.threshold, &cv));
         w.centre_vertex.push_back(cv);
         w.radius.push_back(window_radius(pt.area * a.metrics.area));
-        w.s0.push_back(window_salient(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
+        double ar = 0;
+        w.s0.push_back(window_salient(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold,
+                                      nullptr, nullptr, &ar));
+        w.area.push_back(ar);
         w.support.push_back(window_support(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
     }
     return w;
@@ -144,8 +148,34 @@ struct Attempt {
     int iterations = 0;
 };
 
+// Which payload bit each carrier (in embedding order) takes: the first
+// len(bits) carriers take the bits in order; each further carrier goes to the
+// bit with the fewest carriers so far, among those the one whose carriers are
+// farthest from it (geodesically), then the lowest index, so that copies of a
+// bit sit apart and one crop or one damaged region rarely takes them all.
+std::vector<int> assign_payload(int n, int nb, const std::vector<std::vector<double>>& Go) {
+    std::vector<int> pb(n);
+    std::vector<int> count(nb, 0);
+    for (int i = 0; i < n; ++i) {
+        if (i < nb) { pb[i] = i; ++count[i]; continue; }
+        int best = -1;
+        double best_d = -1;
+        for (int b = 0; b < nb; ++b) {
+            if (best >= 0 && count[b] > count[best]) continue;
+            double d = std::numeric_limits<double>::infinity();
+            for (int q = 0; q < i; ++q)
+                if (pb[q] == b) d = std::min(d, Go[i][q]);
+            if (best < 0 || count[b] < count[best] || d > best_d) { best = b; best_d = d; }
+        }
+        pb[i] = best;
+        ++count[best];
+    }
+    return pb;
+}
+
 Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
                 int m, const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
+    // m: the number of carriers (>= bits.size()).
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     const double D = std::log1p(p.h);
@@ -163,7 +193,18 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         double ax = a.patches.patches[x].area, ay = a.patches.patches[y].area;
         return ax != ay ? ax > ay : x < y;
     });
-    chosen.resize(m);
+    // Beyond one carrier per payload bit, only patches that reach the rise
+    // with a gain of at most 1 by the probe (weaker ones end at the gain
+    // bound, or opposite to their probe, once their neighbours carry too:
+    // correspondence/dragon.obj failed 11 attempts with them).
+    const int nb = static_cast<int>(bits.size());
+    {
+        std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
+        for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
+            if (std::fabs(pr.sens[chosen[q]]) >= D) c.push_back(chosen[q]);
+        chosen = std::move(c);
+        m = static_cast<int>(chosen.size());
+    }
     std::sort(chosen.begin(), chosen.end());
     PatchSet sub;
     for (int c : chosen) sub.patches.push_back(a.patches.patches[c]);
@@ -184,9 +225,10 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     rec.params = p;
     rec.bits = bits;
     rec.seed = seed;
+    const std::vector<int> pb = assign_payload(m, nb, Go);
     std::string E = balanced_pattern(seed, m);
     rec.mask.resize(m);
-    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((bits[i] - '0') ^ (E[i] - '0')));
+    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((bits[pb[i]] - '0') ^ (E[i] - '0')));
     for (int c = 0; c < 3; ++c) rec.anchors[c] = anc.a[c];
     const double sqrtA = std::sqrt(a.metrics.area);
     rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
@@ -203,10 +245,12 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         rp.centre[1] = win.centre[pid[i]].y;
         rp.centre[2] = win.centre[pid[i]].z;
         rp.radius = win.radius[pid[i]];
+        rp.window_area = win.area[pid[i]];
         rp.centre_vertex = win.centre_vertex[pid[i]];
         rp.area = ordered_copy[i].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
         rp.embedded = E[i] - '0';
+        rp.payload_bit = pb[i];
     }
 
     // Deformation system over the bit patches' windows; its response is linear in the gains.
@@ -304,7 +348,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             if (q.located) {
                 double x = std::log1p(q.relative_change);
                 err = std::fabs(x - (E[i] == '1' ? D : 0.0)) / D;
-                if (q.bit != bits[i]) err = std::max(err, 1.0);
+                if (q.bit != bits[pb[i]]) err = std::max(err, 1.0);
             }
             if (err > 0.3) good = false;
             if (err > worst_err) { worst_err = err; worst = i; }
@@ -377,29 +421,54 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
         if (std::fabs(pr.sens[j]) < 1e-3 || !(win.s0[j] > 0)) excluded[j] = 1;
         else ++usable;
     }
+    // Carriers: every payload bit gets one patch, and as capacity allows a
+    // second (default: up to 2 x the payload bits, docs/method.md §6), so that
+    // a crop or a damaged region that loses a window does not lose its bit.
+    // Attempts that fail drop their worst patch (and with it a carrier, while
+    // there are more carriers than bits); a mark below the PSNR limit is tried
+    // again with fewer carriers before the embedder gives up.
+    const int max_carriers = opt.carriers > 0 ? std::max(m, opt.carriers) : 2 * m;
+    const std::vector<std::uint8_t> probe_excluded = excluded;
+    const int probe_usable = usable;
+    int cap = max_carriers;
     Attempt best;
+    EmbedResult res;
     int iterations = 0;
+    bool failed_with_extras = false, restarted = false;
     for (;;) {
+        if (usable < m && failed_with_extras && !restarted) {
+            // Failures with extra carriers have used up the patches: start
+            // again with one carrier per bit and only the probe's exclusions.
+            excluded = probe_excluded;
+            usable = probe_usable;
+            cap = m;
+            restarted = true;
+        }
         if (usable < m)
             capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
                            (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-        best = attempt(a, win, pr, base, excluded, m, bits, seed, p, debug);
+        best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, p, debug);
         iterations += best.iterations;
-        if (best.ok) break;
-        if (debug) std::fprintf(stderr, "attempt failed: %s\n", best.why.c_str());
-        excluded[best.bad_patch] = 1;
-        --usable;
+        const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
+        if (!best.ok) {
+            if (debug) std::fprintf(stderr, "attempt with %d carriers failed: %s\n", n, best.why.c_str());
+            if (n > m) failed_with_extras = true;
+            excluded[best.bad_patch] = 1;
+            --usable;
+            continue;
+        }
+        res.positions = input_positions(s, best.P);
+        res.psnr = psnr(mesh, res.positions.data());
+        if (res.psnr >= p.min_psnr || n <= m) break;
+        if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
+        cap = std::max(m, n - std::max(2, (n - m) / 2));
     }
-
-    EmbedResult res;
-    res.positions = input_positions(s, best.P);
-    res.psnr = psnr(mesh, res.positions.data());
     if (res.psnr < p.min_psnr)
         capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
                        " dB, below the limit of " + std::to_string(p.min_psnr) + " dB");
     best.rec.psnr = res.psnr;
-    res.record = best.rec;
+    res.record = std::move(best.rec);
     res.iterations = iterations;
     return res;
 }

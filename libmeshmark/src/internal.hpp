@@ -117,9 +117,11 @@ double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertice
 // original's growing-area threshold, a constant: no segmentation decision).
 // Distances start from the surface vertex nearest to the centre and its ring
 // (Euclidean to the centre), so the value moves continuously with the centre. Returns 0 if no vertex is within
-// `radius` of the centre. `snap` (optional) receives that nearest distance.
+// `radius` of the centre. `snap` (optional) receives that nearest distance,
+// `area` the disc's area weighted by (1 - (d/r)^2)^2 (a crop that cuts into
+// the window lowers it).
 double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap = nullptr, long* at = nullptr);
+                      double radius, double threshold, double* snap = nullptr, long* at = nullptr, double* area = nullptr);
 // The vertices within geodesic `radius` of `centre` with their distances, in
 // the order Dijkstra settles them (the distance model of window_salient).
 std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, const Metrics& m, const Vec3& centre,

@@ -128,14 +128,17 @@ std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, co
 }
 
 double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap, long* at) {
-    double num = 0, den = 0;
+                      double radius, double threshold, double* snap, long* at, double* area) {
+    double num = 0, den = 0, ar = 0;
     for (auto [v, d] : geodesic_disc(s, m, centre, radius, snap, at)) {
         double x = d / radius;
-        double w = (1 - x * x) * (1 - x * x) * m.vertex_area[v] * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
+        double a = (1 - x * x) * (1 - x * x) * m.vertex_area[v];
+        double w = a * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
         num += w * kappa[v];
         den += w;
+        ar += a;
     }
+    if (area) *area = ar;
     return den > 0 ? num / den : 0.0;
 }
 

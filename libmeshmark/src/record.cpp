@@ -66,7 +66,9 @@ json body_json(const Record& r) {
                                {"dist", json::array({enc(p.dist[0]), enc(p.dist[1]), enc(p.dist[2])})},
                                {"centre", json::array({p.centre[0], p.centre[1], p.centre[2]})},
                                {"radius", p.radius},
+                               {"window_area", p.window_area},
                                {"centre_vertex", p.centre_vertex},
+                               {"payload_bit", p.payload_bit},
                                {"embedded", p.embedded}});
     }
     return json{{"format", "meshmark-record"},
@@ -106,9 +108,9 @@ Record Record::from_json(const std::string& text) {
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
     int version = get<int>(j, "format_version", "the record");
-    if (version != 3)
-        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 3" +
-                   (version == 1 || version == 2 ? "; versions 1 and 2 came from development builds before 0.1.0: embed again)"
+    if (version != 4)
+        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 4" +
+                   (version >= 1 && version <= 3 ? "; versions 1 to 3 came from development builds before 0.1.0: embed again)"
                                                  : ")"));
     auto cs = j.find("checksum");
     if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
@@ -147,7 +149,7 @@ Record Record::from_json(const std::string& text) {
     for (char c : r.bits + r.mask)
         if (c != '0' && c != '1') bad_record("bits and mask must be strings of '0' and '1'");
     if (r.bits.empty()) bad_record("no bits");
-    if (r.mask.size() != r.bits.size()) bad_record("mask and bits differ in length");
+
     const json& a = j.at("anchors");
     if (!a.is_array() || a.size() != 3) bad_record("'anchors' must be an array of 3 indices");
     for (int k = 0; k < 3; ++k) {
@@ -168,8 +170,11 @@ Record Record::from_json(const std::string& text) {
     r.psnr = get_num(j, "psnr", "the record");
     const json& ps = j.at("patches");
     if (!ps.is_array()) bad_record("'patches' is not an array");
-    if (ps.size() != r.bits.size())
+    if (ps.size() < r.bits.size())
         bad_record("has " + std::to_string(ps.size()) + " patches for " + std::to_string(r.bits.size()) + " bits");
+    if (r.mask.size() != ps.size())
+        bad_record("has a mask of " + std::to_string(r.mask.size()) + " for " + std::to_string(ps.size()) + " patches");
+    std::vector<int> carried(r.bits.size(), 0);
     for (std::size_t i = 0; i < ps.size(); ++i) {
         const json& q = ps[i];
         std::string where = "patch " + std::to_string(i);
@@ -192,6 +197,8 @@ Record Record::from_json(const std::string& text) {
         }
         rp.radius = get_num(q, "radius", where.c_str());
         if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
+        rp.window_area = get_num(q, "window_area", where.c_str());
+        if (!(rp.window_area > 0)) bad_record(where + ": window_area must be positive");
         auto cv = q.find("centre_vertex");
         if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
             bad_record(where + ": 'centre_vertex' must be a vertex index or -1");
@@ -199,10 +206,18 @@ Record Record::from_json(const std::string& text) {
         rp.embedded = get<int>(q, "embedded", where.c_str());
         if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
         if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
-        int expect = (r.bits[i] - '0') ^ (r.mask[i] - '0');
+        auto pb = q.find("payload_bit");
+        if (pb == q.end() || !pb->is_number_integer() || pb->get<long long>() < 0 ||
+            pb->get<long long>() >= static_cast<long long>(r.bits.size()))
+            bad_record(where + ": 'payload_bit' must index the payload (0 to " + std::to_string(r.bits.size() - 1) + ")");
+        rp.payload_bit = static_cast<int>(pb->get<long long>());
+        ++carried[rp.payload_bit];
+        int expect = (r.bits[rp.payload_bit] - '0') ^ (r.mask[i] - '0');
         if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with bits xor mask");
         r.patches.push_back(rp);
     }
+    for (std::size_t b = 0; b < carried.size(); ++b)
+        if (!carried[b]) bad_record("payload bit " + std::to_string(b) + " has no patch carrying it");
     for (int k = 0; k < 3; ++k)
         if (r.anchors[k] < 0 || r.anchors[k] >= static_cast<int>(r.patches.size()))
             bad_record("anchor index out of range");
@@ -219,6 +234,7 @@ std::string Report::to_json() const {
                           {"relative_change", p.relative_change},
                           {"match_cost", p.match_cost},
                           {"located", p.located},
+                          {"payload_bit", p.payload_bit},
                           {"bit", std::string(1, p.bit)},
                           {"expected", std::string(1, p.expected)}});
     }
@@ -226,6 +242,7 @@ std::string Report::to_json() const {
            {"ber", ber},           {"ber_read", ber_read}, {"p_value", p_value},
            {"patches", patches},   {"matched", matched},   {"located", located},
            {"registered", registered}, {"offset", offset},
+           {"carrier_bits", carrier_bits}, {"carriers_read", carriers_read}, {"carriers_correct", carriers_correct},
            {"per_patch", pp}};
     return j.dump();
 }

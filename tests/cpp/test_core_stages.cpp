@@ -217,8 +217,60 @@ TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     EmbedResult rz = embed(m, zeros);
     int ones = 0;
     for (auto& p : rz.record.patches) ones += p.embedded;
-    EXPECT_EQ(ones, 6);
+    EXPECT_EQ(2 * ones, static_cast<int>(rz.record.patches.size()) / 2 * 2);
     EXPECT_FALSE(detect(m, rz.record).detected) << "an unmarked mesh reads all zeros";
+}
+
+// More carriers than payload bits: each payload bit is read from all of its
+// carriers, so cutting away one carrier's window loses a carrier, not a bit.
+TEST(EmbedDetect, CarriersOutliveALostWindow) {
+    const Mesh m = model();
+    EmbedOptions eo;
+    eo.seed = 5;
+    eo.bits = "101100111000";
+    EmbedResult r = embed(m, eo);
+    const Record& rec = r.record;
+    ASSERT_GT(rec.patches.size(), rec.bits.size()) << "the fixture should have room for extra carriers";
+    std::vector<int> count(rec.bits.size(), 0);
+    for (const RecordPatch& p : rec.patches) ++count[p.payload_bit];
+    for (int c : count) EXPECT_GE(c, 1);
+    // one carrier per bit when asked
+    EmbedOptions one = eo;
+    one.carriers = 12;
+    EXPECT_EQ(embed(m, one).record.patches.size(), 12u);
+    // a carrier whose bit has another carrier: cut away the far side of its
+    // window (a crop through it; its centre stays on the surface)
+    int victim = -1;
+    for (std::size_t i = 0; i < rec.patches.size() && victim < 0; ++i)
+        if (count[rec.patches[i].payload_bit] >= 2) victim = static_cast<int>(i);
+    ASSERT_GE(victim, 0);
+    const RecordPatch& v = rec.patches[victim];
+    // a tangent direction of the sphere at the centre (the fixture is centred at the origin)
+    double u[3] = {v.centre[1], -v.centre[0], 0};
+    if (std::hypot(u[0], u[1]) < 1e-3 * v.radius) { u[0] = 1; u[1] = 0; }
+    const double ul = std::hypot(u[0], u[1]);
+    u[0] /= ul;
+    u[1] /= ul;
+    Mesh holed;
+    holed.positions = r.positions;
+    for (std::size_t f = 0; f < m.face_count(); ++f) {
+        double c[3] = {0, 0, 0};
+        for (int k = 0; k < 3; ++k)
+            for (int d = 0; d < 3; ++d) c[d] += r.positions[3 * m.faces[3 * f + k] + d] / 3;
+        double d2 = 0, along = 0;
+        for (int d = 0; d < 3; ++d) d2 += (c[d] - v.centre[d]) * (c[d] - v.centre[d]);
+        for (int d = 0; d < 2; ++d) along += (c[d] - v.centre[d]) * u[d];
+        if (!(d2 < v.radius * v.radius && along > 0.2 * v.radius))
+            for (int k = 0; k < 3; ++k) holed.faces.push_back(m.faces[3 * f + k]);
+    }
+    ASSERT_LT(holed.face_count(), m.face_count());
+    Report rep = detect(holed, rec);
+    EXPECT_FALSE(rep.per_patch[victim].located) << "a window cut in half is not read: " << rep.to_json();
+    EXPECT_EQ(rep.carrier_bits[victim], '?');
+    EXPECT_EQ(rep.bits, rec.bits) << rep.to_json();
+    EXPECT_EQ(rep.ber, 0.0);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_LT(rep.carriers_read, rec.patches.size());
 }
 
 TEST(EmbedDetect, Deterministic) {

@@ -55,15 +55,16 @@ def test_quick_mode_marks_and_keeps_the_met_goals(quick):
             assert g["pass"], f"{name}: {g['detail']}"
 
 
-def test_quick_bit_accounting_adds_up_to_the_ber(quick):
-    """Every detected trial's lost bits (windows not located, located but unread, read wrong)
-    add up to its BER times the payload: the report's "where the bits go" is the BER's split."""
+def test_quick_carrier_accounting_adds_up(quick):
+    """Every trial's lost carrier readings (windows not located, located but unread, read
+    wrong) add up to its carriers minus those read right: the report's "where the bits go"."""
     _, summary = quick
     checked = 0
     for t in summary["trials"]:
         if t.error or t.attack in ("fp", "skin_pose_asset") or math.isnan(t.ber):
             continue   # (the glTF-path trials read through meshmark.gltf, without the per-patch split)
-        assert t.unlocated + t.unread + t.wrong == round(t.ber * run.NBITS), (t.model, t.attack, t.label)
+        assert t.unlocated + t.unread + t.wrong == t.carriers - t.carriers_correct, (t.model, t.attack, t.label)
+        assert t.ber * run.NBITS <= t.carriers - t.carriers_correct + 1e-9, (t.model, t.attack, t.label)
         checked += 1
     assert checked > 0
 

@@ -24,16 +24,20 @@ def test_roundtrip(mm, marked_model, rel):
     rec = m.record
     assert rec.bits == m.bits and rec.seed == m.seed
     assert rec.vertex_count == len(v) and rec.face_count == len(f)
-    assert len(rec.patches) == len(m.bits)
+    # one or more carriers per payload bit (up to two by default)
+    assert len(m.bits) <= len(rec.patches) <= 2 * len(m.bits)
+    assert sorted({p["payload_bit"] for p in rec.patches}) == list(range(len(m.bits)))
 
     report = mm.detect(m.marked, f, rec)
     assert report.detected
     assert report.bits == m.bits and report.expected_bits == m.bits
     assert report.ber == 0.0 and report.ber_read == 0.0
     assert report.p_value < rec.params.alpha_detect
-    assert report.patches >= len(m.bits) and report.matched == len(m.bits)
-    assert len(report.per_patch) == len(m.bits)
-    assert [p["bit"] for p in report.per_patch] == list(m.bits)
+    assert report.patches >= len(m.bits) and report.matched == len(rec.patches)
+    assert len(report.per_patch) == len(rec.patches)
+    assert report.carriers_read == report.carriers_correct == len(rec.patches)
+    assert report.carrier_bits == "".join(m.bits[p["payload_bit"]] for p in rec.patches)
+    assert [p["bit"] for p in report.per_patch] == [m.bits[p["payload_bit"]] for p in report.per_patch]
     assert all(p["found_patch"] >= 0 for p in report.per_patch)
 
     psnr_marked = mm.psnr(v, m.marked, f)

@@ -79,17 +79,25 @@ class Report:
     def detected(self) -> bool: ...
     @property
     def bits(self) -> str:
-        """Payload bits read, '?' where none."""
+        """Payload bits decoded from the carriers' votes, '?' where none read."""
     @property
     def expected_bits(self) -> str: ...
     @property
     def ber(self) -> float:
-        """(wrong + unread) / record bits."""
+        """(wrong + unread) payload bits / payload bits."""
     @property
     def ber_read(self) -> float:
         """wrong / read bits."""
     @property
-    def p_value(self) -> float: ...
+    def p_value(self) -> float:
+        """P(an unmarked mesh agrees with at least carriers_correct of carriers_read carriers)."""
+    @property
+    def carrier_bits(self) -> str:
+        """Each record patch's (carrier's) own reading, '?' where unread."""
+    @property
+    def carriers_read(self) -> int: ...
+    @property
+    def carriers_correct(self) -> int: ...
     @property
     def patches(self) -> int:
         """Significant patches found on the suspect."""
@@ -103,8 +111,8 @@ class Report:
     def offset(self) -> float: ...
     @property
     def per_patch(self) -> List[Dict[str, Any]]:
-        """Per record bit: record_index, found_patch, salient_record, salient_found,
-        relative_change, match_cost, bit, expected."""
+        """Per record patch (carrier): record_index, found_patch, salient_record, salient_found,
+        relative_change, match_cost, located, payload_bit, bit, expected."""
     def to_json(self) -> str: ...
     def to_dict(self) -> Dict[str, Any]: ...
 

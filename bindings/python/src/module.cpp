@@ -125,6 +125,9 @@ py::dict record_patch_dict(const meshmark::RecordPatch& p) {
     d["dist"] = py::make_tuple(p.dist[0], p.dist[1], p.dist[2]);
     d["centre"] = py::make_tuple(p.centre[0], p.centre[1], p.centre[2]);
     d["radius"] = p.radius;
+    d["window_area"] = p.window_area;
+    d["centre_vertex"] = p.centre_vertex;
+    d["payload_bit"] = p.payload_bit;
     d["embedded"] = p.embedded;
     return d;
 }
@@ -138,6 +141,7 @@ py::dict patch_report_dict(const meshmark::PatchReport& p) {
     d["relative_change"] = p.relative_change;
     d["match_cost"] = p.match_cost;
     d["located"] = p.located;
+    d["payload_bit"] = p.payload_bit;
     d["bit"] = std::string(1, p.bit);
     d["expected"] = std::string(1, p.expected);
     return d;
@@ -171,6 +175,9 @@ py::dict report_dict(const meshmark::Report& r) {
     d["located"] = r.located;
     d["registered"] = r.registered;
     d["offset"] = r.offset;
+    d["carrier_bits"] = r.carrier_bits;
+    d["carriers_read"] = r.carriers_read;
+    d["carriers_correct"] = r.carriers_correct;
     d["per_patch"] = report_per_patch(r);
     return d;
 }
@@ -364,6 +371,9 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("expected_bits", &meshmark::Report::expected_bits)
         .def_readonly("ber", &meshmark::Report::ber)
         .def_readonly("ber_read", &meshmark::Report::ber_read)
+        .def_readonly("carrier_bits", &meshmark::Report::carrier_bits)
+        .def_readonly("carriers_read", &meshmark::Report::carriers_read)
+        .def_readonly("carriers_correct", &meshmark::Report::carriers_correct)
         .def_readonly("p_value", &meshmark::Report::p_value)
         .def_readonly("patches", &meshmark::Report::patches)
         .def_readonly("matched", &meshmark::Report::matched)

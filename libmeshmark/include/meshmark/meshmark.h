@@ -88,6 +88,7 @@ typedef struct meshmark_embed_options {
     uint32_t nbits;       /* length of random payload when bits is NULL (default 12) */
     uint64_t seed;        /* 0: seed from the clock (stored in the record) */
     const meshmark_params* params; /* NULL: defaults */
+    uint32_t carriers;    /* patches carrying the payload, at least one per bit; 0: up to twice the payload bits */
 } meshmark_embed_options;
 
 typedef struct meshmark_record meshmark_record;

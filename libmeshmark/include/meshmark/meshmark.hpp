@@ -88,15 +88,17 @@ struct RecordPatch {
     double dist[3] = {0, 0, 0};  // geodesic distances to the three anchor patches / reference length
     double centre[3] = {0, 0, 0};  // where S_i is measured: the patch's centre, original-mesh coordinates
     double radius = 0;       // radius of the window S_i is measured in, original-mesh units
+    double window_area = 0;  // the window's tapered area on the original (window_salient), original units squared
     long centre_vertex = -1; // the original's (welded surface) vertex at the centre; a hint, checked geometrically (-1: none)
     int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
+    int payload_bit = 0;     // which payload bit this patch carries (index into Record::bits)
 };
 
 struct Record {
-    int format_version = 3;
+    int format_version = 4;
     Params params;
-    std::string bits;        // the payload, '0'/'1' characters, in embedding order
-    std::string mask;        // keyed mask: embedded pattern = bits xor mask (balanced on purpose)
+    std::string bits;        // the payload, '0'/'1' characters
+    std::string mask;        // one per patch: embedded pattern = bits[payload_bit] xor mask (balanced on purpose)
     std::uint64_t seed = 0;
     int anchors[3] = {0, 1, 2};  // indices (into patches) of the three anchor patches
     double diag_over_sqrt_area = 0;  // bbox diagonal / sqrt(area) of the original, to rebuild sigma
@@ -106,7 +108,7 @@ struct Record {
     std::size_t vertex_count = 0;   // of the original (informative)
     std::size_t face_count = 0;
     double psnr = 0;             // watermarked PSNR measured at embedding
-    std::vector<RecordPatch> patches;  // one per bit, in embedding order
+    std::vector<RecordPatch> patches;  // the carriers, in embedding order; each payload bit has one or more
 
     std::string to_json() const;                      // with checksum
     static Record from_json(const std::string& text); // throws Error(invalid_record)
@@ -143,6 +145,8 @@ struct EmbedOptions {
     std::string bits;           // empty: random bits of length nbits from seed
     int nbits = 12;
     std::uint64_t seed = 0;     // 0: take one from the system clock (recorded)
+    int carriers = 0;           // patches carrying the payload: 0 = up to twice the payload bits, as capacity allows;
+                                // otherwise at most this many (at least one per payload bit)
     Params params;
 };
 
@@ -164,17 +168,21 @@ struct PatchReport {
     double relative_change = 0; // after alignment: S*_i * exp(-offset) / S_i - 1
     double match_cost = 0;      // geometric matching residual
     bool located = false;       // the window of this patch was found on the suspect (S*_i valid)
-    char bit = '?';             // payload bit read
+    int payload_bit = 0;        // the payload bit this patch carries
+    char bit = '?';             // the bit this patch reads ('?': not located, or its value fits neither bit)
     char expected = '0';
 };
 
 struct Report {
     bool detected = false;
-    std::string bits;           // payload bits read, '?' where none
+    std::string bits;           // payload bits decoded from the carriers' soft votes, '?' where none read
     std::string expected_bits;
-    double ber = 1;             // (wrong + unread) / record bits
-    double ber_read = 1;        // wrong / read bits (the paper's BER under cropping)
-    double p_value = 1;         // P(an unmarked mesh reads at least this well)
+    double ber = 1;             // (wrong + unread) payload bits / payload bits
+    double ber_read = 1;        // wrong / decoded payload bits (the paper's BER under cropping)
+    double p_value = 1;         // P(an unmarked mesh reads at least this well): binomial over the carriers read
+    std::string carrier_bits;   // each record patch's own reading ('?' unread), in record order
+    std::size_t carriers_read = 0;     // record patches giving a bit
+    std::size_t carriers_correct = 0;  // ... that agree with the record
     std::size_t patches = 0;    // significant patches found on the suspect
     std::size_t matched = 0;    // record patches matched to suspect patches
     std::size_t located = 0;    // record patches whose window was found (matched or registered)

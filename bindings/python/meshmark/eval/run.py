@@ -140,6 +140,8 @@ class Trial:
     located: int = 0          # record patches whose window was placed on the suspect (matched or registered)
     unlocated: int = 0        # record patches whose window was not placed: their bit is lost
     unread: int = 0           # located, but the salient change fell outside every bit's band
+    carriers: int = 0         # record patches (carriers of the payload)
+    carriers_correct: int = 0 # ... read right
     wrong: int = 0            # read as the other bit
     drift_h: float = float("nan")  # median |salient change - its value on the marked mesh| / h, located windows
     attack_seconds: float = 0.0
@@ -244,7 +246,9 @@ def _diagnose(trial: Trial, report, record) -> None:
     window centres onto the suspect (or, without a registration, at the matched patch): a
     patch the matching missed is still read when its window is located (per-patch
     ``located``; cores before the windows had no such field, there a patch is located when
-    matched). So unlocated + unread + wrong is the number of wrong or unread bits, BER x bits."""
+    matched). Counted per carrier (a record patch; a payload bit has one or more, and is
+    decoded from their soft votes): unlocated + unread + wrong is the number of carriers
+    that did not read right, carriers - carriers_correct, not the payload's BER x bits."""
     try:
         pp = list(report.per_patch)
         rp = list(record.patches)
@@ -258,6 +262,8 @@ def _diagnose(trial: Trial, report, record) -> None:
     found = [p for p in pp if is_located(p)]
     trial.unmatched = sum(p["found_patch"] < 0 for p in pp)
     trial.unlocated = len(pp) - len(found)
+    trial.carriers = len(pp)
+    trial.carriers_correct = sum(p["bit"] == p["expected"] for p in pp)
     trial.unread = sum(p["bit"] == "?" for p in found)
     trial.wrong = sum(p["bit"] not in ("?",) and p["bit"] != p["expected"] for p in found)
     drift = []
@@ -817,7 +823,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         loss_rows.append([attack, len(ts), bits, sum(t.unlocated for t in ts), sum(t.unread for t in ts),
                           sum(t.wrong for t in ts), sum(t.unmatched for t in ts),
                           _f(float(np.median(d)) if d else float("nan"), 2)])
-    loss_header = ["attack", "trials", "bits lost", "window not located", "located, unread", "read wrong",
+    loss_header = ["attack", "trials", "carrier readings lost", "window not located", "located, unread", "read wrong",
                    "patch not matched (window still read if located)", "median salient drift (h)"]
     out.csv("bit_losses.csv", loss_header, loss_rows)
 
@@ -887,7 +893,8 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                     fp_summary), ""]
     if loss_rows:
         md += ["## Where the bits go", "",
-               "Per attack over the goal models (all strengths and repetitions), the bits lost (wrong or unread): "
+               "Per attack over the goal models (all strengths and repetitions), the carrier readings lost (each "
+               "payload bit has one or more carriers, record patches, and is decoded from their votes): "
                "record patches whose window the detector could not place on the suspect (neither by the "
                "registration of the record's window centres nor at a matched patch); windows placed but with a "
                "salient change outside every bit's band; read as the other bit. For reference, the record "
