@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include "internal.hpp"
+#include "similarity.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -52,14 +53,9 @@ double fit_offset(const std::vector<double>& l, double D, double ones_fraction) 
     return best_o;
 }
 
-// A similarity transform x -> s R x + t (Umeyama's least squares).
-struct Similarity {
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    double s = 1;
-    Eigen::Vector3d apply(const Eigen::Vector3d& x) const { return s * (R * x) + t; }
-};
+}  // namespace
 
+// Umeyama's least squares (similarity.hpp).
 bool fit_similarity(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector3d>& Y,
                     const std::vector<int>& use, Similarity& out) {
     const double n = static_cast<double>(use.size());
@@ -87,6 +83,8 @@ bool fit_similarity(const std::vector<Eigen::Vector3d>& X, const std::vector<Eig
     out.t = my - out.s * (out.R * mx);
     return out.s > 0 && std::isfinite(out.s);
 }
+
+namespace {
 
 Eigen::Vector3d ev(const Vec3& v) { return Eigen::Vector3d(v.x, v.y, v.z); }
 Vec3 vv(const Eigen::Vector3d& v) { return Vec3(v(0), v(1), v(2)); }
@@ -361,10 +359,17 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // Where to measure each record patch: through the registration if it
     // holds, else around the matched suspect patch's own centre (poses, heavy
     // attacks), with the radius scaled by the anchors' distances.
+    // A suspect that kept the original's vertex order (a re-pose baked by an
+    // engine, ARAP) has the windows the similarity misses at the record's
+    // vertex indices: where the registered centre lands more than kHintMiss
+    // radii from its hinted vertex (a limb moved), or everywhere when nothing
+    // registered. Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
-    if (scale_out) *scale_out = registered ? T.s : 0.0;
+    const OrderHints hints = order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr);
+    constexpr double kHintMiss = 0.3;
+    if (scale_out) *scale_out = registered ? T.s : hints.scale;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
@@ -373,14 +378,24 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     match.window_vertex.assign(m, -1);
     match.window_radius.assign(m, 0.0);
     int ones = 0;
+    std::size_t hinted = 0;
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
+        const long hv = hints.vertex[i];
         Vec3 c;
         double r = 0;
         if (registered) {
             c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
             r = T.s * rp.radius;
+            if (hv >= 0 && (c - a.surface.P[hv]).norm() > kHintMiss * r) {
+                c = a.surface.P[hv];
+                ++hinted;
+            }
+        } else if (hv >= 0) {
+            c = a.surface.P[hv];
+            r = hints.scale * rp.radius;
+            ++hinted;
         } else if (match.found[i] >= 0 && scale > 0 && L_rec > 0) {
             c = patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[match.found[i]].vertices, a.patches.threshold);
             r = rp.radius / L_rec * scale;
@@ -401,6 +416,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     Report rep;
     rep.patches = a.patches.patches.size();
     rep.registered = registered;
+    rep.hinted = hinted;
     rep.offset = o;
     rep.expected_bits = rec.bits;
     rep.bits.assign(m, '?');

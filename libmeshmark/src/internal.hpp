@@ -184,6 +184,22 @@ void analyze_surface(Analyzed& a, const Params& p, double ref_length);
 void analyze_with_metrics(Analyzed& a, const Params& p, double ref_length, const Diffusion* nearby = nullptr,
                           std::vector<Vec3>* filtered = nullptr);
 
+// ---------------------------------------------------------------- locate.cpp
+// The record's centre_vertex indices on a suspect that kept the original's
+// vertex order (re-posed, baked, ARAP-deformed; docs/method.md §5), decided
+// from positions only: at least 4 hinted vertices must lie where the
+// registration puts the record's centres (within 0.3 of a window radius), or,
+// without a registration, at least 6 where one similarity of the hints' own,
+// at the areas' scale, puts them. vertex[i] is the suspect vertex of record
+// patch i; all -1 when the test fails (a reordered or different mesh).
+struct Similarity;
+struct OrderHints {
+    std::vector<long> vertex;  // per record patch
+    double scale = 0;          // the core's scale (suspect length per original length), 0: hints not kept
+    int core = 0;              // hinted centres the core's similarity explains
+};
+OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, const Similarity* registered);
+
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints
 // (recovery, which needs the original's own vertices; not detection).

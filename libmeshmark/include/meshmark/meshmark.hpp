@@ -179,6 +179,7 @@ struct Report {
     std::size_t matched = 0;    // record patches matched to suspect patches
     std::size_t located = 0;    // record patches whose window was found (matched or registered)
     bool registered = false;    // the record's centres were mapped by one similarity transform
+    std::size_t hinted = 0;     // windows placed at the record's vertex indices (suspect kept the vertex order; re-posed)
     double offset = 0;          // salient-value alignment (log scale), eq. 7 generalised
     std::vector<PatchReport> per_patch;
     std::string to_json() const;

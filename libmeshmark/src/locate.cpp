@@ -1,0 +1,121 @@
+// Window placement that survives a change of pose (docs/method.md §5).
+//
+// The registration places every record window through one similarity
+// transform; under a re-pose it fits one rigid part (the torso, the fixed end
+// of a bend) and puts the windows on the moved parts where the limb used to
+// be. A copy re-posed in an engine and baked, an ARAP deformation or a second
+// pose of one scan keeps the original's vertices in their order, so the
+// record's centre_vertex indices name those windows' centres wherever their
+// limb went. Whether the suspect kept the order is decided from positions
+// only, never from the bits read (the p-value of §6 stays valid). With a
+// registration, at least kMinCore hinted vertices must lie where it puts
+// their record centres (within 0.3 of a window radius): on a reordered copy
+// (a permutation, Draco) each hint lands there with the chance of hitting a
+// disc of about 0.2 of a patch's area, so four of them together almost never
+// do. Otherwise (no registration, or one the hints disagree with), every
+// triple of hints proposes a similarity (at the scale the surface areas give,
+// within 25 %) and the largest set of hints one of them explains must reach
+// kMinCoreAlone: a triple alone fits by chance often (3 of 12 on 13 of 18
+// reordered copies, docs/method.md §5).
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "internal.hpp"
+#include "similarity.hpp"
+
+namespace meshmark {
+namespace detail {
+
+namespace {
+constexpr int kMinCore = 4;        // hinted centres the registration must explain
+constexpr int kMinCoreAlone = 6;   // hinted centres one of their own similarities must explain
+constexpr double kCoreTol = 0.3;   // in window radii (the registration's tolerance)
+constexpr double kScaleTol = 1.25; // the core's scale against the areas' scale
+}  // namespace
+
+OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, const Similarity* registered) {
+    const int m = static_cast<int>(rec.patches.size());
+    OrderHints h;
+    h.vertex.assign(m, -1);
+    if (s.input_vertex_count != rec.vertex_count || !(rec.surface_area > 0) || !(met.area > 0)) return h;
+    std::vector<Eigen::Vector3d> X(m), Y(m);
+    std::vector<int> have;
+    for (int i = 0; i < m; ++i) {
+        const RecordPatch& rp = rec.patches[i];
+        const long v = rp.centre_vertex;
+        if (v < 0 || v >= static_cast<long>(s.n()) || !s.used[v] || !(rp.radius > 0)) continue;
+        X[i] = Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2]);
+        Y[i] = Eigen::Vector3d(s.P[v].x, s.P[v].y, s.P[v].z);
+        have.push_back(i);
+    }
+    const int n = static_cast<int>(have.size());
+    if (n < kMinCore) return h;
+    const double s0 = std::sqrt(met.area / rec.surface_area);
+    auto scale_ok = [&](const Similarity& F) { return F.s > s0 / kScaleTol && F.s < s0 * kScaleTol; };
+    // The hints one similarity explains, and the sum of their misfits (radii / kCoreTol).
+    auto core_of = [&](const Similarity& F, double* misfit) {
+        std::vector<int> in;
+        double sum = 0;
+        for (int i : have) {
+            const double d = (F.apply(X[i]) - Y[i]).norm() / (kCoreTol * F.s * rec.patches[i].radius);
+            if (d < 1) {
+                in.push_back(i);
+                sum += d;
+            }
+        }
+        if (misfit) *misfit = sum;
+        return in;
+    };
+    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    if (registered) {
+        const std::vector<int> in = core_of(*registered, nullptr);
+        if (debug) std::fprintf(stderr, "order hints: %d of %d hinted centres where the registration puts them\n",
+                                static_cast<int>(in.size()), n);
+        if (static_cast<int>(in.size()) >= kMinCore) {
+            h.scale = registered->s;
+            h.core = static_cast<int>(in.size());
+            for (int i : have) h.vertex[i] = rec.patches[i].centre_vertex;
+            return h;
+        }
+        // A registration can fit the wrong part, or a mirror image on a
+        // symmetric character (CesiumMan posed: 0-3 of 12); the hints' own test follows.
+    }
+    if (n < kMinCoreAlone) return h;
+    // Every triple proposes a similarity; the largest core wins, then the
+    // smallest misfit, then the first triple in index order.
+    std::vector<int> best;
+    double best_misfit = 0;
+    for (int x = 0; x < n; ++x)
+        for (int y = x + 1; y < n; ++y)
+            for (int z = y + 1; z < n; ++z) {
+                Similarity F;
+                if (!fit_similarity(X, Y, {have[x], have[y], have[z]}, F) || !scale_ok(F)) continue;
+                double misfit = 0;
+                std::vector<int> in = core_of(F, &misfit);
+                if (in.size() > best.size() || (in.size() == best.size() && !in.empty() && misfit < best_misfit)) {
+                    best = in;
+                    best_misfit = misfit;
+                }
+            }
+    if (debug) std::fprintf(stderr, "order hints: %d of %d hinted centres in the best rigid core\n",
+                            static_cast<int>(best.size()), n);
+    if (static_cast<int>(best.size()) < kMinCoreAlone) return h;
+    Similarity F;
+    std::vector<int> in = best;
+    for (int round = 0; round < 4; ++round) {  // refit on the core until it settles
+        if (!fit_similarity(X, Y, in, F) || !scale_ok(F)) return h;
+        std::vector<int> next = core_of(F, nullptr);
+        if (next == in) break;
+        in = next;
+        if (static_cast<int>(in.size()) < kMinCoreAlone) return h;
+    }
+    h.scale = F.s;
+    h.core = static_cast<int>(in.size());
+    for (int i : have) h.vertex[i] = rec.patches[i].centre_vertex;
+    if (debug) std::fprintf(stderr, "order hints: kept (core %d, scale %.6f, areas' scale %.6f)\n", h.core, h.scale, s0);
+    return h;
+}
+
+}  // namespace detail
+}  // namespace meshmark
