@@ -362,14 +362,16 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // A suspect that kept the original's vertex order (a re-pose baked by an
     // engine, ARAP) has the windows the similarity misses at the record's
     // vertex indices: where the registered centre lands more than kHintMiss
-    // radii from its hinted vertex (a limb moved), or everywhere when nothing
-    // registered. Chosen from positions only (docs/method.md §5).
+    // radii from its hinted vertex (a limb moved), or everywhere when the
+    // hints held without the registration (none, or one that fits neither
+    // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
     const OrderHints hints = order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr);
     constexpr double kHintMiss = 0.3;
-    if (scale_out) *scale_out = registered ? T.s : hints.scale;
+    const bool hints_only = hints.scale > 0 && !hints.by_registration;
+    if (scale_out) *scale_out = hints_only ? hints.scale : registered ? T.s : 0.0;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
@@ -385,7 +387,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         const long hv = hints.vertex[i];
         Vec3 c;
         double r = 0;
-        if (registered) {
+        if (registered && !hints_only) {
             c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
             r = T.s * rp.radius;
             if (hv >= 0 && (c - a.surface.P[hv]).norm() > kHintMiss * r) {

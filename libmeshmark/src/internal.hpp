@@ -197,6 +197,7 @@ struct OrderHints {
     std::vector<long> vertex;  // per record patch
     double scale = 0;          // the core's scale (suspect length per original length), 0: hints not kept
     int core = 0;              // hinted centres the core's similarity explains
+    bool by_registration = false;  // the core is the registration's (else the hints' own similarity)
 };
 OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, const Similarity* registered);
 

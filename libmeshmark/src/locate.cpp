@@ -75,6 +75,7 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
         if (static_cast<int>(in.size()) >= kMinCore) {
             h.scale = registered->s;
             h.core = static_cast<int>(in.size());
+            h.by_registration = true;
             for (int i : have) h.vertex[i] = rec.patches[i].centre_vertex;
             return h;
         }
