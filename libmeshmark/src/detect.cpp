@@ -22,8 +22,13 @@ namespace {
 // every suspect value fell (smoothing); we fit o over all candidates, which
 // also covers attacks that raise curvature (noise). Ties and near-ties go to
 // the smaller |o| and to a ones-fraction near the record's (balanced) pattern.
+// Windows outside both bands at an offset (unread there: a window across a
+// bent joint, +19 % on nefertiti) neither pull its refinement nor count in
+// the ones-fraction; with every window inside, the arithmetic is the plain
+// mean's, so a marked mesh reads as the embedder verified it.
 double fit_offset(const std::vector<double>& l, double D, double ones_fraction) {
     if (l.empty()) return 0.0;
+    auto inside = [D](double r) { return r > -0.5 * D && r < 1.5 * D; };
     std::vector<double> cand = {0.0};
     for (double x : l) { cand.push_back(x); cand.push_back(x - D); }
     double best_o = 0, best_cost = 1e300;
@@ -31,19 +36,26 @@ double fit_offset(const std::vector<double>& l, double D, double ones_fraction) 
         double o = o0;
         for (int it = 0; it < 3; ++it) {
             double sum = 0;
-            for (double x : l) sum += x - o >= 0.5 * D ? x - D : x;
-            o = sum / static_cast<double>(l.size());
+            std::size_t in = 0;
+            for (double x : l) {
+                if (!inside(x - o)) continue;
+                sum += x - o >= 0.5 * D ? x - D : x;
+                ++in;
+            }
+            if (in == 0) break;
+            o = sum / static_cast<double>(in);
         }
         double cost = 0;
-        int ones = 0;
+        int ones = 0, read = 0;
         for (double x : l) {
             double r = x - o;
             bool one = r >= 0.5 * D;
-            ones += one;
+            ones += one && inside(r);
+            read += inside(r);
             double res = one ? r - D : r;
             cost += std::min(res * res, 0.25 * D * D) / (D * D);
         }
-        double f = static_cast<double>(ones) / static_cast<double>(l.size());
+        double f = read > 0 ? static_cast<double>(ones) / static_cast<double>(read) : ones_fraction;
         cost += 0.05 * (o / D) * (o / D) + 0.5 * static_cast<double>(l.size()) * (f - ones_fraction) * (f - ones_fraction);
         if (cost < best_cost - 1e-12 || (std::fabs(cost - best_cost) <= 1e-12 && std::fabs(o) < std::fabs(best_o))) {
             best_cost = cost;
