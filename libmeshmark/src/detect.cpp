@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include "internal.hpp"
+#include "similarity.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -25,37 +26,43 @@ constexpr double kMinWindowArea = 0.85;
 // every suspect value fell (smoothing); we fit o over all candidates, which
 // also covers attacks that raise curvature (noise). Ties and near-ties go to
 // the smaller |o| and to a ones-fraction near the record's (balanced) pattern.
+// Windows outside both bands at an offset (unread there: a window across a
+// bent joint, +19 % on nefertiti) neither pull its refinement nor count in
+// the ones-fraction; with every window inside, the arithmetic is the plain
+// mean's, so a marked mesh reads as the embedder verified it.
 double fit_offset(const std::vector<double>& l, double D, double ones_fraction) {
     if (l.empty()) return 0.0;
+    auto inside = [D](double r) { return r > -0.5 * D && r < 1.5 * D; };
     std::vector<double> cand = {0.0};
     for (double x : l) { cand.push_back(x); cand.push_back(x - D); }
     double best_o = 0, best_cost = 1e300;
     for (double o0 : cand) {
         double o = o0;
         // Refined on the values this offset explains (within D/2 of a
-        // level): one window far off (cut by a crop, say) must not drag it.
+        // level): one window far off (cut by a crop: four rocker-arm windows
+        // at -82 % dragged o to -0.63) must not drag it.
         for (int it = 0; it < 3; ++it) {
             double sum = 0;
-            int cnt = 0;
+            std::size_t in = 0;
             for (double x : l) {
-                double r = x - o;
-                if (r <= -0.5 * D || r >= 1.5 * D) continue;
-                sum += r >= 0.5 * D ? x - D : x;
-                ++cnt;
+                if (!inside(x - o)) continue;
+                sum += x - o >= 0.5 * D ? x - D : x;
+                ++in;
             }
-            if (cnt == 0) break;
-            o = sum / cnt;
+            if (in == 0) break;
+            o = sum / static_cast<double>(in);
         }
         double cost = 0;
-        int ones = 0;
+        int ones = 0, read = 0;
         for (double x : l) {
             double r = x - o;
             bool one = r >= 0.5 * D;
-            ones += one;
+            ones += one && inside(r);
+            read += inside(r);
             double res = one ? r - D : r;
             cost += std::min(res * res, 0.25 * D * D) / (D * D);
         }
-        double f = static_cast<double>(ones) / static_cast<double>(l.size());
+        double f = read > 0 ? static_cast<double>(ones) / static_cast<double>(read) : ones_fraction;
         cost += 0.05 * (o / D) * (o / D) + 0.5 * static_cast<double>(l.size()) * (f - ones_fraction) * (f - ones_fraction);
         if (cost < best_cost - 1e-12 || (std::fabs(cost - best_cost) <= 1e-12 && std::fabs(o) < std::fabs(best_o))) {
             best_cost = cost;
@@ -65,14 +72,9 @@ double fit_offset(const std::vector<double>& l, double D, double ones_fraction) 
     return best_o;
 }
 
-// A similarity transform x -> s R x + t (Umeyama's least squares).
-struct Similarity {
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    double s = 1;
-    Eigen::Vector3d apply(const Eigen::Vector3d& x) const { return s * (R * x) + t; }
-};
+}  // namespace
 
+// Umeyama's least squares (similarity.hpp).
 bool fit_similarity(const std::vector<Eigen::Vector3d>& X, const std::vector<Eigen::Vector3d>& Y,
                     const std::vector<int>& use, Similarity& out) {
     const double n = static_cast<double>(use.size());
@@ -100,6 +102,8 @@ bool fit_similarity(const std::vector<Eigen::Vector3d>& X, const std::vector<Eig
     out.t = my - out.s * (out.R * mx);
     return out.s > 0 && std::isfinite(out.s);
 }
+
+namespace {
 
 Eigen::Vector3d ev(const Vec3& v) { return Eigen::Vector3d(v.x, v.y, v.z); }
 Vec3 vv(const Eigen::Vector3d& v) { return Vec3(v(0), v(1), v(2)); }
@@ -388,10 +392,19 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // Where to measure each record patch: through the registration if it
     // holds, else around the matched suspect patch's own centre (poses, heavy
     // attacks), with the radius scaled by the anchors' distances.
+    // A suspect that kept the original's vertex order (a re-pose baked by an
+    // engine, ARAP) has the windows the similarity misses at the record's
+    // vertex indices: where the registered centre lands more than kHintMiss
+    // radii from its hinted vertex (a limb moved), or everywhere when the
+    // hints held without the registration (none, or one that fits neither
+    // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
-    if (scale_out) *scale_out = registered ? T.s : 0.0;
+    const OrderHints hints = order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr);
+    constexpr double kHintMiss = 0.3;
+    const bool hints_only = hints.scale > 0 && !hints.by_registration;
+    if (scale_out) *scale_out = hints_only ? hints.scale : registered ? T.s : 0.0;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
@@ -400,14 +413,24 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     match.window_vertex.assign(m, -1);
     match.window_radius.assign(m, 0.0);
     int ones = 0;
+    std::size_t hinted = 0;
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
+        const long hv = hints.vertex[i];
         Vec3 c;
         double r = 0;
-        if (registered) {
+        if (registered && !hints_only) {
             c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
             r = T.s * rp.radius;
+            if (hv >= 0 && (c - a.surface.P[hv]).norm() > kHintMiss * r) {
+                c = a.surface.P[hv];
+                ++hinted;
+            }
+        } else if (hv >= 0) {
+            c = a.surface.P[hv];
+            r = hints.scale * rp.radius;
+            ++hinted;
         } else if (match.found[i] >= 0 && scale > 0 && L_rec > 0) {
             c = patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[match.found[i]].vertices, a.patches.threshold);
             r = rp.radius / L_rec * scale;
@@ -432,6 +455,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     Report rep;
     rep.patches = a.patches.patches.size();
     rep.registered = registered;
+    rep.hinted = hinted;
     rep.offset = o;
     rep.expected_bits = rec.bits;
     const int nb = static_cast<int>(rec.bits.size());

@@ -243,6 +243,7 @@ std::string Report::to_json() const {
            {"patches", patches},   {"matched", matched},   {"located", located},
            {"registered", registered}, {"offset", offset},
            {"carrier_bits", carrier_bits}, {"carriers_read", carriers_read}, {"carriers_correct", carriers_correct},
+           {"hinted", hinted},
            {"per_patch", pp}};
     return j.dump();
 }

@@ -99,6 +99,9 @@ class Report:
     @property
     def carriers_correct(self) -> int: ...
     @property
+    def hinted(self) -> int:
+        """Windows read at the record's vertex indices (re-posed copy that kept the vertex order)."""
+    @property
     def patches(self) -> int:
         """Significant patches found on the suspect."""
     @property

@@ -178,6 +178,7 @@ py::dict report_dict(const meshmark::Report& r) {
     d["carrier_bits"] = r.carrier_bits;
     d["carriers_read"] = r.carriers_read;
     d["carriers_correct"] = r.carriers_correct;
+    d["hinted"] = r.hinted;
     d["per_patch"] = report_per_patch(r);
     return d;
 }
@@ -374,6 +375,7 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("carrier_bits", &meshmark::Report::carrier_bits)
         .def_readonly("carriers_read", &meshmark::Report::carriers_read)
         .def_readonly("carriers_correct", &meshmark::Report::carriers_correct)
+        .def_readonly("hinted", &meshmark::Report::hinted)
         .def_readonly("p_value", &meshmark::Report::p_value)
         .def_readonly("patches", &meshmark::Report::patches)
         .def_readonly("matched", &meshmark::Report::matched)
