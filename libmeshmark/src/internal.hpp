@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <memory>
 #include <cstdint>
 #include <string>
@@ -24,7 +25,9 @@ struct Vec3 {
     Vec3& operator-=(const Vec3& o) { x -= o.x; y -= o.y; z -= o.z; return *this; }
     double dot(const Vec3& o) const { return x * o.x + y * o.y + z * o.z; }
     Vec3 cross(const Vec3& o) const { return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x}; }
-    double norm() const;
+    // Inline (it is in every inner loop of the metrics and the curvature); the
+    // same operations as before, so the same results.
+    double norm() const { return std::sqrt(x * x + y * y + z * z); }
 };
 
 // ---------------------------------------------------------------- surface.cpp
@@ -45,6 +48,9 @@ struct Surface {
     // index of the adjacency entry k
     std::vector<std::array<std::uint32_t, 2>> edges;
     std::vector<std::uint32_t> edge_of_adj;
+    // per triangle: the edge index of the side opposite each corner (the side
+    // t[k+1], t[k+2]), so that the metrics need no adjacency search
+    std::vector<std::array<std::uint32_t, 3>> face_edges;
     std::vector<std::uint8_t> used;               // vertex referenced by a face
     std::size_t boundary_edges = 0, nonmanifold_edges = 0, components = 0;
     std::size_t dropped_degenerate = 0, dropped_duplicate = 0, unreferenced = 0;

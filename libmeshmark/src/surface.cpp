@@ -9,7 +9,6 @@
 namespace meshmark {
 namespace detail {
 
-double Vec3::norm() const { return std::sqrt(x * x + y * y + z * z); }
 
 namespace {
 [[noreturn]] void bad_mesh(const std::string& what) { throw Error(Status::invalid_mesh, what); }
@@ -215,6 +214,14 @@ Surface build_surface(const MeshView& mesh) {
         std::sort(tmp.begin(), tmp.end());
         for (std::uint32_t k = b; k < e; ++k) { s.adj[k] = tmp[k - b].first; s.edge_of_adj[k] = tmp[k - b].second; }
     }
+    s.face_edges.resize(s.T.size());
+    for (std::size_t f = 0; f < s.T.size(); ++f)
+        for (int k = 0; k < 3; ++k) {
+            std::uint32_t a = s.T[f][(k + 1) % 3], b = s.T[f][(k + 2) % 3];
+            std::uint32_t lo = s.adj_start[a], hi = s.adj_start[a + 1];
+            auto it = std::lower_bound(s.adj.begin() + lo, s.adj.begin() + hi, b);
+            s.face_edges[f][k] = s.edge_of_adj[static_cast<std::size_t>(it - s.adj.begin())];
+        }
     // Components (over used vertices).
     std::vector<std::uint32_t> comp(n, 0xffffffffu), stack;
     for (std::uint32_t v = 0; v < n; ++v) {
@@ -260,6 +267,7 @@ Metrics compute_metrics(const Surface& s) {
     for (std::size_t f = 0; f < s.T.size(); ++f) {
         const auto& t = s.T[f];
         const bool oriented = f >= s.unoriented.size() || !s.unoriented[f];
+        const std::array<std::uint32_t, 3>* fe = f < s.face_edges.size() ? &s.face_edges[f] : nullptr;
         const Vec3 &a = s.P[t[0]], &b = s.P[t[1]], &c = s.P[t[2]];
         Vec3 cr = (b - a).cross(c - a);
         double area2 = cr.norm();
@@ -276,7 +284,7 @@ Metrics compute_metrics(const Surface& s) {
             const Vec3& u = s.P[t[(k + 1) % 3]];
             const Vec3& w = s.P[t[(k + 2) % 3]];
             double cot = (u - o).dot(w - o) / area2;
-            m.cot_weight[edge_index(t[(k + 1) % 3], t[(k + 2) % 3])] += 0.5 * cot;
+            m.cot_weight[fe ? (*fe)[k] : edge_index(t[(k + 1) % 3], t[(k + 2) % 3])] += 0.5 * cot;
         }
     }
     for (std::size_t e = 0; e < s.edges.size(); ++e) {
