@@ -89,9 +89,41 @@ struct Probe {
     std::vector<double> cost;  // squared displacement per unit gain
 };
 
-// Every patch gained by +-g0 (patches closer than a few filter widths in
-// different rounds, so that their effects do not mix) gives each patch's
-// sensitivity and the displacement its gain costs.
+// Patches closer than a few filter widths are probed in different rounds, so
+// that their effects on each other's salient value do not mix: greedy
+// colouring in index order over `members` (-1 for the others).
+std::vector<int> probe_groups(const Analyzed& a, const std::vector<int>& members, double sig_abs, int* count) {
+    const int k = static_cast<int>(a.patches.patches.size());
+    std::vector<int> group(k, -1);
+    int groups = 0;
+    for (std::size_t x = 0; x < members.size(); ++x) {
+        const int j = members[x];
+        for (int c = 0;; ++c) {
+            bool clash = false;
+            for (std::size_t y = 0; y < x; ++y)
+                if (group[members[y]] == c && a.G[j][members[y]] < 8 * sig_abs) clash = true;
+            if (!clash) { group[j] = c; groups = std::max(groups, c + 1); break; }
+        }
+    }
+    *count = groups;
+    return group;
+}
+
+// The rise a patch's gain of +g0 must give for the probe to take it as a
+// magnified patch without probing -g0 (d log S / d gain): 0.1 % of S at g0.
+constexpr double kClearRise = 0.005;
+
+// Every patch gained by +g0 gives its sensitivity and the displacement its
+// gain costs; a patch whose rise is below kClearRise (falling, flat or weak)
+// is probed at -g0 as well, and minified if that raises it more.
+// The responses come from one deformation system over all windows.
+//
+// Cost (docs/method.md §4): the -g0 rounds only move the patches that need
+// them (grouped anew among themselves, so fewer rounds): when the response is
+// linear, a clear rise at +g0 decides the sign and -g0 only repeated it
+// (measured on nefertiti, both dragons, horse.ply and rocker-arm, seed 7: no
+// patch rising by kClearRise at +g0 rose more at -g0, so their sensitivities
+// are the ones the two-sided probe gave).
 Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, const Diffusion& base) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
@@ -99,39 +131,44 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     pr.sens.assign(k, 0.0);
     pr.cost.assign(k, 0.0);
     const double sig_abs = p.sigma * a.ref_length;
-    std::vector<int> group(k, -1);
+    std::vector<int> all(k);
+    std::iota(all.begin(), all.end(), 0);
     int groups = 0;
-    for (int j = 0; j < k; ++j)
-        for (int c = 0;; ++c) {
-            bool clash = false;
-            for (int q = 0; q < j; ++q)
-                if (group[q] == c && a.G[j][q] < 8 * sig_abs) clash = true;
-            if (!clash) { group[j] = c; groups = std::max(groups, c + 1); break; }
-        }
-    LaplaceSystem probe(s, a.metrics, win.support, p, region_rings());
+    const std::vector<int> group = probe_groups(a, all, sig_abs, &groups);
     const double g0 = 0.2;
+    LaplaceSystem probe(s, a.metrics, win.support, p, region_rings());
     std::vector<std::vector<Vec3>> u(k);
     for (int j = 0; j < k; ++j) {
         u[j] = probe.response(j, s.P);
         for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
     }
     Surface t = s;
-    for (int c = 0; c < groups; ++c)
-        for (double sg : {+1.0, -1.0}) {
-            t.P = s.P;
-            for (int j = 0; j < k; ++j)
-                if (group[j] == c)
-                    for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
-            Metrics mm = compute_metrics(t);
-            std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kLoopTolerance);
-            for (int j = 0; j < k; ++j) {
-                if (group[j] != c) continue;
-                double sv = window_salient(t, mm, kap, win.centre[j], win.radius[j], a.patches.threshold);
-                double r = sv > 0 && win.s0[j] > 0 ? std::log(sv / win.s0[j]) / g0 : 0.0;
-                if (sg > 0) pr.sens[j] = r;
-                else if (r > pr.sens[j]) pr.sens[j] = -r;  // minifying raises it more
-            }
+    // One round: the patches of group c moved by sg * g0 together; returns
+    // each one's d log S / d gain measured there.
+    auto round = [&](const std::vector<int>& grp, int c, double sg, std::vector<double>& r) {
+        t.P = s.P;
+        for (int j = 0; j < k; ++j)
+            if (grp[j] == c)
+                for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
+        Metrics mm = compute_metrics(t);
+        std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kLoopTolerance);
+        for (int j = 0; j < k; ++j) {
+            if (grp[j] != c) continue;
+            double sv = window_salient(t, mm, kap, win.centre[j], win.radius[j], a.patches.threshold);
+            r[j] = sv > 0 && win.s0[j] > 0 ? std::log(sv / win.s0[j]) / g0 : 0.0;
         }
+    };
+    std::vector<double> r(k, 0.0);
+    for (int c = 0; c < groups; ++c) round(group, c, +1.0, r);
+    pr.sens = r;
+    std::vector<int> weak;
+    for (int j = 0; j < k; ++j)
+        if (!(r[j] >= kClearRise)) weak.push_back(j);
+    int wgroups = 0;
+    const std::vector<int> wgroup = probe_groups(a, weak, sig_abs, &wgroups);
+    for (int c = 0; c < wgroups; ++c) round(wgroup, c, -1.0, r);
+    for (int j : weak)
+        if (r[j] > pr.sens[j]) pr.sens[j] = -r[j];  // minifying raises it more
     return pr;
 }
 
