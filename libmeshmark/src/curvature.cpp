@@ -471,6 +471,7 @@ struct Diffusion::Impl {
     Operator op;
     LDLT chol;
     Ldlt3 solver;  // z = A0^-1 r through chol, three columns at once
+    Ldlt3 precond;  // the same with L's values rounded to float: solve_nearby's preconditioner
     Field base;  // the filtered vertex normals of the original surface
 };
 
@@ -481,6 +482,7 @@ Diffusion::Diffusion(const Surface& s, const Metrics& m, double t) : impl_(new I
     if (impl_->chol.info() != Eigen::Success)
         throw Error(Status::invalid_mesh, "curvature filter could not be factorised (degenerate geometry)");
     impl_->solver.init(impl_->chol, Ldlt3::Arithmetic::divide);
+    impl_->precond.init(impl_->chol, Ldlt3::Arithmetic::divide, Ldlt3::Values::rounded_to_float);
     Field b = rhs_of(m, m.vertex_normal);
     impl_->base = b;
     impl_->solver.solve(b.data(), impl_->base.data());
@@ -509,7 +511,7 @@ std::vector<Vec3> Diffusion::solve_nearby(const Surface& s, const Metrics& m, co
             x[3 * i + 2] = (*start)[i].z;
         }
     pcg3([&](const Field& v, Field& out) { apply(op, v, out); },
-         [&](const Field& r, Field& z) { impl_->solver.solve(r.data(), z.data()); }, b, x, ZeroRhs::zero_start, tolerance);
+         [&](const Field& r, Field& z) { impl_->precond.solve(r.data(), z.data()); }, b, x, ZeroRhs::zero_start, tolerance);
     return to_vec3(x);
 }
 

@@ -31,16 +31,27 @@ public:
     using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
     enum class Arithmetic { divide, eigen };
 
+    // Storage of L's values: the factor's own doubles, or a copy rounded to
+    // float (half the bytes to stream; for a preconditioner only, where the
+    // rounding changes the iterates but not the tolerance they reach).
+    enum class Values { exact, rounded_to_float };
+
     Ldlt3() = default;
     // `chol` must outlive this object and stay unchanged (its L is read in place).
-    Ldlt3(const Factor& chol, Arithmetic arith) { init(chol, arith); }
-    void init(const Factor& chol, Arithmetic arith) {
+    Ldlt3(const Factor& chol, Arithmetic arith, Values values = Values::exact) { init(chol, arith, values); }
+    void init(const Factor& chol, Arithmetic arith, Values values = Values::exact) {
         arith_ = arith;
         const auto& L = chol.matrixL().nestedExpression();
         n_ = static_cast<std::size_t>(L.cols());
         Cp_ = L.outerIndexPtr();
         Ci_ = L.innerIndexPtr();
         Cx_ = L.valuePtr();
+        fx_.clear();
+        if (values == Values::rounded_to_float) {
+            const std::size_t nnz = n_ > 0 ? static_cast<std::size_t>(Cp_[n_]) : 0;
+            fx_.resize(nnz);
+            for (std::size_t q = 0; q < nnz; ++q) fx_[q] = static_cast<float>(Cx_[q]);
+        }
         const auto& D = chol.vectorD();
         d_.resize(n_);
         inv_d_.resize(n_);
@@ -72,6 +83,13 @@ public:
     // z = A^-1 r on three interleaved columns (z may alias r). Not reentrant:
     // it uses a work buffer of this object.
     void solve(const double* r, double* z) const {
+        if (!fx_.empty()) solve_with(fx_.data(), r, z);
+        else solve_with(Cx_, r, z);
+    }
+
+private:
+    template <class Value>
+    void solve_with(const Value* Cx, const double* r, double* z) const {
         double* y = y_.data();
         const bool eigen = arith_ == Arithmetic::eigen;
         // y = P r; L y = y column by column.
@@ -87,7 +105,7 @@ public:
             if (!eigen || (y0 != 0 && y1 != 0 && y2 != 0)) {
                 for (int p = Cp_[j]; p < end; ++p) {
                     double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
-                    const double l = Cx_[p];
+                    const double l = static_cast<double>(Cx[p]);
                     yi[0] -= l * y0;
                     yi[1] -= l * y1;
                     yi[2] -= l * y2;
@@ -95,7 +113,7 @@ public:
             } else if (y0 != 0 || y1 != 0 || y2 != 0) {  // Eigen skips a column whose value is zero
                 for (int p = Cp_[j]; p < end; ++p) {
                     double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
-                    const double l = Cx_[p];
+                    const double l = static_cast<double>(Cx[p]);
                     if (y0 != 0) yi[0] -= l * y0;
                     if (y1 != 0) yi[1] -= l * y1;
                     if (y2 != 0) yi[2] -= l * y2;
@@ -118,9 +136,9 @@ public:
             }
             for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) {
                 const double* yi = y + 3 * static_cast<std::size_t>(Ci_[p]);
-                y0 -= Cx_[p] * yi[0];
-                y1 -= Cx_[p] * yi[1];
-                y2 -= Cx_[p] * yi[2];
+                y0 -= static_cast<double>(Cx[p]) * yi[0];
+                y1 -= static_cast<double>(Cx[p]) * yi[1];
+                y2 -= static_cast<double>(Cx[p]) * yi[2];
             }
             y[3 * j] = y0;
             y[3 * j + 1] = y1;
@@ -134,13 +152,13 @@ public:
         }
     }
 
-private:
     Arithmetic arith_ = Arithmetic::divide;
     std::size_t n_ = 0;
     const int *Cp_ = nullptr, *Ci_ = nullptr;
     const double* Cx_ = nullptr;
     std::vector<double> d_, inv_d_;
     std::vector<int> src_, dst_;
+    std::vector<float> fx_;
     mutable std::vector<double> y_;
 };
 
