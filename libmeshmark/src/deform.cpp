@@ -16,6 +16,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -123,8 +124,9 @@ LaplaceSystem::~LaplaceSystem() = default;
 
 std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
 
-std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) const {
-    const Impl& I = *impl_;
+namespace {
+// The right-hand side LR^T G_k delta of patch k's response (unknowns x 3).
+Eigen::MatrixXd response_rhs(const LaplaceSystem::Impl& I, int k, const std::vector<Vec3>& P) {
     const int nr = static_cast<int>(I.lrows.size());
     Eigen::MatrixXd rhs_rows = Eigen::MatrixXd::Zero(nr, 3);
     for (auto [r, w] : I.patch_rows[k]) {
@@ -133,7 +135,13 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
         d = d * w;
         rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
     }
-    Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
+    return I.LR.transpose() * rhs_rows;
+}
+}  // namespace
+
+std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) const {
+    const Impl& I = *impl_;
+    Eigen::MatrixXd rhs = response_rhs(I, k, P);
     const std::size_t nu = I.vert.size();
     std::vector<double> u(3 * nu);
     for (std::size_t q = 0; q < nu; ++q)
@@ -141,6 +149,35 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
     I.solver.solve(u.data(), u.data());
     std::vector<Vec3> out(I.s->n());
     for (std::size_t q = 0; q < nu; ++q) out[I.vert[q]] = Vec3(u[3 * q], u[3 * q + 1], u[3 * q + 2]);
+    return out;
+}
+
+std::vector<std::vector<Vec3>> LaplaceSystem::responses(const std::vector<Vec3>& P) const {
+    const Impl& I = *impl_;
+    const int np = static_cast<int>(I.patch_rows.size());
+    const std::size_t nu = I.vert.size();
+    // Patches in batches: one pass over the factor per batch (Ldlt3::solve_columns),
+    // the same values as response() one by one.
+    constexpr int kBatch = 4;
+    std::vector<std::vector<Vec3>> out(np);
+    std::vector<double> u;
+    for (int k0 = 0; k0 < np; k0 += kBatch) {
+        const int b = std::min(kBatch, np - k0);
+        const std::size_t w = 3 * static_cast<std::size_t>(b);
+        u.assign(w * nu, 0.0);
+        for (int i = 0; i < b; ++i) {
+            Eigen::MatrixXd rhs = response_rhs(I, k0 + i, P);
+            for (std::size_t q = 0; q < nu; ++q)
+                for (int c = 0; c < 3; ++c) u[w * q + 3 * i + c] = rhs(static_cast<Eigen::Index>(q), c);
+        }
+        I.solver.solve_columns(u.data(), u.data(), w);
+        for (int i = 0; i < b; ++i) {
+            std::vector<Vec3>& o = out[k0 + i];
+            o.assign(I.s->n(), Vec3());
+            for (std::size_t q = 0; q < nu; ++q)
+                o[I.vert[q]] = Vec3(u[w * q + 3 * i], u[w * q + 3 * i + 1], u[w * q + 3 * i + 2]);
+        }
+    }
     return out;
 }
 

@@ -31,14 +31,18 @@ public:
     // Displacement field of surface vertices caused by gain 1 on patch k (the
     // deformation is linear in the gains): u_k = K^-1 L^T G_k delta.
     std::vector<Vec3> response(int k, const std::vector<Vec3>& P) const;
+    // The responses of all patches, in patch order: the same values as
+    // response(k) for each k, solved a few patches per pass over the factor.
+    std::vector<std::vector<Vec3>> responses(const std::vector<Vec3>& P) const;
     // Inverse of the embedding for the given gains: from marked positions Y to
     // the positions X whose embedding gives Y (exact for this system's weights).
     std::vector<Vec3> invert(const std::vector<Vec3>& Y, const std::vector<double>& gains) const;
 
     std::size_t unknowns() const;
 
-private:
     struct Impl;
+
+private:
     std::unique_ptr<Impl> impl_;
 };
 

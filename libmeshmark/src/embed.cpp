@@ -137,11 +137,9 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     const std::vector<int> group = probe_groups(a, all, sig_abs, &groups);
     const double g0 = 0.2;
     LaplaceSystem probe(s, a.metrics, win.support, p, region_rings());
-    std::vector<std::vector<Vec3>> u(k);
-    for (int j = 0; j < k; ++j) {
-        u[j] = probe.response(j, s.P);
+    const std::vector<std::vector<Vec3>> u = probe.responses(s.P);
+    for (int j = 0; j < k; ++j)
         for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
-    }
     Surface t = s;
     // One round: the patches of group c moved by sg * g0 together; returns
     // each one's d log S / d gain measured there.
@@ -258,8 +256,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     }
     const int ng = static_cast<int>(gained.size());
     LaplaceSystem sys(s, a.metrics, sup, p, region_rings());
-    std::vector<std::vector<Vec3>> U(ng);
-    for (int g = 0; g < ng; ++g) U[g] = sys.response(g, s.P);
+    const std::vector<std::vector<Vec3>> U = sys.responses(s.P);  // the values of sys.response(g, s.P), g < ng
     auto positions_for = [&](const std::vector<double>& gv) {
         std::vector<Vec3> P = s.P;
         for (int g = 0; g < ng; ++g)

@@ -87,6 +87,59 @@ public:
         else solve_with(Cx_, r, z);
     }
 
+    // z = A^-1 r on w interleaved columns (row i of r at r[w i ... w i + w - 1];
+    // z may alias r): one pass over L for all of them. Each column gets the
+    // operations, in the order, of the three-column solve (and so of Eigen's
+    // column-wise solve), so the results are the same bit for bit; only the
+    // factor is streamed w / 3 times less. Exact values only.
+    void solve_columns(const double* r, double* z, std::size_t w) const {
+        std::vector<double>& y = yw_;
+        y.resize(w * n_);
+        const bool eigen = arith_ == Arithmetic::eigen;
+        for (std::size_t j = 0; j < n_; ++j) {
+            const double* rj = r + w * static_cast<std::size_t>(src_[j]);
+            for (std::size_t c = 0; c < w; ++c) y[w * j + c] = rj[c];
+        }
+        std::vector<double> yj(w);
+        std::vector<std::size_t> live(w);
+        for (std::size_t j = 0; j < n_; ++j) {
+            std::size_t nl = 0;
+            for (std::size_t c = 0; c < w; ++c) {
+                yj[c] = y[w * j + c];
+                if (!eigen || yj[c] != 0) live[nl++] = c;  // Eigen skips a column whose value is zero
+            }
+            if (nl == 0) continue;
+            const int end = Cp_[j + 1];
+            if (nl == w) {
+                for (int p = Cp_[j]; p < end; ++p) {
+                    double* yi = y.data() + w * static_cast<std::size_t>(Ci_[p]);
+                    const double l = Cx_[p];
+                    for (std::size_t c = 0; c < w; ++c) yi[c] -= l * yj[c];
+                }
+            } else {
+                for (int p = Cp_[j]; p < end; ++p) {
+                    double* yi = y.data() + w * static_cast<std::size_t>(Ci_[p]);
+                    const double l = Cx_[p];
+                    for (std::size_t q = 0; q < nl; ++q) yi[live[q]] -= l * yj[live[q]];
+                }
+            }
+        }
+        for (std::size_t j = n_; j-- > 0;) {
+            double* yr = y.data() + w * j;
+            for (std::size_t c = 0; c < w; ++c) yj[c] = eigen ? inv_d_[j] * yr[c] : yr[c] / d_[j];
+            for (int p = Cp_[j]; p < Cp_[j + 1]; ++p) {
+                const double* yi = y.data() + w * static_cast<std::size_t>(Ci_[p]);
+                const double l = Cx_[p];
+                for (std::size_t c = 0; c < w; ++c) yj[c] -= l * yi[c];
+            }
+            for (std::size_t c = 0; c < w; ++c) yr[c] = yj[c];
+        }
+        for (std::size_t i = 0; i < n_; ++i) {
+            double* zi = z + w * static_cast<std::size_t>(dst_[i]);
+            for (std::size_t c = 0; c < w; ++c) zi[c] = y[w * i + c];
+        }
+    }
+
 private:
     template <class Value>
     void solve_with(const Value* Cx, const double* r, double* z) const {
@@ -160,6 +213,7 @@ private:
     std::vector<int> src_, dst_;
     std::vector<float> fx_;
     mutable std::vector<double> y_;
+    mutable std::vector<double> yw_;  // solve_columns' work buffer
 };
 
 }  // namespace detail
