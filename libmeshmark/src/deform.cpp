@@ -36,6 +36,7 @@ struct LaplaceSystem::Impl {
     std::vector<std::vector<std::pair<int, double>>> row_gain;  // per row: (patch, share) of its vertex
     std::vector<std::vector<std::pair<int, double>>> patch_rows; // per patch: (row, share)
     Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
+    Eigen::SparseMatrix<double, Eigen::RowMajor> LR_rows;  // the same by rows (response right-hand sides)
     Eigen::SparseMatrix<double> K;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
     Ldlt3 solver;  // chol.solve, three columns at once, the same result bit for bit
@@ -95,6 +96,7 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& 
     }
     I.LR.resize(static_cast<int>(I.lrows.size()), nu);
     I.LR.setFromTriplets(tl.begin(), tl.end());
+    I.LR_rows = I.LR;
     // K = LR^T LR + alpha E^T E + beta C^T C.
     std::vector<Eigen::Triplet<double>> tk;
     const double a = p.alpha, b = p.beta;
@@ -125,17 +127,24 @@ LaplaceSystem::~LaplaceSystem() = default;
 std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
 
 namespace {
-// The right-hand side LR^T G_k delta of patch k's response (unknowns x 3).
+// The right-hand side LR^T G_k delta of patch k's response (unknowns x 3),
+// from the rows of patch k only: per unknown, the same products summed in the
+// same (row) order as Eigen's LR^T * (rows x 3), without the terms of the rows
+// that are zero (adding a zero to a sum changes nothing but the sign of a
+// zero, and the sum starts from +0 in both).
 Eigen::MatrixXd response_rhs(const LaplaceSystem::Impl& I, int k, const std::vector<Vec3>& P) {
-    const int nr = static_cast<int>(I.lrows.size());
-    Eigen::MatrixXd rhs_rows = Eigen::MatrixXd::Zero(nr, 3);
-    for (auto [r, w] : I.patch_rows[k]) {
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(I.LR.cols(), 3);
+    for (auto [r, w] : I.patch_rows[k]) {  // rows in increasing order
         Vec3 d;
         for (auto& [v, c] : I.lap[r]) d += P[v] * c;
         d = d * w;
-        rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
+        for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(I.LR_rows, r); it; ++it) {
+            rhs(it.col(), 0) += it.value() * d.x;
+            rhs(it.col(), 1) += it.value() * d.y;
+            rhs(it.col(), 2) += it.value() * d.z;
+        }
     }
-    return I.LR.transpose() * rhs_rows;
+    return rhs;
 }
 }  // namespace
 
