@@ -16,6 +16,7 @@
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -35,6 +36,7 @@ struct LaplaceSystem::Impl {
     std::vector<std::vector<std::pair<int, double>>> row_gain;  // per row: (patch, share) of its vertex
     std::vector<std::vector<std::pair<int, double>>> patch_rows; // per patch: (row, share)
     Eigen::SparseMatrix<double> LR;     // Laplacian rows x unknowns
+    Eigen::SparseMatrix<double, Eigen::RowMajor> LR_rows;  // the same by rows (response right-hand sides)
     Eigen::SparseMatrix<double> K;
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> chol;
     Ldlt3 solver;  // chol.solve, three columns at once, the same result bit for bit
@@ -94,6 +96,7 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& 
     }
     I.LR.resize(static_cast<int>(I.lrows.size()), nu);
     I.LR.setFromTriplets(tl.begin(), tl.end());
+    I.LR_rows = I.LR;
     // K = LR^T LR + alpha E^T E + beta C^T C.
     std::vector<Eigen::Triplet<double>> tk;
     const double a = p.alpha, b = p.beta;
@@ -123,17 +126,31 @@ LaplaceSystem::~LaplaceSystem() = default;
 
 std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
 
-std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) const {
-    const Impl& I = *impl_;
-    const int nr = static_cast<int>(I.lrows.size());
-    Eigen::MatrixXd rhs_rows = Eigen::MatrixXd::Zero(nr, 3);
-    for (auto [r, w] : I.patch_rows[k]) {
+namespace {
+// The right-hand side LR^T G_k delta of patch k's response (unknowns x 3),
+// from the rows of patch k only: per unknown, the same products summed in the
+// same (row) order as Eigen's LR^T * (rows x 3), without the terms of the rows
+// that are zero (adding a zero to a sum changes nothing but the sign of a
+// zero, and the sum starts from +0 in both).
+Eigen::MatrixXd response_rhs(const LaplaceSystem::Impl& I, int k, const std::vector<Vec3>& P) {
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(I.LR.cols(), 3);
+    for (auto [r, w] : I.patch_rows[k]) {  // rows in increasing order
         Vec3 d;
         for (auto& [v, c] : I.lap[r]) d += P[v] * c;
         d = d * w;
-        rhs_rows(r, 0) = d.x; rhs_rows(r, 1) = d.y; rhs_rows(r, 2) = d.z;
+        for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(I.LR_rows, r); it; ++it) {
+            rhs(it.col(), 0) += it.value() * d.x;
+            rhs(it.col(), 1) += it.value() * d.y;
+            rhs(it.col(), 2) += it.value() * d.z;
+        }
     }
-    Eigen::MatrixXd rhs = I.LR.transpose() * rhs_rows;
+    return rhs;
+}
+}  // namespace
+
+std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) const {
+    const Impl& I = *impl_;
+    Eigen::MatrixXd rhs = response_rhs(I, k, P);
     const std::size_t nu = I.vert.size();
     std::vector<double> u(3 * nu);
     for (std::size_t q = 0; q < nu; ++q)
@@ -141,6 +158,35 @@ std::vector<Vec3> LaplaceSystem::response(int k, const std::vector<Vec3>& P) con
     I.solver.solve(u.data(), u.data());
     std::vector<Vec3> out(I.s->n());
     for (std::size_t q = 0; q < nu; ++q) out[I.vert[q]] = Vec3(u[3 * q], u[3 * q + 1], u[3 * q + 2]);
+    return out;
+}
+
+std::vector<std::vector<Vec3>> LaplaceSystem::responses(const std::vector<Vec3>& P) const {
+    const Impl& I = *impl_;
+    const int np = static_cast<int>(I.patch_rows.size());
+    const std::size_t nu = I.vert.size();
+    // Patches in batches: one pass over the factor per batch (Ldlt3::solve_columns),
+    // the same values as response() one by one.
+    constexpr int kBatch = 4;
+    std::vector<std::vector<Vec3>> out(np);
+    std::vector<double> u;
+    for (int k0 = 0; k0 < np; k0 += kBatch) {
+        const int b = std::min(kBatch, np - k0);
+        const std::size_t w = 3 * static_cast<std::size_t>(b);
+        u.assign(w * nu, 0.0);
+        for (int i = 0; i < b; ++i) {
+            Eigen::MatrixXd rhs = response_rhs(I, k0 + i, P);
+            for (std::size_t q = 0; q < nu; ++q)
+                for (int c = 0; c < 3; ++c) u[w * q + 3 * i + c] = rhs(static_cast<Eigen::Index>(q), c);
+        }
+        I.solver.solve_columns(u.data(), u.data(), w);
+        for (int i = 0; i < b; ++i) {
+            std::vector<Vec3>& o = out[k0 + i];
+            o.assign(I.s->n(), Vec3());
+            for (std::size_t q = 0; q < nu; ++q)
+                o[I.vert[q]] = Vec3(u[w * q + 3 * i], u[w * q + 3 * i + 1], u[w * q + 3 * i + 2]);
+        }
+    }
     return out;
 }
 
