@@ -229,14 +229,15 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         return ax != ay ? ax > ay : x < y;
     });
     // Beyond one carrier per payload bit, only patches that reach the rise
-    // with a gain of at most 1 by the probe (weaker ones end at the gain
+    // with a gain of at most 2 by the probe (weaker ones end at the gain
     // bound, or opposite to their probe, once their neighbours carry too:
-    // correspondence/dragon.obj failed 11 attempts with them).
+    // correspondence/dragon.obj failed 11 attempts with them; a bound of 1
+    // left armadillo and nefertiti with 12-13 carriers, 2 gives them 16-18).
     const int nb = static_cast<int>(bits.size());
     {
         std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
         for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
-            if (std::fabs(pr.sens[chosen[q]]) >= D) c.push_back(chosen[q]);
+            if (std::fabs(pr.sens[chosen[q]]) >= 0.5 * D) c.push_back(chosen[q]);
         chosen = std::move(c);
         m = static_cast<int>(chosen.size());
     }
