@@ -385,7 +385,8 @@ double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
 
 }  // namespace
 
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out) {
+Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out,
+                       bool use_order_hints) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
@@ -401,7 +402,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
-    const OrderHints hints = order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr);
+    const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
     constexpr double kHintMiss = 0.3;
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
     if (scale_out) *scale_out = hints_only ? hints.scale : registered ? T.s : 0.0;
@@ -417,7 +418,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
-        const long hv = hints.vertex[i];
+        const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
         Vec3 c;
         double r = 0;
         if (registered && !hints_only) {

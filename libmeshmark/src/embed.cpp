@@ -372,7 +372,11 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         check.surface.P = out.P;
         check.metrics = compute_metrics(check.surface);
         analyze_with_metrics(check, p, reference_length_for(check.metrics, rec), &base, &filtered);
-        Report rep = detect_analyzed(check, rec);
+        // Verified as a reordered copy reads it (no vertex-order hints): the
+        // marked file itself reads the same, its windows being where the
+        // registration puts them (tosca_cat0 read BER 0 by its hints alone
+        // and 0.75 once permuted, before this).
+        Report rep = detect_analyzed(check, rec, nullptr, false, nullptr, false);
         if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
         bool good = true;
         int worst = -1;

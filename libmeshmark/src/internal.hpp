@@ -215,8 +215,10 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, co
 // exact_windows: also place the windows by the record's centre_vertex hints
 // (recovery, which needs the original's own vertices; not detection).
 // scale_out: the registration's scale (suspect length per original length), 0 if none held.
+// order_hints: allow the vertex-order placement of §5 (off: the reading any
+// reordered copy gets, which the embedder verifies).
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
-                       double* scale_out = nullptr);
+                       double* scale_out = nullptr, bool use_order_hints = true);
 double reference_length_for(const Metrics& m, const Record& rec);
 
 // ---------------------------------------------------------------- embed.cpp / recover.cpp
