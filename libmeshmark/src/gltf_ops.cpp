@@ -181,6 +181,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
 struct Entry {
     int mesh = -1;  // -1: unknown (a single-mesh core record)
     std::string name;
+    std::size_t vertices = 0, faces = 0;  // of the marked surface (asset record; else the core record's)
     Record record;
 };
 
@@ -194,7 +195,7 @@ std::vector<Entry> parse_record(const std::string& text) {
         Entry e;
         e.record = Record::from_json(text);
         out.push_back(std::move(e));
-        return out;
+        return out;  // no asset counts: detect_asset uses the core record's vertex_count, face_count
     }
     if (!kind->is_string() || kind->get<std::string>() != kRecordKind)
         throw Error(Status::invalid_record, "the record's kind is not " + std::string(kRecordKind));
@@ -217,6 +218,9 @@ std::vector<Entry> parse_record(const std::string& text) {
         } catch (const Error& err) {
             throw Error(Status::invalid_record, w + ": " + err.what());
         }
+        if (e.contains("welded_vertices") && e["welded_vertices"].is_number_unsigned())
+            en.vertices = e["welded_vertices"].get<std::size_t>();
+        if (e.contains("faces") && e["faces"].is_number_unsigned()) en.faces = e["faces"].get<std::size_t>();
         out.push_back(std::move(en));
     }
     if (out.empty()) throw Error(Status::invalid_record, "the asset record has no entries");
@@ -287,91 +291,115 @@ Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
 
 const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
 
+// Which surface an entry is tested on is decided from vertex and face counts
+// alone, before any bit is read (one test per entry; see detect_memory in
+// gltf.hpp and docs/method.md section 6).
+const double kIndexCountTolerance = 0.05;  // the recorded mesh is taken when its counts are this close
+
+struct Candidate {
+    std::size_t mesh = 0;
+    bool tolerant = false;
+    double distance = 0;  // max |log(count / recorded count)| over vertices and faces
+};
+
+double count_distance(std::size_t n, std::size_t recorded) {
+    double a = static_cast<double>(std::max<std::size_t>(1, n));
+    double b = static_cast<double>(std::max<std::size_t>(1, recorded));
+    return std::fabs(std::log(a / b));
+}
+
 AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
     const auto& parts = asset.meshes();
     AssetReport rep;
+    const double entry_count = static_cast<double>(std::max<std::size_t>(1, entries.size()));
+    rep.alpha = entries.empty() ? Params().alpha_detect : entries[0].record.params.alpha_detect;
+    for (const Entry& e : entries) rep.alpha = std::min(rep.alpha, e.record.params.alpha_detect);
+
+    // the surfaces an entry may be tested on; tolerant welds only where they merge something
+    std::vector<bool> usable(parts.size(), false);
+    std::vector<Mesh> welded(parts.size());
+    std::vector<bool> has_weld(parts.size(), false);
+    std::size_t usable_count = 0, weld_count = 0;
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+        usable[k] = parts[k].surface.face_count() > 0;
+        if (!usable[k]) continue;
+        ++usable_count;
+        welded[k] = weld_tolerant(parts[k].surface, kToleranceWeld);
+        has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
+        if (has_weld[k]) ++weld_count;
+        else welded[k] = Mesh();
+    }
+    auto surface_of = [&](const Candidate& c) -> const Mesh& {
+        return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface;
+    };
+
     for (std::size_t i = 0; i < entries.size(); ++i) {
         const Entry& e = entries[i];
         MeshDetection d;
         d.entry = static_cast<int>(i);
         d.record_mesh = e.mesh;
         d.record_name = e.name;
-        auto usable = [&](std::size_t k) { return parts[k].surface.face_count() > 0; };
-        bool have = false;
-        if (e.mesh >= 0 && static_cast<std::size_t>(e.mesh) < parts.size() && usable(static_cast<std::size_t>(e.mesh))) {
+        d.meshes_considered = usable_count;
+        d.welds_considered = weld_count;
+        const std::size_t nv = e.vertices ? e.vertices : e.record.vertex_count;
+        const std::size_t nf = e.faces ? e.faces : e.record.face_count;
+
+        std::vector<Candidate> cands;
+        for (std::size_t k = 0; k < parts.size(); ++k) {
+            if (!usable[k]) continue;
+            for (int t = 0; t < 2; ++t) {
+                if (t == 1 && !has_weld[k]) continue;
+                Candidate c;
+                c.mesh = k;
+                c.tolerant = t == 1;
+                const Mesh& m = surface_of(c);
+                c.distance = std::max(count_distance(m.vertex_count(), nv), count_distance(m.face_count(), nf));
+                cands.push_back(c);
+            }
+        }
+        auto is_index = [&](const Candidate& c) { return e.mesh >= 0 && static_cast<int>(c.mesh) == e.mesh; };
+        // the recorded mesh first when its counts agree; then by count distance,
+        // the recorded mesh, the exact weld and the lower index breaking ties
+        double index_best = std::numeric_limits<double>::infinity();
+        for (const Candidate& c : cands)
+            if (is_index(c)) index_best = std::min(index_best, c.distance);
+        const bool by_index_rule = index_best <= std::log1p(kIndexCountTolerance);
+        std::stable_sort(cands.begin(), cands.end(), [&](const Candidate& a, const Candidate& b) {
+            bool ia = by_index_rule && is_index(a), ib = by_index_rule && is_index(b);
+            if (ia != ib) return ia;
+            if (a.distance != b.distance) return a.distance < b.distance;
+            if (is_index(a) != is_index(b)) return is_index(a);
+            if (a.tolerant != b.tolerant) return !a.tolerant;
+            return a.mesh < b.mesh;
+        });
+        for (const Candidate& c : cands) {
+            Report r;
             try {
-                d.report = meshmark::detect(parts[static_cast<std::size_t>(e.mesh)].surface, e.record);
-                d.matched_mesh = e.mesh;
-                have = true;
+                r = meshmark::detect(surface_of(c), e.record);
             } catch (const Error& err) {
                 if (err.code() != Status::invalid_mesh) throw;
+                continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits
             }
+            d.report = r;
+            d.matched_mesh = static_cast<int>(c.mesh);
+            d.tolerant_weld = c.tolerant;
+            d.chosen_by = by_index_rule && is_index(c) ? "index" : "counts";
+            d.tests = 1;
+            break;
         }
-        if (!have || !d.report.detected) {
-            // the asset may have been re-encoded or reordered: try the other
-            // meshes, closest vertex count first
-            std::vector<std::size_t> order;
-            for (std::size_t k = 0; k < parts.size(); ++k)
-                if (static_cast<int>(k) != e.mesh && usable(k)) order.push_back(k);
-            double nv = static_cast<double>(std::max<std::size_t>(1, e.record.vertex_count));
-            std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-                double da = std::fabs(std::log(std::max<double>(1, parts[a].surface.vertex_count()) / nv));
-                double db = std::fabs(std::log(std::max<double>(1, parts[b].surface.vertex_count()) / nv));
-                return da < db;
-            });
-            for (std::size_t k : order) {
-                Report r;
-                try {
-                    r = meshmark::detect(parts[k].surface, e.record);
-                } catch (const Error& err) {
-                    if (err.code() != Status::invalid_mesh) throw;
-                    continue;
-                }
-                if (r.detected || !have) {
-                    d.report = r;
-                    d.matched_mesh = static_cast<int>(k);
-                    have = true;
-                }
-                if (r.detected) break;
-            }
-        }
-        if (!have || !d.report.detected) {
-            // re-encoded copies: retry on surfaces welded with a tolerance,
-            // the recorded mesh first
-            std::vector<std::size_t> order;
-            if (e.mesh >= 0 && static_cast<std::size_t>(e.mesh) < parts.size()) order.push_back(static_cast<std::size_t>(e.mesh));
-            for (std::size_t k = 0; k < parts.size(); ++k)
-                if (static_cast<int>(k) != e.mesh) order.push_back(k);
-            for (std::size_t k : order) {
-                if (!usable(k)) continue;
-                Mesh t = weld_tolerant(parts[k].surface, kToleranceWeld);
-                if (t.vertex_count() == parts[k].surface.vertex_count() || t.face_count() == 0) continue;  // nothing merged
-                Report r;
-                try {
-                    r = meshmark::detect(t, e.record);
-                } catch (const Error& err) {
-                    if (err.code() != Status::invalid_mesh) throw;
-                    continue;
-                }
-                if (r.detected) {
-                    d.report = r;
-                    d.matched_mesh = static_cast<int>(k);
-                    d.tolerant_weld = true;
-                    have = true;
-                    break;
-                }
-            }
-        }
-        if (!have) {
+        if (d.tests == 0) {
             d.report = Report();
             d.report.expected_bits = e.record.bits;
             d.report.bits = std::string(e.record.bits.size(), '?');
         }
         d.by_index = d.matched_mesh == e.mesh;
         if (d.matched_mesh >= 0) d.matched_name = parts[static_cast<std::size_t>(d.matched_mesh)].name;
+        d.p_value_corrected = std::min(1.0, d.report.p_value * entry_count);
+        d.detected = d.tests > 0 && d.p_value_corrected <= rep.alpha;
+        rep.tests += d.tests;
         rep.meshes.push_back(d);
     }
-    // overall: bits concatenated, BER over all bits, Bonferroni-corrected min p
+    // overall: bits concatenated, BER over all bits; p = the smallest corrected entry p-value
     Report& o = rep.overall;
     double wrong = 0, total = 0, pmin = 1;
     o.patches = 0;
@@ -381,14 +409,14 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         double n = static_cast<double>(d.report.expected_bits.size());
         wrong += d.report.ber * n;
         total += n;
-        pmin = std::min(pmin, d.report.p_value);
+        pmin = std::min(pmin, d.p_value_corrected);
         o.patches += d.report.patches;
         o.matched += d.report.matched;
-        if (d.report.detected) rep.detected = true;
+        if (d.detected) rep.detected = true;
     }
     o.detected = rep.detected;
     o.ber = total > 0 ? wrong / total : 1;
-    o.p_value = std::min(1.0, pmin * static_cast<double>(std::max<std::size_t>(1, rep.meshes.size())));
+    o.p_value = pmin;
     return rep;
 }
 
@@ -400,7 +428,7 @@ AssetRecoverResult recover_asset(const Asset& asset, const std::vector<Entry>& e
     bool any = false;
     for (std::size_t i = 0; i < entries.size(); ++i) {
         const MeshDetection& d = res.report.meshes[i];
-        if (!d.report.detected || d.matched_mesh < 0) continue;
+        if (!d.detected || d.matched_mesh < 0) continue;  // the asset-level decision, not the mesh's alone
         std::size_t k = static_cast<std::size_t>(d.matched_mesh);
         if (!positions[k].empty() || !asset.meshes()[k].unusable.empty()) continue;
         RecoverResult r = meshmark::recover(asset.meshes()[k].surface, entries[i].record);
@@ -425,6 +453,9 @@ std::string AssetReport::to_json() const {
     ov["ber"] = overall.ber;
     ov["p_value"] = overall.p_value;
     ov["patches"] = overall.patches;
+    ov["entries"] = meshes.size();
+    ov["tests"] = tests;
+    ov["alpha"] = alpha;
     j["overall"] = ov;
     json ms = json::array();
     for (const auto& d : meshes) {
@@ -436,10 +467,16 @@ std::string AssetReport::to_json() const {
         m["matched_name"] = d.matched_name;
         m["by_index"] = d.by_index;
         m["tolerant_weld"] = d.tolerant_weld;
-        m["detected"] = d.report.detected;
+        m["chosen_by"] = d.chosen_by;
+        m["meshes_considered"] = d.meshes_considered;
+        m["welds_considered"] = d.welds_considered;
+        m["tests"] = d.tests;
+        m["detected"] = d.detected;
+        m["mesh_detected"] = d.report.detected;
         m["bits"] = d.report.bits;
         m["ber"] = d.report.ber;
         m["p_value"] = d.report.p_value;
+        m["p_value_corrected"] = d.p_value_corrected;
         m["report"] = json::parse(d.report.to_json());
         ms.push_back(m);
     }

@@ -211,6 +211,8 @@ void bind_gltf(py::module_& m) {
     py::class_<gltf::AssetReport>(m, "AssetReport")
         .def_readonly("detected", &gltf::AssetReport::detected)
         .def_readonly("overall", &gltf::AssetReport::overall)
+        .def_readonly("tests", &gltf::AssetReport::tests)
+        .def_readonly("alpha", &gltf::AssetReport::alpha)
         .def_property_readonly("meshes",
                                [](const gltf::AssetReport& r) {
                                    py::list l;
@@ -223,6 +225,12 @@ void bind_gltf(py::module_& m) {
                                        e["matched_name"] = d.matched_name;
                                        e["by_index"] = d.by_index;
                                        e["tolerant_weld"] = d.tolerant_weld;
+                                       e["chosen_by"] = d.chosen_by;
+                                       e["meshes_considered"] = d.meshes_considered;
+                                       e["welds_considered"] = d.welds_considered;
+                                       e["tests"] = d.tests;
+                                       e["detected"] = d.detected;
+                                       e["p_value_corrected"] = d.p_value_corrected;
                                        e["report"] = py::cast(d.report);
                                        l.append(e);
                                    }

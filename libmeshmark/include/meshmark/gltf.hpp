@@ -146,25 +146,49 @@ AssetEmbedResult embed_memory(const void* data, std::size_t size, const AssetEmb
 AssetEmbedResult embed_file(const std::string& in, const std::string& out,
                             const AssetEmbedOptions& options);
 
+// Detection of one record entry. The asset mesh (and weld) to test is chosen
+// before any bit is read, from vertex and face counts (see detect_memory), so
+// each entry makes at most one test and the asset-level decision can state
+// its false-positive bound (docs/method.md section 6, docs/gltf.md).
 struct MeshDetection {
     int entry = 0;                 // index in the record's entries
-    int record_mesh = 0;           // mesh index the record names
+    int record_mesh = 0;           // mesh index the record names (-1: a single-mesh core record)
     std::string record_name;
     int matched_mesh = -1;         // asset mesh the report is about (-1: none usable)
     std::string matched_name;
     bool by_index = true;          // matched_mesh == record_mesh
-    bool tolerant_weld = false;    // found after welding vertices within 1e-3 of the
+    bool tolerant_weld = false;    // tested after welding vertices within 1e-3 of the
                                    // diagonal (per-primitive Draco quantization by other tools)
-    Report report;
+    std::string chosen_by;         // "index": the recorded mesh, its counts within 5 % of the
+                                   // record's; "counts": the closest counts; "": nothing usable
+    std::size_t meshes_considered = 0;  // usable meshes the choice looked at (counts only)
+    std::size_t welds_considered = 0;   // tolerant welds among the candidates (counts only)
+    std::size_t tests = 0;         // core detections whose p-value was read (0 or 1)
+    double p_value_corrected = 1;  // min(1, report.p_value * entries): Bonferroni over the entries
+    bool detected = false;         // p_value_corrected <= the record's alpha_detect
+    Report report;                 // the core's report; report.detected is the per-mesh test alone
 };
 
 struct AssetReport {
-    bool detected = false;         // any entry detected
+    bool detected = false;         // some entry's corrected p-value <= alpha_detect; an unmarked
+                                   // asset reads detected with probability <= alpha_detect
     std::vector<MeshDetection> meshes;
-    Report overall;                // detected, bits, expected_bits, ber, p_value, patches
+    Report overall;                // detected, bits, expected_bits, ber, p_value (the smallest
+                                   // corrected entry p-value), patches
+    std::size_t tests = 0;         // core detections whose p-value was read, all entries
+    double alpha = 1e-3;           // the threshold the decision used (smallest of the entries')
     std::string to_json() const;
 };
 
+// For each record entry the candidates are every usable mesh, welded exactly
+// (as read) and, where that merges anything, within 1e-3 of its diagonal. The
+// one tested is the recorded mesh when its counts are within 5 % of the
+// record's (the closer of its two welds), otherwise the candidate whose
+// vertex and face counts are closest; a candidate the core rejects as a mesh
+// passes to the next one. Nothing in that choice depends on the bits read, so
+// each entry gives one p-value and the asset's decision, any corrected p-value
+// <= alpha, has false-positive probability <= alpha for any dependence
+// between the entries.
 AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
 AssetReport detect_file(const std::string& path, const std::string& record_json);
 

@@ -1,0 +1,210 @@
+// The asset-level detection decision (docs/method.md section 6): one test per
+// record entry, chosen from vertex and face counts before any bit is read, and
+// the verdict on the entries' p-values corrected for the number of entries.
+// Assets are built here from two corpus meshes (spot, bunny), each its own
+// glTF mesh; skipped when the corpus is absent.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "meshmark/gltf.hpp"
+#include "meshmark/io.hpp"
+#include "test_gltf_util.hpp"
+
+using namespace meshmark;
+
+namespace {
+
+// A .glb with one glTF mesh (one TRIANGLES primitive) per input mesh; mesh i
+// is shifted by `shift` * i along x so the meshes do not overlap.
+std::string asset_of(const std::vector<Mesh>& meshes, double shift) {
+    gltf_test::Builder b;
+    for (std::size_t i = 0; i < meshes.size(); ++i) {
+        std::vector<float> p(meshes[i].positions.size());
+        for (std::size_t k = 0; k < p.size(); ++k)
+            p[k] = static_cast<float>(meshes[i].positions[k] + (k % 3 == 0 ? shift * static_cast<double>(i) : 0.0));
+        tinygltf::Primitive pr;
+        pr.mode = TINYGLTF_MODE_TRIANGLES;
+        pr.attributes["POSITION"] = b.floats(p, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+        pr.indices = b.indices(meshes[i].faces);
+        b.mesh("part" + std::to_string(i), {pr});
+    }
+    return b.glb();
+}
+
+std::vector<Mesh> two_corpus_meshes() {
+    std::string d = gltf_test::corpus_dir();
+    if (d.empty()) return {};
+    return {io::Document::read(d + "/classic/alecjacobson/spot.obj").mesh(),
+            io::Document::read(d + "/classic/libigl/bunny.off").mesh()};
+}
+
+gltf::AssetEmbedResult embed(const std::string& in, int nbits, std::uint64_t seed) {
+    gltf::AssetEmbedOptions eo;
+    eo.embed.nbits = nbits;
+    eo.embed.seed = seed;
+    return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+}
+
+// With MESHMARK_GLTF_TEST_OUT set, the assets and records are left there
+// (to run other builds' `meshmark detect` on them).
+void keep(const std::string& name, const std::string& bytes) {
+    const char* d = std::getenv("MESHMARK_GLTF_TEST_OUT");
+    if (d && *d) std::ofstream(std::string(d) + "/" + name, std::ios::binary) << bytes;
+}
+
+// The rules every asset report must satisfy, whatever the asset.
+void expect_consistent(const gltf::AssetReport& d) {
+    double pmin = 1;
+    bool any = false;
+    std::size_t tests = 0;
+    const double n = static_cast<double>(d.meshes.size());
+    for (const auto& m : d.meshes) {
+        EXPECT_LE(m.tests, 1u) << "entry " << m.entry;
+        tests += m.tests;
+        EXPECT_DOUBLE_EQ(m.p_value_corrected, std::min(1.0, m.report.p_value * n)) << "entry " << m.entry;
+        EXPECT_EQ(m.detected, m.tests == 1 && m.p_value_corrected <= d.alpha) << "entry " << m.entry;
+        pmin = std::min(pmin, m.p_value_corrected);
+        any = any || m.detected;
+    }
+    EXPECT_EQ(d.tests, tests);
+    EXPECT_DOUBLE_EQ(d.overall.p_value, pmin);
+    EXPECT_EQ(d.detected, any);
+    // the verdict is the corrected p-value against the threshold
+    EXPECT_EQ(d.detected, d.overall.p_value <= d.alpha);
+    EXPECT_EQ(d.overall.detected, d.detected);
+}
+
+}  // namespace
+
+// Two marked meshes with a 10-bit payload each read all 10 bits (p = 2^-10 =
+// 9.8e-4 <= 1e-3 per mesh), but the asset made two tests: p = 2 * 2^-10 =
+// 2.0e-3 > 1e-3, not detected. The code before this test called such an asset
+// detected (any mesh detected) while reporting that p-value.
+TEST(GltfDecision, TwoEntriesAtTenBitsAreNotEnough) {
+    std::vector<Mesh> ms = two_corpus_meshes();
+    if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    std::string in = asset_of(ms, 3.0);
+    gltf::AssetEmbedResult r = embed(in, 10, 11);
+    keep("decision10.glb", in);
+    keep("decision10.marked.glb", r.output);
+    keep("decision10.record.json", r.record_json);
+    ASSERT_EQ(r.meshes.size(), 2u);
+    ASSERT_TRUE(r.meshes[0].marked) << r.meshes[0].reason;
+    ASSERT_TRUE(r.meshes[1].marked) << r.meshes[1].reason;
+    gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
+    expect_consistent(d);
+    ASSERT_EQ(d.meshes.size(), 2u);
+    for (const auto& m : d.meshes) {
+        EXPECT_EQ(m.matched_mesh, m.record_mesh);
+        EXPECT_EQ(m.chosen_by, "index");
+        EXPECT_FALSE(m.tolerant_weld);
+        EXPECT_EQ(m.tests, 1u);
+        EXPECT_EQ(m.report.ber, 0.0);
+        EXPECT_DOUBLE_EQ(m.report.p_value, std::ldexp(1.0, -10));
+        EXPECT_TRUE(m.report.detected);  // the mesh alone passes ...
+        EXPECT_FALSE(m.detected);        // ... the entry within the asset does not
+    }
+    EXPECT_DOUBLE_EQ(d.overall.p_value, 2 * std::ldexp(1.0, -10));
+    EXPECT_FALSE(d.detected);
+    nlohmann::json j = nlohmann::json::parse(d.to_json());
+    EXPECT_EQ(j["detected"], false);
+    EXPECT_EQ(j["overall"]["entries"], 2);
+    EXPECT_EQ(j["overall"]["tests"], 2);
+    EXPECT_EQ(j["meshes"][0]["tests"], 1);
+    EXPECT_EQ(j["meshes"][0]["mesh_detected"], true);
+    EXPECT_EQ(j["meshes"][0]["detected"], false);
+    EXPECT_EQ(j["meshes"][0]["meshes_considered"], 2);
+    // recovery acts on the asset's decision: nothing detected, nothing restored
+    try {
+        gltf::recover_memory(r.output.data(), r.output.size(), r.record_json, gltf::Format::glb);
+        ADD_FAILURE() << "recovered an asset that is not detected";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::not_detected);
+    }
+}
+
+// At 12 bits the same asset is detected (p = 2 * 2^-12 = 4.9e-4), also with
+// its meshes reordered (the choice follows the counts, not the index) and
+// with one mesh removed; the unmarked input is not. The mesh each entry is
+// tested on does not change when the record's embedded bits are inverted
+// (the choice never looks at bits), and then nothing is detected.
+TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
+    std::vector<Mesh> ms = two_corpus_meshes();
+    if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    std::string in = asset_of(ms, 3.0);
+    gltf::AssetEmbedResult r = embed(in, 12, 11);
+    ASSERT_TRUE(r.meshes[0].marked) << r.meshes[0].reason;
+    ASSERT_TRUE(r.meshes[1].marked) << r.meshes[1].reason;
+
+    gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
+    expect_consistent(d);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0);
+    EXPECT_DOUBLE_EQ(d.overall.p_value, 2 * std::ldexp(1.0, -12));
+    EXPECT_EQ(d.tests, 2u);
+
+    gltf::AssetReport d0 = gltf::detect_memory(in.data(), in.size(), r.record_json);
+    expect_consistent(d0);
+    EXPECT_FALSE(d0.detected);
+
+    // reordered: mesh 1 of the file is the marked mesh 0 and vice versa
+    {
+        tinygltf::Model m = gltf_test::load(r.output);
+        std::swap(m.meshes[0], m.meshes[1]);
+        for (auto& node : m.nodes)
+            if (node.mesh >= 0) node.mesh = 1 - node.mesh;
+        std::string sw = gltf_test::write_glb(m);
+        gltf::AssetReport ds = gltf::detect_memory(sw.data(), sw.size(), r.record_json);
+        expect_consistent(ds);
+        EXPECT_TRUE(ds.detected);
+        ASSERT_EQ(ds.meshes.size(), 2u);
+        EXPECT_EQ(ds.meshes[0].matched_mesh, 1);
+        EXPECT_EQ(ds.meshes[1].matched_mesh, 0);
+        EXPECT_EQ(ds.meshes[0].chosen_by, "counts");
+        EXPECT_EQ(ds.overall.ber, 0.0);
+    }
+    // the second mesh removed: its entry is tested on the remaining mesh
+    // (one test, not detected there), the first entry still detects the asset
+    {
+        tinygltf::Model m = gltf_test::load(r.output);
+        m.meshes.pop_back();
+        m.nodes.pop_back();
+        m.scenes[0].nodes.pop_back();
+        std::string one = gltf_test::write_glb(m);
+        gltf::AssetReport d1 = gltf::detect_memory(one.data(), one.size(), r.record_json);
+        expect_consistent(d1);
+        EXPECT_TRUE(d1.detected);
+        EXPECT_EQ(d1.meshes[1].matched_mesh, 0);
+        EXPECT_EQ(d1.meshes[1].tests, 1u);
+        EXPECT_FALSE(d1.meshes[1].detected);
+    }
+    // the same record with every embedded bit inverted (mask and per-patch
+    // bit, so the payload is the same and the checksum is rewritten by
+    // Record::to_json): same surfaces tested, nothing detected
+    nlohmann::ordered_json rec = nlohmann::ordered_json::parse(r.record_json);
+    for (auto& e : rec["entries"]) {
+        Record core = Record::from_json(e["record"].dump());
+        for (char& c : core.mask) c = c == '1' ? '0' : '1';
+        for (auto& pt : core.patches) pt.embedded = 1 - pt.embedded;
+        e["record"] = nlohmann::ordered_json::parse(core.to_json());
+    }
+    std::string inverted = rec.dump();
+    gltf::AssetReport di = gltf::detect_memory(r.output.data(), r.output.size(), inverted);
+    expect_consistent(di);
+    ASSERT_EQ(di.meshes.size(), d.meshes.size());
+    for (std::size_t i = 0; i < d.meshes.size(); ++i) {
+        EXPECT_EQ(di.meshes[i].matched_mesh, d.meshes[i].matched_mesh);
+        EXPECT_EQ(di.meshes[i].tolerant_weld, d.meshes[i].tolerant_weld);
+        EXPECT_EQ(di.meshes[i].chosen_by, d.meshes[i].chosen_by);
+        EXPECT_EQ(di.meshes[i].tests, 1u);
+        EXPECT_EQ(di.meshes[i].report.ber, 1.0);  // every bit read, every bit wrong
+    }
+    EXPECT_FALSE(di.detected);
+}

@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Asset-level false positives on the corpus, through the CLI.
+
+    tests/gltf/false-positives.py MESHMARK_CLI OUT_DIR [--seeds 1,2] [--records DIR]
+                                  [--only SUBSTRING]
+
+1. records: every .glb/.gltf of the corpus manifest is embedded with each
+   seed (`meshmark embed ... --seed S`, output .glb into OUT_DIR/marked);
+   assets the embedder refuses give no record. With --records DIR the
+   records of an earlier run are reused (the embedder is not run).
+2. checks: every corpus asset, unmarked (the corpus file itself), is detected
+   against every record: its own would-be record ("own": the record of its
+   marked copy) and every other asset's ("other").
+
+One JSON line per check goes to OUT_DIR/checks.jsonl; the summary (number of
+`detected: true`, smallest asset-level and per-entry p-values, per kind) is
+printed and written to OUT_DIR/summary.json. Exits 1 if any check reads
+detected (a false positive), 2 on a detection error.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+
+def corpus_dir():
+    d = os.environ.get("MESHMARK_CORPUS")
+    if d:
+        return d
+    here = os.path.dirname(os.path.abspath(__file__))
+    return os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "corpus"))
+
+
+def stem_of(rel):
+    return rel.replace("/", "_").rsplit(".", 1)[0]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("cli")
+    ap.add_argument("out")
+    ap.add_argument("--seeds", default="1")
+    ap.add_argument("--records", default=None)
+    ap.add_argument("--only", default=None)
+    a = ap.parse_args()
+    corpus = corpus_dir()
+    with open(os.path.join(corpus, "manifest.json")) as f:
+        assets = [e["path"] for e in json.load(f) if e["path"].endswith((".glb", ".gltf"))]
+    if a.only:
+        assets = [p for p in assets if a.only in p]
+    seeds = [int(s) for s in a.seeds.split(",") if s]
+    rec_dir = a.records or os.path.join(a.out, "records")
+    os.makedirs(rec_dir, exist_ok=True)
+    os.makedirs(os.path.join(a.out, "marked"), exist_ok=True)
+
+    records = []  # (asset, seed, path)
+    for rel in assets:
+        for s in seeds:
+            rp = os.path.join(rec_dir, f"{stem_of(rel)}.s{s}.record.json")
+            if not a.records:
+                mp = os.path.join(a.out, "marked", f"{stem_of(rel)}.s{s}.glb")
+                r = subprocess.run([a.cli, "embed", os.path.join(corpus, rel), mp, "--record", rp, "--seed", str(s)],
+                                   capture_output=True, text=True)
+                if r.returncode != 0:
+                    if os.path.exists(rp):
+                        os.remove(rp)
+                    print(f"embed {rel} seed {s}: refused (exit {r.returncode})", file=sys.stderr)
+                    continue
+            if os.path.exists(rp):
+                with open(rp) as f:
+                    entries = len(json.load(f).get("entries", [1]))
+                records.append((rel, s, rp, entries))
+    print(f"{len(records)} records from {len(assets)} assets, seeds {seeds}", file=sys.stderr)
+
+    summary = {}
+    status = 0
+    with open(os.path.join(a.out, "checks.jsonl"), "w") as log:
+        for rel in assets:
+            for (owner, s, rp, entries) in records:
+                kind = "own" if owner == rel else "other"
+                t0 = time.time()
+                r = subprocess.run([a.cli, "detect", os.path.join(corpus, rel), "--record", rp, "--json"],
+                                   capture_output=True, text=True)
+                dt = time.time() - t0
+                line = {"asset": rel, "record_of": owner, "seed": s, "kind": kind, "record_entries": entries,
+                        "exit": r.returncode, "seconds": round(dt, 2)}
+                try:
+                    d = json.loads(r.stdout)
+                    line["detected"] = d["detected"]
+                    line["p_value"] = d["overall"]["p_value"]
+                    line["entry_p_values"] = [m["p_value"] for m in d["meshes"]]
+                    line["entry_detected"] = [m["detected"] for m in d["meshes"]]
+                    line["tries"] = [m.get("tests") for m in d["meshes"]]
+                except (ValueError, KeyError):
+                    line["error"] = (r.stdout + r.stderr)[-500:]
+                    status = 2
+                log.write(json.dumps(line) + "\n")
+                log.flush()
+                k = summary.setdefault(kind, {"checks": 0, "detected": 0, "entries_detected": 0,
+                                              "min_p": 1.0, "min_p_check": None, "min_entry_p": 1.0,
+                                              "errors": 0})
+                k["checks"] += 1
+                if "error" in line:
+                    k["errors"] += 1
+                    continue
+                if line["detected"]:
+                    k["detected"] += 1
+                    if status == 0:
+                        status = 1
+                k["entries_detected"] += sum(1 for x in line["entry_detected"] if x)
+                if line["p_value"] < k["min_p"]:
+                    k["min_p"] = line["p_value"]
+                    k["min_p_check"] = f"{rel} vs {owner} s{s}"
+                if line["entry_p_values"]:
+                    k["min_entry_p"] = min(k["min_entry_p"], min(line["entry_p_values"]))
+    with open(os.path.join(a.out, "summary.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    print(json.dumps(summary, indent=1))
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
