@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_map>
 #include <array>
+#include <numeric>
 
 #include <nlohmann/json.hpp>
 
@@ -311,7 +312,6 @@ double count_distance(std::size_t n, std::size_t recorded) {
 AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
     const auto& parts = asset.meshes();
     AssetReport rep;
-    const double entry_count = static_cast<double>(std::max<std::size_t>(1, entries.size()));
     rep.alpha = entries.empty() ? Params().alpha_detect : entries[0].record.params.alpha_detect;
     for (const Entry& e : entries) rep.alpha = std::min(rep.alpha, e.record.params.alpha_detect);
 
@@ -394,14 +394,48 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         }
         d.by_index = d.matched_mesh == e.mesh;
         if (d.matched_mesh >= 0) d.matched_name = parts[static_cast<std::size_t>(d.matched_mesh)].name;
-        d.p_value_corrected = std::min(1.0, d.report.p_value * entry_count);
-        d.detected = d.tests > 0 && d.p_value_corrected <= rep.alpha;
         rep.tests += d.tests;
         rep.meshes.push_back(d);
     }
-    // overall: bits concatenated, BER over all bits; p = the smallest corrected entry p-value
+
+    // The decision over the entries. Each entry's keyed pattern comes from its
+    // own seed (the embedder offsets the seed by the mesh index), so for an
+    // unmarked asset the entries' p-values are independent given the asset:
+    // the Simes test for the asset (p = min over i of E/i * p_(i)) and
+    // Hochberg's step-up adjustment per entry (p~_(i) = min over j >= i of
+    // (E - j + 1) * p_(j)) hold their level alpha. If two entries share a
+    // seed their patterns are not independent: Bonferroni (E * p) for both.
+    const std::size_t E = rep.meshes.size();
+    std::vector<std::uint64_t> seeds;
+    for (const Entry& e : entries) seeds.push_back(e.record.seed);
+    std::sort(seeds.begin(), seeds.end());
+    rep.independent = std::adjacent_find(seeds.begin(), seeds.end()) == seeds.end();
+    std::vector<std::size_t> rank(E);
+    std::iota(rank.begin(), rank.end(), std::size_t{0});
+    std::stable_sort(rank.begin(), rank.end(), [&](std::size_t a, std::size_t b) {
+        return rep.meshes[a].report.p_value < rep.meshes[b].report.p_value;
+    });
+    double asset_p = 1, running = 1;
+    for (std::size_t j = E; j-- > 0;) {  // j: 0-based rank, ascending p
+        MeshDetection& d = rep.meshes[rank[j]];
+        const double pj = d.report.p_value;
+        const double n = static_cast<double>(E);
+        if (rep.independent) {
+            running = std::min(running, static_cast<double>(E - j) * pj);  // Hochberg, step-up
+            d.p_value_corrected = std::min(1.0, running);
+            asset_p = std::min(asset_p, n / static_cast<double>(j + 1) * pj);  // Simes
+        } else {
+            d.p_value_corrected = std::min(1.0, n * pj);  // Bonferroni
+            asset_p = std::min(asset_p, d.p_value_corrected);
+        }
+    }
+    for (auto& d : rep.meshes) {
+        if (d.tests == 0) d.p_value_corrected = 1;
+        d.detected = d.tests > 0 && d.p_value_corrected <= rep.alpha;
+    }
+    // overall: bits concatenated, BER over all bits, the asset's p-value
     Report& o = rep.overall;
-    double wrong = 0, total = 0, pmin = 1;
+    double wrong = 0, total = 0;
     o.patches = 0;
     for (const auto& d : rep.meshes) {
         o.bits += d.report.bits;
@@ -409,14 +443,13 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         double n = static_cast<double>(d.report.expected_bits.size());
         wrong += d.report.ber * n;
         total += n;
-        pmin = std::min(pmin, d.p_value_corrected);
         o.patches += d.report.patches;
         o.matched += d.report.matched;
-        if (d.detected) rep.detected = true;
     }
+    o.p_value = std::min(1.0, asset_p);
+    rep.detected = rep.tests > 0 && o.p_value <= rep.alpha;
     o.detected = rep.detected;
     o.ber = total > 0 ? wrong / total : 1;
-    o.p_value = pmin;
     return rep;
 }
 
@@ -456,6 +489,7 @@ std::string AssetReport::to_json() const {
     ov["entries"] = meshes.size();
     ov["tests"] = tests;
     ov["alpha"] = alpha;
+    ov["correction"] = independent ? "simes-hochberg" : "bonferroni";
     j["overall"] = ov;
     json ms = json::array();
     for (const auto& d : meshes) {

@@ -1,10 +1,12 @@
 // The asset-level detection decision (docs/method.md section 6): one test per
 // record entry, chosen from vertex and face counts before any bit is read, and
-// the verdict on the entries' p-values corrected for the number of entries.
+// the verdict on the entries' p-values combined over the number of entries
+// (Simes; Bonferroni when entries share a seed).
 // Assets are built here from two corpus meshes (spot, bunny), each its own
 // glTF mesh; skipped when the corpus is absent.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -61,33 +63,39 @@ void keep(const std::string& name, const std::string& bytes) {
 
 // The rules every asset report must satisfy, whatever the asset.
 void expect_consistent(const gltf::AssetReport& d) {
-    double pmin = 1;
-    bool any = false;
+    std::vector<double> p;
     std::size_t tests = 0;
-    const double n = static_cast<double>(d.meshes.size());
     for (const auto& m : d.meshes) {
         EXPECT_LE(m.tests, 1u) << "entry " << m.entry;
         tests += m.tests;
-        EXPECT_DOUBLE_EQ(m.p_value_corrected, std::min(1.0, m.report.p_value * n)) << "entry " << m.entry;
+        p.push_back(m.report.p_value);
         EXPECT_EQ(m.detected, m.tests == 1 && m.p_value_corrected <= d.alpha) << "entry " << m.entry;
-        pmin = std::min(pmin, m.p_value_corrected);
-        any = any || m.detected;
+        EXPECT_GE(m.p_value_corrected, m.report.p_value) << "entry " << m.entry;
+        if (m.detected) EXPECT_TRUE(d.detected) << "an entry is claimed but not the asset";
     }
     EXPECT_EQ(d.tests, tests);
-    EXPECT_DOUBLE_EQ(d.overall.p_value, pmin);
-    EXPECT_EQ(d.detected, any);
-    // the verdict is the corrected p-value against the threshold
+    // the asset's p-value, computed here from the sorted raw p-values
+    std::sort(p.begin(), p.end());
+    const double n = static_cast<double>(p.size());
+    double expect = 1;
+    for (std::size_t i = 0; i < p.size(); ++i)
+        expect = std::min(expect, d.independent ? n / static_cast<double>(i + 1) * p[i] : n * p[i]);
+    EXPECT_DOUBLE_EQ(d.overall.p_value, expect);
+    // the verdict is the asset's p-value against the threshold
     EXPECT_EQ(d.detected, d.overall.p_value <= d.alpha);
     EXPECT_EQ(d.overall.detected, d.detected);
 }
 
 }  // namespace
 
-// Two marked meshes with a 10-bit payload each read all 10 bits (p = 2^-10 =
-// 9.8e-4 <= 1e-3 per mesh), but the asset made two tests: p = 2 * 2^-10 =
-// 2.0e-3 > 1e-3, not detected. The code before this test called such an asset
-// detected (any mesh detected) while reporting that p-value.
-TEST(GltfDecision, TwoEntriesAtTenBitsAreNotEnough) {
+// A 10-bit mark read in full gives p = 2^-10 = 9.8e-4 per mesh. With two
+// entries whose seeds differ, both read in full, the Simes p-value is
+// max(p) = 9.8e-4: detected. With the first mesh marked and the second the
+// unmarked original, the asset's p-value is 2 * 2^-10 = 2.0e-3: not detected
+// (the code before this test called that asset detected, any mesh detected,
+// while reporting that p-value). With the seeds made equal the entries are
+// not independent and Bonferroni applies: 2.0e-3, not detected either.
+TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
     std::vector<Mesh> ms = two_corpus_meshes();
     if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
     std::string in = asset_of(ms, 3.0);
@@ -98,36 +106,68 @@ TEST(GltfDecision, TwoEntriesAtTenBitsAreNotEnough) {
     ASSERT_EQ(r.meshes.size(), 2u);
     ASSERT_TRUE(r.meshes[0].marked) << r.meshes[0].reason;
     ASSERT_TRUE(r.meshes[1].marked) << r.meshes[1].reason;
+    const double p10 = std::ldexp(1.0, -10);
+
     gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
     expect_consistent(d);
     ASSERT_EQ(d.meshes.size(), 2u);
+    EXPECT_TRUE(d.independent);
     for (const auto& m : d.meshes) {
         EXPECT_EQ(m.matched_mesh, m.record_mesh);
         EXPECT_EQ(m.chosen_by, "index");
         EXPECT_FALSE(m.tolerant_weld);
         EXPECT_EQ(m.tests, 1u);
         EXPECT_EQ(m.report.ber, 0.0);
-        EXPECT_DOUBLE_EQ(m.report.p_value, std::ldexp(1.0, -10));
-        EXPECT_TRUE(m.report.detected);  // the mesh alone passes ...
-        EXPECT_FALSE(m.detected);        // ... the entry within the asset does not
+        EXPECT_DOUBLE_EQ(m.report.p_value, p10);
+        EXPECT_DOUBLE_EQ(m.p_value_corrected, p10);  // Hochberg: both at or below alpha / 1
+        EXPECT_TRUE(m.detected);
     }
-    EXPECT_DOUBLE_EQ(d.overall.p_value, 2 * std::ldexp(1.0, -10));
-    EXPECT_FALSE(d.detected);
+    EXPECT_DOUBLE_EQ(d.overall.p_value, p10);
+    EXPECT_TRUE(d.detected);
     nlohmann::json j = nlohmann::json::parse(d.to_json());
-    EXPECT_EQ(j["detected"], false);
+    EXPECT_EQ(j["detected"], true);
     EXPECT_EQ(j["overall"]["entries"], 2);
     EXPECT_EQ(j["overall"]["tests"], 2);
+    EXPECT_EQ(j["overall"]["correction"], "simes-hochberg");
     EXPECT_EQ(j["meshes"][0]["tests"], 1);
     EXPECT_EQ(j["meshes"][0]["mesh_detected"], true);
-    EXPECT_EQ(j["meshes"][0]["detected"], false);
     EXPECT_EQ(j["meshes"][0]["meshes_considered"], 2);
+
+    // the second mesh back to its unmarked original
+    gltf::Asset marked = gltf::Asset::read_memory(r.output.data(), r.output.size());
+    Mesh marked0 = marked.meshes()[0].surface;
+    std::string half = asset_of({marked0, ms[1]}, 3.0);
+    keep("decision10.half.glb", half);
+    gltf::AssetReport dh = gltf::detect_memory(half.data(), half.size(), r.record_json);
+    expect_consistent(dh);
+    EXPECT_TRUE(dh.meshes[0].report.detected);   // the mesh alone passes its own test ...
+    EXPECT_DOUBLE_EQ(dh.meshes[0].report.p_value, p10);
+    EXPECT_GT(dh.meshes[1].report.p_value, 2 * p10);
+    EXPECT_DOUBLE_EQ(dh.overall.p_value, 2 * p10);  // ... but it was one of two tests
+    EXPECT_FALSE(dh.meshes[0].detected);
+    EXPECT_FALSE(dh.detected);
     // recovery acts on the asset's decision: nothing detected, nothing restored
     try {
-        gltf::recover_memory(r.output.data(), r.output.size(), r.record_json, gltf::Format::glb);
+        gltf::recover_memory(half.data(), half.size(), r.record_json, gltf::Format::glb);
         ADD_FAILURE() << "recovered an asset that is not detected";
     } catch (const Error& e) {
         EXPECT_EQ(e.code(), Status::not_detected);
     }
+
+    // equal seeds: Bonferroni
+    nlohmann::ordered_json rec = nlohmann::ordered_json::parse(r.record_json);
+    Record first = Record::from_json(rec["entries"][0]["record"].dump());
+    Record second = Record::from_json(rec["entries"][1]["record"].dump());
+    second.seed = first.seed;
+    rec["entries"][1]["record"] = nlohmann::ordered_json::parse(second.to_json());
+    std::string same_seed = rec.dump();
+    gltf::AssetReport db = gltf::detect_memory(r.output.data(), r.output.size(), same_seed);
+    expect_consistent(db);
+    EXPECT_FALSE(db.independent);
+    EXPECT_DOUBLE_EQ(db.overall.p_value, 2 * p10);
+    EXPECT_DOUBLE_EQ(db.meshes[1].p_value_corrected, 2 * p10);
+    EXPECT_FALSE(db.detected);
+    EXPECT_EQ(nlohmann::json::parse(db.to_json())["overall"]["correction"], "bonferroni");
 }
 
 // At 12 bits the same asset is detected (p = 2 * 2^-12 = 4.9e-4), also with
@@ -147,7 +187,7 @@ TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
     expect_consistent(d);
     EXPECT_TRUE(d.detected);
     EXPECT_EQ(d.overall.ber, 0.0);
-    EXPECT_DOUBLE_EQ(d.overall.p_value, 2 * std::ldexp(1.0, -12));
+    EXPECT_DOUBLE_EQ(d.overall.p_value, std::ldexp(1.0, -12));  // Simes: both read in full
     EXPECT_EQ(d.tests, 2u);
 
     gltf::AssetReport d0 = gltf::detect_memory(in.data(), in.size(), r.record_json);

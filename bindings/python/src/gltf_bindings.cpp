@@ -213,6 +213,7 @@ void bind_gltf(py::module_& m) {
         .def_readonly("overall", &gltf::AssetReport::overall)
         .def_readonly("tests", &gltf::AssetReport::tests)
         .def_readonly("alpha", &gltf::AssetReport::alpha)
+        .def_readonly("independent", &gltf::AssetReport::independent)
         .def_property_readonly("meshes",
                                [](const gltf::AssetReport& r) {
                                    py::list l;

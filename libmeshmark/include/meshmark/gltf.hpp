@@ -164,19 +164,22 @@ struct MeshDetection {
     std::size_t meshes_considered = 0;  // usable meshes the choice looked at (counts only)
     std::size_t welds_considered = 0;   // tolerant welds among the candidates (counts only)
     std::size_t tests = 0;         // core detections whose p-value was read (0 or 1)
-    double p_value_corrected = 1;  // min(1, report.p_value * entries): Bonferroni over the entries
-    bool detected = false;         // p_value_corrected <= the record's alpha_detect
+    double p_value_corrected = 1;  // adjusted for the record's entries: Hochberg's step-up
+                                   // (entries with distinct seeds) or Bonferroni (p * entries)
+    bool detected = false;         // p_value_corrected <= alpha: this entry's mark is claimed
     Report report;                 // the core's report; report.detected is the per-mesh test alone
 };
 
 struct AssetReport {
-    bool detected = false;         // some entry's corrected p-value <= alpha_detect; an unmarked
-                                   // asset reads detected with probability <= alpha_detect
+    bool detected = false;         // overall.p_value <= alpha: an unmarked asset reads detected
+                                   // with probability <= alpha
     std::vector<MeshDetection> meshes;
-    Report overall;                // detected, bits, expected_bits, ber, p_value (the smallest
-                                   // corrected entry p-value), patches
+    Report overall;                // detected, bits, expected_bits, ber, p_value, patches; p_value:
+                                   // Simes over the entries' p-values (distinct seeds), else
+                                   // Bonferroni (entries * smallest p)
     std::size_t tests = 0;         // core detections whose p-value was read, all entries
     double alpha = 1e-3;           // the threshold the decision used (smallest of the entries')
+    bool independent = true;       // the entries' seeds are distinct (Simes/Hochberg used)
     std::string to_json() const;
 };
 
@@ -186,9 +189,11 @@ struct AssetReport {
 // record's (the closer of its two welds), otherwise the candidate whose
 // vertex and face counts are closest; a candidate the core rejects as a mesh
 // passes to the next one. Nothing in that choice depends on the bits read, so
-// each entry gives one p-value and the asset's decision, any corrected p-value
-// <= alpha, has false-positive probability <= alpha for any dependence
-// between the entries.
+// each entry gives one p-value. Entries with distinct seeds have independent
+// keyed patterns: the asset's p-value is the Simes combination of the
+// entries' and each entry's is adjusted by Hochberg's step-up; otherwise both
+// are Bonferroni. The asset is detected iff its p-value <= alpha_detect, which
+// an unmarked asset reaches with probability <= alpha_detect.
 AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
 AssetReport detect_file(const std::string& path, const std::string& record_json);
 
