@@ -2,12 +2,13 @@
 """Asset-level false positives on the corpus, through the CLI.
 
     tests/gltf/false-positives.py MESHMARK_CLI OUT_DIR [--seeds 1,2] [--records DIR]
-                                  [--only SUBSTRING] [--wrong-key]
+                                  [--only SUBSTRING] [--wrong-key] [--marked DIR]
 
 1. records: every .glb/.gltf of the corpus manifest is embedded with each
    seed (`meshmark embed ... --seed S`, output .glb into OUT_DIR/marked);
    assets the embedder refuses give no record. With --records DIR the
-   records of an earlier run are reused (the embedder is not run).
+   records of an earlier run are reused (the embedder is not run; --marked
+   names that run's marked copies).
 2. checks: every corpus asset, unmarked (the corpus file itself), is detected
    against every record: its own would-be record ("own": the record of its
    marked copy) and every other asset's ("other").
@@ -50,9 +51,10 @@ def main():
     ap.add_argument("--records", default=None)
     ap.add_argument("--only", default=None)
     ap.add_argument("--wrong-key", action="store_true")
+    ap.add_argument("--marked", default=None, help="marked copies of an earlier run (with --records)")
     a = ap.parse_args()
-    if a.wrong_key and a.records:
-        ap.error("--wrong-key needs the marked copies: embed (no --records)")
+    os.makedirs(a.out, exist_ok=True)
+    marked_dir = a.marked or os.path.join(a.out, "marked")
     corpus = corpus_dir()
     with open(os.path.join(corpus, "manifest.json")) as f:
         assets = [e["path"] for e in json.load(f) if e["path"].endswith((".glb", ".gltf"))]
@@ -61,14 +63,14 @@ def main():
     seeds = [int(s) for s in a.seeds.split(",") if s]
     rec_dir = a.records or os.path.join(a.out, "records")
     os.makedirs(rec_dir, exist_ok=True)
-    os.makedirs(os.path.join(a.out, "marked"), exist_ok=True)
+    os.makedirs(marked_dir, exist_ok=True)
 
     records = []  # (asset, seed, path)
     for rel in assets:
         for s in seeds:
             rp = os.path.join(rec_dir, f"{stem_of(rel)}.s{s}.record.json")
             if not a.records:
-                mp = os.path.join(a.out, "marked", f"{stem_of(rel)}.s{s}.glb")
+                mp = os.path.join(marked_dir, f"{stem_of(rel)}.s{s}.glb")
                 r = subprocess.run([a.cli, "embed", os.path.join(corpus, rel), mp, "--record", rp, "--seed", str(s)],
                                    capture_output=True, text=True)
                 if r.returncode != 0:
@@ -87,7 +89,7 @@ def main():
         for (owner, s, rp, entries) in records:
             for (owner2, s2, _, _) in records:
                 if owner2 == owner and s2 != s:
-                    suspect = os.path.join(a.out, "marked", f"{stem_of(owner)}.s{s2}.glb")
+                    suspect = os.path.join(marked_dir, f"{stem_of(owner)}.s{s2}.glb")
                     checks.append((suspect, f"{owner} marked s{s2}", owner, s, rp, entries, "wrong-key"))
     else:
         for rel in assets:
