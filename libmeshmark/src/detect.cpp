@@ -224,9 +224,19 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* 
     double best_res = 0;
     Similarity best;
     std::vector<Eigen::Vector3d> Xs(3), Ys(3);
-    for (int i = 0; i < m; ++i)
-        for (int j = i + 1; j < m; ++j)
-            for (int l = j + 1; l < m; ++l) {
+    // Triples are proposed from the 12 largest windows (ties: record order;
+    // bit-blind) and scored against all: with 24 carriers every triple cost
+    // rocker-arm 1.2 s per detection instead of 0.13.
+    std::vector<int> prop(m);
+    for (int i = 0; i < m; ++i) prop[i] = i;
+    std::stable_sort(prop.begin(), prop.end(), [&](int x, int y) { return rad[x] > rad[y]; });
+    prop.resize(std::min(m, 12));
+    std::sort(prop.begin(), prop.end());
+    const int mp = static_cast<int>(prop.size());
+    for (int ii = 0; ii < mp; ++ii)
+        for (int jj = ii + 1; jj < mp; ++jj)
+            for (int ll = jj + 1; ll < mp; ++ll) {
+                const int i = prop[ii], j = prop[jj], l = prop[ll];
                 const double dij = (X[i] - X[j]).norm(), dil = (X[i] - X[l]).norm(), djl = (X[j] - X[l]).norm();
                 for (int p = 0; p < k; ++p)
                     for (int q = 0; q < k; ++q) {
