@@ -297,9 +297,10 @@ int cmd_detect(const Args& a) {
         } else {
             std::printf("%s: %s\n", in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found");
             for (const auto& md : rep.meshes)
-                std::printf("  mesh %d '%s': %s, bits %s (expected %s), BER %.3f, p-value %.3g\n", md.matched_mesh,
-                            md.matched_name.c_str(), md.report.detected ? "detected" : "not detected",
-                            md.report.bits.c_str(), md.report.expected_bits.c_str(), md.report.ber, md.report.p_value);
+                std::printf("  mesh %d '%s': %s, bits %s (expected %s), BER %.3f, p-value %.3g (corrected for the record's entries %.3g)\n",
+                            md.matched_mesh, md.matched_name.c_str(), md.detected ? "detected" : "not detected",
+                            md.report.bits.c_str(), md.report.expected_bits.c_str(), md.report.ber, md.report.p_value,
+                            md.p_value_corrected);
         }
         return rep.detected ? 0 : 1;
     }
