@@ -476,7 +476,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // midpoint between the two levels, in units of D, at most 1/2.
     std::vector<double> vote(nb, 0.0);
     std::vector<int> voters(nb, 0);
-    int correct = 0, read = 0;
+    int correct = 0, read = 0, read_ones = 0;
     for (int i = 0; i < m; ++i) {
         PatchReport pr;
         pr.record_index = i;
@@ -500,6 +500,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
                 int bit = e ^ flip;
                 pr.bit = static_cast<char>('0' + bit);
                 ++read;
+                read_ones += e;
                 if (pr.bit == pr.expected) ++correct;
                 double conf = std::min(0.5, std::fabs(x / D - 0.5));
                 vote[pr.payload_bit] += bit ? conf : -conf;
@@ -522,9 +523,12 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     rep.ber = static_cast<double>(nb - bits_right) / nb;
     rep.ber_read = bits_right + bits_wrong > 0 ? static_cast<double>(bits_wrong) / (bits_right + bits_wrong) : 1.0;
     // The chance that an unmarked mesh agrees with the record's carriers at
-    // least this often, given how many carriers gave a bit: each reading of an
-    // unmarked mesh matches a balanced keyed pattern with probability 1/2.
-    rep.p_value = binomial_tail_half(read, correct);
+    // least this often, given which carriers gave a bit and what they read:
+    // the reading does not depend on the key, and the keyed pattern is drawn
+    // uniformly among the nearly balanced ones (exact; with only exactly
+    // balanced keys, a mesh marked with another key and read in full would
+    // agree in all 12 of 12 with probability 1/924).
+    rep.p_value = pattern_tail(m, read, read_ones, correct);
     rep.detected = rep.p_value <= rec.params.alpha_detect;
     if (match_out) *match_out = match;
     return rep;

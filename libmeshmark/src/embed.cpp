@@ -36,19 +36,26 @@ std::string make_bits(std::uint64_t seed, int n) {
     return b;
 }
 
-// A balanced pattern (half ones) chosen by the seed, independent of the payload.
+// A nearly balanced pattern chosen by the seed, independent of the payload:
+// uniform among the patterns whose count of ones is in pattern_ones_range
+// (iid keyed bits, drawn again until the count is in range; integers only,
+// so every build draws the same). Exactly balanced patterns are too few at
+// 12 carriers: another key read in full would agree in all 12 with
+// probability 1/924 > 1e-3 (docs/method.md §6).
 std::string balanced_pattern(std::uint64_t seed, int n) {
     std::uint64_t st = seed ^ 0x62616c616e636564ull;  // "balanced"
-    std::vector<int> idx(n);
-    std::iota(idx.begin(), idx.end(), 0);
-    for (int i = n - 1; i > 0; --i) {
-        int j = static_cast<int>(splitmix64(st) % static_cast<std::uint64_t>(i + 1));
-        std::swap(idx[i], idx[j]);
-    }
-    int ones = n / 2 + ((n % 2) && (splitmix64(st) & 1) ? 1 : 0);
+    int lo = 0, hi = 0;
+    pattern_ones_range(n, &lo, &hi);
     std::string e(n, '0');
-    for (int i = 0; i < ones; ++i) e[idx[i]] = '1';
-    return e;
+    for (;;) {
+        int ones = 0;
+        for (int i = 0; i < n; ++i) {
+            const bool one = (splitmix64(st) >> 63) != 0;
+            e[i] = one ? '1' : '0';
+            ones += one;
+        }
+        if (ones >= lo && ones <= hi) return e;
+    }
 }
 
 }  // namespace

@@ -229,6 +229,14 @@ struct Deformer;
 std::uint64_t splitmix64(std::uint64_t& state);
 std::uint32_t crc32(const std::string& bytes);
 double binomial_tail_half(int n, int k);  // P(Bin(n, 1/2) >= k)
+// P(agreements >= c) between a fixed reading and a keyed pattern drawn
+// uniformly among the patterns of n carriers with n1 ones, when r carriers
+// were read and w of the readings are ones (docs/method.md §6).
+double balanced_tail(int n, int n1, int r, int w, int c);
+// The counts of ones a keyed pattern of n carriers may have: n/2 -+ max(1, n/6).
+void pattern_ones_range(int n, int* lo, int* hi);
+// balanced_tail for a pattern uniform over all patterns with a count in that range.
+double pattern_tail(int n, int r, int w, int c);
 double psnr_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double diag);
 
 }  // namespace detail

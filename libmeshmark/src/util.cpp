@@ -57,6 +57,50 @@ double binomial_tail_half(int n, int k) {
     return std::min(1.0, total);
 }
 
+namespace {
+double log_choose(int n, int k) {
+    return std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0);
+}
+}  // namespace
+
+double balanced_tail(int n, int n1, int r, int w, int c) {
+    // Y: the pattern's ones among the r read carriers, hypergeometric (n, n1, r);
+    // X: those of them on a reading of one, hypergeometric (r, w, Y). The
+    // agreements are X + (r - w) - (Y - X).
+    if (c <= 0) return 1.0;
+    if (r <= 0 || n <= 0) return 0.0;
+    double total = 0;
+    const double lnr = log_choose(n, r);
+    for (int y = std::max(0, r - (n - n1)); y <= std::min(r, n1); ++y) {
+        const double py = std::exp(log_choose(n1, y) + log_choose(n - n1, r - y) - lnr);
+        const double lry = log_choose(r, y);
+        for (int x = std::max(0, y - (r - w)); x <= std::min(w, y); ++x)
+            if (2 * x + r - w - y >= c) total += py * std::exp(log_choose(w, x) + log_choose(r - w, y - x) - lry);
+    }
+    return std::min(1.0, total);
+}
+
+void pattern_ones_range(int n, int* lo, int* hi) {
+    const int d = std::max(1, n / 6);
+    *lo = std::max(0, n / 2 - d);
+    *hi = std::min(n, (n + 1) / 2 + d);
+}
+
+double pattern_tail(int n, int r, int w, int c) {
+    int lo = 0, hi = 0;
+    pattern_ones_range(n, &lo, &hi);
+    // weights C(n, k) / sum, in logs
+    double top = -1e300;
+    for (int k = lo; k <= hi; ++k) top = std::max(top, log_choose(n, k));
+    double z = 0, total = 0;
+    for (int k = lo; k <= hi; ++k) {
+        const double wk = std::exp(log_choose(n, k) - top);
+        z += wk;
+        total += wk * balanced_tail(n, k, r, w, c);
+    }
+    return z > 0 ? std::min(1.0, total / z) : 1.0;
+}
+
 double psnr_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double diag) {
     double se = 0;
     for (std::size_t i = 0; i < a.size(); ++i) {

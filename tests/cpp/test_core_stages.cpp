@@ -1,6 +1,7 @@
 // Each stage on small generated meshes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -217,7 +218,11 @@ TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     EmbedResult rz = embed(m, zeros);
     int ones = 0;
     for (auto& p : rz.record.patches) ones += p.embedded;
-    EXPECT_EQ(2 * ones, static_cast<int>(rz.record.patches.size()) / 2 * 2);
+    int lo = 0, hi = 0;
+    pattern_ones_range(static_cast<int>(rz.record.patches.size()), &lo, &hi);
+    EXPECT_GE(ones, lo);
+    EXPECT_LE(ones, hi);
+    EXPECT_GT(lo, 0);
     EXPECT_FALSE(detect(m, rz.record).detected) << "an unmarked mesh reads all zeros";
 }
 
@@ -271,6 +276,42 @@ TEST(EmbedDetect, CarriersOutliveALostWindow) {
     EXPECT_EQ(rep.ber, 0.0);
     EXPECT_TRUE(rep.detected);
     EXPECT_LT(rep.carriers_read, rec.patches.size());
+}
+
+// The decision's null distribution: a reading fixed, the keyed pattern drawn
+// among the balanced ones.
+TEST(Decision, BalancedTailIsTheKeysDistribution) {
+    EXPECT_DOUBLE_EQ(balanced_tail(12, 6, 12, 6, 0), 1.0);
+    EXPECT_NEAR(balanced_tail(12, 6, 12, 6, 12), 1.0 / 924, 1e-12);  // another key, read in full
+    EXPECT_NEAR(balanced_tail(12, 6, 12, 0, 6), 1.0, 1e-12);         // all zeros agree in exactly 6
+    EXPECT_NEAR(balanced_tail(12, 6, 12, 0, 7), 0.0, 1e-12);
+    // keys with 4 to 8 ones of 12 (3498 patterns): another key read in full
+    // agrees everywhere with probability 1/3498, below the threshold of 1e-3
+    int lo = 0, hi = 0;
+    pattern_ones_range(12, &lo, &hi);
+    EXPECT_EQ(lo, 4);
+    EXPECT_EQ(hi, 8);
+    EXPECT_NEAR(pattern_tail(12, 12, 6, 12), 1.0 / 3498, 1e-12);
+    EXPECT_NEAR(pattern_tail(12, 12, 0, 9), 0.0, 1e-12);  // all zeros agree in at most 8
+    // against a simulation of the key: a reading of 24 carriers, 18 read, 11 ones
+    std::mt19937 rng(3);
+    const int n = 24, n1 = 12, r = 18, w = 11;
+    std::vector<int> reading(n, -1);
+    for (int i = 0; i < r; ++i) reading[i] = i < w ? 1 : 0;
+    std::vector<int> key(n, 0);
+    for (int i = 0; i < n1; ++i) key[i] = 1;
+    std::vector<long> at_least(n + 1, 0);
+    const int trials = 200000;
+    for (int t = 0; t < trials; ++t) {
+        std::shuffle(key.begin(), key.end(), rng);
+        int agree = 0;
+        for (int i = 0; i < n; ++i) agree += reading[i] >= 0 && reading[i] == key[i];
+        for (int c = 0; c <= agree; ++c) ++at_least[c];
+    }
+    for (int c : {9, 12, 14, 16}) {
+        const double sim = static_cast<double>(at_least[c]) / trials, exact = balanced_tail(n, n1, r, w, c);
+        EXPECT_NEAR(sim, exact, 4 * std::sqrt(exact * (1 - exact) / trials) + 1e-5) << "c = " << c;
+    }
 }
 
 TEST(EmbedDetect, Deterministic) {

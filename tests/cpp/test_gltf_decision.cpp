@@ -89,25 +89,26 @@ void expect_consistent(const gltf::AssetReport& d) {
 
 }  // namespace
 
-// A 10-bit mark read in full gives p = 2^-10 = 9.8e-4 per mesh. With two
-// entries whose seeds differ, both read in full, the Simes p-value is
-// max(p) = 9.8e-4: detected. With the first mesh marked and the second the
-// unmarked original, the asset's p-value is 2 * 2^-10 = 2.0e-3: not detected
+// An 11-bit mark on 11 carriers read in full gives p = 1/1584 = 6.3e-4 per
+// mesh (the keyed patterns of 11 carriers with 4 to 7 ones; docs/method.md
+// §6). With two entries whose seeds differ, both read in full, the Simes
+// p-value is max(p) = 6.3e-4: detected. With the first mesh marked and the
+// second the unmarked original, the asset's p-value is 2/1584 = 1.3e-3: not detected
 // (the code before this test called that asset detected, any mesh detected,
 // while reporting that p-value). With the seeds made equal the entries are
-// not independent and Bonferroni applies: 2.0e-3, not detected either.
+// not independent and Bonferroni applies: 1.3e-3, not detected either.
 TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
     std::vector<Mesh> ms = two_corpus_meshes();
     if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
     std::string in = asset_of(ms, 3.0);
-    gltf::AssetEmbedResult r = embed(in, 10, 11);
+    gltf::AssetEmbedResult r = embed(in, 11, 11);
     keep("decision10.glb", in);
     keep("decision10.marked.glb", r.output);
     keep("decision10.record.json", r.record_json);
     ASSERT_EQ(r.meshes.size(), 2u);
     ASSERT_TRUE(r.meshes[0].marked) << r.meshes[0].reason;
     ASSERT_TRUE(r.meshes[1].marked) << r.meshes[1].reason;
-    const double p10 = std::ldexp(1.0, -10);
+    const double p10 = 1.0 / 1584;  // one pattern of the 1584 an 11-carrier key may be
 
     gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
     expect_consistent(d);
@@ -119,11 +120,11 @@ TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
         EXPECT_FALSE(m.tolerant_weld);
         EXPECT_EQ(m.tests, 1u);
         EXPECT_EQ(m.report.ber, 0.0);
-        EXPECT_DOUBLE_EQ(m.report.p_value, p10);
-        EXPECT_DOUBLE_EQ(m.p_value_corrected, p10);  // Hochberg: both at or below alpha / 1
+        EXPECT_NEAR(m.report.p_value, p10, 1e-15);
+        EXPECT_NEAR(m.p_value_corrected, p10, 1e-15);  // Hochberg: both at or below alpha / 1
         EXPECT_TRUE(m.detected);
     }
-    EXPECT_DOUBLE_EQ(d.overall.p_value, p10);
+    EXPECT_NEAR(d.overall.p_value, p10, 1e-15);
     EXPECT_TRUE(d.detected);
     nlohmann::json j = nlohmann::json::parse(d.to_json());
     EXPECT_EQ(j["detected"], true);
@@ -142,9 +143,9 @@ TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
     gltf::AssetReport dh = gltf::detect_memory(half.data(), half.size(), r.record_json);
     expect_consistent(dh);
     EXPECT_TRUE(dh.meshes[0].report.detected);   // the mesh alone passes its own test ...
-    EXPECT_DOUBLE_EQ(dh.meshes[0].report.p_value, p10);
+    EXPECT_NEAR(dh.meshes[0].report.p_value, p10, 1e-15);
     EXPECT_GT(dh.meshes[1].report.p_value, 2 * p10);
-    EXPECT_DOUBLE_EQ(dh.overall.p_value, 2 * p10);  // ... but it was one of two tests
+    EXPECT_NEAR(dh.overall.p_value, 2 * p10, 1e-15);  // ... but it was one of two tests
     EXPECT_FALSE(dh.meshes[0].detected);
     EXPECT_FALSE(dh.detected);
     // recovery acts on the asset's decision: nothing detected, nothing restored
@@ -165,13 +166,13 @@ TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
     gltf::AssetReport db = gltf::detect_memory(r.output.data(), r.output.size(), same_seed);
     expect_consistent(db);
     EXPECT_FALSE(db.independent);
-    EXPECT_DOUBLE_EQ(db.overall.p_value, 2 * p10);
-    EXPECT_DOUBLE_EQ(db.meshes[1].p_value_corrected, 2 * p10);
+    EXPECT_NEAR(db.overall.p_value, 2 * p10, 1e-15);
+    EXPECT_NEAR(db.meshes[1].p_value_corrected, 2 * p10, 1e-15);
     EXPECT_FALSE(db.detected);
     EXPECT_EQ(nlohmann::json::parse(db.to_json())["overall"]["correction"], "bonferroni");
 }
 
-// At 12 bits the same asset is detected (p = 2 * 2^-12 = 4.9e-4), also with
+// At 12 bits the same asset is detected (p = 2/3498 = 5.7e-4), also with
 // its meshes reordered (the choice follows the counts, not the index) and
 // with one mesh removed; the unmarked input is not. The mesh each entry is
 // tested on does not change when the record's embedded bits are inverted
@@ -188,7 +189,7 @@ TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
     expect_consistent(d);
     EXPECT_TRUE(d.detected);
     EXPECT_EQ(d.overall.ber, 0.0);
-    EXPECT_DOUBLE_EQ(d.overall.p_value, std::ldexp(1.0, -12));  // Simes: both read in full
+    EXPECT_NEAR(d.overall.p_value, 1.0 / 3498, 1e-15);  // Simes: both read in full (12 carriers, keys of 4-8 ones)
     EXPECT_EQ(d.tests, 2u);
 
     gltf::AssetReport d0 = gltf::detect_memory(in.data(), in.size(), r.record_json);
