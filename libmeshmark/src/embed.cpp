@@ -506,7 +506,21 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
         }
         res.positions = input_positions(s, best.P);
         res.psnr = psnr(mesh, res.positions.data());
-        if (res.psnr >= p.min_psnr || n <= m) break;
+        if (res.psnr >= p.min_psnr) break;
+        if (n <= m) {
+            // Below the limit with one carrier per bit: if attempts with extra
+            // carriers excluded patches, try once more without those
+            // exclusions (spot, seed 99: 64.4 dB on the patches left, where
+            // one carrier per bit from the start gives a mark above 70 dB).
+            if (failed_with_extras && !restarted) {
+                excluded = probe_excluded;
+                usable = probe_usable;
+                cap = m;
+                restarted = true;
+                continue;
+            }
+            break;
+        }
         if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
         cap = std::max(m, n - std::max(2, (n - m) / 2));
     }

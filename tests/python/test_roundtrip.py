@@ -33,7 +33,7 @@ def test_roundtrip(mm, marked_model, rel):
     assert report.bits == m.bits and report.expected_bits == m.bits
     assert report.ber == 0.0 and report.ber_read == 0.0
     assert report.p_value < rec.params.alpha_detect
-    assert report.patches >= len(m.bits) and report.matched == len(rec.patches)
+    assert report.patches >= len(m.bits) and report.located == len(rec.patches)
     assert len(report.per_patch) == len(rec.patches)
     assert report.carriers_read == report.carriers_correct == len(rec.patches)
     assert report.carrier_bits == "".join(m.bits[p["payload_bit"]] for p in rec.patches)
