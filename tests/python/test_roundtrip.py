@@ -38,7 +38,7 @@ def test_roundtrip(mm, marked_model, rel):
     assert report.carriers_read == report.carriers_correct == len(rec.patches)
     assert report.carrier_bits == "".join(m.bits[p["payload_bit"]] for p in rec.patches)
     assert [p["bit"] for p in report.per_patch] == [m.bits[p["payload_bit"]] for p in report.per_patch]
-    assert all(p["found_patch"] >= 0 for p in report.per_patch)
+    assert all(p["located"] for p in report.per_patch)
 
     psnr_marked = mm.psnr(v, m.marked, f)
     assert psnr_marked == pytest.approx(rec.psnr, abs=1e-6)
