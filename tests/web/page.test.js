@@ -85,6 +85,12 @@ function recordBits(rec) {
   return rec.entries[0].record.bits;
 }
 
+// The bit each carrier (record patch) should read: its payload bit's.
+function carrierBits(rec) {
+  const r = typeof rec.bits === 'string' ? rec : rec.entries[0].record;
+  return r.patches.map((p) => r.bits[p.payload_bit]).join('');
+}
+
 async function shot(page, name) {
   const file = path.join(ARTIFACTS, `${name}.png`);
   await page.screenshot({ path: file, fullPage: true });
@@ -183,9 +189,12 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   assert.equal(shown.ber, '0.0 %');
   assert.ok(shown.rows >= 1, 'per-mesh table has a row');
   const perPatch = await page.$$eval('#patch-table tbody tr', (rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
-  assert.equal(perPatch.length, bits.length, 'one per-patch row per bit');
-  assert.deepEqual(perPatch.map((r) => r[5]).join(''), bits, 'per-patch "read" column');
-  assert.ok(perPatch.every((r) => Number(r[2]) > 0 && Number(r[3]) > 0), 'salient values of record and model shown');
+  const carriers = carrierBits(JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8')));
+  assert.ok(carriers.length >= bits.length);
+  assert.equal(perPatch.length, carriers.length, 'one per-patch row per carrier');
+  assert.deepEqual(perPatch.map((r) => r[6]).join(''), carriers, 'per-patch "read" column');
+  assert.deepEqual(perPatch.map((r) => r[7]).join(''), carriers, 'per-patch "expected" column');
+  assert.ok(perPatch.every((r) => Number(r[3]) > 0 && Number(r[4]) > 0), 'salient values of record and model shown');
   const view = await waitForView(page);
   assert.equal(view.view, 'ready');
   assert.ok(view.patches >= bits.length, `3D view colours ${view.patches} patches for ${bits.length} bits`);
