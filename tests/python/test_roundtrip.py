@@ -76,6 +76,17 @@ def test_same_seed_same_result(mm, marked_model):
     assert rec.to_json() == m.record.to_json()
 
 
+def test_carriers_choose_the_patches_per_bit(mm, marked_model):
+    m = marked_model(ROUNDTRIP_MODELS[0])
+    marked, rec = mm.embed(m.mesh.vertices, m.mesh.faces, m.bits, seed=m.seed, carriers=len(m.bits))
+    assert len(rec.patches) == len(m.bits)
+    assert [p["payload_bit"] for p in rec.patches] == list(range(len(m.bits)))
+    r = mm.detect(marked, m.mesh.faces, rec)
+    assert r.detected and r.bits == m.bits and r.carriers_read == len(m.bits)
+    with pytest.raises(mm.InvalidInputError, match="carriers"):
+        mm.embed(m.mesh.vertices, m.mesh.faces, m.bits, seed=m.seed, carriers=len(m.bits) - 1)
+
+
 def test_random_bits_are_recorded(mm, marked_model):
     m = marked_model(ROUNDTRIP_MODELS[0])
     marked, rec = mm.embed(m.mesh.vertices, m.mesh.faces, nbits=len(m.bits), seed=99)

@@ -87,6 +87,7 @@ def embed(
     seed: Optional[int] = None,
     *,
     nbits: Optional[int] = None,
+    carriers: Optional[int] = None,
     **params: Any,
 ) -> Tuple[Any, Record]:
     """Embeds a watermark; returns (marked, record).
@@ -99,7 +100,9 @@ def embed(
 
     bits: '0'/'1' string or sequence of 0/1; None draws ``nbits`` random
     bits (default 12) from ``seed``. seed None: the core picks one and
-    stores it in the record. **params: meshmark Params fields (sigma, h,
+    stores it in the record. carriers: the most patches carrying the payload
+    (None: up to two per bit as capacity allows; ``len(bits)``: one per
+    bit, the paper's). **params: meshmark Params fields (sigma, h,
     min_psnr, ...).
     """
     template = vertices
@@ -117,7 +120,12 @@ def embed(
         if b and len(b) != n:
             raise InvalidInputError(f"bits has {len(b)} bits but nbits is {n}")
     p = make_params(**params)
-    positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p)
+    c = 0
+    if carriers is not None:
+        if isinstance(carriers, bool) or not isinstance(carriers, (int, np.integer)) or carriers < n:
+            raise InvalidInputError(f"carriers must be an integer of at least the {n} payload bits, got {carriers!r}")
+        c = int(carriers)
+    positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c)
     _warn(warns)
     return like_input(template, positions), record
 

@@ -206,13 +206,14 @@ void translate_exceptions(std::exception_ptr p) {
 // ------------------------------------------------------------ the calls
 
 py::tuple py_embed(const py::array& positions, const py::array& faces, const std::string& bits, int nbits,
-                   std::uint64_t seed, const meshmark::Params& params) {
+                   std::uint64_t seed, const meshmark::Params& params, int carriers) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::EmbedOptions options;
     options.bits = bits;
     options.nbits = nbits;
     options.seed = seed;
     options.params = params;
+    options.carriers = carriers;
     meshmark::EmbedResult result;
     {
         py::gil_scoped_release nogil;
@@ -428,8 +429,8 @@ PYBIND11_MODULE(_core, m) {
 
     // ---------------------------------------------------------------- compute
     m.def("embed", &py_embed, py::arg("positions"), py::arg("faces"), py::arg("bits"), py::arg("nbits"),
-          py::arg("seed"), py::arg("params"),
-          "embed(positions, faces, bits, nbits, seed, params) -> (positions, Record, psnr, iterations, warnings)");
+          py::arg("seed"), py::arg("params"), py::arg("carriers") = 0,
+          "embed(positions, faces, bits, nbits, seed, params, carriers=0) -> (positions, Record, psnr, iterations, warnings)");
     m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"));
     m.def("recover", &py_recover, py::arg("positions"), py::arg("faces"), py::arg("record"),
           "recover(positions, faces, record) -> (positions, Report)");
