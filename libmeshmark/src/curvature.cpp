@@ -124,6 +124,30 @@ enum class ZeroRhs {
     skip,
 };
 
+// The step both CG loops share: per column the step length rz / pq (a
+// column whose pq is not positive breaks down and stops), x += alpha p,
+// r -= alpha q, rr2 = r . r after, and the stopping test against the
+// right-hand side's norm bn. Returns whether a column is still active.
+inline bool cg3_step(bool active[3], const double rz[3], const double pq[3], const double bn[3], double tolerance,
+                     const Field& p, const Field& q, Field& x, Field& r, double rr2[3]) {
+    const std::size_t n = x.size() / 3;
+    double alpha[3] = {0, 0, 0};
+    for (int c = 0; c < 3; ++c) {
+        if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
+        if (active[c]) alpha[c] = rz[c] / pq[c];
+    }
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) {
+            const std::size_t j = 3 * i + c;
+            x[j] += alpha[c] * p[j];
+            r[j] -= alpha[c] * q[j];
+            rr2[c] += r[j] * r[j];
+        }
+    for (int c = 0; c < 3; ++c)
+        if (active[c] && !(rr2[c] > tolerance * tolerance * bn[c])) active[c] = false;
+    return active[0] || active[1] || active[2];
+}
+
 // Preconditioned CG on the three columns in lockstep, each column with its own
 // step lengths and its own stopping test (a column that has converged keeps
 // its iterate: its step lengths are zero from then on). x holds the start.
@@ -165,22 +189,8 @@ std::array<bool, 3> pcg3(Product&& product, Precondition&& precondition, const F
         double pq[3] = {0, 0, 0};
         for (std::size_t i = 0; i < n; ++i)
             for (int c = 0; c < 3; ++c) pq[c] += p[3 * i + c] * q[3 * i + c];
-        double alpha[3] = {0, 0, 0};
-        for (int c = 0; c < 3; ++c) {
-            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
-            if (active[c]) alpha[c] = rz[c] / pq[c];
-        }
         double rr2[3] = {0, 0, 0};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) {
-                const std::size_t j = 3 * i + c;
-                x[j] += alpha[c] * p[j];
-                r[j] -= alpha[c] * q[j];
-                rr2[c] += r[j] * r[j];
-            }
-        for (int c = 0; c < 3; ++c)
-            if (active[c] && !(rr2[c] > tolerance * tolerance * bn[c])) active[c] = false;
-        if (!(active[0] || active[1] || active[2])) break;
+        if (!cg3_step(active, rz, pq, bn, tolerance, p, q, x, r, rr2)) break;
         double rz2[3] = {rr2[0], rr2[1], rr2[2]};  // r . r when unpreconditioned
         if constexpr (!plain) {
             precondition(r, z);
@@ -353,22 +363,8 @@ std::array<bool, 3> cg3_sgs(const Sweeps& sw, Field& t, Field& w, Field& u, cons
         double pq[3] = {0, 0, 0};
         sw.product_fused(r.data(), first ? nullptr : beta, p.data(), t.data(), w.data(), u.data(), q.data(), pq);
         first = false;
-        double alpha[3] = {0, 0, 0};
-        for (int c = 0; c < 3; ++c) {
-            if (active[c] && !(pq[c] > 0)) active[c] = false;  // breakdown (not for an SPD A)
-            if (active[c]) alpha[c] = rz[c] / pq[c];
-        }
         double rr2[3] = {0, 0, 0};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int c = 0; c < 3; ++c) {
-                const std::size_t j = 3 * i + c;
-                x[j] += alpha[c] * p[j];
-                r[j] -= alpha[c] * q[j];
-                rr2[c] += r[j] * r[j];
-            }
-        for (int c = 0; c < 3; ++c)
-            if (active[c] && !(rr2[c] > tolerance * tolerance * bn[c])) active[c] = false;
-        if (!(active[0] || active[1] || active[2])) break;
+        if (!cg3_step(active, rz, pq, bn, tolerance, p, q, x, r, rr2)) break;
         for (int c = 0; c < 3; ++c) {
             beta[c] = 0;
             if (active[c]) { beta[c] = rr2[c] / rz[c]; rz[c] = rr2[c]; }
