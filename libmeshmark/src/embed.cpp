@@ -481,15 +481,20 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     EmbedResult res;
     int iterations = 0;
     bool failed_with_extras = false, restarted = false;
+    // Once, and only after attempts with extra carriers excluded patches:
+    // back to the probe's exclusions with one carrier per bit.
+    auto restart_with_one_per_bit = [&]() {
+        if (!failed_with_extras || restarted) return false;
+        excluded = probe_excluded;
+        usable = probe_usable;
+        cap = m;
+        restarted = true;
+        return true;
+    };
     for (;;) {
-        if (usable < m && failed_with_extras && !restarted) {
-            // Failures with extra carriers have used up the patches: start
-            // again with one carrier per bit and only the probe's exclusions.
-            excluded = probe_excluded;
-            usable = probe_usable;
-            cap = m;
-            restarted = true;
-        }
+        // Failures with extra carriers have used up the patches: start again
+        // with one carrier per bit and only the probe's exclusions.
+        if (usable < m) restart_with_one_per_bit();
         if (usable < m)
             capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
@@ -512,13 +517,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             // carriers excluded patches, try once more without those
             // exclusions (spot, seed 99: 64.4 dB on the patches left, where
             // one carrier per bit from the start gives a mark above 70 dB).
-            if (failed_with_extras && !restarted) {
-                excluded = probe_excluded;
-                usable = probe_usable;
-                cap = m;
-                restarted = true;
-                continue;
-            }
+            if (restart_with_one_per_bit()) continue;
             break;
         }
         if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
