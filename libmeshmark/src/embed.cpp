@@ -16,6 +16,7 @@
 #include <numeric>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 
 #include "deform.hpp"
 #include "internal.hpp"
@@ -28,6 +29,9 @@ namespace detail {
 namespace {
 
 [[noreturn]] void capacity_error(const std::string& what) { throw Error(Status::capacity, what); }
+
+// Process CPU seconds, for the MESHMARK_DEBUG stage timings.
+double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 std::string make_bits(std::uint64_t seed, int n) {
     std::uint64_t st = seed ^ 0x6d6573686d61726bull;  // "meshmark"
@@ -94,6 +98,7 @@ Windows patch_windows(const Analyzed& a) {
 // a target band of 5 % of h = 0.02. Phase 2, the verdict, solves to the
 // detector's kFilterTolerance.
 constexpr double kLoopTolerance = 1e-7;
+constexpr double kProbeTolerance = 1e-5;
 
 struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
@@ -147,8 +152,20 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     int groups = 0;
     const std::vector<int> group = probe_groups(a, all, sig_abs, &groups);
     const double g0 = 0.2;
-    LaplaceSystem probe(s, a.metrics, win.support, p, region_rings());
-    const std::vector<std::vector<Vec3>> u = probe.responses(s.P);
+    // Each patch's response from a system of its own window and the rings
+    // around it: the probe asks how a patch answers its own gain, and a
+    // system of one window is a small fraction of the one over all windows
+    // (euclid/dragon.ply: 26 windows, 28 917 unknowns together). The
+    // deformation is local to each window, so the sensitivities are nearly
+    // those of the joint system (measured on that dragon: the 18 patches
+    // above 0.002 within 1.6 %, 16 of them within 0.2 %; the 8 weaker ones,
+    // far below the 0.5 h an extra carrier needs, within 11 %).
+    std::vector<std::vector<Vec3>> u;
+    u.reserve(k);
+    for (int j = 0; j < k; ++j) {
+        LaplaceSystem one(s, a.metrics, Support{win.support[j]}, p, region_rings());
+        u.push_back(one.response(0, s.P));
+    }
     for (int j = 0; j < k; ++j)
         for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
     Surface t = s;
@@ -160,7 +177,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
             if (grp[j] == c)
                 for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
         Metrics mm = compute_metrics(t);
-        std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kLoopTolerance);
+        std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kProbeTolerance);
         for (int j = 0; j < k; ++j) {
             if (grp[j] != c) continue;
             double sv = window_salient(t, mm, kap, win.centre[j], win.radius[j], a.patches.threshold);
@@ -178,6 +195,8 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     for (int c = 0; c < wgroups; ++c) round(wgroup, c, -1.0, r);
     for (int j : weak)
         if (r[j] > pr.sens[j]) pr.sens[j] = -r[j];  // minifying raises it more
+    if (std::getenv("MESHMARK_DEBUG"))
+        for (int j = 0; j < k; ++j) std::fprintf(stderr, "probe: patch %d sensitivity %.5f cost %.6g\n", j, pr.sens[j], pr.cost[j]);
     return pr;
 }
 
@@ -307,7 +326,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         gained.push_back(i);
     }
     const int ng = static_cast<int>(gained.size());
+    double t0 = cpu_seconds();
     LaplaceSystem sys(s, a.metrics, sup, p, region_rings());
+    if (debug) std::fprintf(stderr, "time: system %.3f s, %zu unknowns\n", cpu_seconds() - t0, sys.unknowns());
     const std::vector<std::vector<Vec3>> U = sys.responses(s.P);  // the values of sys.response(g, s.P), g < ng
     auto positions_for = [&](const std::vector<double>& gv) {
         std::vector<Vec3> P = s.P;
@@ -316,6 +337,8 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
                 for (std::size_t v = 0; v < P.size(); ++v) P[v] += U[g][v] * gv[g];
         return P;
     };
+    if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);
+    t0 = cpu_seconds();
     const double gmin = -0.8, gmax = 3.0;
     auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
     // Gains are signed: where magnifying delta lowers the salient value
@@ -325,6 +348,10 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
 
     // Phase 1: secant steps per patch on the original patch sets.
     std::vector<double> last_ratio(ng, 0), last_gain(ng, 0), ratio(ng, 0);
+    // Per patch, its distance from the target at each iteration (for the
+    // no-progress test below).
+    std::vector<std::vector<double>> errs(ng);
+    bool stuck = false;  // a patch cannot reach its target: the attempt fails
     Surface marked = s;
     std::vector<Vec3> filtered;  // the last iteration's filtered normals: the next one starts from them
     for (int it = 0; it < p.max_iterations; ++it) {
@@ -333,7 +360,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         Metrics mm = compute_metrics(marked);
         double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
         std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref, &base, kLoopTolerance, &filtered);
-        bool ok = true, stuck = false;
+        bool ok = true, settled = true;
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
             const int i = gained[g];
@@ -352,23 +379,48 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             // Held at a bound of the gain (the step asks for more) and far from
             // the target now and at the last iteration: the check below will
             // fail this attempt, whatever more iterations do to the others.
-            if (it > 0 && (gains[g] == gmin || gains[g] == gmax) && next[g] == gains[g] &&
-                std::fabs(r - target) > 0.25 * D && std::fabs(last_ratio[g] - target) > 0.25 * D)
-                stuck = true;
+            const double err = std::fabs(r - target);
+            const bool held = (gains[g] == gmin || gains[g] == gmax) && next[g] == gains[g];
+            if (it > 0 && held && err > 0.25 * D && std::fabs(last_ratio[g] - target) > 0.25 * D) stuck = true;
+            // Settled: within the band, or held at a bound of the gain (more
+            // iterations leave it where it is; the check below takes it or
+            // fails the attempt). Measured on euclid/dragon.ply, seed
+            // 20261214: the loop ran all 12 iterations with one 1-patch held
+            // at gain 3 and a rise of 1.65-1.7 %, its last 7 changing nothing.
+            if (err > 0.05 * D && !held) settled = false;
+            // No progress: far from the target at each of the last three
+            // iterations and no nearer than at the three or more before them
+            // (a response that does
+            // not rise with the gain: the same dragon's first attempt had a
+            // patch swinging between gains 1.5 and 2.5 at rises of 0.7-0.98 %
+            // for 12 iterations before failing).
+            errs[g].push_back(err);
+            const std::size_t ne = errs[g].size();
+            if (ne >= 6 && err > 0.25 * D && errs[g][ne - 2] > 0.25 * D && errs[g][ne - 3] > 0.25 * D) {
+                const double recent = std::min({errs[g][ne - 1], errs[g][ne - 2], errs[g][ne - 3]});
+                const double before = *std::min_element(errs[g].begin(), errs[g].end() - 3);
+                if (recent > 0.95 * before) stuck = true;
+            }
             last_ratio[g] = r;
             last_gain[g] = gains[g];
         }
-        if (ok || stuck) break;
+        if (ok || settled || stuck) break;
         gains = next;
     }
+    if (debug) std::fprintf(stderr, "time: phase 1, %d iterations, %.3f s\n", out.iterations, cpu_seconds() - t0);
+    t0 = cpu_seconds();
     // A 1-patch that cannot be brought near the target is a poor carrier.
-    for (int g = 0; g < ng; ++g)
-        if (std::fabs(ratio[g] - (E[gained[g]] == '1' ? D : 0.0)) > 0.25 * D) {
-            out.bad_patch = pid[gained[g]];
-            out.why = "patch " + std::to_string(gained[g]) + " reaches a rise of " + std::to_string(std::expm1(ratio[g])) +
-                      " instead of " + (E[gained[g]] == '1' ? std::to_string(p.h) : std::string("0"));
-            return out;
-        }
+    // The first patch in embedding order that is not near its target is
+    // dropped (when the loop stopped early, the patch that stopped it is one).
+    int bad = -1;
+    for (int g = 0; g < ng && bad < 0; ++g)
+        if (std::fabs(ratio[g] - (E[gained[g]] == '1' ? D : 0.0)) > 0.25 * D) bad = g;
+    if (bad >= 0) {
+        out.bad_patch = pid[gained[bad]];
+        out.why = "patch " + std::to_string(gained[bad]) + " reaches a rise of " + std::to_string(std::expm1(ratio[bad])) +
+                  " instead of " + (E[gained[bad]] == '1' ? std::to_string(p.h) : std::string("0"));
+        return out;
+    }
 
     // Phase 2: the detector's verdict on the whole result (patches extracted
     // anew, matched, aligned); its own measurement corrects the gains.
@@ -384,7 +436,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         // registration puts them (tosca_cat0 read BER 0 by its hints alone
         // and 0.75 once permuted, before this).
         Report rep = detect_analyzed(check, rec, nullptr, false, nullptr, false);
-        if (debug) std::fprintf(stderr, "phase2 %d: %s\n", it, rep.to_json().c_str());
+        if (debug) std::fprintf(stderr, "phase2 %d (%.3f s): %s\n", it, cpu_seconds() - t0, rep.to_json().c_str());
         bool good = true;
         int worst = -1;
         double worst_err = 0;
@@ -452,15 +504,23 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     // curvature from it (a direct solve), and so does every marked copy the
     // closed loop measures (docs/method.md §4, "cost").
     const double sig_abs = p.sigma * a.metrics.bbox_diag;
+    double t0 = cpu_seconds();
     Diffusion base(a.surface, a.metrics, sig_abs * sig_abs / 4.0);
+    if (debug) std::fprintf(stderr, "time: filter factorised %.3f s\n", cpu_seconds() - t0);
+    t0 = cpu_seconds();
     analyze_with_metrics(a, p, 0, &base);
+    if (debug) std::fprintf(stderr, "time: analysis %.3f s\n", cpu_seconds() - t0);
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     if (k < m)
         capacity_error("the mesh carries " + std::to_string(k) + " bits at these parameters (" + std::to_string(k) +
                        " significant patches), " + std::to_string(m) + " requested");
+    t0 = cpu_seconds();
     Windows win = patch_windows(a);
+    if (debug) std::fprintf(stderr, "time: windows %.3f s\n", cpu_seconds() - t0);
+    t0 = cpu_seconds();
     Probe pr = probe_patches(a, win, p, base);
+    if (debug) std::fprintf(stderr, "time: probe %.3f s\n", cpu_seconds() - t0);
     std::vector<std::uint8_t> excluded(k, 0);
     int usable = 0;
     for (int j = 0; j < k; ++j) {
