@@ -160,12 +160,14 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     // those of the joint system (measured on that dragon: the 18 patches
     // above 0.002 within 1.6 %, 16 of them within 0.2 %; the 8 weaker ones,
     // far below the 0.5 h an extra carrier needs, within 11 %).
+    const double tq = cpu_seconds();
     std::vector<std::vector<Vec3>> u;
     u.reserve(k);
     for (int j = 0; j < k; ++j) {
         LaplaceSystem one(s, a.metrics, Support{win.support[j]}, p, region_rings());
         u.push_back(one.response(0, s.P));
     }
+    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "time: probe systems %.3f s\n", cpu_seconds() - tq);
     for (int j = 0; j < k; ++j)
         for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
     Surface t = s;
@@ -185,6 +187,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         }
     };
     std::vector<double> r(k, 0.0);
+    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "probe: %d rounds at +g0\n", groups);
     for (int c = 0; c < groups; ++c) round(group, c, +1.0, r);
     pr.sens = r;
     std::vector<int> weak;
@@ -192,6 +195,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         if (!(r[j] >= kClearRise)) weak.push_back(j);
     int wgroups = 0;
     const std::vector<int> wgroup = probe_groups(a, weak, sig_abs, &wgroups);
+    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "probe: %zu weak patches, %d rounds at -g0\n", weak.size(), wgroups);
     for (int c = 0; c < wgroups; ++c) round(wgroup, c, -1.0, r);
     for (int j : weak)
         if (r[j] > pr.sens[j]) pr.sens[j] = -r[j];  // minifying raises it more
