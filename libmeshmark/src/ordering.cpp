@@ -380,7 +380,15 @@ Match match_patches(const Record& rec, const PatchSet& suspect, const std::vecto
                 if (!ok || sd <= 0 || sr <= 0) continue;
                 double scale = sd / sr;  // suspect length per record unit
                 int present = 3 - missing;
-                for (int i = 0; i < m; ++i)
+                // Every record patch adds at least min(its row's least cost,
+                // tau) to this triple's score, in the same order as the score
+                // is summed below (floating-point addition is monotone), so a
+                // triple is left as soon as that bound reaches the best score:
+                // it could not replace it. The result is the same as without.
+                double bound = 0;
+                bool beaten = false;
+                for (int i = 0; i < m && !beaten; ++i) {
+                    double row_min = tau;
                     for (int j = 0; j < k; ++j) {
                         double c = 0;
                         for (int p = 0; p < 3; ++p) {
@@ -391,7 +399,12 @@ Match match_patches(const Record& rec, const PatchSet& suspect, const std::vecto
                             else c += std::fabs(g / scale - r);
                         }
                         cost[static_cast<std::size_t>(i) * k + j] = c / present;
+                        row_min = std::min(row_min, c / present);
                     }
+                    bound += row_min;
+                    if (bound >= best.score) beaten = true;
+                }
+                if (beaten) continue;
                 // Anchors are assigned first, the rest greedily by cost.
                 std::fill(found.begin(), found.end(), -1);
                 std::fill(taken.begin(), taken.end(), 0);
