@@ -390,7 +390,8 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             // iterations leave it where it is; the check below takes it or
             // fails the attempt). Measured on euclid/dragon.ply, seed
             // 20261214: the loop ran all 12 iterations with one 1-patch held
-            // at gain 3 and a rise of 1.65-1.7 %, its last 7 changing nothing.
+            // at gain 3 and a rise of 1.65-1.7 %, the others in their band
+            // from the 5th on, moving only by the measurement's scatter.
             if (err > 0.05 * D && !held) settled = false;
             // No progress: far from the target at each of the last three
             // iterations and no nearer than at the three or more before them
