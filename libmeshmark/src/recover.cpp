@@ -70,19 +70,36 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     // 93.3 -> 91.7 -> 89.5 dB); halved, it contracts by about 5.5 dB a round
     // (to 151 dB in 12), measured in docs/method.md §7. Each round needs the
     // estimate's curvature only: the supports do not depend on patches.
+    //
+    // Cost: the estimates differ from the marked mesh by the mark only, so
+    // each round's curvature filter is solved by CG preconditioned with the
+    // marked mesh's factorised filter (Diffusion::solve_nearby, as the
+    // embedder's loop does), from the last round's filtered normals, to the
+    // same tolerance as a fresh solve; and the responses of all windows are
+    // solved a few per pass over the factor (LaplaceSystem::responses, the
+    // same values as one by one). Measured on nefertiti (seed 7, 9 rounds):
+    // recovered PSNR 142.98 dB before and after, the two recovered meshes
+    // 296 dB apart; perf samples of one recovery 24.7 k -> 21.9 k (the
+    // deformation systems' factorisations, rebuilt every round, are most of
+    // what is left).
     const double diag = a.metrics.bbox_diag;
+    std::unique_ptr<Diffusion> filter;
+    std::vector<Vec3> filtered;
     for (int it = 0; it < 16 && ops.sys; ++it) {
         Analyzed est;
         est.surface = a.surface;
         est.surface.P = X;
         est.metrics = compute_metrics(est.surface);
         const double ref = reference_length_for(est.metrics, rec);
-        est.kappa = curvature(est.surface, est.metrics, rec.params.sigma * ref, ref);
+        const double sig = rec.params.sigma * ref;
+        if (!filter) filter.reset(new Diffusion(a.surface, a.metrics, sig * sig / 4.0));
+        est.kappa = curvature(est.surface, est.metrics, sig, ref, filter.get(), kFilterTolerance, &filtered);
         Ops eo = build(est);
         if (!eo.sys) break;
         std::vector<Vec3> E = X;
+        const std::vector<std::vector<Vec3>> U = eo.sys->responses(X);
         for (std::size_t g = 0; g < eo.gains.size(); ++g) {
-            std::vector<Vec3> u = eo.sys->response(static_cast<int>(g), X);
+            const std::vector<Vec3>& u = U[g];
             for (std::size_t v = 0; v < E.size(); ++v) E[v] += u[v] * eo.gains[g];
         }
         double se = 0;
