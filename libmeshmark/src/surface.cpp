@@ -14,6 +14,22 @@ namespace {
 [[noreturn]] void bad_mesh(const std::string& what) { throw Error(Status::invalid_mesh, what); }
 }  // namespace
 
+namespace {
+// Stable counting sort of the positions in `order` by key[position] < buckets:
+// the order of equal keys is kept, so passes from the least to the most
+// significant key give a lexicographic order (LSD radix sort), the same order
+// as std::sort with that comparator and the position as last tie-break.
+void counting_pass(std::vector<std::uint32_t>& order, const std::vector<std::uint32_t>& key, std::size_t buckets,
+                   std::vector<std::uint32_t>& tmp) {
+    std::vector<std::uint32_t> start(buckets + 1, 0);
+    for (std::uint32_t i : order) ++start[key[i] + 1];
+    for (std::size_t b = 0; b < buckets; ++b) start[b + 1] += start[b];
+    tmp.resize(order.size());
+    for (std::uint32_t i : order) tmp[start[key[i]]++] = i;
+    order.swap(tmp);
+}
+}  // namespace
+
 Surface build_surface(const MeshView& mesh) {
     if (mesh.vertex_count == 0) bad_mesh("mesh has no vertices");
     if (mesh.face_count == 0) bad_mesh("mesh has no triangles");
@@ -100,9 +116,15 @@ Surface build_surface(const MeshView& mesh) {
             sorted[f] = s.T[f];
             std::sort(sorted[f].begin(), sorted[f].end());
         }
-        std::sort(fo.begin(), fo.end(), [&](std::uint32_t a, std::uint32_t b) {
-            return sorted[a] != sorted[b] ? sorted[a] < sorted[b] : a < b;
-        });
+        // fo: faces by their sorted corners, then by position (three stable
+        // counting passes, last corner first).
+        {
+            std::vector<std::uint32_t> key(s.T.size()), tmp;
+            for (int c = 2; c >= 0; --c) {
+                for (std::size_t f = 0; f < s.T.size(); ++f) key[f] = sorted[f][c];
+                counting_pass(fo, key, s.P.size(), tmp);
+            }
+        }
         // Of a run of duplicates one is kept. Which one must not depend on the
         // order of the faces (a reordered copy of a scan must give the same
         // surface), and the kept winding enters the vertex normals: the
@@ -174,23 +196,33 @@ Surface build_surface(const MeshView& mesh) {
     for (auto& t : s.T) s.used[t[0]] = s.used[t[1]] = s.used[t[2]] = 1;
     for (std::size_t i = 0; i < n; ++i) s.unreferenced += s.used[i] ? 0 : 1;
 
-    // Edges with face counts.
-    struct HE { std::uint32_t a, b; };
-    std::vector<HE> he;
-    he.reserve(s.T.size() * 3);
+    // Edges with face counts: the faces' sides as (lower, higher) vertex,
+    // in lexicographic order (two stable counting passes).
+    std::vector<std::uint32_t> he_lo, he_hi;
+    he_lo.reserve(s.T.size() * 3);
+    he_hi.reserve(s.T.size() * 3);
     for (auto& t : s.T)
         for (int k = 0; k < 3; ++k) {
             std::uint32_t a = t[k], b = t[(k + 1) % 3];
-            he.push_back({std::min(a, b), std::max(a, b)});
+            he_lo.push_back(std::min(a, b));
+            he_hi.push_back(std::max(a, b));
         }
-    std::sort(he.begin(), he.end(), [](const HE& x, const HE& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
+    std::vector<std::uint32_t> he(he_lo.size());
+    {
+        std::iota(he.begin(), he.end(), 0u);
+        std::vector<std::uint32_t> tmp;
+        counting_pass(he, he_hi, n, tmp);
+        counting_pass(he, he_lo, n, tmp);
+    }
+    s.edges.reserve(he.size() / 2 + 1);
     for (std::size_t i = 0; i < he.size();) {
+        const std::uint32_t a = he_lo[he[i]], b = he_hi[he[i]];
         std::size_t j = i + 1;
-        while (j < he.size() && he[j].a == he[i].a && he[j].b == he[i].b) ++j;
+        while (j < he.size() && he_lo[he[j]] == a && he_hi[he[j]] == b) ++j;
         std::size_t count = j - i;
         if (count == 1) ++s.boundary_edges;
         else if (count > 2) ++s.nonmanifold_edges;
-        s.edges.push_back({he[i].a, he[i].b});
+        s.edges.push_back({a, b});
         i = j;
     }
     // CSR adjacency from edges.
@@ -207,12 +239,16 @@ Surface build_surface(const MeshView& mesh) {
     }
     // Edges are sorted by (a, b), so each vertex's list is already sorted for
     // neighbours greater than it; sort each list fully (stable, by index).
+    // (A vertex's neighbours are distinct: an insertion sort in place.)
     for (std::size_t i = 0; i < n; ++i) {
-        std::uint32_t b = s.adj_start[i], e = s.adj_start[i + 1];
-        std::vector<std::pair<std::uint32_t, std::uint32_t>> tmp;
-        for (std::uint32_t k = b; k < e; ++k) tmp.push_back({s.adj[k], s.edge_of_adj[k]});
-        std::sort(tmp.begin(), tmp.end());
-        for (std::uint32_t k = b; k < e; ++k) { s.adj[k] = tmp[k - b].first; s.edge_of_adj[k] = tmp[k - b].second; }
+        const std::uint32_t b = s.adj_start[i], e = s.adj_start[i + 1];
+        for (std::uint32_t k = b + 1; k < e; ++k) {
+            const std::uint32_t v = s.adj[k], ed = s.edge_of_adj[k];
+            std::uint32_t q = k;
+            for (; q > b && s.adj[q - 1] > v; --q) { s.adj[q] = s.adj[q - 1]; s.edge_of_adj[q] = s.edge_of_adj[q - 1]; }
+            s.adj[q] = v;
+            s.edge_of_adj[q] = ed;
+        }
     }
     s.face_edges.resize(s.T.size());
     for (std::size_t f = 0; f < s.T.size(); ++f)
