@@ -395,10 +395,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             if (err > 0.05 * D && !held) settled = false;
             // No progress: far from the target at each of the last three
             // iterations and no nearer than at the three or more before them
-            // (a response that does
-            // not rise with the gain: the same dragon's first attempt had a
-            // patch swinging between gains 1.5 and 2.5 at rises of 0.7-0.98 %
-            // for 12 iterations before failing).
+            // (a response that does not rise with the gain: the same dragon's
+            // first attempt had a patch swinging between gains 1.5 and 2.5 at
+            // rises of 0.7-0.98 % for 12 iterations before failing).
             errs[g].push_back(err);
             const std::size_t ne = errs[g].size();
             if (ne >= 6 && err > 0.25 * D && errs[g][ne - 2] > 0.25 * D && errs[g][ne - 3] > 0.25 * D) {
