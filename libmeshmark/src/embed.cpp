@@ -125,21 +125,20 @@ std::vector<int> probe_groups(const Analyzed& a, const std::vector<int>& members
     return group;
 }
 
-// The rise a patch's gain of +g0 must give for the probe to take it as a
-// magnified patch without probing -g0 (d log S / d gain): 0.1 % of S at g0.
-constexpr double kClearRise = 0.005;
-
 // Every patch gained by +g0 gives its sensitivity and the displacement its
-// gain costs; a patch whose rise is below kClearRise (falling, flat or weak)
-// is probed at -g0 as well, and minified if that raises it more.
-// The responses come from one deformation system over all windows.
+// gain costs; a patch whose value does not rise at +g0 (falls or stays) is
+// probed at -g0 as well, and minified if that raises it more. Each response
+// comes from a deformation system of the patch's own window (below).
 //
 // Cost (docs/method.md §4): the -g0 rounds only move the patches that need
 // them (grouped anew among themselves, so fewer rounds): when the response is
-// linear, a clear rise at +g0 decides the sign and -g0 only repeated it
-// (measured on nefertiti, both dragons, horse.ply and rocker-arm, seed 7: no
-// patch rising by kClearRise at +g0 rose more at -g0, so their sensitivities
-// are the ones the two-sided probe gave).
+// linear, a rise at +g0 decides the sign and -g0 only repeated it. Measured
+// with seed 1 on 17 corpus models (both dragons, nefertiti, horse.ply,
+// rocker-arm, armadillo, beast, kitten, camelhead, fandisk, tosca_cat0 and
+// cat6, happy_vrip_res3, ogre, face, cheburashka, homer): of 81 patches that
+// rose by less than 0.1 % of S at +g0, the 45 that rose at all never rose more
+// at -g0, and 33 of the 36 that did not rise did. (Until this, patches rising
+// by less than d log S / d gain = 0.005 were probed at -g0 too.)
 Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, const Diffusion& base) {
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
@@ -192,7 +191,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     pr.sens = r;
     std::vector<int> weak;
     for (int j = 0; j < k; ++j)
-        if (!(r[j] >= kClearRise)) weak.push_back(j);
+        if (!(r[j] > 0)) weak.push_back(j);
     int wgroups = 0;
     const std::vector<int> wgroup = probe_groups(a, weak, sig_abs, &wgroups);
     if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "probe: %zu weak patches, %d rounds at -g0\n", weak.size(), wgroups);
