@@ -405,16 +405,17 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // attacks), with the radius scaled by the anchors' distances.
     // A suspect that kept the original's vertex order (a re-pose baked by an
     // engine, ARAP) has the windows the similarity misses at the record's
-    // vertex indices: where the registered centre lands more than kHintMiss
-    // radii from its hinted vertex (a limb moved), or everywhere when the
+    // vertex indices: where the registration misplaces them (a limb moved,
+    // locate.cpp's misplaced_windows), or everywhere when the
     // hints held without the registration (none, or one that fits neither
     // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
     if (registered) snap_registration(rec, a, exact_windows, T);
     const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
-    constexpr double kHintMiss = 0.3;
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
+    const std::vector<char> misplaced = registered && !hints_only ? misplaced_windows(rec, a.surface, a.metrics, hints, T)
+                                                                  : std::vector<char>(m, 0);
     if (scale_out) *scale_out = hints_only ? hints.scale : registered ? T.s : 0.0;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
@@ -434,7 +435,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         if (registered && !hints_only) {
             c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
             r = T.s * rp.radius;
-            if (hv >= 0 && (c - a.surface.P[hv]).norm() > kHintMiss * r) {
+            if (hv >= 0 && misplaced[i]) {
                 c = a.surface.P[hv];
                 ++hinted;
             }

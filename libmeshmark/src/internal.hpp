@@ -210,6 +210,10 @@ struct OrderHints {
     bool by_registration = false;  // the core is the registration's (else the hints' own similarity)
 };
 OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, const Similarity* registered);
+// With hints the registration agrees with: per record patch, 1 where the
+// window is read at its hinted vertex rather than where the similarity puts it.
+std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const Metrics& m, const OrderHints& h,
+                                    const Similarity& T);
 
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints

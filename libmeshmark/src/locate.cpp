@@ -118,5 +118,56 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
     return h;
 }
 
+namespace {
+double mean_edge_at(const Surface& s, const Metrics& met, long v) {
+    double e = 0;
+    int deg = 0;
+    for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) e += met.edge_length[s.edge_of_adj[k]];
+    return deg > 0 ? e / deg : 0.0;
+}
+}  // namespace
+
+// Which windows a registration that the hints agree with (by_registration)
+// misplaces. On the marked file, transformed or not, the registration (snapped
+// to the original's vertices) puts every centre within 0.16 of an edge of its
+// hinted vertex (the mark's own displacement; six goal models measured), and
+// the embedder verifies that placement, so nothing may move there. A re-posed
+// copy has windows the pose carried away from the part the similarity fits,
+// and the salient value is steep in the centre: ARAP twist 15 deg on dragon,
+// a window 0.3 edge (0.04 r) from its vertex read +1.0 % off, one at 0.14 r
+// +4.7 % (h is 2 %), while the old test moved only those beyond 0.3 r. So:
+// the copy counts as re-posed when a window lies beyond 0.3 r, or two beyond
+// kPosedEdge edges, of their hinted vertices; then every window farther than
+// the snap tolerance (kSnapEdge edges) is read at its vertex.
+std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const Metrics& met, const OrderHints& h,
+                                    const Similarity& T) {
+    constexpr double kPosedEdge = 0.5;
+    constexpr double kSnapEdge = 0.2;
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<char> out(m, 0);
+    if (!h.by_registration || static_cast<int>(h.vertex.size()) != m) return out;
+    std::vector<double> off(m, 0.0);
+    int far = 0;
+    bool posed = false;
+    for (int i = 0; i < m; ++i) {
+        const long v = h.vertex[i];
+        if (v < 0) continue;
+        const RecordPatch& rp = rec.patches[i];
+        const double d = (T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])) -
+                          Eigen::Vector3d(s.P[v].x, s.P[v].y, s.P[v].z)).norm();
+        const double e = mean_edge_at(s, met, v);
+        off[i] = e > 0 ? d / e : 0.0;
+        if (d > kCoreTol * T.s * rp.radius) posed = true;
+        if (off[i] > kPosedEdge) ++far;
+    }
+    if (far >= 2) posed = true;
+    if (std::getenv("MESHMARK_DEBUG") != nullptr)
+        std::fprintf(stderr, "order hints: %d windows beyond %.1f edge of their vertex, %s\n", far, kPosedEdge,
+                     posed ? "re-posed" : "as registered");
+    if (!posed) return out;
+    for (int i = 0; i < m; ++i) out[i] = h.vertex[i] >= 0 && off[i] > kSnapEdge;
+    return out;
+}
+
 }  // namespace detail
 }  // namespace meshmark

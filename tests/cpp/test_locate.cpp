@@ -62,6 +62,22 @@ Mesh bent(const Mesh& in, double deg, double band = 0.4) {
     return m;
 }
 
+// The upper half twisted by `deg` about the long (y) axis, the angle blended
+// smoothly over |y| < band: every upper bump turns about the axis by the same
+// small angle, which no similarity fitted to the lower half follows.
+Mesh twisted(const Mesh& in, double deg, double band = 0.4) {
+    Mesh m = in;
+    for (std::size_t i = 0; i < m.vertex_count(); ++i) {
+        double* p = &m.positions[3 * i];
+        const double t = std::min(1.0, std::max(0.0, (p[1] + band) / (2 * band)));
+        const double a = deg * M_PI / 180 * t * t * (3 - 2 * t);
+        const double x = p[0], z = p[2];
+        p[0] = std::cos(a) * x + std::sin(a) * z;
+        p[2] = -std::sin(a) * x + std::cos(a) * z;
+    }
+    return m;
+}
+
 // The same surface with its vertices and faces in another order.
 Mesh reordered(const Mesh& m, unsigned seed) {
     std::mt19937 rng(seed);
@@ -116,4 +132,35 @@ TEST(Locate, BentLimbReadsAtTheRecordsVertices) {
     EXPECT_EQ(perm.hinted, 0u);
     EXPECT_EQ(perm.bits, eo.bits) << perm.to_json();
     EXPECT_EQ(detect(reordered(bent(marked, 60), 4), r.record).hinted, 0u);
+}
+
+TEST(Locate, SmallTwistReadsAtTheRecordsVertices) {
+    // A twist of a few degrees carries the upper windows by a fraction of a
+    // window radius: below the 0.3 r beyond which the placement used to take
+    // the record's vertices, yet far enough for the values to move (ARAP twist
+    // on the goal models: BER 0 in 0 of 36 trials, windows 0.05-0.27 r off).
+    // Measured with the 0.3 r rule: 6, 8, 10 deg read 3-4 of 16 carriers
+    // unread or wrong (BER 0.083-0.167); every window at its vertex reads all 16.
+    const Mesh m = bumpy_limb();
+    EmbedOptions eo;
+    eo.bits = "101100111000";
+    eo.seed = 21;
+    EmbedResult r = embed(m, eo);
+    Mesh marked = m;
+    marked.positions = r.positions;
+    const std::size_t carriers = r.record.patches.size();
+    for (double deg : {6.0, 8.0, 10.0}) {
+        const Report rep = detect(twisted(marked, deg), r.record);
+        EXPECT_EQ(rep.ber, 0.0) << deg << " deg: " << rep.to_json();
+        EXPECT_EQ(rep.carriers_correct, carriers) << deg << " deg: " << rep.carrier_bits;
+        EXPECT_GE(rep.hinted, carriers / 2) << deg << " deg: the twisted half's windows at their vertices";
+        EXPECT_TRUE(rep.detected) << deg << " deg";
+        // never marked, twisted alike: the same placement reads nothing
+        const Report un = detect(twisted(m, deg), r.record);
+        EXPECT_FALSE(un.detected) << deg << " deg: " << un.to_json();
+    }
+    // The marked file, transformed or reordered, reads as the embedder
+    // verified it: no window moved off the registration's placement.
+    EXPECT_EQ(detect(marked, r.record).hinted, 0u);
+    EXPECT_EQ(detect(reordered(twisted(marked, 8), 4), r.record).hinted, 0u);
 }
