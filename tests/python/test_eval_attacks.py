@@ -437,6 +437,12 @@ def test_runner_rejects_bad_arguments_with_a_message(tmp_path, capsys):
     assert not out.exists()                                   # nothing written
     assert R.main(["--quick", "--out", str(out), "--corpus", str(tmp_path)]) == 2
     assert "corpus" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(SystemExit) as e:
+        R.main(["--quick", "--out", str(out), "--attack", "no_such_attack"])
+    assert e.value.code == 2 and "no_such_attack" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(SystemExit) as e:                      # known, but not in the quick plan
+        R.main(["--quick", "--out", str(out), "--attack", "subdivide_midpoint"])
+    assert e.value.code == 2 and "quick plan" in capsys.readouterr().err and not out.exists()
 
 
 def test_derived_seeds_are_stable_and_distinct():

@@ -1102,6 +1102,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--skinned", action="append", metavar="REL",
                    help="a skinned .glb character, repeatable; with --model, none unless named")
     p.add_argument("--model", action="append", help="corpus-relative model path (repeatable; replaces the list)")
+    p.add_argument("--attack", action="append", metavar="NAME",
+                   help="only this attack of the mode's plan on the models (repeatable; e.g. arap_twist); "
+                        "pose pairs and characters still run unless --model leaves them out")
     p.add_argument("--note", help="a file whose text is appended to the report's closing note")
     p.add_argument("--check", action="store_true", help="exit 1 when a goal is not met")
     a = p.parse_args(argv)
@@ -1119,6 +1122,15 @@ def main(argv: Optional[List[str]] = None) -> int:
             if not sep or not src or not dst:
                 p.error(f"--pair {item}: expected SRC:DST")
             pairs.append((src, dst))
+    plan = None
+    if a.attack:
+        base = QUICK_PLAN if a.quick else FULL_PLAN
+        unknown = [x for x in a.attack if x not in A.ATTACKS]
+        if unknown:
+            p.error(f"--attack {', '.join(unknown)}: unknown (known: {', '.join(sorted(A.ATTACKS))})")
+        plan = {k: v for k, v in base.items() if k in a.attack}
+        if not plan:
+            p.error(f"--attack {', '.join(a.attack)}: not in the {'quick' if a.quick else 'full'} plan")
     if a.max_reps is not None and a.max_reps < 1:
         p.error(f"--max-reps must be >= 1, got {a.max_reps}")
     for opt in ("fp_seeds", "cross_records"):
@@ -1137,7 +1149,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
-                      max_reps=a.max_reps, pairs=pairs, skinned=a.skinned,
+                      max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
         print(f"meshmark.eval: error: {e}", file=sys.stderr)
