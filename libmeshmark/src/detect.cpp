@@ -294,6 +294,165 @@ bool register_centres(const Record& rec, const Analyzed& a, const Match& match, 
     return false;
 }
 
+// Nearest used vertex by position: vertices sorted by x, scanned outward
+// from the query's x while the slab can still hold a nearer one. Ties go to
+// the lower vertex index, as in geodesic_disc's search.
+class NearestVertex {
+public:
+    explicit NearestVertex(const Surface& s) : s_(s) {
+        for (std::uint32_t v = 0; v < s.n(); ++v)
+            if (s.used[v]) order_.push_back(v);
+        std::sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
+            return s.P[a].x != s.P[b].x ? s.P[a].x < s.P[b].x : a < b;
+        });
+        xs_.reserve(order_.size());
+        for (std::uint32_t v : order_) xs_.push_back(s.P[v].x);
+    }
+    long find(const Vec3& q, double* dist) const {
+        if (order_.empty()) return -1;
+        const std::size_t mid = static_cast<std::size_t>(std::lower_bound(xs_.begin(), xs_.end(), q.x) - xs_.begin());
+        long best = -1;
+        double bd = INFINITY;
+        auto visit = [&](std::size_t k) {
+            const std::uint32_t v = order_[k];
+            const Vec3 d = s_.P[v] - q;
+            const double dd = d.dot(d);
+            if (dd < bd || (dd == bd && static_cast<long>(v) < best)) { bd = dd; best = static_cast<long>(v); }
+        };
+        for (std::size_t k = mid; k < order_.size(); ++k) {
+            const double dx = xs_[k] - q.x;
+            if (dx * dx > bd) break;
+            visit(k);
+        }
+        for (std::size_t k = mid; k-- > 0;) {
+            const double dx = q.x - xs_[k];
+            if (dx * dx > bd) break;
+            visit(k);
+        }
+        if (dist) *dist = std::sqrt(bd);
+        return best;
+    }
+
+private:
+    const Surface& s_;
+    std::vector<std::uint32_t> order_;
+    std::vector<double> xs_;
+};
+
+// Solves the symmetric positive definite system A x = b (n small) by a plain
+// Cholesky factorisation: scalar loops in a fixed order, the same arithmetic
+// in every build. False if A is not positive definite.
+template <int N>
+bool solve_spd(double (&A)[N][N], const double (&b)[N], double (&x)[N]) {
+    double L[N][N] = {};
+    for (int j = 0; j < N; ++j) {
+        double d = A[j][j];
+        for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+        if (!(d > 0)) return false;
+        L[j][j] = std::sqrt(d);
+        for (int i = j + 1; i < N; ++i) {
+            double v = A[i][j];
+            for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+            L[i][j] = v / L[j][j];
+        }
+    }
+    double y[N];
+    for (int i = 0; i < N; ++i) {
+        double v = b[i];
+        for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
+        y[i] = v / L[i][i];
+    }
+    for (int i = N - 1; i >= 0; --i) {
+        double v = y[i];
+        for (int k = i + 1; k < N; ++k) v -= L[k][i] * x[k];
+        x[i] = v / L[i][i];
+    }
+    return true;
+}
+
+// The patch-centre registration is off by up to a few edges (the centres of
+// patches a crop cut into move; rocker-arm cut by 10 %: 1.7 degrees, horse.ply
+// cut by 10 %: scale 0.986 and 0.4 degrees), too far for the vertex snaps
+// below to lock on. Before them, the registration is refined to the surface:
+// each mapped record centre against the tangent plane of its nearest suspect
+// vertex (point-to-plane ICP on the similarity's 7 parameters), centres more
+// than half their window radius from the surface left out (cropped away),
+// until the step is below 1e-9 of the model's size or after 20 rounds. It
+// uses positions only, so the decision's false-positive analysis is unchanged.
+void refine_to_surface(const Record& rec, const Analyzed& a, Similarity& T) {
+    const int m = static_cast<int>(rec.patches.size());
+    if (m < 7) return;
+    const NearestVertex nearest(a.surface);
+    const double size = a.metrics.bbox_diag;
+    std::vector<Eigen::Vector3d> X(m);
+    for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
+    // The mapped centres near the surface (within half their window radius)
+    // with their nearest vertices; the RMS of those distances.
+    struct Pairs {
+        std::vector<Eigen::Vector3d> q, p, n;
+        double rms = INFINITY;
+    };
+    auto pairs_of = [&](const Similarity& S) {
+        Pairs P;
+        double se = 0;
+        for (int i = 0; i < m; ++i) {
+            const Eigen::Vector3d y = S.apply(X[i]);
+            double d = 0;
+            const long v = nearest.find(vv(y), &d);
+            if (v < 0 || !(d < 0.5 * S.s * rec.patches[i].radius)) continue;
+            P.q.push_back(y);
+            P.p.push_back(ev(a.surface.P[v]));
+            P.n.push_back(ev(a.metrics.vertex_normal[v]));
+            se += d * d;
+        }
+        if (!P.q.empty()) P.rms = std::sqrt(se / static_cast<double>(P.q.size()));
+        return P;
+    };
+    const Pairs start = pairs_of(T);
+    if (static_cast<int>(start.q.size()) < 7) return;
+    Similarity S = T;
+    Pairs cur = start;
+    for (int round = 0; round < 20; ++round) {
+        const int k = static_cast<int>(cur.q.size());
+        if (k < 7) return;
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (const auto& y : cur.q) c += y;
+        c /= k;
+        // Unknowns: log-scale l, rotation w (3), translation u (3), about c:
+        // y -> y + l (y - c) + w x (y - c) + u.
+        double A[7][7] = {}, b[7] = {}, x[7] = {};
+        auto add = [&](const double (&J)[7], double e, double weight) {
+            for (int r = 0; r < 7; ++r) {
+                b[r] -= weight * J[r] * e;
+                for (int t = 0; t < 7; ++t) A[r][t] += weight * J[r] * J[t];
+            }
+        };
+        for (int i = 0; i < k; ++i) {
+            const Eigen::Vector3d d = cur.q[i] - c, nr = cur.n[i], e3 = cur.q[i] - cur.p[i];
+            const Eigen::Vector3d dxn = d.cross(nr);
+            const double Jn[7] = {nr.dot(d), dxn(0), dxn(1), dxn(2), nr(0), nr(1), nr(2)};
+            add(Jn, nr.dot(e3), 1.0);
+        }
+        for (int r = 0; r < 4; ++r) A[r][r] += 1e-9 * size * size * k;
+        if (!solve_spd(A, b, x)) break;
+        const Eigen::Vector3d w(x[1], x[2], x[3]), u(x[4], x[5], x[6]);
+        const double angle = w.norm();
+        const Eigen::Matrix3d Rw = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+        const double g = 1 + x[0];
+        if (!(g > 0.5 && g < 2)) break;
+        Similarity N;
+        N.s = S.s * g;
+        N.R = Rw * S.R;
+        N.t = g * (Rw * (S.t - c)) + c + u;
+        S = N;
+        cur = pairs_of(S);
+        if (std::fabs(x[0]) * size + angle * size + u.norm() < 1e-9 * size) break;
+    }
+    // Kept only near the start: it refines, it does not search.
+    const double ang = std::acos(std::max(-1.0, std::min(1.0, ((S.R * T.R.transpose()).trace() - 1) / 2)));
+    if (std::fabs(S.s / T.s - 1) < 0.05 && ang < 0.1) T = S;
+}
+
 // The record's centres are vertices of the original. Where the suspect still
 // has those vertices (the marked mesh, moved by the mark only, transformed,
 // reordered, noised), the registration is refined to them: snap each mapped
@@ -303,7 +462,7 @@ bool register_centres(const Record& rec, const Analyzed& a, const Match& match, 
 // recovery needs (a window moved by a vertex, or a radius off by 0.4 %, leaves
 // a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
 // vertex lies that close and the registration stays as it was.
-void snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Similarity& T) {
+bool snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Similarity& T) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m), Y(m);
@@ -334,7 +493,7 @@ void snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Simi
                 if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * local_edge(rec.patches[i].centre_vertex)) close.push_back(i);
             if (close.size() >= 4 && close.size() * 4 >= use.size() * 3 && fit_similarity(X, Y, close, F)) {
                 T = F;
-                return;
+                return true;
             }
         }
     }
@@ -368,16 +527,41 @@ void snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Simi
             for (auto& [d, i] : near)
                 if (d < 0.2) use.push_back(i);
         }
-        if (use.size() < 4) return;
+        if (use.size() < 4) return false;
         if (round > 0 && use == prev) break;
         Similarity F;
-        if (!fit_similarity(X, Y, use, F)) return;
+        if (!fit_similarity(X, Y, use, F)) return false;
         S = F;
         prev = use;
     }
     // Accepted only when the strict test held at the end.
-    if (prev.size() < 4) return;
+    if (prev.size() < 4) return false;
     T = S;
+    return true;
+}
+
+// A registration locked on the original's vertices: at least 7 mapped record
+// centres, and three quarters of those within two local edges of a suspect
+// vertex, lie within a fifth of an edge of one (a suspect that kept the
+// original's vertices reads ~0 there; the snaps' own test, four centres,
+// can be met by chance on a dense mesh from a start several edges off).
+bool locked_on_vertices(const Record& rec, const Analyzed& a, const Similarity& T) {
+    const Surface& s = a.surface;
+    const NearestVertex nearest(s);
+    int close = 0, near = 0;
+    for (const RecordPatch& rp : rec.patches) {
+        double d = 0;
+        const long v = nearest.find(vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2]))), &d);
+        if (v < 0) continue;
+        double edge = 0;
+        int deg = 0;
+        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
+        if (deg == 0 || !(edge > 0)) continue;
+        edge /= deg;
+        if (d < 2 * edge) ++near;
+        if (d < 0.2 * edge) ++close;
+    }
+    return close >= 7 && 4 * close >= 3 * near;
 }
 
 // Suspect length per record length unit (anchor-normalised), from the matched anchors.
@@ -411,7 +595,25 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool registered = register_centres(rec, a, match, T);
-    if (registered) snap_registration(rec, a, exact_windows, T);
+    auto describe = [&](const char* what) {
+        if (!std::getenv("MESHMARK_DEBUG") || !registered) return;
+        const double ang = std::acos(std::max(-1.0, std::min(1.0, (T.R.trace() - 1) / 2))) * 180 / 3.14159265358979;
+        std::fprintf(stderr, "register %s: scale %.5f, angle %.3f deg, |t| %.4g\n", what, T.s, ang, T.t.norm());
+    };
+    describe("centres");
+    // The snaps from the registration refined to the surface where they lock
+    // on (a crop: the suspect has the original's vertices), else from the
+    // registration itself, as before the refinement existed: the plane fit
+    // can slide the centres along the surface when it does not lock
+    // (armadillo cut by 20 %: 0.5 to 4.9 degrees), and then the closer
+    // start is kept.
+    if (registered) {
+        Similarity Ti = T;
+        refine_to_surface(rec, a, Ti);
+        if (snap_registration(rec, a, exact_windows, Ti) && locked_on_vertices(rec, a, Ti)) T = Ti;
+        else snap_registration(rec, a, exact_windows, T);
+    }
+    describe("snapped");
     const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
     const std::vector<char> misplaced = registered && !hints_only ? misplaced_windows(rec, a.surface, a.metrics, hints, T)
@@ -580,8 +782,12 @@ Report detect(const MeshView& mesh, const Record& rec) {
     // own: accepted when the two agree (a wrong first registration, from a
     // mis-scaled analysis, is corrected by the second), else once more.
     double ref_cur = ref_area;
+    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
     for (int round = 0; round < 3; ++round) {
         const double ref_reg = s * ref_orig;
+        if (debug)
+            std::fprintf(stderr, "detect: reference length %.6g of the original's by area, %.6g registered (round %d)\n",
+                         ref_cur / ref_orig, ref_reg / ref_orig, round);
         if (std::fabs(ref_reg / ref_cur - 1) <= 0.02) return rep;
         double s2 = 0;
         Report r2 = redo(ref_reg, &s2);

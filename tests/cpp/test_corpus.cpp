@@ -3,6 +3,8 @@
 // The whole corpus is evaluated by bench/corpus_sweep.py (docs/corpus-results.md).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
@@ -102,6 +104,77 @@ TEST(Corpus, OtherModelsRecordIsNotDetected) {
     EXPECT_FALSE(detect(b.marked, a.record).detected);
     EXPECT_FALSE(detect(a.marked, b.record).detected);
     EXPECT_FALSE(detect(b.original, a.record).detected);
+}
+
+// A plane cut: the faces whose centroids lie furthest along `dir` are removed
+// until `fraction` of the area is gone; unused vertices are dropped and the
+// rest renumbered in their order (the evaluation's crop attack).
+Mesh cropped(const Mesh& m, const double dir[3], double fraction) {
+    const std::size_t nf = m.face_count();
+    std::vector<double> proj(nf), area(nf);
+    double total = 0;
+    for (std::size_t f = 0; f < nf; ++f) {
+        const double* p[3];
+        for (int k = 0; k < 3; ++k) p[k] = &m.positions[3 * m.faces[3 * f + k]];
+        double c = 0, u[3], v[3];
+        for (int j = 0; j < 3; ++j) {
+            c += dir[j] * (p[0][j] + p[1][j] + p[2][j]) / 3;
+            u[j] = p[1][j] - p[0][j];
+            v[j] = p[2][j] - p[0][j];
+        }
+        const double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2], z = u[0] * v[1] - u[1] * v[0];
+        proj[f] = c;
+        area[f] = 0.5 * std::sqrt(x * x + y * y + z * z);
+        total += area[f];
+    }
+    std::vector<std::size_t> order(nf);
+    for (std::size_t f = 0; f < nf; ++f) order[f] = f;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return proj[a] > proj[b]; });
+    std::vector<char> keep(nf, 1);
+    double cum = 0;
+    for (std::size_t f : order) {
+        cum += area[f];
+        if (cum / total > fraction) break;
+        keep[f] = 0;
+    }
+    std::vector<long> id(m.vertex_count(), -1);
+    for (std::size_t f = 0; f < nf; ++f)
+        if (keep[f])
+            for (int k = 0; k < 3; ++k) id[m.faces[3 * f + k]] = 0;
+    Mesh o;
+    long next = 0;
+    for (std::size_t v = 0; v < id.size(); ++v)
+        if (id[v] == 0) {
+            id[v] = next++;
+            for (int j = 0; j < 3; ++j) o.positions.push_back(m.positions[3 * v + j]);
+        }
+    for (std::size_t f = 0; f < nf; ++f)
+        if (keep[f])
+            for (int k = 0; k < 3; ++k) o.faces.push_back(static_cast<std::uint32_t>(id[m.faces[3 * f + k]]));
+    return o;
+}
+
+// A crop keeps the original's vertices where they were, so the windows can be
+// read at the original's own vertices: the registration from patch centres
+// (cut patches move their centres) is refined to the surface until the snaps
+// lock on. rocker-arm (seed 1234) cut by 20 % from four sides: before the
+// refinement 1, 4, 1 and 2 of the read carriers were wrong and two of the
+// four were not detected.
+TEST(Corpus, CropReadsAtTheOriginalsVertices) {
+    Marked mk = mark("classic/alecjacobson/rocker-arm.obj", 1234);
+    const double dirs[4][3] = {{1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, -1}};
+    for (const auto& d : dirs) {
+        Report rep = detect(cropped(mk.marked, d, 0.2), mk.record);
+        int read = 0, wrong = 0;
+        for (const PatchReport& p : rep.per_patch)
+            if (p.bit == '0' || p.bit == '1') {
+                ++read;
+                wrong += p.bit != p.expected;
+            }
+        EXPECT_TRUE(rep.detected) << "cut along (" << d[0] << "," << d[1] << "," << d[2] << "): " << rep.to_json();
+        EXPECT_GE(read, 12) << rep.to_json();
+        EXPECT_EQ(wrong, 0) << rep.to_json();
+    }
 }
 
 // igea.ply stores its faces as PLY triangle strips (one strip, -1 restarts),
