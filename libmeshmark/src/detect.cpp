@@ -534,10 +534,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     return rep;
 }
 
-}  // namespace detail
-
-Report detect(const MeshView& mesh, const Record& rec) {
-    using namespace detail;
+Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints) {
     Analyzed a;
     a.surface = build_surface(mesh);
     a.metrics = compute_metrics(a.surface);
@@ -556,13 +553,13 @@ Report detect(const MeshView& mesh, const Record& rec) {
     const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
     analyze_with_metrics(a, rec.params, ref_area);
     double s = 0;
-    Report rep = detect_analyzed(a, rec, nullptr, false, &s);
+    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints);
     auto redo = [&](double ref, double* s_out) {
         Analyzed b;
         b.surface = a.surface;
         b.metrics = a.metrics;
         analyze_with_metrics(b, rec.params, ref);
-        Report r = detect_analyzed(b, rec, nullptr, false, s_out);
+        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints);
         return r;
     };
     if (!(ref_orig > 0)) return rep;
@@ -591,5 +588,9 @@ Report detect(const MeshView& mesh, const Record& rec) {
     }
     return rep;
 }
+
+}  // namespace detail
+
+Report detect(const MeshView& mesh, const Record& rec) { return detail::detect_mesh(mesh, rec, true); }
 
 }  // namespace meshmark

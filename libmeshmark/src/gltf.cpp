@@ -785,6 +785,7 @@ void Asset::Impl::build() {
                     for (auto it = da.begin(); it != da.end(); ++it) (void)att_id(it.key().c_str());
                 }
                 if (p.contains("targets")) blob.keep_order = true;
+                if (blob.method == 1) part.draco_edgebreaker = true;
                 {
                     int qb = blob.quant[static_cast<std::size_t>(blob.pos_att)].bits;
                     if (qb > 0 && (part.draco_position_bits == 0 || qb < part.draco_position_bits))

@@ -14,6 +14,7 @@
 
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
+#include "internal.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -37,6 +38,18 @@ json parse_json(const std::string& text, Status code, const std::string& what) {
     json j = json::parse(text, nullptr, false);
     if (j.is_discarded()) throw Error(code, what + " is not valid JSON");
     return j;
+}
+
+// The core's detection on a surface of `part` (as read, welded tolerantly or
+// re-quantized). The record's vertex-order hints (docs/method.md section 5)
+// are left out where the part's points come from Draco edgebreaker data: the
+// decoder's traversal order is not the order of anything the record was made
+// on, but it can be close to it in space (an asset that was Draco already,
+// re-encoded again: the corpus einstein after draco_transcoder -qp 14 had 8
+// of 23 hints where the registration put their centres, enough for the
+// hints' test, and read BER 0.25 at the hinted vertices).
+Report detect_on(const MeshPart& part, const Mesh& surface, const Record& rec) {
+    return detail::detect_mesh(surface, rec, !part.draco_edgebreaker);
 }
 
 // Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
@@ -102,7 +115,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
             std::size_t k = static_cast<std::size_t>(o.mesh);
             Report r;
             if (k < back.meshes().size() && back.meshes()[k].surface.face_count() > 0)
-                r = meshmark::detect(back.meshes()[k].surface, records[k]);
+                r = detect_on(back.meshes()[k], back.meshes()[k].surface, records[k]);
             o.verify_ber = r.ber;
             o.verify_p_value = r.p_value;
             if (!r.detected) {
@@ -375,7 +388,7 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         for (const Candidate& c : cands) {
             Report r;
             try {
-                r = meshmark::detect(surface_of(c), e.record);
+                r = detect_on(parts[c.mesh], surface_of(c), e.record);
             } catch (const Error& err) {
                 if (err.code() != Status::invalid_mesh) throw;
                 continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits

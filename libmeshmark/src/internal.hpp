@@ -220,6 +220,10 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, co
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
                        double* scale_out = nullptr, bool use_order_hints = true);
 double reference_length_for(const Metrics& m, const Record& rec);
+// meshmark::detect, with the vertex-order hints of section 5 allowed or not
+// (off for a suspect whose order is known not to be the original's: Draco
+// edgebreaker data, gltf_ops.cpp).
+Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints);
 
 // ---------------------------------------------------------------- embed.cpp / recover.cpp
 // Laplacian deformation on the region around the gained patches. See embed.cpp.

@@ -437,6 +437,7 @@ TEST(Gltf, DracoReadAndReencodeKeepsQuantizationGrid) {
     ASSERT_EQ(a.meshes().size(), 1u);
     const auto& m = a.meshes()[0];
     EXPECT_TRUE(m.draco);
+    EXPECT_TRUE(m.draco_edgebreaker);  // the encoder's default for meshes: no vertex-order hints on it
     EXPECT_EQ(m.stored_vertices, static_cast<std::size_t>(np));
     EXPECT_EQ(m.surface.face_count(), static_cast<std::size_t>(2 * nx * ny));
     EXPECT_EQ(m.surface.vertex_count(), static_cast<std::size_t>((nx + 1) * (ny + 1)));
@@ -511,6 +512,7 @@ TEST(Gltf, DracoReadAndReencodeKeepsQuantizationGrid) {
     EXPECT_EQ(out2.find("KHR_draco_mesh_compression"), std::string::npos);
     gltf::Asset c = read(out2);
     EXPECT_FALSE(c.meshes()[0].draco);
+    EXPECT_FALSE(c.meshes()[0].draco_edgebreaker);
     EXPECT_EQ(c.meshes()[0].surface.face_count(), m.surface.face_count());
     EXPECT_EQ(c.meshes()[0].surface.vertex_count(), m.surface.vertex_count());
 

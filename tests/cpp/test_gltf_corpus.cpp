@@ -231,6 +231,44 @@ TEST(GltfCorpus, ReadMatchesManifest) {
     }
 }
 
+// An asset that was Draco already, marked, then re-encoded by a third party
+// (draco_transcoder, outside our code): the re-encode's point order is close
+// to the input's in space, the record's vertex-order hints land near their
+// centres, and detection read BER 0.25 at qp 11 and 14 (not detected) when it
+// took them (base 87029be). Detection leaves the hints out on Draco
+// edgebreaker data, and both read BER 0.
+TEST(GltfCorpus, DracoEinsteinAfterDracoTranscoder) {
+    std::string dir = gltf_test::corpus_dir();
+    if (dir.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    int rc = 0;
+    run("command -v draco_transcoder", &rc);
+    if (rc != 0) GTEST_SKIP() << "draco_transcoder not on PATH";
+    const std::string tmp = testing::TempDir() + "/meshmark_einstein_transcode";
+    run("mkdir -p " + shell_quote(tmp), &rc);
+    gltf::AssetEmbedOptions eo;
+    eo.embed.seed = 20261214;
+    const std::string marked = tmp + "/marked.glb";
+    gltf::AssetEmbedResult r = gltf::embed_file(dir + "/draco/threedscans_einstein.glb", marked, eo);
+    ASSERT_EQ(r.meshes.size(), 1u);
+    ASSERT_TRUE(r.meshes[0].marked) << r.summary_json;
+    for (int qp : {14, 11}) {
+        SCOPED_TRACE("qp " + std::to_string(qp));
+        const std::string t = tmp + "/q" + std::to_string(qp) + ".glb";
+        std::string msg = run("draco_transcoder -i " + shell_quote(marked) + " -o " + shell_quote(t) + " -qp " + std::to_string(qp), &rc);
+        ASSERT_EQ(rc, 0) << msg;
+        gltf::Asset a = gltf::Asset::read_file(t);
+        ASSERT_EQ(a.meshes().size(), 1u);
+        EXPECT_TRUE(a.meshes()[0].draco_edgebreaker);
+        // the premise: the re-encode keeps the welded vertex count (the hints' precondition)
+        EXPECT_EQ(a.meshes()[0].surface.vertex_count(), r.meshes[0].welded_vertices);
+        gltf::AssetReport d = gltf::detect_file(t, r.record_json);
+        ASSERT_EQ(d.meshes.size(), 1u);
+        EXPECT_EQ(d.meshes[0].report.hinted, 0u);
+        EXPECT_EQ(d.overall.ber, 0.0) << d.to_json();
+        EXPECT_TRUE(d.detected);
+    }
+}
+
 TEST(GltfCorpus, Sweep) {
     const char* out_env = std::getenv("MESHMARK_GLTF_SWEEP");
     if (!out_env || !*out_env) GTEST_SKIP() << "set MESHMARK_GLTF_SWEEP=<folder> (tests/gltf/corpus-check.sh)";

@@ -55,6 +55,11 @@ struct MeshPart {
     std::size_t primitive_vertices = 0;  // sum of the used primitives' vertex counts
     bool draco = false, quantized = false, skinned = false, morph_targets = false;
     int draco_position_bits = 0;       // coarsest Draco position quantization of the mesh (0: none)
+    // A used primitive decodes from Draco edgebreaker data: its points come in
+    // the decoder's traversal order, which no earlier order survives (two
+    // encodings of one mesh give different orders), so the record's
+    // vertex-order hints (docs/method.md section 5) cannot apply to it.
+    bool draco_edgebreaker = false;
     std::vector<PrimitiveInfo> primitives;
     // per entry of primitives: stored vertex (accessor element, or decoded
     // Draco point) -> surface vertex; empty for primitives not in the surface
