@@ -52,12 +52,183 @@ Report detect_on(const MeshPart& part, const Mesh& surface, const Record& rec) {
     return detail::detect_mesh(surface, rec, !part.draco_edgebreaker);
 }
 
+// The mesh as a third party's re-encode at `bits` position bits gives it
+// back: draco_transcoder (-qp N) and glTF-Transform quantize each primitive
+// on a grid of its own (origin at the low corner of the primitive's bounding
+// box, one step its largest extent over 2^bits - 1), and each coordinate goes
+// to the nearest grid point. Each surface vertex is put on the grid of the
+// first primitive that uses it (a seam vertex stays one vertex: detection's
+// tolerant weld joins the copies a per-primitive re-encode splits). One grid
+// for the whole mesh would be harsher than any such tool: vertices of two
+// primitives that come within a step of each other would merge into one
+// (mannequiny, h 0.03: BER 0.83 on one grid, 0 on draco_transcoder's).
+Mesh requantized(const MeshPart& part, int bits) {
+    const Mesh& m = part.surface;
+    const std::size_t n = m.vertex_count();
+    Mesh out = m;
+    if (n == 0) return out;
+    // Faces come primitive by primitive. Each primitive's box is over every
+    // vertex its triangles use; a vertex goes on the grid of the first one.
+    std::vector<int> prim(n, -1);
+    std::vector<std::array<double, 6>> box;  // lo xyz, hi xyz
+    std::size_t f = 0;
+    for (const PrimitiveInfo& pi : part.primitives) {
+        if (!pi.used) continue;
+        const int k = static_cast<int>(box.size());
+        std::array<double, 6> b{};
+        bool any = false;
+        for (std::size_t t = 0; t < pi.triangles && f < m.face_count(); ++t, ++f)
+            for (int c = 0; c < 3; ++c) {
+                const std::uint32_t v = m.faces[3 * f + static_cast<std::size_t>(c)];
+                if (prim[v] < 0) prim[v] = k;
+                for (int d = 0; d < 3; ++d) {
+                    const double x = m.positions[3 * v + static_cast<std::size_t>(d)];
+                    if (!any || x < b[static_cast<std::size_t>(d)]) b[static_cast<std::size_t>(d)] = x;
+                    if (!any || x > b[static_cast<std::size_t>(d) + 3]) b[static_cast<std::size_t>(d) + 3] = x;
+                }
+                any = true;
+            }
+        box.push_back(b);
+    }
+    if (f != m.face_count() || box.empty()) {  // not primitive by primitive: one grid over the whole mesh
+        std::array<double, 6> b{};
+        for (std::size_t i = 0; i < n; ++i)
+            for (int d = 0; d < 3; ++d) {
+                const double x = m.positions[3 * i + static_cast<std::size_t>(d)];
+                if (i == 0 || x < b[static_cast<std::size_t>(d)]) b[static_cast<std::size_t>(d)] = x;
+                if (i == 0 || x > b[static_cast<std::size_t>(d) + 3]) b[static_cast<std::size_t>(d) + 3] = x;
+            }
+        box.assign(1, b);
+        std::fill(prim.begin(), prim.end(), 0);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        if (prim[i] < 0) continue;  // in no triangle: not part of the surface
+        const std::array<double, 6>& b = box[static_cast<std::size_t>(prim[i])];
+        const double range = std::max({b[3] - b[0], b[4] - b[1], b[5] - b[2]});
+        if (!(range > 0)) continue;
+        const double step = range / (std::ldexp(1.0, bits) - 1);
+        for (int d = 0; d < 3; ++d) {
+            double& x = out.positions[3 * i + static_cast<std::size_t>(d)];
+            x = b[static_cast<std::size_t>(d)] + std::floor((x - b[static_cast<std::size_t>(d)]) / step + 0.5) * step;
+        }
+    }
+    return out;
+}
+
+const double kStrengthen = 1.5;  // h per round of the re-quantization check
+
+// The re-quantization check of AssetEmbedOptions: each marked mesh, as read
+// back from the encoded output (`back`), is put on the requantize_bits grid
+// (its primitives' grids, `requantized`) and detected. A mesh whose mark does
+// not read there with BER 0 is marked again with h raised kStrengthen times
+// per round (the record keeps the h used; detection reads it from there); a
+// new mark is kept when it reads back from its own encoded output and reads
+// with BER 0 on the grid. When no round gets there (or the core refuses the
+// stronger mark, e.g. below min_psnr) the first mark stays. Returns whether
+// any mark changed (positions, records and outcomes are updated in place).
+// Bit-blind as far as the decision goes: only the embedder looks at the bits
+// here, on its own marks.
+template <class Options, class Encode>
+bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const Asset& back,
+                      std::vector<std::vector<double>>& positions, std::vector<Record>& records,
+                      std::vector<MeshOutcome>& outcomes, Options mesh_options, Encode encode) {
+    const auto& parts = asset.meshes();
+    // Without the vertex-order hints: a re-encode by Draco does not keep the
+    // order, and where quantization merges vertices (mannequiny: 7138 -> 7131)
+    // the core's weld renumbers every vertex after the first merge while the
+    // count the hints' test compares stays the input's, so the hints would
+    // name neighbours of their vertices (mannequiny h 0.03: 12 windows read
+    // at them at a scale 8 % off, BER 0.83; without them BER 0).
+    auto check = [&](const Asset& a, std::size_t k, const Record& rec) {
+        Report r;
+        if (k < a.meshes().size() && a.meshes()[k].surface.face_count() > 0)
+            r = detail::detect_mesh(requantized(a.meshes()[k], opt.requantize_bits), rec, false);
+        return r;
+    };
+    // issue #5 asks for BER 0 after a re-encode, not only a detection
+    auto survives = [](const Report& r) { return r.detected && r.ber == 0; };
+    std::vector<MeshOutcome*> weak;
+    for (auto& o : outcomes) {
+        if (!o.marked) continue;
+        const Report r = check(back, static_cast<std::size_t>(o.mesh), records[static_cast<std::size_t>(o.mesh)]);
+        o.requantize_ber = r.ber;
+        o.requantize_p_value = r.p_value;
+        if (std::getenv("MESHMARK_DEBUG"))
+            std::fprintf(stderr, "requantize check: mesh %d h %g: BER %g, carriers %zu of %zu read right\n", o.mesh,
+                         records[static_cast<std::size_t>(o.mesh)].params.h, r.ber, r.carriers_correct,
+                         records[static_cast<std::size_t>(o.mesh)].patches.size());
+        if (!survives(r)) weak.push_back(&o);
+    }
+    bool changed = false;
+    for (int round = 1; round <= opt.requantize_rounds && !weak.empty(); ++round) {
+        std::vector<std::vector<double>> trial = positions;
+        std::vector<Record> trial_records(records.size());
+        std::vector<double> trial_psnr(records.size(), 0.0);
+        std::vector<MeshOutcome*> tried;
+        for (MeshOutcome* o : weak) {
+            const std::size_t k = static_cast<std::size_t>(o->mesh);
+            try {
+                EmbedResult er = meshmark::embed(parts[k].surface, mesh_options(parts[k], round));
+                trial[k] = std::move(er.positions);
+                trial_records[k] = er.record;
+                trial_psnr[k] = er.psnr;
+                tried.push_back(o);
+            } catch (const Error& e) {
+                if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
+                // stronger is refused (the PSNR floor, no carriers): keep the mark there is
+                if (std::getenv("MESHMARK_DEBUG"))
+                    std::fprintf(stderr, "requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
+            }
+        }
+        if (tried.empty()) break;
+        WriteStats unused;
+        const std::string bytes = encode(trial, &unused);
+        const Asset again = Asset::read_memory(bytes.data(), bytes.size());
+        std::vector<MeshOutcome*> still;
+        for (MeshOutcome* o : tried) {
+            const std::size_t k = static_cast<std::size_t>(o->mesh);
+            Report plain;
+            if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
+                plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
+            if (!plain.detected) continue;  // does not read back unattacked: keep the mark there is
+            const Report r = check(again, k, trial_records[k]);
+            if (std::getenv("MESHMARK_DEBUG"))
+                std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
+                             o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
+                             trial_records[k].patches.size());
+            if (!survives(r)) {
+                still.push_back(o);
+                continue;
+            }
+            positions[k] = std::move(trial[k]);
+            records[k] = trial_records[k];
+            o->psnr = trial_psnr[k];
+            o->h = trial_records[k].params.h;
+            o->verify_ber = plain.ber;
+            o->verify_p_value = plain.p_value;
+            o->requantize_ber = r.ber;
+            o->requantize_p_value = r.p_value;
+            o->strengthened = round;
+            changed = true;
+        }
+        weak = still;
+    }
+    return changed;
+}
+
 // Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
 // positions into the output bytes; `reread` reads such bytes back.
 template <class Encode>
 AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
     const auto& parts = asset.meshes();
     AssetEmbedResult res;
+    // The core's options for a mesh; round > 0 raises h for the re-quantization check.
+    auto mesh_options = [&](const MeshPart& part, int round) {
+        meshmark::EmbedOptions eo = opt.embed;
+        if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
+        eo.params.h *= std::pow(kStrengthen, round);
+        return eo;
+    };
     std::vector<std::vector<double>> positions(parts.size());
     std::vector<Record> records(parts.size());
     const std::size_t need = wanted_bits(opt.embed);
@@ -84,12 +255,11 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                 res.meshes.push_back(o);
                 continue;
             }
-            meshmark::EmbedOptions eo = opt.embed;
-            if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
-            EmbedResult er = meshmark::embed(part.surface, eo);
+            EmbedResult er = meshmark::embed(part.surface, mesh_options(part, 0));
             positions[static_cast<std::size_t>(part.mesh_index)] = std::move(er.positions);
             records[static_cast<std::size_t>(part.mesh_index)] = er.record;
             o.psnr = er.psnr;
+            o.h = er.record.params.h;
             o.marked = true;
         } catch (const Error& e) {
             if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
@@ -137,6 +307,8 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
         if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
             fail_all("no mark read back from the encoded output");
         if (reverted) bytes = encode(positions, &res.stats);
+        if (opt.requantize_bits > 0 && requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode))
+            bytes = encode(positions, &res.stats);
     }
     res.output = std::move(bytes);
 
@@ -171,9 +343,16 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                {"marked", o.marked}};
         if (o.marked) {
             m["psnr"] = o.psnr;
+            m["h"] = o.h;
             if (opt.verify) {
                 m["verify_ber"] = o.verify_ber;
                 m["verify_p_value"] = o.verify_p_value;
+            }
+            if (o.requantize_ber >= 0) {
+                m["requantize_bits"] = opt.requantize_bits;
+                m["requantize_ber"] = o.requantize_ber;
+                m["requantize_p_value"] = o.requantize_p_value;
+                m["strengthened"] = o.strengthened;
             }
         } else {
             m["reason"] = o.reason;

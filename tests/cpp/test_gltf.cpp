@@ -3,6 +3,7 @@
 // with tinygltf, an independent reader.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -791,4 +792,78 @@ TEST(GltfOps, NothingMarkableIsACapacityErrorWithReasons) {
     meshmark_gltf_result* cr = nullptr;
     EXPECT_EQ(meshmark_gltf_embed(in.data(), in.size(), nullptr, &cr), MESHMARK_CAPACITY);
     EXPECT_EQ(cr, nullptr);
+}
+
+namespace {
+// Positions snapped to a grid of `bits` bits over their bounding box (what
+// draco_transcoder -qp N does to a single-primitive mesh), written by the
+// test on its own: every coordinate c -> lo + round((c - lo) / step) * step.
+std::vector<double> on_grid(const std::vector<double>& p, int bits) {
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], p[i]);
+        hi[i % 3] = std::max(hi[i % 3], p[i]);
+    }
+    const double step = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) / ((1 << bits) - 1);
+    std::vector<double> q(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) q[i] = lo[i % 3] + std::round((p[i] - lo[i % 3]) / step) * step;
+    return q;
+}
+}  // namespace
+
+// The re-quantization check of embed: the mark is read on the output put on
+// a grid, and a mark that does not survive it is made again with h raised.
+// At the default 11 bits tennyson's mark survives as it is (the output is
+// byte for byte the unchecked one); on a 9-bit grid the first mark (h 0.02)
+// does not (the check finds it: requantize_rounds 0 keeps it, not detected
+// there) and one round at h 0.03 does, which a grid the test makes itself
+// confirms.
+TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
+    std::string bust = corpus_file("classic/threedscans/tennyson_10k.glb");
+    if (bust.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    const std::string in = io::read_file(bust);
+    auto embed_with = [&](int bits, int rounds) {
+        gltf::AssetEmbedOptions eo;
+        eo.embed.seed = 7;
+        eo.requantize_bits = bits;
+        eo.requantize_rounds = rounds;
+        return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+    };
+    auto grid_detect = [&](const gltf::AssetEmbedResult& r, int bits) {
+        gltf::Asset out = read(r.output);
+        const std::string q = out.encode({on_grid(out.meshes()[0].surface.positions, bits)}, gltf::Format::glb);
+        return gltf::detect_memory(q.data(), q.size(), r.record_json);
+    };
+    const gltf::AssetEmbedResult off = embed_with(0, 2);
+    ASSERT_TRUE(off.meshes[0].marked);
+    EXPECT_EQ(off.meshes[0].requantize_ber, -1.0);
+    EXPECT_EQ(nlohmann::json::parse(off.summary_json)["meshes"][0].count("requantize_ber"), 0u);
+
+    const gltf::AssetEmbedResult at11 = embed_with(11, 2);
+    ASSERT_TRUE(at11.meshes[0].marked);
+    EXPECT_EQ(at11.meshes[0].strengthened, 0);
+    EXPECT_EQ(at11.meshes[0].requantize_ber, 0.0);
+    EXPECT_EQ(at11.output, off.output);
+    EXPECT_EQ(at11.record_json, off.record_json);
+    EXPECT_TRUE(grid_detect(at11, 11).detected);
+
+    const gltf::AssetEmbedResult weak = embed_with(9, 0);
+    ASSERT_TRUE(weak.meshes[0].marked);
+    EXPECT_EQ(weak.meshes[0].strengthened, 0);
+    EXPECT_GT(weak.meshes[0].requantize_p_value, 1e-3) << weak.summary_json;
+    EXPECT_EQ(weak.output, off.output);
+    EXPECT_FALSE(grid_detect(weak, 9).detected);
+
+    const gltf::AssetEmbedResult strong = embed_with(9, 2);
+    ASSERT_TRUE(strong.meshes[0].marked);
+    EXPECT_EQ(strong.meshes[0].strengthened, 1) << strong.summary_json;
+    EXPECT_DOUBLE_EQ(strong.meshes[0].h, 0.03);
+    EXPECT_LE(strong.meshes[0].requantize_p_value, 1e-3);
+    EXPECT_EQ(strong.meshes[0].verify_ber, 0.0);
+    EXPECT_GE(strong.meshes[0].psnr, 70.0);
+    EXPECT_DOUBLE_EQ(nlohmann::json::parse(strong.record_json)["entries"][0]["record"]["params"]["h"].get<double>(), 0.03);
+    gltf::AssetReport d = gltf::detect_memory(strong.output.data(), strong.output.size(), strong.record_json);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0);
+    EXPECT_TRUE(grid_detect(strong, 9).detected);
 }

@@ -5,7 +5,10 @@
 //    (tests/gltf/corpus-check.sh sets it): embed every asset, detect on the
 //    output, compare input and output contents, validate with the Khronos
 //    validator, re-encode with draco_transcoder at qp 11 and 14 and detect
-//    again. Writes one JSON line per asset to <folder>/sweep.jsonl.
+//    again (detected with BER 0 required, issue #5). Writes one JSON line per
+//    asset to <folder>/sweep.jsonl.
+//  - GltfCorpus.DracoEinsteinAfterDracoTranscoder: the Draco einstein,
+//    marked, through draco_transcoder -qp 14 and 11 (skipped without it).
 //    MESHMARK_GLTF_SWEEP_ONLY=substring limits the assets,
 //    MESHMARK_GLTF_SWEEP_NBITS=n sets the payload length (default 12).
 #include <gtest/gtest.h>
@@ -362,6 +365,9 @@ TEST(GltfCorpus, Sweep) {
                     per.push_back({{"mesh", m.record_mesh}, {"matched", m.matched_mesh}, {"detected", m.report.detected},
                                    {"ber", m.report.ber}});
                 j[key] = {{"detected", dq.detected}, {"ber", dq.overall.ber}, {"p_value", dq.overall.p_value}, {"meshes", per}};
+                // issue #5: BER 0 after a third party's Draco re-encode at qp 11 and 14
+                EXPECT_TRUE(dq.detected) << key;
+                EXPECT_EQ(dq.overall.ber, 0.0) << key;
             } catch (const Error& e) {
                 j[key] = {{"error", e.what()}};
             }

@@ -3,11 +3,11 @@
 const fs = require('fs');
 const lines = fs.readFileSync(process.argv[2], 'utf8').split('\n').filter(Boolean).map((l) => JSON.parse(l));
 const f = (x, d = 2) => (x === undefined || x === null ? '-' : typeof x === 'number' ? x.toFixed(d) : String(x));
-console.log('| asset | marked meshes | PSNR dB (min) | embed s | detect BER | moved | normals | unmoved normals changed | other diffs | validator new issues | qp14 BER | qp11 BER |');
-console.log('|---|---|---|---|---|---|---|---|---|---|---|---|');
+console.log('| asset | marked meshes | PSNR dB (min) | embed s | detect BER | moved | normals | unmoved normals changed | other diffs | validator new issues | 11-bit check: BER, strengthened | qp14 BER | qp11 BER |');
+console.log('|---|---|---|---|---|---|---|---|---|---|---|---|---|');
 for (const j of lines) {
   if (j.embed_error) {
-    console.log(`| ${j.asset} | 0 (${j.embed_error.slice(0, 120)}) | | | | | | | | | | |`);
+    console.log(`| ${j.asset} | 0 (${j.embed_error.slice(0, 120)}) | | | | | | | | | | | |`);
     continue;
   }
   const ms = j.summary.meshes;
@@ -15,6 +15,9 @@ for (const j of lines) {
   const psnr = Math.min(...marked.map((m) => m.psnr));
   const d = j.diff || {};
   const v = j.validator && j.validator.new_issues ? (j.validator.new_issues.length ? j.validator.new_issues.join(' ') : 'none') : '-';
+  // the embedder's re-quantization check per marked mesh: BER there, and h where it was raised
+  const rq = marked.filter((m) => m.requantize_ber !== undefined)
+    .map((m) => `${m.mesh}: ${f(m.requantize_ber)}${m.strengthened ? ` (h ${f(m.h, 3)})` : ''}`).join(', ') || '-';
   const q = (k) => (j[k] ? (j[k].error ? 'error' : `${f(j[k].ber)}${j[k].detected ? '' : ' (not detected)'}`) : '-');
-  console.log(`| ${j.asset} | ${marked.length}/${ms.length} | ${f(psnr, 1)} | ${f(j.embed_seconds, 1)} | ${f(j.detect.ber)} | ${d.positions_moved} | ${d.normals_changed} | ${d.normals_changed_unmoved} | ${(d.other_attribute_diffs || 0) + (d.structure_diffs || 0)} | ${v} | ${q('transcode_qp14')} | ${q('transcode_qp11')} |`);
+  console.log(`| ${j.asset} | ${marked.length}/${ms.length} | ${f(psnr, 1)} | ${f(j.embed_seconds, 1)} | ${f(j.detect.ber)} | ${d.positions_moved} | ${d.normals_changed} | ${d.normals_changed_unmoved} | ${(d.other_attribute_diffs || 0) + (d.structure_diffs || 0)} | ${v} | ${rq} | ${q('transcode_qp14')} | ${q('transcode_qp11')} |`);
 }

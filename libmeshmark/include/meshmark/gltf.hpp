@@ -122,6 +122,16 @@ struct AssetEmbedOptions {
                                    // (a non-zero seed is offset by the mesh index)
     WriteOptions write;
     bool verify = true;            // re-read the encoded output and detect
+    // With verify: the read-back mesh is also put on a grid of this many bits
+    // over each primitive's bounding box (what a third party's re-encode with
+    // Draco -qp N does to it) and detected there; a mesh whose mark does not
+    // read there with BER 0 is marked again with h raised 1.5 times per round
+    // (at most requantize_rounds rounds, each mark within min_psnr), and the
+    // first mark that reads back and reads with BER 0 on the grid is kept
+    // (else the first mark). 0: no such check (docs/gltf.md, "Re-quantization
+    // check").
+    int requantize_bits = 11;
+    int requantize_rounds = 2;
 };
 
 struct MeshOutcome {
@@ -134,6 +144,10 @@ struct MeshOutcome {
     double psnr = 0;               // of the welded surface, as embedded
     double verify_ber = 1;         // BER read back from the encoded output
     double verify_p_value = 1;
+    double requantize_ber = -1;    // BER after the re-quantization check (-1: not checked)
+    double requantize_p_value = 1;
+    double h = 0;                  // the embedding strength of the kept mark (params.h)
+    int strengthened = 0;          // rounds of the re-quantization check it took (0: the first mark)
 };
 
 struct AssetEmbedResult {
