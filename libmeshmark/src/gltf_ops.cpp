@@ -52,73 +52,98 @@ Report detect_on(const MeshPart& part, const Mesh& surface, const Record& rec) {
     return detail::detect_mesh(surface, rec, !part.draco_edgebreaker);
 }
 
+Mesh weld_tolerant(const Mesh& m, double eps);
+double tolerant_eps(const Mesh& m);
+double count_distance(std::size_t n, std::size_t recorded);
+
+// Vertices at exactly the same position merged (the reader's weld), in the
+// order of their first copy; faces renumbered.
+Mesh weld_exact(const Mesh& m) {
+    std::unordered_map<std::string, std::uint32_t> at;
+    std::vector<std::uint32_t> rep(m.vertex_count());
+    Mesh out;
+    for (std::size_t i = 0; i < m.vertex_count(); ++i) {
+        double key[3];
+        for (int c = 0; c < 3; ++c) key[c] = m.positions[3 * i + static_cast<std::size_t>(c)] == 0 ? 0.0 : m.positions[3 * i + static_cast<std::size_t>(c)];
+        auto ins = at.emplace(std::string(reinterpret_cast<const char*>(key), sizeof key),
+                              static_cast<std::uint32_t>(out.positions.size() / 3));
+        if (ins.second) out.positions.insert(out.positions.end(), key, key + 3);
+        rep[i] = ins.first->second;
+    }
+    out.faces.reserve(m.faces.size());
+    for (std::uint32_t v : m.faces) out.faces.push_back(rep[v]);
+    return out;
+}
+
 // The mesh as a third party's re-encode at `bits` position bits gives it
 // back: draco_transcoder (-qp N) and glTF-Transform quantize each primitive
 // on a grid of its own (origin at the low corner of the primitive's bounding
 // box, one step its largest extent over 2^bits - 1), and each coordinate goes
-// to the nearest grid point. Each surface vertex is put on the grid of the
-// first primitive that uses it (a seam vertex stays one vertex: detection's
-// tolerant weld joins the copies a per-primitive re-encode splits). One grid
-// for the whole mesh would be harsher than any such tool: vertices of two
-// primitives that come within a step of each other would merge into one
-// (mannequiny, h 0.03: BER 0.83 on one grid, 0 on draco_transcoder's).
+// to the nearest grid point. Each primitive gets its own copies of the
+// vertices it uses, so a vertex shared by two primitives splits in two (its
+// copies on two grids), as in such a file. One grid for the whole mesh would
+// be harsher than any such tool: vertices of two primitives that come within
+// a step of each other would merge (mannequiny, h 0.03: BER 0.33-0.83 on one
+// grid, 0 on draco_transcoder's at qp 11).
 Mesh requantized(const MeshPart& part, int bits) {
     const Mesh& m = part.surface;
-    const std::size_t n = m.vertex_count();
-    Mesh out = m;
-    if (n == 0) return out;
-    // Faces come primitive by primitive. Each primitive's box is over every
-    // vertex its triangles use; a vertex goes on the grid of the first one.
-    std::vector<int> prim(n, -1);
-    std::vector<std::array<double, 6>> box;  // lo xyz, hi xyz
+    Mesh out;
     std::size_t f = 0;
-    for (const PrimitiveInfo& pi : part.primitives) {
-        if (!pi.used) continue;
-        const int k = static_cast<int>(box.size());
-        std::array<double, 6> b{};
-        bool any = false;
-        for (std::size_t t = 0; t < pi.triangles && f < m.face_count(); ++t, ++f)
+    auto quantize_faces = [&](std::size_t f0, std::size_t f1) {
+        // this primitive's vertices, its box and its grid
+        std::unordered_map<std::uint32_t, std::uint32_t> copy;
+        const double inf = std::numeric_limits<double>::infinity();
+        double lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
+        for (std::size_t g = 3 * f0; g < 3 * f1; ++g)
             for (int c = 0; c < 3; ++c) {
-                const std::uint32_t v = m.faces[3 * f + static_cast<std::size_t>(c)];
-                if (prim[v] < 0) prim[v] = k;
-                for (int d = 0; d < 3; ++d) {
-                    const double x = m.positions[3 * v + static_cast<std::size_t>(d)];
-                    if (!any || x < b[static_cast<std::size_t>(d)]) b[static_cast<std::size_t>(d)] = x;
-                    if (!any || x > b[static_cast<std::size_t>(d) + 3]) b[static_cast<std::size_t>(d) + 3] = x;
-                }
-                any = true;
+                const double x = m.positions[3 * m.faces[g] + static_cast<std::size_t>(c)];
+                lo[c] = std::min(lo[c], x);
+                hi[c] = std::max(hi[c], x);
             }
-        box.push_back(b);
-    }
-    if (f != m.face_count() || box.empty()) {  // not primitive by primitive: one grid over the whole mesh
-        std::array<double, 6> b{};
-        for (std::size_t i = 0; i < n; ++i)
-            for (int d = 0; d < 3; ++d) {
-                const double x = m.positions[3 * i + static_cast<std::size_t>(d)];
-                if (i == 0 || x < b[static_cast<std::size_t>(d)]) b[static_cast<std::size_t>(d)] = x;
-                if (i == 0 || x > b[static_cast<std::size_t>(d) + 3]) b[static_cast<std::size_t>(d) + 3] = x;
-            }
-        box.assign(1, b);
-        std::fill(prim.begin(), prim.end(), 0);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-        if (prim[i] < 0) continue;  // in no triangle: not part of the surface
-        const std::array<double, 6>& b = box[static_cast<std::size_t>(prim[i])];
-        const double range = std::max({b[3] - b[0], b[4] - b[1], b[5] - b[2]});
-        if (!(range > 0)) continue;
+        const double range = f1 > f0 ? std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) : 0.0;
         const double step = range / (std::ldexp(1.0, bits) - 1);
-        for (int d = 0; d < 3; ++d) {
-            double& x = out.positions[3 * i + static_cast<std::size_t>(d)];
-            x = b[static_cast<std::size_t>(d)] + std::floor((x - b[static_cast<std::size_t>(d)]) / step + 0.5) * step;
+        for (std::size_t g = 3 * f0; g < 3 * f1; ++g) {
+            const std::uint32_t v = m.faces[g];
+            auto ins = copy.emplace(v, static_cast<std::uint32_t>(out.positions.size() / 3));
+            if (ins.second)
+                for (int c = 0; c < 3; ++c) {
+                    double x = m.positions[3 * v + static_cast<std::size_t>(c)];
+                    if (range > 0) x = lo[c] + std::floor((x - lo[c]) / step + 0.5) * step;
+                    out.positions.push_back(x);
+                }
+            out.faces.push_back(ins.first->second);
         }
+    };
+    for (const PrimitiveInfo& pi : part.primitives) {  // faces come primitive by primitive
+        if (!pi.used) continue;
+        const std::size_t f1 = std::min(m.face_count(), f + pi.triangles);
+        quantize_faces(f, f1);
+        f = f1;
+    }
+    if (f != m.face_count()) {  // not primitive by primitive: one grid over the whole mesh
+        out = Mesh();
+        quantize_faces(0, m.face_count());
     }
     return out;
+}
+
+// What detection tests of such a file: the reader's exact weld, or the
+// tolerant weld when that is closer to the record's vertex and face counts,
+// as detect_asset chooses for the recorded mesh.
+Mesh requantized_suspect(const MeshPart& part, int bits, const Record& rec) {
+    Mesh exact = weld_exact(requantized(part, bits));
+    Mesh tol = weld_tolerant(exact, tolerant_eps(exact));
+    if (tol.vertex_count() == exact.vertex_count() || tol.face_count() == 0) return exact;
+    const std::size_t nv = part.surface.vertex_count(), nf = rec.face_count;
+    auto dist = [&](const Mesh& x) { return std::max(count_distance(x.vertex_count(), nv), count_distance(x.face_count(), nf)); };
+    return dist(tol) < dist(exact) ? tol : exact;
 }
 
 const double kStrengthen = 1.5;  // h per round of the re-quantization check
 
 // The re-quantization check of AssetEmbedOptions: each marked mesh, as read
 // back from the encoded output (`back`), is put on the requantize_bits grid
+// and then the requantize_fine_bits one
 // (its primitives' grids, `requantized`) and detected. A mesh whose mark does
 // not read there with BER 0 is marked again with h raised kStrengthen times
 // per round (the record keeps the h used; detection reads it from there); a
@@ -139,14 +164,24 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     // count the hints' test compares stays the input's, so the hints would
     // name neighbours of their vertices (mannequiny h 0.03: 12 windows read
     // at them at a scale 8 % off, BER 0.83; without them BER 0).
-    auto check = [&](const Asset& a, std::size_t k, const Record& rec) {
-        Report r;
-        if (k < a.meshes().size() && a.meshes()[k].surface.face_count() > 0)
-            r = detail::detect_mesh(requantized(a.meshes()[k], opt.requantize_bits), rec, false);
-        return r;
-    };
     // issue #5 asks for BER 0 after a re-encode, not only a detection
     auto survives = [](const Report& r) { return r.detected && r.ber == 0; };
+    // On the coarse grid, then (if it survives that) on the fine one: passing
+    // 11 bits does not imply passing 14 (mannequiny, h 0.03: BER 0 on the
+    // 11-bit grid and after draco_transcoder -qp 11, 0.33 on the 14-bit grid
+    // and after -qp 14; the same four windows, read 10-62 % low, where the
+    // per-primitive grids open or close the seam between two primitives).
+    // The report is the first grid's failure, else the finer grid's reading.
+    auto check = [&](const Asset& a, std::size_t k, const Record& rec) {
+        Report r;
+        if (k >= a.meshes().size() || a.meshes()[k].surface.face_count() == 0) return r;
+        for (int bits : {opt.requantize_bits, opt.requantize_fine_bits}) {
+            if (bits <= 0) continue;
+            r = detail::detect_mesh(requantized_suspect(a.meshes()[k], bits, rec), rec, false);
+            if (!survives(r)) break;
+        }
+        return r;
+    };
     std::vector<MeshOutcome*> weak;
     for (auto& o : outcomes) {
         if (!o.marked) continue;
@@ -350,6 +385,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
             }
             if (o.requantize_ber >= 0) {
                 m["requantize_bits"] = opt.requantize_bits;
+                m["requantize_fine_bits"] = opt.requantize_fine_bits;
                 m["requantize_ber"] = o.requantize_ber;
                 m["requantize_p_value"] = o.requantize_p_value;
                 m["strengthened"] = o.strengthened;
@@ -420,12 +456,8 @@ std::vector<Entry> parse_record(const std::string& text) {
     return out;
 }
 
-// The surface with vertices closer than eps (a fraction of the bounding-box
-// diagonal) merged. Tools that re-encode an asset with Draco (draco_transcoder,
-// glTF-Transform) quantize each primitive on its own grid, so the copies of a
-// seam vertex in two primitives no longer share a position and the exact weld
-// of the reader leaves the mesh in pieces. Detection retries on this surface.
-Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
+// The largest extent and the diagonal of a mesh's bounding box.
+void box_size(const Mesh& m, double* extent, double* diag) {
     const std::size_t n = m.vertex_count();
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (std::size_t i = 0; i < n; ++i)
@@ -434,9 +466,26 @@ Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
             if (i == 0 || v < lo[c]) lo[c] = v;
             if (i == 0 || v > hi[c]) hi[c] = v;
         }
-    double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                            (hi[2] - lo[2]) * (hi[2] - lo[2]));
-    double eps = eps_fraction * diag;
+    *extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    *diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                      (hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
+double tolerant_eps(const Mesh& m) {
+    double extent = 0, diag = 0;
+    box_size(m, &extent, &diag);
+    return kToleranceWeld * diag;
+}
+
+// The surface with vertices closer than eps (tolerant_eps: a fraction of the
+// bounding-box diagonal) merged. Tools that re-encode an
+// asset with Draco (draco_transcoder, glTF-Transform) quantize each primitive
+// on its own grid, so the copies of a seam vertex in two primitives no longer
+// share a position and the exact weld of the reader leaves the mesh in
+// pieces. Detection retries on this surface.
+Mesh weld_tolerant(const Mesh& m, double eps) {
+    const std::size_t n = m.vertex_count();
     if (!(eps > 0)) return m;
     struct KeyHash {
         std::size_t operator()(const std::array<long long, 3>& k) const {
@@ -482,8 +531,6 @@ Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
     return out;
 }
 
-const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
-
 // Which surface an entry is tested on is decided from vertex and face counts
 // alone, before any bit is read (one test per entry; see detect_memory in
 // gltf.hpp and docs/method.md section 6).
@@ -516,10 +563,13 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         usable[k] = parts[k].surface.face_count() > 0;
         if (!usable[k]) continue;
         ++usable_count;
-        welded[k] = weld_tolerant(parts[k].surface, kToleranceWeld);
+        welded[k] = weld_tolerant(parts[k].surface, tolerant_eps(parts[k].surface));
         has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
         if (has_weld[k]) ++weld_count;
-        else welded[k] = Mesh();
+        if (std::getenv("MESHMARK_DEBUG"))
+            std::fprintf(stderr, "mesh %zu: %zu vertices as read, %zu after the tolerant weld\n", k,
+                         parts[k].surface.vertex_count(), welded[k].vertex_count());
+        if (!has_weld[k]) welded[k] = Mesh();
     }
     auto surface_of = [&](const Candidate& c) -> const Mesh& {
         return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface;

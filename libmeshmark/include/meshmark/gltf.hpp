@@ -124,13 +124,15 @@ struct AssetEmbedOptions {
     bool verify = true;            // re-read the encoded output and detect
     // With verify: the read-back mesh is also put on a grid of this many bits
     // over each primitive's bounding box (what a third party's re-encode with
-    // Draco -qp N does to it) and detected there; a mesh whose mark does not
-    // read there with BER 0 is marked again with h raised 1.5 times per round
+    // Draco -qp N does to it) and detected there, then likewise on a grid of
+    // requantize_fine_bits; a mesh whose mark does not read on both with BER 0
+    // is marked again with h raised 1.5 times per round
     // (at most requantize_rounds rounds, each mark within min_psnr), and the
-    // first mark that reads back and reads with BER 0 on the grid is kept
+    // first mark that reads back and reads with BER 0 on both grids is kept
     // (else the first mark). 0: no such check (docs/gltf.md, "Re-quantization
     // check").
     int requantize_bits = 11;
+    int requantize_fine_bits = 14;  // a second grid each mark must also read on (0: none)
     int requantize_rounds = 2;
 };
 
