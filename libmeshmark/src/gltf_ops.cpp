@@ -14,6 +14,7 @@
 
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
+#include "internal.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -39,12 +40,230 @@ json parse_json(const std::string& text, Status code, const std::string& what) {
     return j;
 }
 
+// The core's detection on a surface of `part` (as read, welded tolerantly or
+// re-quantized). The record's vertex-order hints (docs/method.md section 5)
+// are left out where the part's points come from Draco edgebreaker data: the
+// decoder's traversal order is not the order of anything the record was made
+// on, but it can be close to it in space (an asset that was Draco already,
+// re-encoded again: the corpus einstein after draco_transcoder -qp 14 had 8
+// of 23 hints where the registration put their centres, enough for the
+// hints' test, and read BER 0.25 at the hinted vertices).
+Report detect_on(const MeshPart& part, const Mesh& surface, const Record& rec) {
+    return detail::detect_mesh(surface, rec, !part.draco_edgebreaker);
+}
+
+Mesh weld_tolerant(const Mesh& m, double eps);
+double tolerant_eps(const Mesh& m);
+double count_distance(std::size_t n, std::size_t recorded);
+
+// Vertices at exactly the same position merged (the reader's weld), in the
+// order of their first copy; faces renumbered.
+Mesh weld_exact(const Mesh& m) {
+    std::unordered_map<std::string, std::uint32_t> at;
+    std::vector<std::uint32_t> rep(m.vertex_count());
+    Mesh out;
+    for (std::size_t i = 0; i < m.vertex_count(); ++i) {
+        double key[3];
+        for (int c = 0; c < 3; ++c) key[c] = m.positions[3 * i + static_cast<std::size_t>(c)] == 0 ? 0.0 : m.positions[3 * i + static_cast<std::size_t>(c)];
+        auto ins = at.emplace(std::string(reinterpret_cast<const char*>(key), sizeof key),
+                              static_cast<std::uint32_t>(out.positions.size() / 3));
+        if (ins.second) out.positions.insert(out.positions.end(), key, key + 3);
+        rep[i] = ins.first->second;
+    }
+    out.faces.reserve(m.faces.size());
+    for (std::uint32_t v : m.faces) out.faces.push_back(rep[v]);
+    return out;
+}
+
+// The mesh as a third party's re-encode at `bits` position bits gives it
+// back: draco_transcoder (-qp N) and glTF-Transform quantize each primitive
+// on a grid of its own (origin at the low corner of the primitive's bounding
+// box, one step its largest extent over 2^bits - 1), and each coordinate goes
+// to the nearest grid point. Each primitive gets its own copies of the
+// vertices it uses, so a vertex shared by two primitives splits in two (its
+// copies on two grids), as in such a file. One grid for the whole mesh would
+// be harsher than any such tool: vertices of two primitives that come within
+// a step of each other would merge (mannequiny, h 0.03: BER 0.33-0.83 on one
+// grid, 0 on draco_transcoder's at qp 11).
+Mesh requantized(const MeshPart& part, int bits) {
+    const Mesh& m = part.surface;
+    Mesh out;
+    std::size_t f = 0;
+    auto quantize_faces = [&](std::size_t f0, std::size_t f1) {
+        // this primitive's vertices, its box and its grid
+        std::unordered_map<std::uint32_t, std::uint32_t> copy;
+        const double inf = std::numeric_limits<double>::infinity();
+        double lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
+        for (std::size_t g = 3 * f0; g < 3 * f1; ++g)
+            for (int c = 0; c < 3; ++c) {
+                const double x = m.positions[3 * m.faces[g] + static_cast<std::size_t>(c)];
+                lo[c] = std::min(lo[c], x);
+                hi[c] = std::max(hi[c], x);
+            }
+        const double range = f1 > f0 ? std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]}) : 0.0;
+        const double step = range / (std::ldexp(1.0, bits) - 1);
+        for (std::size_t g = 3 * f0; g < 3 * f1; ++g) {
+            const std::uint32_t v = m.faces[g];
+            auto ins = copy.emplace(v, static_cast<std::uint32_t>(out.positions.size() / 3));
+            if (ins.second)
+                for (int c = 0; c < 3; ++c) {
+                    double x = m.positions[3 * v + static_cast<std::size_t>(c)];
+                    if (range > 0) x = lo[c] + std::floor((x - lo[c]) / step + 0.5) * step;
+                    out.positions.push_back(x);
+                }
+            out.faces.push_back(ins.first->second);
+        }
+    };
+    for (const PrimitiveInfo& pi : part.primitives) {  // faces come primitive by primitive
+        if (!pi.used) continue;
+        const std::size_t f1 = std::min(m.face_count(), f + pi.triangles);
+        quantize_faces(f, f1);
+        f = f1;
+    }
+    if (f != m.face_count()) {  // not primitive by primitive: one grid over the whole mesh
+        out = Mesh();
+        quantize_faces(0, m.face_count());
+    }
+    return out;
+}
+
+// What detection tests of such a file: the reader's exact weld, or the
+// tolerant weld when that is closer to the record's vertex and face counts,
+// as detect_asset chooses for the recorded mesh.
+Mesh requantized_suspect(const MeshPart& part, int bits, const Record& rec) {
+    Mesh exact = weld_exact(requantized(part, bits));
+    Mesh tol = weld_tolerant(exact, tolerant_eps(exact));
+    if (tol.vertex_count() == exact.vertex_count() || tol.face_count() == 0) return exact;
+    const std::size_t nv = part.surface.vertex_count(), nf = rec.face_count;
+    auto dist = [&](const Mesh& x) { return std::max(count_distance(x.vertex_count(), nv), count_distance(x.face_count(), nf)); };
+    return dist(tol) < dist(exact) ? tol : exact;
+}
+
+const double kStrengthen = 1.5;  // h per round of the re-quantization check
+
+// The re-quantization check of AssetEmbedOptions: each marked mesh, as read
+// back from the encoded output (`back`), is put on the requantize_bits grid
+// and then the requantize_fine_bits one
+// (its primitives' grids, `requantized`) and detected. A mesh whose mark does
+// not read there with BER 0 is marked again with h raised kStrengthen times
+// per round (the record keeps the h used; detection reads it from there); a
+// new mark is kept when it reads back from its own encoded output and reads
+// with BER 0 on the grid. When no round gets there (or the core refuses the
+// stronger mark, e.g. below min_psnr) the first mark stays. Returns whether
+// any mark changed (positions, records and outcomes are updated in place).
+// Bit-blind as far as the decision goes: only the embedder looks at the bits
+// here, on its own marks.
+template <class Options, class Encode>
+bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const Asset& back,
+                      std::vector<std::vector<double>>& positions, std::vector<Record>& records,
+                      std::vector<MeshOutcome>& outcomes, Options mesh_options, Encode encode) {
+    const auto& parts = asset.meshes();
+    // Without the vertex-order hints: a re-encode by Draco does not keep the
+    // order, and where quantization merges vertices (mannequiny: 7138 -> 7131)
+    // the core's weld renumbers every vertex after the first merge while the
+    // count the hints' test compares stays the input's, so the hints would
+    // name neighbours of their vertices (mannequiny h 0.03: 12 windows read
+    // at them at a scale 8 % off, BER 0.83; without them BER 0).
+    // issue #5 asks for BER 0 after a re-encode, not only a detection
+    auto survives = [](const Report& r) { return r.detected && r.ber == 0; };
+    // On the coarse grid, then (if it survives that) on the fine one: passing
+    // 11 bits does not imply passing 14 (mannequiny, h 0.03: BER 0 on the
+    // 11-bit grid and after draco_transcoder -qp 11, 0.33 on the 14-bit grid
+    // and after -qp 14; the same four windows, read 10-62 % low, where the
+    // per-primitive grids open or close the seam between two primitives).
+    // The report is the first grid's failure, else the finer grid's reading.
+    auto check = [&](const Asset& a, std::size_t k, const Record& rec) {
+        Report r;
+        if (k >= a.meshes().size() || a.meshes()[k].surface.face_count() == 0) return r;
+        for (int bits : {opt.requantize_bits, opt.requantize_fine_bits}) {
+            if (bits <= 0) continue;
+            r = detail::detect_mesh(requantized_suspect(a.meshes()[k], bits, rec), rec, false);
+            if (!survives(r)) break;
+        }
+        return r;
+    };
+    std::vector<MeshOutcome*> weak;
+    for (auto& o : outcomes) {
+        if (!o.marked) continue;
+        const Report r = check(back, static_cast<std::size_t>(o.mesh), records[static_cast<std::size_t>(o.mesh)]);
+        o.requantize_ber = r.ber;
+        o.requantize_p_value = r.p_value;
+        if (std::getenv("MESHMARK_DEBUG"))
+            std::fprintf(stderr, "requantize check: mesh %d h %g: BER %g, carriers %zu of %zu read right\n", o.mesh,
+                         records[static_cast<std::size_t>(o.mesh)].params.h, r.ber, r.carriers_correct,
+                         records[static_cast<std::size_t>(o.mesh)].patches.size());
+        if (!survives(r)) weak.push_back(&o);
+    }
+    bool changed = false;
+    for (int round = 1; round <= opt.requantize_rounds && !weak.empty(); ++round) {
+        std::vector<std::vector<double>> trial = positions;
+        std::vector<Record> trial_records(records.size());
+        std::vector<double> trial_psnr(records.size(), 0.0);
+        std::vector<MeshOutcome*> tried;
+        for (MeshOutcome* o : weak) {
+            const std::size_t k = static_cast<std::size_t>(o->mesh);
+            try {
+                EmbedResult er = meshmark::embed(parts[k].surface, mesh_options(parts[k], round));
+                trial[k] = std::move(er.positions);
+                trial_records[k] = er.record;
+                trial_psnr[k] = er.psnr;
+                tried.push_back(o);
+            } catch (const Error& e) {
+                if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
+                // stronger is refused (the PSNR floor, no carriers): keep the mark there is
+                if (std::getenv("MESHMARK_DEBUG"))
+                    std::fprintf(stderr, "requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
+            }
+        }
+        if (tried.empty()) break;
+        WriteStats unused;
+        const std::string bytes = encode(trial, &unused);
+        const Asset again = Asset::read_memory(bytes.data(), bytes.size());
+        std::vector<MeshOutcome*> still;
+        for (MeshOutcome* o : tried) {
+            const std::size_t k = static_cast<std::size_t>(o->mesh);
+            Report plain;
+            if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
+                plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
+            if (!plain.detected) continue;  // does not read back unattacked: keep the mark there is
+            const Report r = check(again, k, trial_records[k]);
+            if (std::getenv("MESHMARK_DEBUG"))
+                std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
+                             o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
+                             trial_records[k].patches.size());
+            if (!survives(r)) {
+                still.push_back(o);
+                continue;
+            }
+            positions[k] = std::move(trial[k]);
+            records[k] = trial_records[k];
+            o->psnr = trial_psnr[k];
+            o->h = trial_records[k].params.h;
+            o->verify_ber = plain.ber;
+            o->verify_p_value = plain.p_value;
+            o->requantize_ber = r.ber;
+            o->requantize_p_value = r.p_value;
+            o->strengthened = round;
+            changed = true;
+        }
+        weak = still;
+    }
+    return changed;
+}
+
 // Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
 // positions into the output bytes; `reread` reads such bytes back.
 template <class Encode>
 AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
     const auto& parts = asset.meshes();
     AssetEmbedResult res;
+    // The core's options for a mesh; round > 0 raises h for the re-quantization check.
+    auto mesh_options = [&](const MeshPart& part, int round) {
+        meshmark::EmbedOptions eo = opt.embed;
+        if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
+        eo.params.h *= std::pow(kStrengthen, round);
+        return eo;
+    };
     std::vector<std::vector<double>> positions(parts.size());
     std::vector<Record> records(parts.size());
     const std::size_t need = wanted_bits(opt.embed);
@@ -71,12 +290,11 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                 res.meshes.push_back(o);
                 continue;
             }
-            meshmark::EmbedOptions eo = opt.embed;
-            if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
-            EmbedResult er = meshmark::embed(part.surface, eo);
+            EmbedResult er = meshmark::embed(part.surface, mesh_options(part, 0));
             positions[static_cast<std::size_t>(part.mesh_index)] = std::move(er.positions);
             records[static_cast<std::size_t>(part.mesh_index)] = er.record;
             o.psnr = er.psnr;
+            o.h = er.record.params.h;
             o.marked = true;
         } catch (const Error& e) {
             if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
@@ -102,7 +320,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
             std::size_t k = static_cast<std::size_t>(o.mesh);
             Report r;
             if (k < back.meshes().size() && back.meshes()[k].surface.face_count() > 0)
-                r = meshmark::detect(back.meshes()[k].surface, records[k]);
+                r = detect_on(back.meshes()[k], back.meshes()[k].surface, records[k]);
             o.verify_ber = r.ber;
             o.verify_p_value = r.p_value;
             if (!r.detected) {
@@ -124,6 +342,8 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
         if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
             fail_all("no mark read back from the encoded output");
         if (reverted) bytes = encode(positions, &res.stats);
+        if (opt.requantize_bits > 0 && requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode))
+            bytes = encode(positions, &res.stats);
     }
     res.output = std::move(bytes);
 
@@ -158,9 +378,17 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                {"marked", o.marked}};
         if (o.marked) {
             m["psnr"] = o.psnr;
+            m["h"] = o.h;
             if (opt.verify) {
                 m["verify_ber"] = o.verify_ber;
                 m["verify_p_value"] = o.verify_p_value;
+            }
+            if (o.requantize_ber >= 0) {
+                m["requantize_bits"] = opt.requantize_bits;
+                m["requantize_fine_bits"] = opt.requantize_fine_bits;
+                m["requantize_ber"] = o.requantize_ber;
+                m["requantize_p_value"] = o.requantize_p_value;
+                m["strengthened"] = o.strengthened;
             }
         } else {
             m["reason"] = o.reason;
@@ -228,12 +456,8 @@ std::vector<Entry> parse_record(const std::string& text) {
     return out;
 }
 
-// The surface with vertices closer than eps (a fraction of the bounding-box
-// diagonal) merged. Tools that re-encode an asset with Draco (draco_transcoder,
-// glTF-Transform) quantize each primitive on its own grid, so the copies of a
-// seam vertex in two primitives no longer share a position and the exact weld
-// of the reader leaves the mesh in pieces. Detection retries on this surface.
-Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
+// The largest extent and the diagonal of a mesh's bounding box.
+void box_size(const Mesh& m, double* extent, double* diag) {
     const std::size_t n = m.vertex_count();
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (std::size_t i = 0; i < n; ++i)
@@ -242,9 +466,26 @@ Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
             if (i == 0 || v < lo[c]) lo[c] = v;
             if (i == 0 || v > hi[c]) hi[c] = v;
         }
-    double diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                            (hi[2] - lo[2]) * (hi[2] - lo[2]));
-    double eps = eps_fraction * diag;
+    *extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
+    *diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                      (hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
+double tolerant_eps(const Mesh& m) {
+    double extent = 0, diag = 0;
+    box_size(m, &extent, &diag);
+    return kToleranceWeld * diag;
+}
+
+// The surface with vertices closer than eps (tolerant_eps: a fraction of the
+// bounding-box diagonal) merged. Tools that re-encode an
+// asset with Draco (draco_transcoder, glTF-Transform) quantize each primitive
+// on its own grid, so the copies of a seam vertex in two primitives no longer
+// share a position and the exact weld of the reader leaves the mesh in
+// pieces. Detection retries on this surface.
+Mesh weld_tolerant(const Mesh& m, double eps) {
+    const std::size_t n = m.vertex_count();
     if (!(eps > 0)) return m;
     struct KeyHash {
         std::size_t operator()(const std::array<long long, 3>& k) const {
@@ -290,8 +531,6 @@ Mesh weld_tolerant(const Mesh& m, double eps_fraction) {
     return out;
 }
 
-const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
-
 // Which surface an entry is tested on is decided from vertex and face counts
 // alone, before any bit is read (one test per entry; see detect_memory in
 // gltf.hpp and docs/method.md section 6).
@@ -324,10 +563,13 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         usable[k] = parts[k].surface.face_count() > 0;
         if (!usable[k]) continue;
         ++usable_count;
-        welded[k] = weld_tolerant(parts[k].surface, kToleranceWeld);
+        welded[k] = weld_tolerant(parts[k].surface, tolerant_eps(parts[k].surface));
         has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
         if (has_weld[k]) ++weld_count;
-        else welded[k] = Mesh();
+        if (std::getenv("MESHMARK_DEBUG"))
+            std::fprintf(stderr, "mesh %zu: %zu vertices as read, %zu after the tolerant weld\n", k,
+                         parts[k].surface.vertex_count(), welded[k].vertex_count());
+        if (!has_weld[k]) welded[k] = Mesh();
     }
     auto surface_of = [&](const Candidate& c) -> const Mesh& {
         return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface;
@@ -375,7 +617,7 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         for (const Candidate& c : cands) {
             Report r;
             try {
-                r = meshmark::detect(surface_of(c), e.record);
+                r = detect_on(parts[c.mesh], surface_of(c), e.record);
             } catch (const Error& err) {
                 if (err.code() != Status::invalid_mesh) throw;
                 continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits

@@ -55,6 +55,11 @@ struct MeshPart {
     std::size_t primitive_vertices = 0;  // sum of the used primitives' vertex counts
     bool draco = false, quantized = false, skinned = false, morph_targets = false;
     int draco_position_bits = 0;       // coarsest Draco position quantization of the mesh (0: none)
+    // A used primitive decodes from Draco edgebreaker data: its points come in
+    // the decoder's traversal order, which no earlier order survives (two
+    // encodings of one mesh give different orders), so the record's
+    // vertex-order hints (docs/method.md section 5) cannot apply to it.
+    bool draco_edgebreaker = false;
     std::vector<PrimitiveInfo> primitives;
     // per entry of primitives: stored vertex (accessor element, or decoded
     // Draco point) -> surface vertex; empty for primitives not in the surface
@@ -117,6 +122,18 @@ struct AssetEmbedOptions {
                                    // (a non-zero seed is offset by the mesh index)
     WriteOptions write;
     bool verify = true;            // re-read the encoded output and detect
+    // With verify: the read-back mesh is also put on a grid of this many bits
+    // over each primitive's bounding box (what a third party's re-encode with
+    // Draco -qp N does to it) and detected there, then likewise on a grid of
+    // requantize_fine_bits; a mesh whose mark does not read on both with BER 0
+    // is marked again with h raised 1.5 times per round
+    // (at most requantize_rounds rounds, each mark within min_psnr), and the
+    // first mark that reads back and reads with BER 0 on both grids is kept
+    // (else the first mark). 0: no such check (docs/gltf.md, "Re-quantization
+    // check").
+    int requantize_bits = 11;
+    int requantize_fine_bits = 14;  // a second grid each mark must also read on (0: none)
+    int requantize_rounds = 2;
 };
 
 struct MeshOutcome {
@@ -129,6 +146,10 @@ struct MeshOutcome {
     double psnr = 0;               // of the welded surface, as embedded
     double verify_ber = 1;         // BER read back from the encoded output
     double verify_p_value = 1;
+    double requantize_ber = -1;    // BER after the re-quantization check (-1: not checked)
+    double requantize_p_value = 1;
+    double h = 0;                  // the embedding strength of the kept mark (params.h)
+    int strengthened = 0;          // rounds of the re-quantization check it took (0: the first mark)
 };
 
 struct AssetEmbedResult {
