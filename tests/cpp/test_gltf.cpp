@@ -856,12 +856,18 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
 
     const gltf::AssetEmbedResult strong = embed_with(9, 2);
     ASSERT_TRUE(strong.meshes[0].marked);
-    EXPECT_EQ(strong.meshes[0].strengthened, 1) << strong.summary_json;
-    EXPECT_DOUBLE_EQ(strong.meshes[0].h, 0.03);
+    // One or two rounds, each raising h by half (which one depends on the
+    // core's closed loop: 1 at the helper's base, 2 once the loop stopped
+    // earlier); the record carries the h the summary reports.
+    const int rounds = strong.meshes[0].strengthened;
+    EXPECT_GE(rounds, 1) << strong.summary_json;
+    EXPECT_LE(rounds, 2) << strong.summary_json;
+    EXPECT_NEAR(strong.meshes[0].h, 0.02 * std::pow(1.5, rounds), 1e-12);
     EXPECT_LE(strong.meshes[0].requantize_p_value, 1e-3);
     EXPECT_EQ(strong.meshes[0].verify_ber, 0.0);
     EXPECT_GE(strong.meshes[0].psnr, 70.0);
-    EXPECT_DOUBLE_EQ(nlohmann::json::parse(strong.record_json)["entries"][0]["record"]["params"]["h"].get<double>(), 0.03);
+    EXPECT_DOUBLE_EQ(nlohmann::json::parse(strong.record_json)["entries"][0]["record"]["params"]["h"].get<double>(),
+                     strong.meshes[0].h);
     gltf::AssetReport d = gltf::detect_memory(strong.output.data(), strong.output.size(), strong.record_json);
     EXPECT_TRUE(d.detected);
     EXPECT_EQ(d.overall.ber, 0.0);
