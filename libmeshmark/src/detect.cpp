@@ -379,10 +379,9 @@ bool solve_spd(double (&A)[N][N], const double (&b)[N], double (&x)[N]) {
 // than half their window radius from the surface left out (cropped away),
 // until the step is below 1e-9 of the model's size or after 20 rounds. It
 // uses positions only, so the decision's false-positive analysis is unchanged.
-void refine_to_surface(const Record& rec, const Analyzed& a, Similarity& T) {
+void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
     const int m = static_cast<int>(rec.patches.size());
     if (m < 7) return;
-    const NearestVertex nearest(a.surface);
     const double size = a.metrics.bbox_diag;
     std::vector<Eigen::Vector3d> X(m);
     for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
@@ -545,9 +544,8 @@ bool snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Simi
 // vertex, lie within a fifth of an edge of one (a suspect that kept the
 // original's vertices reads ~0 there; the snaps' own test, four centres,
 // can be met by chance on a dense mesh from a start several edges off).
-bool locked_on_vertices(const Record& rec, const Analyzed& a, const Similarity& T) {
+bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVertex& nearest, const Similarity& T) {
     const Surface& s = a.surface;
-    const NearestVertex nearest(s);
     int close = 0, near = 0;
     for (const RecordPatch& rp : rec.patches) {
         double d = 0;
@@ -609,8 +607,9 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // start is kept.
     if (registered) {
         Similarity Ti = T;
-        refine_to_surface(rec, a, Ti);
-        if (snap_registration(rec, a, exact_windows, Ti) && locked_on_vertices(rec, a, Ti)) T = Ti;
+        const NearestVertex nearest(a.surface);
+        refine_to_surface(rec, a, nearest, Ti);
+        if (snap_registration(rec, a, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) T = Ti;
         else snap_registration(rec, a, exact_windows, T);
     }
     describe("snapped");
