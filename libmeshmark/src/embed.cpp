@@ -107,11 +107,7 @@ struct Probe {
 
 // Patches closer than a few filter widths are probed in different rounds, so
 // that their effects on each other's salient value do not mix: greedy
-// colouring in index order over `members` (-1 for the others). Six filter
-// widths apart (eight until 2026-12-15): the sensitivities of euclid dragon,
-// nefertiti and armadillo (seed 20261214) move by at most 0.2 % (one of
-// 0.00026 by 4 %) with 5 -> 3-4 rounds; at four widths one of nefertiti's
-// moved by 15 %.
+// colouring in index order over `members` (-1 for the others).
 std::vector<int> probe_groups(const Analyzed& a, const std::vector<int>& members, double sig_abs, int* count) {
     const int k = static_cast<int>(a.patches.patches.size());
     std::vector<int> group(k, -1);
@@ -121,7 +117,7 @@ std::vector<int> probe_groups(const Analyzed& a, const std::vector<int>& members
         for (int c = 0;; ++c) {
             bool clash = false;
             for (std::size_t y = 0; y < x; ++y)
-                if (group[members[y]] == c && a.G[j][members[y]] < 6 * sig_abs) clash = true;
+                if (group[members[y]] == c && a.G[j][members[y]] < 8 * sig_abs) clash = true;
             if (!clash) { group[j] = c; groups = std::max(groups, c + 1); break; }
         }
     }
