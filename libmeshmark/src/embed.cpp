@@ -299,6 +299,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
     rec.anchor_length = anc.length / sqrtA;
     rec.vertex_count = s.input_vertex_count;
+    rec.welded_vertex_count = s.n();
     rec.face_count = s.input_face_count;
     rec.surface_area = a.metrics.area;
     rec.threshold = a.patches.threshold;

@@ -39,11 +39,28 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
     OrderHints h;
     h.vertex.assign(m, -1);
     if (s.input_vertex_count != rec.vertex_count || !(rec.surface_area > 0) || !(met.area > 0)) return h;
+    // The indices are the original's welded surface's. A suspect welded to
+    // another count (a quantized copy whose coinciding vertices merged, a
+    // re-encode that split or merged seams) has every index after the first
+    // difference shifted, a few edges away in a scan's order, which the
+    // geometric tests below can take for a re-pose (horse.ply, seed 7,
+    // quantized to 11 bits: 8-11 windows read at shifted vertices, BER
+    // 0.83-0.92). Where the original welded nothing, its indices are input
+    // indices, and the suspect's own weld maps them; where it did, and the
+    // suspect's weld differs, they cannot be mapped. (Records made before the
+    // welded count was recorded are read as before.)
+    const bool as_input = rec.welded_vertex_count > 0 && rec.welded_vertex_count == rec.vertex_count;
+    if (rec.welded_vertex_count > 0 && !as_input && s.n() != rec.welded_vertex_count) return h;
+    auto hint_vertex = [&](long v) -> long {
+        if (v < 0) return -1;
+        if (as_input) return v < static_cast<long>(s.welded_of_input.size()) ? static_cast<long>(s.welded_of_input[v]) : -1;
+        return v;
+    };
     std::vector<Eigen::Vector3d> X(m), Y(m);
     std::vector<int> have;
     for (int i = 0; i < m; ++i) {
         const RecordPatch& rp = rec.patches[i];
-        const long v = rp.centre_vertex;
+        const long v = hint_vertex(rp.centre_vertex);
         if (v < 0 || v >= static_cast<long>(s.n()) || !s.used[v] || !(rp.radius > 0)) continue;
         X[i] = Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2]);
         Y[i] = Eigen::Vector3d(s.P[v].x, s.P[v].y, s.P[v].z);
@@ -76,7 +93,7 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
             h.scale = registered->s;
             h.core = static_cast<int>(in.size());
             h.by_registration = true;
-            for (int i : have) h.vertex[i] = rec.patches[i].centre_vertex;
+            for (int i : have) h.vertex[i] = hint_vertex(rec.patches[i].centre_vertex);
             return h;
         }
         // A registration can fit the wrong part, or a mirror image on a
@@ -113,7 +130,7 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
     }
     h.scale = F.s;
     h.core = static_cast<int>(in.size());
-    for (int i : have) h.vertex[i] = rec.patches[i].centre_vertex;
+    for (int i : have) h.vertex[i] = hint_vertex(rec.patches[i].centre_vertex);
     if (debug) std::fprintf(stderr, "order hints: kept (core %d, scale %.6f, areas' scale %.6f)\n", h.core, h.scale, s0);
     return h;
 }

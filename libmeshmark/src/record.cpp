@@ -83,7 +83,9 @@ json body_json(const Record& r) {
                                    {"anchor_length", r.anchor_length},
                                    {"surface_area", r.surface_area},
                                    {"threshold", r.threshold}}},
-                {"mesh", json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
+                {"mesh", r.welded_vertex_count > 0 ? json{{"vertices", r.vertex_count}, {"faces", r.face_count},
+                                                          {"welded_vertices", r.welded_vertex_count}}
+                                                    : json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
                 {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
                 {"patches", patches}};
 }
@@ -167,6 +169,9 @@ Record Record::from_json(const std::string& text) {
     const json& mesh = j.at("mesh");
     r.vertex_count = get<std::size_t>(mesh, "vertices", "mesh");
     r.face_count = get<std::size_t>(mesh, "faces", "mesh");
+    // Optional (records before 2026-12-15 lack it): the welded surface's
+    // vertex count, which the vertex-order hints' indices refer to.
+    if (mesh.contains("welded_vertices")) r.welded_vertex_count = get<std::size_t>(mesh, "welded_vertices", "mesh");
     r.psnr = get_num(j, "psnr", "the record");
     const json& ps = j.at("patches");
     if (!ps.is_array()) bad_record("'patches' is not an array");

@@ -177,6 +177,39 @@ TEST(Corpus, CropReadsAtTheOriginalsVertices) {
     }
 }
 
+// Position quantization to `bits` per axis over the bounding box (the
+// evaluation's quantize attack): the vertex order is kept, and vertices that
+// land on one grid point merge in the suspect's weld.
+Mesh quantized(const Mesh& m, int bits) {
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < m.positions.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], m.positions[i]);
+        hi[i % 3] = std::max(hi[i % 3], m.positions[i]);
+    }
+    const double L = std::ldexp(1.0, bits) - 1;
+    Mesh o = m;
+    for (std::size_t i = 0; i < o.positions.size(); ++i) {
+        const int c = static_cast<int>(i % 3);
+        o.positions[i] = std::round((m.positions[i] - lo[c]) / (hi[c] - lo[c]) * L) / L * (hi[c] - lo[c]) + lo[c];
+    }
+    return o;
+}
+
+// The record's vertex hints are the original's welded indices; a quantized
+// copy keeps the vertex order but merges coinciding vertices, so its welded
+// indices shift. The hints are mapped through the suspect's own weld (the
+// original welded nothing): horse.ply, seed 7, at 10 and 11 bits read BER
+// 0.75 and 0.83 with the shifted hints (8-11 windows read at wrong vertices).
+TEST(Corpus, QuantizedCopyReadsThroughItsOwnWeld) {
+    Marked mk = mark("classic/alecjacobson/horse.ply", 7);
+    ASSERT_EQ(mk.record.welded_vertex_count, mk.record.vertex_count);
+    for (int bits : {10, 11}) {
+        Report rep = detect(quantized(mk.marked, bits), mk.record);
+        EXPECT_TRUE(rep.detected) << bits << " bits: " << rep.to_json();
+        EXPECT_EQ(rep.ber, 0.0) << bits << " bits: " << rep.to_json();
+    }
+}
+
 // igea.ply stores its faces as PLY triangle strips (one strip, -1 restarts),
 // which OpenMesh does not read: decoded, it is one closed surface whose
 // triangles are consistently oriented (every directed edge once, its reverse

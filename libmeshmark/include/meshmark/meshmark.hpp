@@ -106,6 +106,7 @@ struct Record {
     double surface_area = 0;     // surface area of the original (units of the patch centres)
     double threshold = 0;        // growing-area curvature threshold of the original (weights S_i)
     std::size_t vertex_count = 0;   // of the original (informative)
+    std::size_t welded_vertex_count = 0;  // of the original's welded surface (0: not recorded, records before 2026-12-15)
     std::size_t face_count = 0;
     double psnr = 0;             // watermarked PSNR measured at embedding
     std::vector<RecordPatch> patches;  // the carriers, in embedding order; each payload bit has one or more
