@@ -461,7 +461,7 @@ void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex
 // recovery needs (a window moved by a vertex, or a radius off by 0.4 %, leaves
 // a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
 // vertex lies that close and the registration stays as it was.
-bool snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Similarity& T) {
+bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex& nearest, bool use_hint, Similarity& T) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m), Y(m);
@@ -502,9 +502,8 @@ bool snap_registration(const Record& rec, const Analyzed& a, bool use_hint, Simi
         // Snaps and their distances, in units of the local mean edge length.
         std::vector<std::pair<double, int>> near;
         for (int i = 0; i < m; ++i) {
-            long v = -1;
             double snap = 0;
-            geodesic_disc(s, a.metrics, vv(S.apply(X[i])), 0.0, &snap, &v);
+            const long v = nearest.find(vv(S.apply(X[i])), &snap);  // geodesic_disc's nearest vertex, by an index
             if (v < 0) continue;
             double edge = 0;
             int deg = 0;
@@ -609,8 +608,8 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         Similarity Ti = T;
         const NearestVertex nearest(a.surface);
         refine_to_surface(rec, a, nearest, Ti);
-        if (snap_registration(rec, a, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) T = Ti;
-        else snap_registration(rec, a, exact_windows, T);
+        if (snap_registration(rec, a, nearest, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) T = Ti;
+        else snap_registration(rec, a, nearest, exact_windows, T);
     }
     describe("snapped");
     const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
