@@ -47,36 +47,29 @@ Mesh bumpy_limb() {
     return m;
 }
 
-// The upper half turned by `deg` about the x axis, the angle blended smoothly
-// over |y| < band: a bent joint in the featureless middle.
-Mesh bent(const Mesh& in, double deg, double band = 0.4) {
+// Coordinates (u, v) of the upper half turned by `deg`, the angle blended
+// smoothly over |y| < band: u' = c u - s v, v' = s u + c v.
+Mesh blended_turn(const Mesh& in, double deg, double band, int u, int v) {
     Mesh m = in;
     for (std::size_t i = 0; i < m.vertex_count(); ++i) {
         double* p = &m.positions[3 * i];
         const double t = std::min(1.0, std::max(0.0, (p[1] + band) / (2 * band)));
         const double a = deg * M_PI / 180 * t * t * (3 - 2 * t);
-        const double y = p[1], z = p[2];
-        p[1] = std::cos(a) * y - std::sin(a) * z;
-        p[2] = std::sin(a) * y + std::cos(a) * z;
+        const double pu = p[u], pv = p[v];
+        p[u] = std::cos(a) * pu - std::sin(a) * pv;
+        p[v] = std::sin(a) * pu + std::cos(a) * pv;
     }
     return m;
 }
 
-// The upper half twisted by `deg` about the long (y) axis, the angle blended
-// smoothly over |y| < band: every upper bump turns about the axis by the same
-// small angle, which no similarity fitted to the lower half follows.
-Mesh twisted(const Mesh& in, double deg, double band = 0.4) {
-    Mesh m = in;
-    for (std::size_t i = 0; i < m.vertex_count(); ++i) {
-        double* p = &m.positions[3 * i];
-        const double t = std::min(1.0, std::max(0.0, (p[1] + band) / (2 * band)));
-        const double a = deg * M_PI / 180 * t * t * (3 - 2 * t);
-        const double x = p[0], z = p[2];
-        p[0] = std::cos(a) * x + std::sin(a) * z;
-        p[2] = -std::sin(a) * x + std::cos(a) * z;
-    }
-    return m;
-}
+// The upper half turned by `deg` about the x axis: a bent joint in the
+// featureless middle.
+Mesh bent(const Mesh& in, double deg, double band = 0.4) { return blended_turn(in, deg, band, 1, 2); }
+
+// The upper half twisted by `deg` about the long (y) axis: every upper bump
+// turns about the axis by the same small angle, which no similarity fitted
+// to the lower half follows.
+Mesh twisted(const Mesh& in, double deg, double band = 0.4) { return blended_turn(in, -deg, band, 0, 2); }
 
 // The same surface with its vertices and faces in another order.
 Mesh reordered(const Mesh& m, unsigned seed) {
@@ -95,16 +88,31 @@ Mesh reordered(const Mesh& m, unsigned seed) {
     return out;
 }
 
+// The limb marked with the tests' payload and seed.
+struct MarkedLimb {
+    Mesh m, marked;
+    EmbedOptions eo;
+    EmbedResult r;
+};
+MarkedLimb marked_limb() {
+    MarkedLimb k;
+    k.m = bumpy_limb();
+    k.eo.bits = "101100111000";
+    k.eo.seed = 21;
+    k.r = embed(k.m, k.eo);
+    k.marked = k.m;
+    k.marked.positions = k.r.positions;
+    return k;
+}
+
 }  // namespace
 
 TEST(Locate, BentLimbReadsAtTheRecordsVertices) {
-    const Mesh m = bumpy_limb();
-    EmbedOptions eo;
-    eo.bits = "101100111000";
-    eo.seed = 21;
-    EmbedResult r = embed(m, eo);
-    Mesh marked = m;
-    marked.positions = r.positions;
+    const MarkedLimb k = marked_limb();
+    const Mesh& m = k.m;
+    const EmbedOptions& eo = k.eo;
+    const EmbedResult& r = k.r;
+    const Mesh& marked = k.marked;
     const Report plain = detect(marked, r.record);
     EXPECT_EQ(plain.ber, 0.0);
     EXPECT_EQ(plain.hinted, 0u) << "unposed: every window where the registration puts it";
@@ -141,26 +149,20 @@ TEST(Locate, SmallTwistReadsAtTheRecordsVertices) {
     // on the goal models: BER 0 in 0 of 36 trials, windows 0.05-0.27 r off).
     // Measured with the 0.3 r rule: 6, 8, 10 deg read 3-4 of 16 carriers
     // unread or wrong (BER 0.083-0.167); every window at its vertex reads all 16.
-    const Mesh m = bumpy_limb();
-    EmbedOptions eo;
-    eo.bits = "101100111000";
-    eo.seed = 21;
-    EmbedResult r = embed(m, eo);
-    Mesh marked = m;
-    marked.positions = r.positions;
-    const std::size_t carriers = r.record.patches.size();
+    const MarkedLimb k = marked_limb();
+    const std::size_t carriers = k.r.record.patches.size();
     for (double deg : {6.0, 8.0, 10.0}) {
-        const Report rep = detect(twisted(marked, deg), r.record);
+        const Report rep = detect(twisted(k.marked, deg), k.r.record);
         EXPECT_EQ(rep.ber, 0.0) << deg << " deg: " << rep.to_json();
         EXPECT_EQ(rep.carriers_correct, carriers) << deg << " deg: " << rep.carrier_bits;
         EXPECT_GE(rep.hinted, carriers / 2) << deg << " deg: the twisted half's windows at their vertices";
         EXPECT_TRUE(rep.detected) << deg << " deg";
         // never marked, twisted alike: the same placement reads nothing
-        const Report un = detect(twisted(m, deg), r.record);
+        const Report un = detect(twisted(k.m, deg), k.r.record);
         EXPECT_FALSE(un.detected) << deg << " deg: " << un.to_json();
     }
     // The marked file, transformed or reordered, reads as the embedder
     // verified it: no window moved off the registration's placement.
-    EXPECT_EQ(detect(marked, r.record).hinted, 0u);
-    EXPECT_EQ(detect(reordered(twisted(marked, 8), 4), r.record).hinted, 0u);
+    EXPECT_EQ(detect(k.marked, k.r.record).hinted, 0u);
+    EXPECT_EQ(detect(reordered(twisted(k.marked, 8), 4), k.r.record).hinted, 0u);
 }
