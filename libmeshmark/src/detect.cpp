@@ -386,14 +386,12 @@ void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex
     std::vector<Eigen::Vector3d> X(m);
     for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
     // The mapped centres near the surface (within half their window radius)
-    // with their nearest vertices; the RMS of those distances.
+    // with their nearest vertices and those vertices' normals.
     struct Pairs {
         std::vector<Eigen::Vector3d> q, p, n;
-        double rms = INFINITY;
     };
     auto pairs_of = [&](const Similarity& S) {
         Pairs P;
-        double se = 0;
         for (int i = 0; i < m; ++i) {
             const Eigen::Vector3d y = S.apply(X[i]);
             double d = 0;
@@ -402,9 +400,7 @@ void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex
             P.q.push_back(y);
             P.p.push_back(ev(a.surface.P[v]));
             P.n.push_back(ev(a.metrics.vertex_normal[v]));
-            se += d * d;
         }
-        if (!P.q.empty()) P.rms = std::sqrt(se / static_cast<double>(P.q.size()));
         return P;
     };
     const Pairs start = pairs_of(T);
@@ -461,17 +457,20 @@ void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex
 // recovery needs (a window moved by a vertex, or a radius off by 0.4 %, leaves
 // a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
 // vertex lies that close and the registration stays as it was.
+// The mean length of the edges at vertex v (0 for an isolated vertex).
+double mean_edge_at(const Analyzed& a, long v) {
+    const Surface& s = a.surface;
+    double edge = 0;
+    int deg = 0;
+    for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
+    return deg > 0 ? edge / deg : 0.0;
+}
+
 bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex& nearest, bool use_hint, Similarity& T) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m), Y(m);
     for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
-    auto local_edge = [&](long v) {
-        double edge = 0;
-        int deg = 0;
-        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
-        return deg > 0 ? edge / deg : 0.0;
-    };
     // The record's vertex indices first (recovery only): right whenever the
     // suspect kept the original's vertex order (the marked file itself,
     // transformed or not). Detection does not use them: a reordered copy must
@@ -489,7 +488,7 @@ bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex
         if (use.size() >= 4 && fit_similarity(X, Y, use, F)) {
             std::vector<int> close;
             for (int i : use)
-                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * local_edge(rec.patches[i].centre_vertex)) close.push_back(i);
+                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * mean_edge_at(a, rec.patches[i].centre_vertex)) close.push_back(i);
             if (close.size() >= 4 && close.size() * 4 >= use.size() * 3 && fit_similarity(X, Y, close, F)) {
                 T = F;
                 return true;
@@ -544,17 +543,13 @@ bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex
 // original's vertices reads ~0 there; the snaps' own test, four centres,
 // can be met by chance on a dense mesh from a start several edges off).
 bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVertex& nearest, const Similarity& T) {
-    const Surface& s = a.surface;
     int close = 0, near = 0;
     for (const RecordPatch& rp : rec.patches) {
         double d = 0;
         const long v = nearest.find(vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2]))), &d);
         if (v < 0) continue;
-        double edge = 0;
-        int deg = 0;
-        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
-        if (deg == 0 || !(edge > 0)) continue;
-        edge /= deg;
+        const double edge = mean_edge_at(a, v);
+        if (!(edge > 0)) continue;
         if (d < 2 * edge) ++near;
         if (d < 0.2 * edge) ++close;
     }
