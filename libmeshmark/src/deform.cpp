@@ -126,6 +126,28 @@ LaplaceSystem::~LaplaceSystem() = default;
 
 std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
 
+const std::vector<std::uint32_t>& LaplaceSystem::vertices() const { return impl_->vert; }
+
+std::vector<std::uint32_t> system_rows(const Surface& s, const std::vector<std::pair<std::uint32_t, double>>& support,
+                                       int rings) {
+    std::vector<std::uint32_t> seen;  // breadth-first order
+    std::vector<std::uint8_t> in(s.n(), 0);
+    for (auto [v, w] : support)
+        if (!in[v]) { in[v] = 1; seen.push_back(v); }
+    std::size_t begin = 0;
+    for (int r = 1; r <= rings + 1; ++r) {
+        const std::size_t end = seen.size();
+        for (std::size_t q = begin; q < end; ++q) {
+            const std::uint32_t u = seen[q];
+            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k)
+                if (!in[s.adj[k]]) { in[s.adj[k]] = 1; seen.push_back(s.adj[k]); }
+        }
+        begin = end;
+    }
+    std::sort(seen.begin(), seen.end());
+    return seen;
+}
+
 namespace {
 // The right-hand side LR^T G_k delta of patch k's response (unknowns x 3),
 // from the rows of patch k only: per unknown, the same products summed in the

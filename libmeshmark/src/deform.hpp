@@ -20,6 +20,13 @@ int region_rings();
 // sum of their gains times its shares.
 using Support = std::vector<std::vector<std::pair<std::uint32_t, double>>>;
 
+// The vertices a system over `support` with `rings` has Laplacian rows at:
+// those within rings + 1 edges of a supported vertex, in increasing order.
+// Systems whose row sets are disjoint do not touch each other: the system over
+// their supports together is block-diagonal, each block the system of one.
+std::vector<std::uint32_t> system_rows(const Surface& s, const std::vector<std::pair<std::uint32_t, double>>& support,
+                                       int rings);
+
 class LaplaceSystem {
 public:
     // Vertices take the vertex constraint with weight beta * (1 - share), the
@@ -39,6 +46,8 @@ public:
     std::vector<Vec3> invert(const std::vector<Vec3>& Y, const std::vector<double>& gains) const;
 
     std::size_t unknowns() const;
+    // The surface vertices solved for (unknown order); responses are zero elsewhere.
+    const std::vector<std::uint32_t>& vertices() const;
 
     struct Impl;
 

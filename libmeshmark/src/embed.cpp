@@ -17,6 +17,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <functional>
+#include <map>
 
 #include "deform.hpp"
 #include "internal.hpp"
@@ -100,9 +102,26 @@ Windows patch_windows(const Analyzed& a) {
 constexpr double kLoopTolerance = 1e-7;
 constexpr double kProbeTolerance = 1e-5;
 
+// A displacement field that is zero but at `vertex` (increasing).
+struct Response {
+    std::vector<std::uint32_t> vertex;
+    std::vector<Vec3> d;
+};
+
+// A response of `sys` (a full field, zero off its unknowns), at its unknowns.
+Response response_at_unknowns(const LaplaceSystem& sys, const std::vector<Vec3>& full) {
+    Response r;
+    r.vertex = sys.vertices();
+    r.d.reserve(r.vertex.size());
+    for (std::uint32_t v : r.vertex) r.d.push_back(full[v]);
+    return r;
+}
+
 struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
     std::vector<double> cost;  // squared displacement per unit gain
+    std::vector<Response> u;   // per patch: its response to gain 1, from its own window's system
+    std::vector<std::vector<std::uint32_t>> rows;  // per patch: that system's Laplacian rows (system_rows)
 };
 
 // Patches closer than a few filter widths are probed in different rounds, so
@@ -160,15 +179,16 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     // above 0.002 within 1.6 %, 16 of them within 0.2 %; the 8 weaker ones,
     // far below the 0.5 h an extra carrier needs, within 11 %).
     const double tq = cpu_seconds();
-    std::vector<std::vector<Vec3>> u;
+    std::vector<Response>& u = pr.u;
     u.reserve(k);
     for (int j = 0; j < k; ++j) {
         LaplaceSystem one(s, a.metrics, Support{win.support[j]}, p, region_rings());
-        u.push_back(one.response(0, s.P));
+        u.push_back(response_at_unknowns(one, one.response(0, s.P)));
+        pr.rows.push_back(system_rows(s, win.support[j], region_rings()));
     }
     if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "time: probe systems %.3f s\n", cpu_seconds() - tq);
     for (int j = 0; j < k; ++j)
-        for (std::size_t v = 0; v < s.n(); ++v) pr.cost[j] += u[j][v].dot(u[j][v]);
+        for (const Vec3& d : u[j].d) pr.cost[j] += d.dot(d);
     Surface t = s;
     // One round: the patches of group c moved by sg * g0 together; returns
     // each one's d log S / d gain measured there.
@@ -176,7 +196,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         t.P = s.P;
         for (int j = 0; j < k; ++j)
             if (grp[j] == c)
-                for (std::size_t v = 0; v < t.P.size(); ++v) t.P[v] += u[j][v] * (sg * g0);
+                for (std::size_t q = 0; q < u[j].vertex.size(); ++q) t.P[u[j].vertex[q]] += u[j].d[q] * (sg * g0);
         Metrics mm = compute_metrics(t);
         std::vector<double> kap = curvature(t, mm, p.sigma * a.ref_length, a.ref_length, &base, kProbeTolerance);
         for (int j = 0; j < k; ++j) {
@@ -237,8 +257,67 @@ std::vector<int> assign_payload(int n, int nb, const std::vector<std::vector<dou
     return pb;
 }
 
+// Responses of clusters of windows whose systems touch, by the windows in
+// embedding order: kept across attempts, which mostly differ by one window.
+using ResponseCache = std::map<std::vector<int>, std::vector<Response>>;
+
+// The responses of the deformation system over the supports `sup` of the
+// patches pid (in embedding order) to gain 1 on each. That system splits into
+// blocks, one per cluster of windows whose systems share a Laplacian row
+// (Probe::rows); a window alone in its block answers as its own system, which
+// the probe solved, and each larger block is solved as one system. The same
+// responses as the system over all the supports, but for rounding (the
+// factorisation orders the unknowns otherwise).
+std::vector<Response> joint_responses(const Analyzed& a, const Probe& pr, const std::vector<int>& pid,
+                                      const Support& sup, const Params& p, ResponseCache& cache, bool debug) {
+    const int m = static_cast<int>(pid.size());
+    std::vector<int> parent(m);
+    std::iota(parent.begin(), parent.end(), 0);
+    std::function<int(int)> root = [&](int x) { return parent[x] == x ? x : parent[x] = root(parent[x]); };
+    std::vector<int> owner(a.surface.n(), -1);  // the first window (embedding position) with a row there
+    for (int i = 0; i < m; ++i)
+        for (std::uint32_t v : pr.rows[pid[i]]) {
+            if (owner[v] < 0) owner[v] = i;
+            else {
+                const int x = root(owner[v]), y = root(i);
+                if (x != y) parent[std::max(x, y)] = std::min(x, y);
+            }
+        }
+    std::vector<Response> U(m);
+    int systems = 0, cached = 0;
+    std::size_t largest = 0;
+    for (int i = 0; i < m; ++i) {
+        if (root(i) != i) continue;
+        std::vector<int> members;  // embedding positions, increasing
+        for (int q = i; q < m; ++q)
+            if (root(q) == i) members.push_back(q);
+        if (members.size() == 1) { U[i] = pr.u[pid[i]]; continue; }
+        std::vector<int> key;
+        for (int q : members) key.push_back(pid[q]);
+        auto it = cache.find(key);
+        if (it == cache.end()) {
+            Support part;
+            for (int q : members) part.push_back(sup[q]);
+            LaplaceSystem sys(a.surface, a.metrics, part, p, region_rings());
+            largest = std::max(largest, sys.unknowns());
+            const std::vector<std::vector<Vec3>> full = sys.responses(a.surface.P);
+            std::vector<Response> r;
+            for (const std::vector<Vec3>& f : full) r.push_back(response_at_unknowns(sys, f));
+            it = cache.emplace(key, std::move(r)).first;
+            ++systems;
+        } else {
+            ++cached;
+        }
+        for (std::size_t q = 0; q < members.size(); ++q) U[members[q]] = it->second[q];
+    }
+    if (debug)
+        std::fprintf(stderr, "responses: %d windows, %d new systems (largest %zu unknowns), %d from earlier attempts\n", m,
+                     systems, largest, cached);
+    return U;
+}
+
 Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
-                int m, const std::string& bits, std::uint64_t seed, const Params& p, bool debug) {
+                int m, const std::string& bits, std::uint64_t seed, const Params& p, ResponseCache& cache, bool debug) {
     // m: the number of carriers (>= bits.size()).
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
@@ -331,14 +410,12 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     }
     const int ng = static_cast<int>(gained.size());
     double t0 = cpu_seconds();
-    LaplaceSystem sys(s, a.metrics, sup, p, region_rings());
-    if (debug) std::fprintf(stderr, "time: system %.3f s, %zu unknowns\n", cpu_seconds() - t0, sys.unknowns());
-    const std::vector<std::vector<Vec3>> U = sys.responses(s.P);  // the values of sys.response(g, s.P), g < ng
+    const std::vector<Response> U = joint_responses(a, pr, pid, sup, p, cache, debug);  // U[g]: gain 1 on patch g
     auto positions_for = [&](const std::vector<double>& gv) {
         std::vector<Vec3> P = s.P;
         for (int g = 0; g < ng; ++g)
             if (gv[g] != 0)
-                for (std::size_t v = 0; v < P.size(); ++v) P[v] += U[g][v] * gv[g];
+                for (std::size_t q = 0; q < U[g].vertex.size(); ++q) P[U[g].vertex[q]] += U[g].d[q] * gv[g];
         return P;
     };
     if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);
@@ -542,6 +619,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     const int probe_usable = usable;
     int cap = max_carriers;
     Attempt best;
+    ResponseCache cache;
     EmbedResult res;
     int iterations = 0;
     bool failed_with_extras = false, restarted = false;
@@ -563,7 +641,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
                            (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-        best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, p, debug);
+        best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, p, cache, debug);
         iterations += best.iterations;
         const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
         if (!best.ok) {
