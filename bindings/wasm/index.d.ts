@@ -94,6 +94,8 @@ export interface Params {
   max_iterations?: number;
   min_psnr?: number;
   alpha_detect?: number;
+  /** How the carriers' deformations combine: each window's own system (default) or one joint system. */
+  deformation?: "superposed" | "joint";
 }
 
 export interface EmbedOptions extends FormatOption {

@@ -121,7 +121,6 @@ struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
     std::vector<double> cost;  // squared displacement per unit gain
     std::vector<Response> u;   // per patch: its response to gain 1, from its own window's system
-    std::vector<std::vector<std::uint32_t>> rows;  // per patch: that system's Laplacian rows (system_rows)
 };
 
 // Patches closer than a few filter widths are probed in different rounds, so
@@ -184,7 +183,6 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     for (int j = 0; j < k; ++j) {
         LaplaceSystem one(s, a.metrics, Support{win.support[j]}, p, region_rings());
         u.push_back(response_at_unknowns(one, one.response(0, s.P)));
-        pr.rows.push_back(system_rows(s, win.support[j], region_rings()));
     }
     if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "time: probe systems %.3f s\n", cpu_seconds() - tq);
     for (int j = 0; j < k; ++j)
@@ -264,7 +262,7 @@ using ResponseCache = std::map<std::vector<int>, std::vector<Response>>;
 // The responses of the deformation system over the supports `sup` of the
 // patches pid (in embedding order) to gain 1 on each. That system splits into
 // blocks, one per cluster of windows whose systems share a Laplacian row
-// (Probe::rows); a window alone in its block answers as its own system, which
+// (system_rows); a window alone in its block answers as its own system, which
 // the probe solved, and each larger block is solved as one system. The same
 // responses as the system over all the supports, but for rounding (the
 // factorisation orders the unknowns otherwise).
@@ -276,7 +274,7 @@ std::vector<Response> joint_responses(const Analyzed& a, const Probe& pr, const 
     std::function<int(int)> root = [&](int x) { return parent[x] == x ? x : parent[x] = root(parent[x]); };
     std::vector<int> owner(a.surface.n(), -1);  // the first window (embedding position) with a row there
     for (int i = 0; i < m; ++i)
-        for (std::uint32_t v : pr.rows[pid[i]]) {
+        for (std::uint32_t v : system_rows(a.surface, sup[i], region_rings())) {
             if (owner[v] < 0) owner[v] = i;
             else {
                 const int x = root(owner[v]), y = root(i);
@@ -410,7 +408,13 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     }
     const int ng = static_cast<int>(gained.size());
     double t0 = cpu_seconds();
-    const std::vector<Response> U = joint_responses(a, pr, pid, sup, p, cache, debug);  // U[g]: gain 1 on patch g
+    // U[g]: the displacement of gain 1 on patch g. Superposed (the default):
+    // each window's response in its own system, which the probe solved.
+    std::vector<Response> U;
+    if (p.deformation == Deformation::superposed)
+        for (int g = 0; g < ng; ++g) U.push_back(pr.u[pid[g]]);
+    else
+        U = joint_responses(a, pr, pid, sup, p, cache, debug);
     auto positions_for = [&](const std::vector<double>& gv) {
         std::vector<Vec3> P = s.P;
         for (int g = 0; g < ng; ++g)

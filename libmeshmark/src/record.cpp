@@ -27,7 +27,8 @@ json params_json(const Params& p) {
                 {"min_patch", p.min_patch}, {"h", p.h},
                 {"alpha", p.alpha},       {"beta", p.beta},
                 {"max_iterations", p.max_iterations}, {"min_psnr", p.min_psnr},
-                {"alpha_detect", p.alpha_detect}};
+                {"alpha_detect", p.alpha_detect},
+                {"deformation", p.deformation == Deformation::joint ? "joint" : "superposed"}};
 }
 
 template <class T>
@@ -137,6 +138,13 @@ Record Record::from_json(const std::string& text) {
     r.params.max_iterations = static_cast<int>(get_num(p, "max_iterations", "params"));
     r.params.min_psnr = get_num(p, "min_psnr", "params");
     r.params.alpha_detect = get_num(p, "alpha_detect", "params");
+    // Optional (records before 2026-12-15 lack it; they were embedded jointly).
+    r.params.deformation = Deformation::joint;
+    if (p.contains("deformation")) {
+        const std::string d = get<std::string>(p, "deformation", "params");
+        if (d == "superposed") r.params.deformation = Deformation::superposed;
+        else if (d != "joint") bad_record("params.deformation must be \"superposed\" or \"joint\", not \"" + d + "\"");
+    }
     if (!(r.params.sigma > 0) || !(r.params.h > 0) || !(r.params.growing_fraction > 0 && r.params.growing_fraction <= 1))
         bad_record("parameters out of range");
     r.bits = get<std::string>(j, "bits", "the record");

@@ -42,26 +42,49 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     // The system of the current estimate: every window detection read, at
     // the vertex it was read at (the record's centre is a vertex of the
     // original) with the radius it was read with.
+    const bool superposed = rec.params.deformation == Deformation::superposed;
     struct Ops {
         std::vector<double> gains;
-        std::unique_ptr<LaplaceSystem> sys;
-    };
-    auto build = [&](const Analyzed& est) {
-        Ops o;
         Support sup;
+        std::unique_ptr<LaplaceSystem> sys;  // over all the supports (joint records; round 0)
+    };
+    auto build = [&](const Analyzed& est, bool joint_system) {
+        Ops o;
         for (int i = 0; i < m; ++i) {
             const long v = match.window_vertex[i];
             if (v < 0) continue;  // unread (cropped away): nothing to invert there
-            sup.push_back(window_support(est.surface, est.metrics, est.kappa, est.surface.P[v], match.window_radius[i],
-                                         rec.threshold));
+            o.sup.push_back(window_support(est.surface, est.metrics, est.kappa, est.surface.P[v], match.window_radius[i],
+                                           rec.threshold));
             o.gains.push_back(rec.patches[i].gain);
         }
         if (debug) std::fprintf(stderr, "recover: %zu of %d windows inverted\n", o.gains.size(), m);
-        if (!o.gains.empty()) o.sys.reset(new LaplaceSystem(est.surface, est.metrics, sup, rec.params, region_rings()));
+        if (!o.gains.empty() && joint_system)
+            o.sys.reset(new LaplaceSystem(est.surface, est.metrics, o.sup, rec.params, region_rings()));
         return o;
     };
-    // Round 0: invert with the marked mesh's operators.
-    Ops ops = build(a);
+    // The forward embedding of X with the operators of `est`: X plus each
+    // window's response times its gain, from one system over all the windows
+    // (joint records) or from each window's own (superposed).
+    auto embed_forward = [&](const Analyzed& est, const Ops& o, const std::vector<Vec3>& X) {
+        std::vector<Vec3> E = X;
+        if (!superposed) {
+            const std::vector<std::vector<Vec3>> U = o.sys->responses(X);
+            for (std::size_t g = 0; g < o.gains.size(); ++g)
+                for (std::size_t v = 0; v < E.size(); ++v) E[v] += U[g][v] * o.gains[g];
+            return E;
+        }
+        for (std::size_t g = 0; g < o.gains.size(); ++g) {
+            LaplaceSystem one(est.surface, est.metrics, Support{o.sup[g]}, rec.params, region_rings());
+            const std::vector<Vec3> u = one.response(0, X);
+            for (std::uint32_t v : one.vertices()) E[v] += u[v] * o.gains[g];
+        }
+        return E;
+    };
+    // Round 0: invert with the marked mesh's operators, through one system
+    // over all the windows (exact for a joint record; for a superposed one a
+    // start the rounds below correct: the two deformations differ only where
+    // windows' systems overlap).
+    Ops ops = build(a, true);
     std::vector<Vec3> X = Y;
     if (ops.sys) X = ops.sys->invert(Y, ops.gains);
     // Then correct the residual of the forward embedding with the estimate's
@@ -94,14 +117,9 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
         const double sig = rec.params.sigma * ref;
         if (!filter) filter.reset(new Diffusion(a.surface, a.metrics, sig * sig / 4.0));
         est.kappa = curvature(est.surface, est.metrics, sig, ref, filter.get(), kFilterTolerance, &filtered);
-        Ops eo = build(est);
-        if (!eo.sys) break;
-        std::vector<Vec3> E = X;
-        const std::vector<std::vector<Vec3>> U = eo.sys->responses(X);
-        for (std::size_t g = 0; g < eo.gains.size(); ++g) {
-            const std::vector<Vec3>& u = U[g];
-            for (std::size_t v = 0; v < E.size(); ++v) E[v] += u[v] * eo.gains[g];
-        }
+        Ops eo = build(est, !superposed);
+        if (eo.gains.empty()) break;
+        const std::vector<Vec3> E = embed_forward(est, eo, X);
         double se = 0;
         for (std::size_t v = 0; v < X.size(); ++v) {
             Vec3 r = Y[v] - E[v];

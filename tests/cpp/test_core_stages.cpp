@@ -8,6 +8,8 @@
 #include <numeric>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include "fixtures.hpp"
 #include "internal.hpp"
 
@@ -192,6 +194,43 @@ TEST(Record, RoundTripAndChecksum) {
     EXPECT_THROW(Record::from_json(j.substr(0, j.size() / 2)), Error);
 }
 
+// A record edited as JSON, its checksum made anew (as the writer makes it:
+// crc32 of the compact dump without the checksum).
+std::string rechecksum(nlohmann::json j) {
+    j.erase("checksum");
+    char hex[16];
+    std::snprintf(hex, sizeof hex, "%08x", static_cast<unsigned>(meshmark::detail::crc32(j.dump())));
+    j["checksum"] = std::string("crc32:") + hex;
+    return j.dump(1);
+}
+
+// params.deformation: written by every embed, read back; records made
+// before it existed (no field) were embedded jointly and are read so.
+TEST(Record, DeformationField) {
+    EmbedOptions eo;
+    eo.seed = 3;
+    EmbedResult r = embed(model(), eo);
+    EXPECT_EQ(r.record.params.deformation, Deformation::superposed);
+    const nlohmann::json j = nlohmann::json::parse(r.record.to_json());
+    EXPECT_EQ(j["params"]["deformation"], "superposed");
+    EXPECT_EQ(Record::from_json(r.record.to_json()).params.deformation, Deformation::superposed);
+    // Without the field (and with its checksum made anew, as an older
+    // writer made it): joint.
+    nlohmann::json old = j;
+    old["params"].erase("deformation");
+    Record legacy = Record::from_json(rechecksum(old));
+    EXPECT_EQ(legacy.params.deformation, Deformation::joint);
+    nlohmann::json bad = j;
+    bad["params"]["deformation"] = "sideways";
+    try {
+        Record::from_json(rechecksum(bad));
+        FAIL() << "unknown deformation accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_record);
+        EXPECT_NE(std::string(e.what()).find("sideways"), std::string::npos) << e.what();
+    }
+}
+
 TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     Mesh m = model();
     EmbedOptions eo;
@@ -356,10 +395,23 @@ TEST(Recover, AboveNinetyDecibels) {
     RecoverResult rm = recover(moved, r.record);
     Mesh target = similar(m, 21);
     std::printf("recovered after similarity + reordering %.1f dB\n", psnr(target, rm.positions.data()));
-    // Measured 137.6 and 137.8 dB: the operators are rebuilt exactly (docs/method.md §7);
+    // Measured 130.8 and 131.0 dB (2026-12-15; the same before and after each
+    // window got its own deformation system): the operators are rebuilt exactly (docs/method.md §7);
     // 110 dB leaves room for other fixtures and flags a return to inexact operators.
     EXPECT_GE(psnr(m, rr.positions.data()), 110.0);
     EXPECT_GE(psnr(target, rm.positions.data()), 110.0);
+    // A mark embedded with one system over all the windows (the records
+    // before params.deformation) recovers through that system.
+    EmbedOptions ej = eo;
+    ej.params.deformation = Deformation::joint;
+    EmbedResult rj = embed(m, ej);
+    ASSERT_EQ(rj.record.params.deformation, Deformation::joint);
+    EXPECT_NE(rj.positions, r.positions);
+    Mesh marked_j = m;
+    marked_j.positions = rj.positions;
+    RecoverResult rrj = recover(marked_j, rj.record);
+    std::printf("joint deformation: recovered %.1f dB (marked %.1f dB)\n", psnr(m, rrj.positions.data()), rj.psnr);
+    EXPECT_GE(psnr(m, rrj.positions.data()), 110.0);
     try {
         recover(m, r.record);
         FAIL() << "recovered an unmarked mesh";

@@ -32,8 +32,9 @@ class Params:
     max_iterations: int
     min_psnr: float
     alpha_detect: float
+    deformation: str  # 'superposed' (default) or 'joint'
     def __init__(self) -> None: ...
-    def to_dict(self) -> Dict[str, float]: ...
+    def to_dict(self) -> Dict[str, Union[float, str]]: ...
 
 class Record:
     """meshmark::Record: what detection and recovery need (the JSON text is the interchange format)."""

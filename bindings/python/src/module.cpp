@@ -113,6 +113,7 @@ py::dict params_dict(const meshmark::Params& p) {
     d["max_iterations"] = p.max_iterations;
     d["min_psnr"] = p.min_psnr;
     d["alpha_detect"] = p.alpha_detect;
+    d["deformation"] = p.deformation == meshmark::Deformation::joint ? "joint" : "superposed";
     return d;
 }
 
@@ -308,6 +309,18 @@ PYBIND11_MODULE(_core, m) {
         .def_readwrite("max_iterations", &meshmark::Params::max_iterations)
         .def_readwrite("min_psnr", &meshmark::Params::min_psnr)
         .def_readwrite("alpha_detect", &meshmark::Params::alpha_detect)
+        .def_property(
+            "deformation",
+            [](const meshmark::Params& p) {
+                return std::string(p.deformation == meshmark::Deformation::joint ? "joint" : "superposed");
+            },
+            [](meshmark::Params& p, const std::string& v) {
+                if (v == "superposed") p.deformation = meshmark::Deformation::superposed;
+                else if (v == "joint") p.deformation = meshmark::Deformation::joint;
+                else throw py::value_error("deformation must be 'superposed' or 'joint', not '" + v + "'");
+            },
+            "how the carriers' deformations combine: 'superposed' (each window's own system; the default) or "
+            "'joint' (one system over all the carriers' windows, as records before 2026-12-15)")
         .def("to_dict", &params_dict)
         .def("__repr__", [](const meshmark::Params& p) {
             return "Params(" + py::str(params_dict(p)).cast<std::string>() + ")";

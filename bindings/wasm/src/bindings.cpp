@@ -126,6 +126,12 @@ Params params_from(const json& o, Params p) {
             throw Error(Status::invalid_argument, "options.params.max_iterations must be an integer");
         p.max_iterations = o["max_iterations"].get<int>();
     }
+    if (o.contains("deformation")) {
+        const json& d = o["deformation"];
+        if (d == "superposed") p.deformation = Deformation::superposed;
+        else if (d == "joint") p.deformation = Deformation::joint;
+        else throw Error(Status::invalid_argument, "options.params.deformation must be \"superposed\" or \"joint\"");
+    }
     return p;
 }
 

@@ -67,6 +67,13 @@ struct MeshView {
 // ---------------------------------------------------------------- parameters
 // Defaults are the paper's where they serve (sigma, growing area, minimum patch
 // size, alpha, beta); the others are ours and documented in docs/method.md.
+// How the carriers' deformations combine (docs/method.md §4, "one system per
+// window"): each window's deformation solved in a system of its own and the
+// results added (the default), or one system over all the carriers' windows
+// (what records written before 2026-12-15 used; they lack the field and are
+// read as joint, so that recovery inverts what was embedded).
+enum class Deformation { superposed, joint };
+
 struct Params {
     double sigma = 0.015;          // Gaussian filter scale, fraction of the bounding-box diagonal
     double growing_fraction = 0.30; // top fraction of curvature forming the growing area
@@ -77,6 +84,7 @@ struct Params {
     int max_iterations = 12;       // closed-loop embedding iterations
     double min_psnr = 70.0;        // the embedder refuses to write a mark below this PSNR (dB)
     double alpha_detect = 1e-3;    // detection threshold on the p-value
+    Deformation deformation = Deformation::superposed;  // see above
 };
 
 // ---------------------------------------------------------------- record
