@@ -96,10 +96,12 @@ Windows patch_windows(const Analyzed& a) {
 }
 
 // The relative residual of the filter's solves in the probe and in phase 1
-// (steering only): 1e-7 moves a salient value by about 1e-7 of itself, against
-// a target band of 5 % of h = 0.02. Phase 2, the verdict, solves to the
-// detector's kFilterTolerance.
-constexpr double kLoopTolerance = 1e-7;
+// (steering only): 1e-5 moves a salient value by about 1e-5 of itself, a
+// hundredth of the target band (5 % of h = 0.02). Phase 2, the verdict,
+// solves to the detector's kFilterTolerance. (Phase 1 solved to 1e-7 until
+// 2026-12-15: euclid/dragon.ply took 8 CG iterations per solve there, 4-5
+// at 1e-5, with the same carriers and PSNR.)
+constexpr double kLoopTolerance = 1e-5;
 constexpr double kProbeTolerance = 1e-5;
 
 // A displacement field that is zero but at `vertex` (increasing).
