@@ -467,7 +467,7 @@ struct Diffusion::Impl {
     Operator op;
     LDLT chol;
     Ldlt3 solver;  // z = A0^-1 r through chol, three columns at once
-    Ldlt3 precond;  // the same with L's values rounded to float: solve_nearby's preconditioner
+    Ldlt3 precond;  // an approximation of it (Ldlt3::Values::preconditioner): solve_nearby's preconditioner
     Field base;  // the filtered vertex normals of the original surface
 };
 
@@ -478,7 +478,7 @@ Diffusion::Diffusion(const Surface& s, const Metrics& m, double t) : impl_(new I
     if (impl_->chol.info() != Eigen::Success)
         throw Error(Status::invalid_mesh, "curvature filter could not be factorised (degenerate geometry)");
     impl_->solver.init(impl_->chol, Ldlt3::Arithmetic::divide);
-    impl_->precond.init(impl_->chol, Ldlt3::Arithmetic::divide, Ldlt3::Values::rounded_to_float);
+    impl_->precond.init(impl_->chol, Ldlt3::Arithmetic::divide, Ldlt3::Values::preconditioner);
     Field b = rhs_of(m, m.vertex_normal);
     impl_->base = b;
     impl_->solver.solve(b.data(), impl_->base.data());

@@ -18,6 +18,7 @@
 // measured no faster inside the library, for 12 bytes per entry more.)
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -31,10 +32,19 @@ public:
     using Factor = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>;
     enum class Arithmetic { divide, eigen };
 
-    // Storage of L's values: the factor's own doubles, or a copy rounded to
-    // float (half the bytes to stream; for a preconditioner only, where the
-    // rounding changes the iterates but not the tolerance they reach).
-    enum class Values { exact, rounded_to_float };
+    // Storage of L's values: the factor's own doubles, or a copy for a
+    // preconditioner only, where the approximation changes the iterates but
+    // not the tolerance they reach: the values rounded to float (half the
+    // bytes to stream) and the entries below kDropped in magnitude left out.
+    // L of the curvature filter (M + t L_cot) is unit lower triangular and
+    // its fill decays away from the diagonal: at 1e-3, 45 % of the entries of
+    // euclid/dragon.ply's factor stay (520 510 of 1 147 833), and the embedder's
+    // CG took the same number of iterations as with all of them on five corpus
+    // models (dragon 81, nefertiti 27, horse.ply 40, beast 49, rocker-arm 39;
+    // at 1e-2, 30 % stay and dragon takes 87). Dropping keeps L D L^T
+    // symmetric positive definite (D > 0), so CG stays well defined.
+    enum class Values { exact, preconditioner };
+    static constexpr double kDropped = 1e-3;
 
     Ldlt3() = default;
     // `chol` must outlive this object and stay unchanged (its L is read in place).
@@ -47,10 +57,21 @@ public:
         Ci_ = L.innerIndexPtr();
         Cx_ = L.valuePtr();
         fx_.clear();
-        if (values == Values::rounded_to_float) {
-            const std::size_t nnz = n_ > 0 ? static_cast<std::size_t>(Cp_[n_]) : 0;
-            fx_.resize(nnz);
-            for (std::size_t q = 0; q < nnz; ++q) fx_[q] = static_cast<float>(Cx_[q]);
+        own_p_.clear();
+        own_i_.clear();
+        if (values == Values::preconditioner) {
+            own_p_.assign(n_ + 1, 0);
+            for (std::size_t j = 0; j < n_; ++j) {
+                for (int q = Cp_[j]; q < Cp_[j + 1]; ++q)
+                    if (std::fabs(Cx_[q]) >= kDropped) {
+                        own_i_.push_back(Ci_[q]);
+                        fx_.push_back(static_cast<float>(Cx_[q]));
+                    }
+                own_p_[j + 1] = static_cast<int>(own_i_.size());
+            }
+            Cp_ = own_p_.data();
+            Ci_ = own_i_.data();
+            Cx_ = nullptr;  // the exact values are not this object's any more
         }
         const auto& D = chol.vectorD();
         d_.resize(n_);
@@ -212,6 +233,7 @@ private:
     std::vector<double> d_, inv_d_;
     std::vector<int> src_, dst_;
     std::vector<float> fx_;
+    std::vector<int> own_p_, own_i_;  // L's pattern without the dropped entries (Values::preconditioner)
     mutable std::vector<double> y_;
     mutable std::vector<double> yw_;  // solve_columns' work buffer
 };
