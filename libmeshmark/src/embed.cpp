@@ -483,6 +483,15 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             // rises of 0.7-0.98 % for 12 iterations before failing).
             errs[g].push_back(err);
             const std::size_t ne = errs[g].size();
+            // Early: more than half of D off at each of the first three
+            // iterations and never 10 % nearer than at the first (the same
+            // dragon, seed 20261214: a patch at +0.90, +0.69, +0.93 % whose
+            // attempt failed after 6 iterations, now after 3). With seeds
+            // 12345 and 20261214 on the 25 models of the corpus sweep, every
+            // embedding took the same attempts, carriers and PSNR as without.
+            if (ne == 3 && err > 0.5 * D && errs[g][1] > 0.5 * D && errs[g][0] > 0.5 * D &&
+                std::min(err, errs[g][1]) > 0.9 * errs[g][0])
+                stuck = true;
             if (ne >= 6 && err > 0.25 * D && errs[g][ne - 2] > 0.25 * D && errs[g][ne - 3] > 0.25 * D) {
                 const double recent = std::min({errs[g][ne - 1], errs[g][ne - 2], errs[g][ne - 3]});
                 const double before = *std::min_element(errs[g].begin(), errs[g].end() - 3);
