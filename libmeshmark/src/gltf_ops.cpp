@@ -225,7 +225,7 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             Report plain;
             if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
                 plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
-            if (!plain.detected) continue;  // does not read back unattacked: keep the mark there is
+            if (!plain.detected || plain.ber > 0) continue;  // does not read back in full unattacked: keep the mark there is
             const Report r = check(again, k, trial_records[k]);
             if (std::getenv("MESHMARK_DEBUG"))
                 std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
@@ -323,7 +323,11 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                 r = detect_on(back.meshes()[k], back.meshes()[k].surface, records[k]);
             o.verify_ber = r.ber;
             o.verify_p_value = r.p_value;
-            if (!r.detected) {
+            // Every bit, not only the decision: a mark that already loses a
+            // bit to our own encoding (float32 or Draco positions) is too weak
+            // to keep (BrainStem_threejs-reexport mesh 11, PSNR 101.9 dB,
+            // read 11 of 12 bits back, detected, and 0 of 12 at 11 bits).
+            if (!r.detected || r.ber > 0) {
                 std::ostringstream os;
                 os << "the mark did not read back from the encoded output (BER " << r.ber << ", p " << r.p_value
                    << ")";

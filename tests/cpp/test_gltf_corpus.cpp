@@ -272,6 +272,30 @@ TEST(GltfCorpus, DracoEinsteinAfterDracoTranscoder) {
     }
 }
 
+// Every mesh the embedder keeps marked reads back in full from the bytes it
+// wrote. BrainStem_threejs-reexport (59 meshes, seed 20261214): its mesh 11
+// was kept at PSNR 101.9 dB reading 11 of 12 bits from the output (detected,
+// p 5.7e-4: the decision alone let it through) and none at 11 bits.
+TEST(GltfCorpus, KeptMarksReadBackInFull) {
+    std::string dir = gltf_test::corpus_dir();
+    if (dir.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    gltf::AssetEmbedOptions eo;
+    eo.embed.seed = 20261214;
+    const std::string in = io::read_file(dir + "/skinned/BrainStem_threejs-reexport.glb");
+    gltf::AssetEmbedResult r = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+    int marked = 0;
+    for (const auto& m : r.meshes) {
+        if (!m.marked) continue;
+        ++marked;
+        EXPECT_EQ(m.verify_ber, 0.0) << "mesh " << m.mesh << ": " << r.summary_json;
+    }
+    EXPECT_GE(marked, 5);
+    gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0) << d.to_json();
+    for (const auto& m : d.meshes) EXPECT_EQ(m.report.ber, 0.0) << "mesh " << m.record_mesh;
+}
+
 TEST(GltfCorpus, Sweep) {
     const char* out_env = std::getenv("MESHMARK_GLTF_SWEEP");
     if (!out_env || !*out_env) GTEST_SKIP() << "set MESHMARK_GLTF_SWEEP=<folder> (tests/gltf/corpus-check.sh)";
