@@ -239,3 +239,14 @@ def test_files_roundtrip(mm, marked_model, tmp_path):
     m2 = m.mesh.with_vertices(m.marked)
     m2.save(tmp_path / "again.obj")
     assert (tmp_path / "again.obj").read_bytes() == out.read_bytes()
+
+
+def test_deformation_parameter(mm, marked_model):
+    # every embed records how the carriers' deformations combine
+    m = marked_model(ROUNDTRIP_MODELS[0])
+    assert m.record.params.deformation == "superposed"
+    assert json.loads(m.record.to_json())["params"]["deformation"] == "superposed"
+    assert mm.make_params(deformation="joint").deformation == "joint"
+    for bad in ("sideways", 1.0, None):
+        with pytest.raises(mm.InvalidInputError, match="deformation"):
+            mm.make_params(deformation=bad)

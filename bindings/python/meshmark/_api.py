@@ -27,6 +27,8 @@ Params = _core.Params
 #: names accepted as **params (meshmark::Params)
 PARAM_NAMES = tuple(Params().to_dict().keys())
 _INT_PARAMS = {"max_iterations"}
+#: parameters whose value is a name (the choices are the core's)
+_STR_PARAMS = {"deformation": ("superposed", "joint")}
 
 #: payload length when neither bits nor nbits is given (the core's default)
 DEFAULT_NBITS = 12
@@ -40,6 +42,13 @@ def make_params(**params: Any) -> Params:
             raise InvalidInputError(
                 f"unknown parameter {name!r}; the parameters are: {', '.join(PARAM_NAMES)}"
             )
+        if name in _STR_PARAMS:
+            if value not in _STR_PARAMS[name]:
+                raise InvalidInputError(
+                    f"parameter {name} must be one of {', '.join(map(repr, _STR_PARAMS[name]))}, got {value!r}"
+                )
+            setattr(p, name, value)
+            continue
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
             raise InvalidInputError(f"parameter {name} must be a number, got {value!r}")
         if name in _INT_PARAMS:
