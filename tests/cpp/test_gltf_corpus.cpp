@@ -181,8 +181,16 @@ Diff diff_assets(const std::string& in_bytes, const std::string& out_bytes) {
                 std::vector<std::string> fa = element_keys(a, pa, skip_nt), fb = element_keys(b, pb, skip_nt);
                 std::vector<std::string> qa = element_keys(a, pa, skip_all_but_pos), qb = element_keys(b, pb, skip_all_but_pos);
                 std::set<std::string> full_a(fa.begin(), fa.end()), pos_a(qa.begin(), qa.end());
+                // A moved vertex can land on another vertex's input position
+                // (Draco's grid; threedscans_rhino: 11 of its 8 044 moved
+                // points, each at a position the output holds once more than
+                // the input): the points at such a position cannot be told
+                // apart, so they count as moved.
+                std::map<std::string, long> count;
+                for (const std::string& k : qa) ++count[k];
+                for (const std::string& k : qb) --count[k];
                 for (std::size_t i = 0; i < fb.size(); ++i) {
-                    bool at_input = pos_a.count(qb[i]) > 0;
+                    bool at_input = pos_a.count(qb[i]) > 0 && count[qb[i]] >= 0;
                     bool same_normal = full_a.count(fb[i]) > 0;
                     if (!at_input) {
                         ++d.positions_moved;
