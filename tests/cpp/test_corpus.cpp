@@ -200,6 +200,37 @@ Mesh quantized(const Mesh& m, int bits) {
 // indices shift. The hints are mapped through the suspect's own weld (the
 // original welded nothing): horse.ply, seed 7, at 10 and 11 bits read BER
 // 0.75 and 0.83 with the shifted hints (8-11 windows read at wrong vertices).
+// The joint deformation (one system over all the carriers' windows, as
+// records before params.deformation) on a model whose windows' systems
+// overlap, so that the embedder factorises clusters of windows and takes a
+// cluster again from an earlier attempt (correspondence/horse.obj, seed 7:
+// 19 windows, 2 systems, then 1 new and 1 reused): the mark reads, survives a
+// similarity, recovers through the joint system, and differs from the
+// superposed one.
+TEST(Corpus, JointDeformationMarksAndRecovers) {
+    const std::string path = corpus() + "/classic/correspondence/horse.obj";
+    struct stat st;
+    if (stat(path.c_str(), &st) != 0) GTEST_SKIP() << "corpus model missing: " << path;
+    const Mesh original = io::Document::read(path).mesh();
+    EmbedOptions eo;
+    eo.seed = 7;
+    eo.params.deformation = Deformation::joint;
+    EmbedResult r = embed(original, eo);
+    ASSERT_EQ(r.record.params.deformation, Deformation::joint);
+    EXPECT_GE(r.psnr, 70.0);
+    Mesh marked = original;
+    marked.positions = r.positions;
+    Report rep = detect(marked, r.record);
+    EXPECT_TRUE(rep.detected) << rep.to_json();
+    EXPECT_EQ(rep.ber, 0.0);
+    EXPECT_EQ(detect(rotated_permuted(marked, 5), r.record).ber, 0.0);
+    RecoverResult rr = recover(marked, r.record);
+    EXPECT_GE(psnr(original, rr.positions.data()), 90.0);
+    EmbedOptions es = eo;
+    es.params.deformation = Deformation::superposed;
+    EXPECT_NE(embed(original, es).positions, r.positions);
+}
+
 TEST(Corpus, QuantizedCopyReadsThroughItsOwnWeld) {
     Marked mk = mark("classic/alecjacobson/horse.ply", 7);
     ASSERT_EQ(mk.record.welded_vertex_count, mk.record.vertex_count);
