@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
@@ -195,6 +196,12 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
         if (!survives(r)) weak.push_back(&o);
     }
     bool changed = false;
+    // Per mesh, the grid's BER of its latest mark (kept or tried): a mesh
+    // whose stronger mark reads no better there is not tried again (rhino,
+    // 141 018 vertices: BER 0.083 at h 0.02 and at h 0.03, then 9 attempts at
+    // h 0.045 before the core refused it, 30 s of CPU for no change).
+    std::map<int, double> last_ber;
+    for (MeshOutcome* o : weak) last_ber[o->mesh] = o->requantize_ber;
     for (int round = 1; round <= opt.requantize_rounds && !weak.empty(); ++round) {
         std::vector<std::vector<double>> trial = positions;
         std::vector<Record> trial_records(records.size());
@@ -232,7 +239,10 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
                              o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
                              trial_records[k].patches.size());
             if (!survives(r)) {
-                still.push_back(o);
+                if (r.ber < last_ber[o->mesh]) still.push_back(o);
+                else if (std::getenv("MESHMARK_DEBUG"))
+                    std::fprintf(stderr, "requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
+                last_ber[o->mesh] = r.ber;
                 continue;
             }
             positions[k] = std::move(trial[k]);
