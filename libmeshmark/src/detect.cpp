@@ -688,14 +688,9 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
             pr.salient_found = found_s[i];
             double x = l[l_of[i]] - o;
             pr.relative_change = std::expm1(x);
-            // A value above the 1-level's band reads 1 (docs/method.md §5):
-            // degradations raise the curvature of eq. 1 (noise, quantization),
-            // so a 1 pushed up is still a 1 (horse.ply after Draco at 11 bits:
-            // a carrier at +3.3 % against its +2.0 %). Below the 0-level's
-            // band stays unread.
             int e = -1;
-            if (x >= 0.5 * D) e = 1;
-            else if (x > -0.5 * D) e = 0;
+            if (x >= 0.5 * D && x < 1.5 * D) e = 1;
+            else if (x > -0.5 * D && x < 0.5 * D) e = 0;
             if (e >= 0) {
                 const int flip = rec.mask[i] - '0';
                 int bit = e ^ flip;
