@@ -51,32 +51,19 @@ LaplaceSystem::LaplaceSystem(const Surface& s, const Metrics& m, const Support& 
     std::vector<std::vector<std::pair<int, double>>> vgain(n);
     for (std::size_t k = 0; k < support.size(); ++k)
         for (auto [v, w] : support[k]) vgain[v].push_back({static_cast<int>(k), w});
-    // Region: BFS `rings` deep from the gained vertices.
-    std::vector<int> depth(n, -1);
-    std::vector<std::uint32_t> frontier;
+    // Region: the vertices within `rings` edges of a gained vertex; their
+    // Laplacian rows, and those of the ring around them (system_rows).
+    std::vector<std::uint32_t> seeds;
     for (std::uint32_t v = 0; v < n; ++v)
-        if (!vgain[v].empty()) { depth[v] = 0; frontier.push_back(v); }
-    for (int r = 1; r <= rings; ++r) {
-        std::vector<std::uint32_t> next;
-        for (std::uint32_t u : frontier)
-            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
-                std::uint32_t w = s.adj[k];
-                if (depth[w] < 0) { depth[w] = r; next.push_back(w); }
-            }
-        frontier.swap(next);
-    }
+        if (!vgain[v].empty()) seeds.push_back(v);
+    const std::vector<int> depth = ring_depth(s, seeds, rings + 1);
     I.var.assign(n, -1);
     for (std::uint32_t v = 0; v < n; ++v)
-        if (depth[v] >= 0) { I.var[v] = static_cast<int>(I.vert.size()); I.vert.push_back(v); }
+        if (depth[v] >= 0 && depth[v] <= rings) { I.var[v] = static_cast<int>(I.vert.size()); I.vert.push_back(v); }
     const int nu = static_cast<int>(I.vert.size());
     // Laplacian rows: every vertex in R or adjacent to it.
-    std::vector<std::uint8_t> has_row(n, 0);
-    for (std::uint32_t v : I.vert) {
-        has_row[v] = 1;
-        for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) has_row[s.adj[k]] = 1;
-    }
     for (std::uint32_t v = 0; v < n; ++v)
-        if (has_row[v]) I.lrows.push_back(v);
+        if (depth[v] >= 0) I.lrows.push_back(v);
     std::vector<Eigen::Triplet<double>> tl;
     I.lap.resize(I.lrows.size());
     I.row_gain.resize(I.lrows.size());
@@ -128,24 +115,32 @@ std::size_t LaplaceSystem::unknowns() const { return impl_->vert.size(); }
 
 const std::vector<std::uint32_t>& LaplaceSystem::vertices() const { return impl_->vert; }
 
+std::vector<int> ring_depth(const Surface& s, const std::vector<std::uint32_t>& seeds, int rings) {
+    std::vector<int> depth(s.n(), -1);
+    std::vector<std::uint32_t> frontier;
+    for (std::uint32_t v : seeds)
+        if (depth[v] < 0) { depth[v] = 0; frontier.push_back(v); }
+    for (int r = 1; r <= rings; ++r) {
+        std::vector<std::uint32_t> next;
+        for (std::uint32_t u : frontier)
+            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k) {
+                const std::uint32_t w = s.adj[k];
+                if (depth[w] < 0) { depth[w] = r; next.push_back(w); }
+            }
+        frontier.swap(next);
+    }
+    return depth;
+}
+
 std::vector<std::uint32_t> system_rows(const Surface& s, const std::vector<std::pair<std::uint32_t, double>>& support,
                                        int rings) {
-    std::vector<std::uint32_t> seen;  // breadth-first order
-    std::vector<std::uint8_t> in(s.n(), 0);
-    for (auto [v, w] : support)
-        if (!in[v]) { in[v] = 1; seen.push_back(v); }
-    std::size_t begin = 0;
-    for (int r = 1; r <= rings + 1; ++r) {
-        const std::size_t end = seen.size();
-        for (std::size_t q = begin; q < end; ++q) {
-            const std::uint32_t u = seen[q];
-            for (std::uint32_t k = s.adj_start[u]; k < s.adj_start[u + 1]; ++k)
-                if (!in[s.adj[k]]) { in[s.adj[k]] = 1; seen.push_back(s.adj[k]); }
-        }
-        begin = end;
-    }
-    std::sort(seen.begin(), seen.end());
-    return seen;
+    std::vector<std::uint32_t> seeds;
+    for (auto [v, w] : support) seeds.push_back(v);
+    const std::vector<int> depth = ring_depth(s, seeds, rings + 1);
+    std::vector<std::uint32_t> rows;
+    for (std::uint32_t v = 0; v < s.n(); ++v)
+        if (depth[v] >= 0) rows.push_back(v);
+    return rows;
 }
 
 namespace {

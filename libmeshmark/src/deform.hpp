@@ -20,6 +20,10 @@ int region_rings();
 // sum of their gains times its shares.
 using Support = std::vector<std::vector<std::pair<std::uint32_t, double>>>;
 
+// Per vertex, how many edges it is from the nearest seed, up to `rings`
+// (-1 farther).
+std::vector<int> ring_depth(const Surface& s, const std::vector<std::uint32_t>& seeds, int rings);
+
 // The vertices a system over `support` with `rings` has Laplacian rows at:
 // those within rings + 1 edges of a supported vertex, in increasing order.
 // Systems whose row sets are disjoint do not touch each other: the system over

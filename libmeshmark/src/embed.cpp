@@ -261,29 +261,30 @@ std::vector<int> assign_payload(int n, int nb, const std::vector<std::vector<dou
 // embedding order: kept across attempts, which mostly differ by one window.
 using ResponseCache = std::map<std::vector<int>, std::vector<Response>>;
 
-// The responses of the deformation system over the supports `sup` of the
-// patches pid (in embedding order) to gain 1 on each. That system splits into
+// The responses of the deformation system over the supports of the patches
+// pid (in embedding order) to gain 1 on each. That system splits into
 // blocks, one per cluster of windows whose systems share a Laplacian row
 // (system_rows); a window alone in its block answers as its own system, which
 // the probe solved, and each larger block is solved as one system. The same
 // responses as the system over all the supports, but for rounding (the
 // factorisation orders the unknowns otherwise).
-std::vector<Response> joint_responses(const Analyzed& a, const Probe& pr, const std::vector<int>& pid,
-                                      const Support& sup, const Params& p, ResponseCache& cache, bool debug) {
+std::vector<const Response*> joint_responses(const Analyzed& a, const Windows& win, const Probe& pr,
+                                             const std::vector<int>& pid, const Params& p, ResponseCache& cache,
+                                             bool debug) {
     const int m = static_cast<int>(pid.size());
     std::vector<int> parent(m);
     std::iota(parent.begin(), parent.end(), 0);
     std::function<int(int)> root = [&](int x) { return parent[x] == x ? x : parent[x] = root(parent[x]); };
     std::vector<int> owner(a.surface.n(), -1);  // the first window (embedding position) with a row there
     for (int i = 0; i < m; ++i)
-        for (std::uint32_t v : system_rows(a.surface, sup[i], region_rings())) {
+        for (std::uint32_t v : system_rows(a.surface, win.support[pid[i]], region_rings())) {
             if (owner[v] < 0) owner[v] = i;
             else {
                 const int x = root(owner[v]), y = root(i);
                 if (x != y) parent[std::max(x, y)] = std::min(x, y);
             }
         }
-    std::vector<Response> U(m);
+    std::vector<const Response*> U(m);
     int systems = 0, cached = 0;
     std::size_t largest = 0;
     for (int i = 0; i < m; ++i) {
@@ -291,13 +292,13 @@ std::vector<Response> joint_responses(const Analyzed& a, const Probe& pr, const 
         std::vector<int> members;  // embedding positions, increasing
         for (int q = i; q < m; ++q)
             if (root(q) == i) members.push_back(q);
-        if (members.size() == 1) { U[i] = pr.u[pid[i]]; continue; }
+        if (members.size() == 1) { U[i] = &pr.u[pid[i]]; continue; }
         std::vector<int> key;
         for (int q : members) key.push_back(pid[q]);
         auto it = cache.find(key);
         if (it == cache.end()) {
             Support part;
-            for (int q : members) part.push_back(sup[q]);
+            for (int q : members) part.push_back(win.support[pid[q]]);
             LaplaceSystem sys(a.surface, a.metrics, part, p, region_rings());
             largest = std::max(largest, sys.unknowns());
             const std::vector<std::vector<Vec3>> full = sys.responses(a.surface.P);
@@ -308,7 +309,7 @@ std::vector<Response> joint_responses(const Analyzed& a, const Probe& pr, const 
         } else {
             ++cached;
         }
-        for (std::size_t q = 0; q < members.size(); ++q) U[members[q]] = it->second[q];
+        for (std::size_t q = 0; q < members.size(); ++q) U[members[q]] = &it->second[q];
     }
     if (debug)
         std::fprintf(stderr, "responses: %d windows, %d new systems (largest %zu unknowns), %d from earlier attempts\n", m,
@@ -403,25 +404,21 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // change (the paper holds them, but the 1-patches' deformation and the
     // shift of the growing-area threshold move them too).
     std::vector<int> gained;  // embedding positions of steered patches
-    Support sup;
-    for (int i = 0; i < m; ++i) {
-        sup.push_back(win.support[pid[i]]);
-        gained.push_back(i);
-    }
+    for (int i = 0; i < m; ++i) gained.push_back(i);
     const int ng = static_cast<int>(gained.size());
     double t0 = cpu_seconds();
     // U[g]: the displacement of gain 1 on patch g. Superposed (the default):
     // each window's response in its own system, which the probe solved.
-    std::vector<Response> U;
+    std::vector<const Response*> U;
     if (p.deformation == Deformation::superposed)
-        for (int g = 0; g < ng; ++g) U.push_back(pr.u[pid[g]]);
+        for (int g = 0; g < ng; ++g) U.push_back(&pr.u[pid[g]]);
     else
-        U = joint_responses(a, pr, pid, sup, p, cache, debug);
+        U = joint_responses(a, win, pr, pid, p, cache, debug);
     auto positions_for = [&](const std::vector<double>& gv) {
         std::vector<Vec3> P = s.P;
         for (int g = 0; g < ng; ++g)
             if (gv[g] != 0)
-                for (std::size_t q = 0; q < U[g].vertex.size(); ++q) P[U[g].vertex[q]] += U[g].d[q] * gv[g];
+                for (std::size_t q = 0; q < U[g]->vertex.size(); ++q) P[U[g]->vertex[q]] += U[g]->d[q] * gv[g];
         return P;
     };
     if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);

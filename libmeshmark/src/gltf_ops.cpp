@@ -470,8 +470,8 @@ std::vector<Entry> parse_record(const std::string& text) {
     return out;
 }
 
-// The largest extent and the diagonal of a mesh's bounding box.
-void box_size(const Mesh& m, double* extent, double* diag) {
+// The diagonal of a mesh's bounding box.
+double box_diagonal(const Mesh& m) {
     const std::size_t n = m.vertex_count();
     double lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     for (std::size_t i = 0; i < n; ++i)
@@ -480,17 +480,12 @@ void box_size(const Mesh& m, double* extent, double* diag) {
             if (i == 0 || v < lo[c]) lo[c] = v;
             if (i == 0 || v > hi[c]) hi[c] = v;
         }
-    *extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]});
-    *diag = std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                      (hi[2] - lo[2]) * (hi[2] - lo[2]));
+    return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                     (hi[2] - lo[2]) * (hi[2] - lo[2]));
 }
 
 const double kToleranceWeld = 1e-3;  // of the diagonal: above a 11-bit Draco step (4.9e-4)
-double tolerant_eps(const Mesh& m) {
-    double extent = 0, diag = 0;
-    box_size(m, &extent, &diag);
-    return kToleranceWeld * diag;
-}
+double tolerant_eps(const Mesh& m) { return kToleranceWeld * box_diagonal(m); }
 
 // The surface with vertices closer than eps (tolerant_eps: a fraction of the
 // bounding-box diagonal) merged. Tools that re-encode an
