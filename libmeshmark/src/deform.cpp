@@ -23,9 +23,17 @@
 namespace meshmark {
 namespace detail {
 
-// Rings of free vertices around the gained patches (measured: 8 keeps the
-// deformation smooth at the region's edge; fewer rings raise the distortion).
-int region_rings() { return 8; }
+// Rings of free vertices around the gained patches; beyond them vertices are
+// fixed. The response decays by orders of magnitude per ring (the vertex
+// constraints hold every vertex outside the supports): with seeds 12345 and
+// 20261214 on the 25 models of bench/attempt_sweep.py, 4 rings gave the same
+// outcome, carriers and PSNR (to 0.01 dB) as 8 in all 50 embeddings, and
+// euclid/dragon.ply's marked mesh is within 175 dB of the 8-ring one (3
+// rings: 157 dB). Eight until 2026-12-15; 4 halves the systems the probe
+// factorises (dragon: 26 windows, 41 801 unknowns at 8 rings). Recovery of a
+// record made with 8 rings reads it with this forward model at no measurable
+// cost (docs/method.md §4).
+int region_rings() { return 4; }
 
 struct LaplaceSystem::Impl {
     const Surface* s = nullptr;

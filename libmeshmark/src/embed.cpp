@@ -96,12 +96,16 @@ Windows patch_windows(const Analyzed& a) {
 }
 
 // The relative residual of the filter's solves in the probe and in phase 1
-// (steering only): 1e-5 moves a salient value by about 1e-5 of itself, a
-// hundredth of the target band (5 % of h = 0.02). Phase 2, the verdict,
-// solves to the detector's kFilterTolerance. (Phase 1 solved to 1e-7 until
-// 2026-12-15: euclid/dragon.ply took 8 CG iterations per solve there, 4-5
-// at 1e-5, with the same carriers and PSNR.)
-constexpr double kLoopTolerance = 1e-5;
+// (steering only). Phase 2, the verdict, solves to the detector's
+// kFilterTolerance. Phase 1 at 1e-4 reads the log ratios to within 2e-5 of
+// 1e-5's (euclid/dragon.ply, seed 20261214), a fiftieth of the target band
+// (5 % of h = 0.02 in log ratio, 0.001), and saves one or two of the 6-8 CG
+// iterations per copy. (1e-7 until 2026-12-15, then 1e-5; with seeds 12345
+// and 20261214 on the 25 sweep models 1e-4 marked the same 45 of 50, in 144
+// attempts against 143.) The probe stays at 1e-5: its copies move a salient
+// value by only 0.1-0.6 %, and at 1e-4 its sensitivities moved enough to
+// change which patches carry (dragon_vrip_res4 refused with seed 20261214).
+constexpr double kLoopTolerance = 1e-4;
 constexpr double kProbeTolerance = 1e-5;
 
 // A displacement field that is zero but at `vertex` (increasing).
