@@ -571,8 +571,13 @@ double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
 
 }  // namespace
 
+struct RegistrationLock {
+    bool locked = false;
+    Similarity T;
+};
+
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out,
-                       bool use_order_hints) {
+                       bool use_order_hints, RegistrationLock* lock) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
@@ -586,7 +591,8 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // hints held without the registration (none, or one that fits neither
     // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
-    const bool registered = register_centres(rec, a, match, T);
+    const bool given = lock && lock->locked;
+    const bool registered = given ? (T = lock->T, true) : register_centres(rec, a, match, T);
     auto describe = [&](const char* what) {
         if (!std::getenv("MESHMARK_DEBUG") || !registered) return;
         const double ang = std::acos(std::max(-1.0, std::min(1.0, (T.R.trace() - 1) / 2))) * 180 / 3.14159265358979;
@@ -599,14 +605,23 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // can slide the centres along the surface when it does not lock
     // (armadillo cut by 20 %: 0.5 to 4.9 degrees), and then the closer
     // start is kept.
-    if (registered) {
+    if (registered && !given) {
         Similarity Ti = T;
         const NearestVertex nearest(a.surface);
         refine_to_surface(rec, a, nearest, Ti);
-        if (snap_registration(rec, a, nearest, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) T = Ti;
-        else snap_registration(rec, a, nearest, exact_windows, T);
+        bool locked = false;
+        if (snap_registration(rec, a, nearest, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) {
+            T = Ti;
+            locked = true;
+        } else {
+            locked = snap_registration(rec, a, nearest, exact_windows, T) && locked_on_vertices(rec, a, nearest, T);
+        }
+        if (lock) {
+            lock->locked = locked;
+            lock->T = T;
+        }
     }
-    describe("snapped");
+    describe(given ? "kept (locked on the original's vertices)" : "snapped");
     const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
     const std::vector<char> misplaced = registered && !hints_only ? misplaced_windows(rec, a.surface, a.metrics, hints, T)
@@ -749,13 +764,24 @@ Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints
     const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
     analyze_with_metrics(a, rec.params, ref_area);
     double s = 0;
-    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints);
+    // The last registration that locked on the original's vertices (a crop:
+    // the suspect still has them). The analysis redone at its scale reads
+    // through it rather than registering again: the redone analysis finds
+    // other patches, and its registration from their centres can start too
+    // far off for the snaps (correspondence/dragon.obj cut by 20 % from +z:
+    // locked at scale 1.001 and 0.1 degrees, then registered at 1.016 and
+    // 0.7 degrees without a lock, and 10 of 14 windows lost). Positions only,
+    // never bits (docs/method.md §6).
+    RegistrationLock lock;
+    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints, &lock);
     auto redo = [&](double ref, double* s_out) {
         Analyzed b;
         b.surface = a.surface;
         b.metrics = a.metrics;
         analyze_with_metrics(b, rec.params, ref);
-        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints);
+        RegistrationLock next = lock;
+        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints, &next);
+        if (!lock.locked) lock = next;
         return r;
     };
     if (!(ref_orig > 0)) return rep;

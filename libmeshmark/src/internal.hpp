@@ -221,8 +221,12 @@ std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const M
 // scale_out: the registration's scale (suspect length per original length), 0 if none held.
 // order_hints: allow the vertex-order placement of §5 (off: the reading any
 // reordered copy gets, which the embedder verifies).
+// lock (detect.cpp): in, a registration locked on the original's vertices
+// at an earlier analysis of the same suspect, used as it is instead of
+// registering anew; out, the registration used and whether it is locked.
+struct RegistrationLock;
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
-                       double* scale_out = nullptr, bool use_order_hints = true);
+                       double* scale_out = nullptr, bool use_order_hints = true, RegistrationLock* lock = nullptr);
 double reference_length_for(const Metrics& m, const Record& rec);
 // meshmark::detect, with the vertex-order hints of section 5 allowed or not
 // (off for a suspect whose order is known not to be the original's: Draco

@@ -177,6 +177,32 @@ TEST(Corpus, CropReadsAtTheOriginalsVertices) {
     }
 }
 
+// A crop the first analysis registers and locks on the original's vertices,
+// whose analysis redone at the registered scale finds other patches: the
+// redone analysis reads through the locked registration instead of
+// registering again from its own patch centres (correspondence/dragon.obj,
+// seed 12345: cut by 10 % from +y, 2 of 10 read carriers were wrong and the
+// mark was not detected; cut by 20 % from +z, 3 carriers read, 1 wrong,
+// registered at 0.7 degrees instead of 0.1).
+TEST(Corpus, CropKeepsTheLockedRegistration) {
+    Marked mk = mark("classic/correspondence/dragon.obj", 12345);
+    struct Cut { double dir[3]; double fraction; bool detected; int min_read; };
+    const Cut cuts[2] = {{{0, 1, 0}, 0.1, true, 12}, {{0, 0, 1}, 0.2, false, 7}};
+    for (const Cut& c : cuts) {
+        Report rep = detect(cropped(mk.marked, c.dir, c.fraction), mk.record);
+        int read = 0, wrong = 0;
+        for (const PatchReport& p : rep.per_patch)
+            if (p.bit == '0' || p.bit == '1') {
+                ++read;
+                wrong += p.bit != p.expected;
+            }
+        if (c.detected) EXPECT_TRUE(rep.detected) << rep.to_json();
+        EXPECT_TRUE(rep.registered) << rep.to_json();
+        EXPECT_GE(read, c.min_read) << rep.to_json();
+        EXPECT_EQ(wrong, 0) << rep.to_json();
+    }
+}
+
 // Position quantization to `bits` per axis over the bounding box (the
 // evaluation's quantize attack): the vertex order is kept, and vertices that
 // land on one grid point merge in the suspect's weld.
