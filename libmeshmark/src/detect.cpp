@@ -282,15 +282,31 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* 
 // one of the two that more centres agree with (a symmetric part can match 4
 // pairs under a wrong rotation: rocker-arm after a 10 % crop, scale 1.4 and
 // 71 degrees off, where the pattern registration finds the right one).
-bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T) {
+// others: the registrations not chosen (the pattern one when the matched one
+// was taken without it, or the one that lost), for the vertex lock to try.
+bool register_centres(const Record& rec, const Analyzed& a, const Match& match, Similarity& T,
+                      std::vector<Similarity>* others = nullptr) {
     const int m = static_cast<int>(rec.patches.size());
     int in_m = 0, in_p = 0;
     Similarity Tm, Tp;
     const bool ok_m = register_matched(rec, a, match, Tm, &in_m);
-    if (ok_m && 2 * in_m >= m) { T = Tm; return true; }
+    if (ok_m && 2 * in_m >= m && !others) { T = Tm; return true; }
     const bool ok_p = register_pattern(rec, a, Tp, &in_p);
-    if (ok_p && (!ok_m || in_p > in_m)) { T = Tp; return true; }
-    if (ok_m) { T = Tm; return true; }
+    if (ok_m && 2 * in_m >= m) {
+        T = Tm;
+        if (ok_p) others->push_back(Tp);
+        return true;
+    }
+    if (ok_p && (!ok_m || in_p > in_m)) {
+        T = Tp;
+        if (others && ok_m) others->push_back(Tm);
+        return true;
+    }
+    if (ok_m) {
+        T = Tm;
+        if (others && ok_p) others->push_back(Tp);
+        return true;
+    }
     return false;
 }
 
@@ -592,7 +608,8 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // half). Chosen from positions only (docs/method.md §5).
     Similarity T;
     const bool given = lock && lock->locked;
-    const bool registered = given ? (T = lock->T, true) : register_centres(rec, a, match, T);
+    std::vector<Similarity> others;
+    const bool registered = given ? (T = lock->T, true) : register_centres(rec, a, match, T, &others);
     auto describe = [&](const char* what) {
         if (!std::getenv("MESHMARK_DEBUG") || !registered) return;
         const double ang = std::acos(std::max(-1.0, std::min(1.0, (T.R.trace() - 1) / 2))) * 180 / 3.14159265358979;
@@ -614,7 +631,23 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
             T = Ti;
             locked = true;
         } else {
-            locked = snap_registration(rec, a, nearest, exact_windows, T) && locked_on_vertices(rec, a, nearest, T);
+            Similarity Ts = T;
+            const bool snapped = snap_registration(rec, a, nearest, exact_windows, Ts);
+            locked = snapped && locked_on_vertices(rec, a, nearest, Ts);
+            // The registration not chosen (matched or pattern), refined or
+            // not, may lock where the chosen one does not (dragon cut by 30 %
+            // from +x, armadillo by 20 % from +y); a lock is taken, else the
+            // chosen registration's snaps as before.
+            for (std::size_t q = 0; !locked && q < others.size(); ++q)
+                for (int refine = 1; !locked && refine >= 0; --refine) {
+                    Similarity To = others[q];
+                    if (refine) refine_to_surface(rec, a, nearest, To);
+                    if (snap_registration(rec, a, nearest, exact_windows, To) && locked_on_vertices(rec, a, nearest, To)) {
+                        Ts = To;
+                        locked = true;
+                    }
+                }
+            if (locked || snapped) T = Ts;
         }
         if (lock) {
             lock->locked = locked;

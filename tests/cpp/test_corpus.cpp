@@ -177,17 +177,18 @@ TEST(Corpus, CropReadsAtTheOriginalsVertices) {
     }
 }
 
-// A crop the first analysis registers and locks on the original's vertices,
-// whose analysis redone at the registered scale finds other patches: the
-// redone analysis reads through the locked registration instead of
-// registering again from its own patch centres (correspondence/dragon.obj,
-// seed 12345: cut by 10 % from +y, 2 of 10 read carriers were wrong and the
-// mark was not detected; cut by 20 % from +z, 3 carriers read, 1 wrong,
-// registered at 0.7 degrees instead of 0.1).
+// Crops of correspondence/dragon.obj (seed 12345) read at the original's
+// vertices. Cut by 10 % from +y and by 20 % from +z, the first analysis
+// locks on them, and the analysis redone at the registered scale finds other
+// patches: it reads through the locked registration instead of registering
+// again from its own patch centres (before: 2 of 10 read carriers wrong and
+// not detected; 3 read, 1 wrong, at 0.7 degrees instead of 0.1). Cut by 30 %
+// from +x, the registration not chosen (the pattern one) locks where the
+// chosen one does not (before: 7 read, 1 wrong, not detected).
 TEST(Corpus, CropKeepsTheLockedRegistration) {
     Marked mk = mark("classic/correspondence/dragon.obj", 12345);
     struct Cut { double dir[3]; double fraction; bool detected; int min_read; };
-    const Cut cuts[2] = {{{0, 1, 0}, 0.1, true, 12}, {{0, 0, 1}, 0.2, false, 7}};
+    const Cut cuts[3] = {{{0, 1, 0}, 0.1, true, 12}, {{0, 0, 1}, 0.2, false, 7}, {{1, 0, 0}, 0.3, true, 11}};
     for (const Cut& c : cuts) {
         Report rep = detect(cropped(mk.marked, c.dir, c.fraction), mk.record);
         int read = 0, wrong = 0;
