@@ -720,6 +720,16 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // midpoint between the two levels, in units of D, at most 1/2.
     std::vector<double> vote(nb, 0.0);
     std::vector<int> voters(nb, 0);
+    // A carrier above the 1-level's band (x in [3D/2, 5D/2)) gives no bit
+    // and does not count in the p-value, but it is the payload bit's last
+    // resort: where none of the bit's carriers gives a bit, the bit is
+    // decoded as what those carriers' level 1 means. Noise and quantization
+    // raise curvature, so a raised carrier overshoots more often than a held
+    // one rises by 3D/2 (horse48k after Draco at 11 bits: its bit 3's only
+    // located carrier at +3.3 % for +2 %). The decision is untouched; an
+    // unread bit counts as wrong in the BER anyway, so the guess can lower
+    // the BER and never raise it (it can raise ber_read).
+    std::vector<int> above(nb, 0);
     int correct = 0, read = 0, read_ones = 0;
     for (int i = 0; i < m; ++i) {
         PatchReport pr;
@@ -749,6 +759,8 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
                 double conf = std::min(0.5, std::fabs(x / D - 0.5));
                 vote[pr.payload_bit] += bit ? conf : -conf;
                 ++voters[pr.payload_bit];
+            } else if (x >= 1.5 * D && x < 2.5 * D) {
+                above[pr.payload_bit] += (1 ^ (rec.mask[i] - '0')) ? 1 : -1;
             }
         }
         rep.carrier_bits[i] = pr.bit;
@@ -757,7 +769,13 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     rep.bits.assign(nb, '?');
     int bits_right = 0, bits_wrong = 0;
     for (int b = 0; b < nb; ++b) {
-        if (!voters[b] || vote[b] == 0) continue;
+        if (!voters[b] || vote[b] == 0) {
+            if (above[b] == 0) continue;
+            rep.bits[b] = above[b] > 0 ? '1' : '0';
+            if (rep.bits[b] == rec.bits[b]) ++bits_right;
+            else ++bits_wrong;
+            continue;
+        }
         rep.bits[b] = vote[b] > 0 ? '1' : '0';
         if (rep.bits[b] == rec.bits[b]) ++bits_right;
         else ++bits_wrong;

@@ -222,6 +222,30 @@ Mesh quantized(const Mesh& m, int bits) {
     return o;
 }
 
+// A payload bit none of whose carriers gives a bit, one of them above the
+// 1-level's band, is decoded as that carrier's level 1 (docs/method.md §5):
+// correspondence/dragon.obj (seed 6) quantized to 9 bits per axis read
+// 011010?11111 (BER 1/12) before; rocker-arm (seed 7) at 9 bits 10111?000111.
+// The decision is not touched: the p-value counts carriers that give a bit.
+TEST(Corpus, UnreadBitTakesItsRaisedCarrier) {
+    struct Case { const char* model; std::uint64_t seed; };
+    for (const Case& c : {Case{"classic/correspondence/dragon.obj", 6}, Case{"classic/alecjacobson/rocker-arm.obj", 7}}) {
+        Marked mk = mark(c.model, c.seed);
+        Report rep = detect(quantized(mk.marked, 9), mk.record);
+        EXPECT_TRUE(rep.detected) << c.model << ": " << rep.to_json();
+        EXPECT_EQ(rep.bits, rep.expected_bits) << c.model << ": " << rep.to_json();
+        // The bit that no carrier gave.
+        int guessed = 0;
+        for (std::size_t b = 0; b < rep.bits.size(); ++b) {
+            bool any = false;
+            for (const PatchReport& p : rep.per_patch)
+                if (p.payload_bit == static_cast<int>(b) && p.bit != '?') any = true;
+            guessed += !any && rep.bits[b] != '?';
+        }
+        EXPECT_EQ(guessed, 1) << c.model << ": " << rep.to_json();
+    }
+}
+
 // The record's vertex hints are the original's welded indices; a quantized
 // copy keeps the vertex order but merges coinciding vertices, so its welded
 // indices shift. The hints are mapped through the suspect's own weld (the
