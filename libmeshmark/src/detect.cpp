@@ -659,7 +659,18 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
     const std::vector<char> misplaced = registered && !hints_only ? misplaced_windows(rec, a.surface, a.metrics, hints, T)
                                                                   : std::vector<char>(m, 0);
-    if (scale_out) *scale_out = hints_only ? hints.scale : registered ? T.s : 0.0;
+    // The scale the analysis is redone at (detect_mesh). A re-posed copy
+    // (windows read at their hinted vertices because the registration
+    // misplaces them) has the registration fitted to one rigid part, whose
+    // scale can be off by several per cent (CesiumMan at half its
+    // animation: 0.938 against the areas' 0.995), and an analysis redone at
+    // it shifts every window's value; the area does not change with the
+    // pose, so the analysis' own scale stays.
+    bool posed = false;
+    for (char c : misplaced) posed = posed || c;
+    const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
+    if (scale_out)
+        *scale_out = posed && ref_orig > 0 ? a.ref_length / ref_orig : hints_only ? hints.scale : registered ? T.s : 0.0;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
     std::vector<double> found_s(m, 0.0);
