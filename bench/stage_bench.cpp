@@ -10,6 +10,7 @@
 // patch distances. --dump writes kappa (base and moved) and the patch distance
 // matrix as text, so that two builds can be compared number by number.
 #include <algorithm>
+#include <exception>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -125,16 +126,36 @@ double max_rel_diff(const std::vector<double>& a, const std::vector<double>& b) 
 }
 }  // namespace
 
+int run(int argc, char** argv);
+
 int main(int argc, char** argv) {
-    if (argc < 2) {
-        std::fprintf(stderr, "usage: meshmark-stages MODEL [--reps N] [--dump FILE]\n");
-        return 2;
+    try {
+        return run(argc, argv);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "meshmark-stages: error: %s\n", e.what());
+        return 3;
+    }
+}
+
+int run(int argc, char** argv) {
+    const char* usage = "usage: meshmark-stages MODEL [--reps N] [--dump FILE]\n";
+    if (argc < 2 || argv[1][0] == '-') {
+        std::fprintf(stderr, "%s", usage);
+        return argc >= 2 && (!std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) ? 0 : 2;
     }
     std::string path = argv[1], dump;
     int reps = 5;
     for (int i = 2; i < argc; ++i) {
         if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
         else if (!std::strcmp(argv[i], "--dump") && i + 1 < argc) dump = argv[++i];
+        else {
+            std::fprintf(stderr, "meshmark-stages: unknown or incomplete option %s\n%s", argv[i], usage);
+            return 2;
+        }
+    }
+    if (reps < 1) {
+        std::fprintf(stderr, "meshmark-stages: --reps must be at least 1\n");
+        return 2;
     }
     Mesh mesh = io::Document::read(path).mesh();
     const MeshView view(mesh);
