@@ -685,22 +685,37 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         d.detected = d.tests > 0 && d.p_value_corrected <= rep.alpha;
     }
     // overall: bits concatenated, BER over all bits, the asset's p-value
+    // (and the carriers' counts summed over the meshes)
     Report& o = rep.overall;
-    double wrong = 0, total = 0;
+    double wrong = 0, total = 0, decoded = 0, decoded_wrong = 0;
     o.patches = 0;
     for (const auto& d : rep.meshes) {
         o.bits += d.report.bits;
         o.expected_bits += d.report.expected_bits;
+        o.carrier_bits += d.report.carrier_bits;
         double n = static_cast<double>(d.report.expected_bits.size());
         wrong += d.report.ber * n;
         total += n;
+        double dec = 0;
+        for (std::size_t b = 0; b < d.report.bits.size(); ++b)
+            if (d.report.bits[b] != '?') {
+                ++dec;
+                if (b < d.report.expected_bits.size() && d.report.bits[b] != d.report.expected_bits[b]) ++decoded_wrong;
+            }
+        decoded += dec;
         o.patches += d.report.patches;
         o.matched += d.report.matched;
+        o.located += d.report.located;
+        o.hinted += d.report.hinted;
+        o.carriers_read += d.report.carriers_read;
+        o.carriers_correct += d.report.carriers_correct;
+        o.registered = o.registered || d.report.registered;
     }
     o.p_value = std::min(1.0, asset_p);
     rep.detected = rep.tests > 0 && o.p_value <= rep.alpha;
     o.detected = rep.detected;
     o.ber = total > 0 ? wrong / total : 1;
+    o.ber_read = decoded > 0 ? decoded_wrong / decoded : 1;
     return rep;
 }
 
@@ -735,8 +750,13 @@ std::string AssetReport::to_json() const {
     ov["bits"] = overall.bits;
     ov["expected_bits"] = overall.expected_bits;
     ov["ber"] = overall.ber;
+    ov["ber_read"] = overall.ber_read;
     ov["p_value"] = overall.p_value;
     ov["patches"] = overall.patches;
+    ov["matched"] = overall.matched;
+    ov["located"] = overall.located;
+    ov["carriers_read"] = overall.carriers_read;
+    ov["carriers_correct"] = overall.carriers_correct;
     ov["entries"] = meshes.size();
     ov["tests"] = tests;
     ov["alpha"] = alpha;

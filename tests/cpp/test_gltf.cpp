@@ -697,8 +697,15 @@ TEST(GltfOps, EmbedDetectRecoverOnAnAssetWithTwoMeshes) {
     ASSERT_EQ(d.meshes.size(), 1u);
     EXPECT_TRUE(d.meshes[0].by_index);
     nlohmann::json dj = nlohmann::json::parse(d.to_json());
-    for (const char* k : {"detected", "bits", "expected_bits", "ber", "p_value", "patches"})
+    for (const char* k : {"detected", "bits", "expected_bits", "ber", "ber_read", "p_value", "patches", "matched", "located",
+                          "carriers_read", "carriers_correct"})
         EXPECT_TRUE(dj["overall"].contains(k)) << k;
+    // the overall counts are the entries' (located was left at 0, ber_read at 1)
+    EXPECT_EQ(d.overall.located, d.meshes[0].report.located);
+    EXPECT_GT(d.overall.located, 0u);
+    EXPECT_EQ(d.overall.carriers_read, d.meshes[0].report.carriers_read);
+    EXPECT_EQ(d.overall.carriers_correct, d.overall.carriers_read);
+    EXPECT_EQ(d.overall.ber_read, 0.0);
 
     // the unmarked input does not read as marked
     gltf::AssetReport d0 = gltf::detect_memory(in.data(), in.size(), r.record_json);

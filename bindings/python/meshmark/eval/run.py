@@ -150,10 +150,13 @@ class Trial:
 
     @property
     def cell(self) -> str:
-        """The paper's notation: BER in %, N where extraction failed."""
+        """The paper's notation: BER in %, N where extraction failed (no
+        record window could be placed on the suspect; a window placed by the
+        registration or the vertex-order hints is read even when no patch
+        matched, as on a re-posed character)."""
         if self.error:
             return "E"
-        if self.matched == 0:
+        if self.located == 0:
             return "N"
         v = self.ber_read if self.attack == "crop" else self.ber
         return f"{100 * v:.0f}%"
@@ -476,6 +479,7 @@ def _skinned_asset_trials(job: dict, out: dict) -> None:
             tr.ber, tr.ber_read = float(r.ber), float(r.ber_read)
             tr.detected, tr.p_value = bool(r.detected), float(r.p_value)
             tr.matched, tr.patches_found = int(r.matched), int(r.patches)
+            tr.located = int(getattr(r, "located", r.matched))
         except Exception as e:
             tr.error = f"detect: {type(e).__name__}: {e}"
         tr.detect_seconds = time.perf_counter() - t
@@ -646,13 +650,13 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
 
     def worst(ts: List[Trial]) -> Trial:
         def score(t):
-            if t.error or t.matched == 0:
+            if t.error or t.located == 0:
                 return 2.0
             return t.ber_read if t.attack == "crop" else t.ber
         return max(ts, key=score)
 
     def value(t: Trial) -> float:   # % for plots and comparisons; N/E count as 100 %
-        if t.error or t.matched == 0:
+        if t.error or t.located == 0:
             return 100.0
         return 100.0 * (t.ber_read if t.attack == "crop" else t.ber)
 
@@ -783,7 +787,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                  f"{t.model} {t.label} {t.cell}" for t in bad[:6]) if bad else ""))
     ts = [t for t in trials if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75]
     if ts:
-        bad = [t for t in ts if t.error or t.matched == 0 or t.ber_read != 0]
+        bad = [t for t in ts if t.error or t.located == 0 or t.ber_read != 0]
         goal("BER 0 (of read bits) under crops leaving >= 75 % of the patches", not bad,
              f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
                  f"{t.model} {t.label} {t.cell} (left {t.patches_left:.2f})" for t in bad[:6]) if bad else ""))
@@ -857,7 +861,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            md_table(imp_header, imp_rows), ""]
     md += ["## Robustness (layout of the paper's Tables 2-3)", "",
            "Cells: BER (wrong or unread bits / 12), the worst over the repetitions (different seeds; crops: "
-           "different plane directions); N: no record patch matched (extraction failed); E: the attack or the "
+           "different plane directions); N: no record window could be placed (extraction failed); E: the attack or the "
            "detector raised an error (trials.csv says which). Crop rows give the BER of the bits read, as the "
            "paper does (removed patches are not counted). Strength units: noise σ as a fraction of the bbox "
            "diagonal (paper) or uniform amplitude as a fraction of the mean centre distance (benchmark); "
@@ -960,7 +964,7 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
                 pts = {}
                 for t in ts:
                     if t.attack == attack and t.model == n:
-                        v = 100.0 if (t.error or t.matched == 0) else 100 * (t.ber_read if attack == "crop" else t.ber)
+                        v = 100.0 if (t.error or t.located == 0) else 100 * (t.ber_read if attack == "crop" else t.ber)
                         pts[t.strength] = max(pts.get(t.strength, 0.0), v)
                 if pts:
                     xs = sorted(pts)
