@@ -13,8 +13,10 @@ if(MESHMARK_WITH_GLTF)
 endif()
 include(GoogleTest)
 gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60
-  TEST_FILTER "-GltfCorpus.Sweep"  # the whole-corpus glTF sweep is an evaluation (tests/gltf/corpus-check.sh), not a test
-  PROPERTIES ENVIRONMENT "MESHMARK_CORPUS=$ENV{MESHMARK_CORPUS}")
+  TEST_FILTER "-GltfCorpus.Sweep")  # the whole-corpus glTF sweep is an evaluation (tests/gltf/corpus-check.sh), not a test
+# No ENVIRONMENT property for MESHMARK_CORPUS: a value captured at configure
+# time would override the one the tests are run with. The tests read the
+# variable at run time and fall back to ../shared/corpus beside the sources.
 
 # The C ABI, compiled as strict C99.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_test.c)
