@@ -621,7 +621,9 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     std::vector<std::uint8_t> excluded(k, 0);
     int usable = 0;
     for (int j = 0; j < k; ++j) {
-        if (std::fabs(pr.sens[j]) < 1e-3 || !(win.s0[j] > 0)) excluded[j] = 1;
+        const bool avoided = std::find(opt.avoid_centres.begin(), opt.avoid_centres.end(), win.centre_vertex[j]) !=
+                             opt.avoid_centres.end();
+        if (std::fabs(pr.sens[j]) < 1e-3 || !(win.s0[j] > 0) || avoided) excluded[j] = 1;
         else ++usable;
     }
     // Carriers: every payload bit gets one patch, and as capacity allows a

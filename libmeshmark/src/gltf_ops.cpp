@@ -140,7 +140,12 @@ Mesh requantized_suspect(const MeshPart& part, int bits, const Record& rec) {
     return dist(tol) < dist(exact) ? tol : exact;
 }
 
-const double kStrengthen = 1.5;  // h per round of the re-quantization check
+const double kStrengthen = 1.5;  // h per round of the re-quantization check, after the avoiding rounds
+// Rounds of the check that mark again without the carriers the grid broke.
+// A second such round (also without round 1's failures) was tried and not
+// kept: BrainStem_threejs-reexport mesh 34 (seed 20261214) read BER 0.42 on
+// the 11-bit grid, 0.17 after round 1 and 0.58 after a second round.
+const int kAvoidRounds = 1;
 
 // The re-quantization check of AssetEmbedOptions: each marked mesh, as read
 // back from the encoded output (`back`), is put on the requantize_bits grid
@@ -184,6 +189,7 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
         return r;
     };
     std::vector<MeshOutcome*> weak;
+    std::map<int, Report> first;  // per weak mesh: the first mark's reading on the grid
     for (auto& o : outcomes) {
         if (!o.marked) continue;
         const Report r = check(back, static_cast<std::size_t>(o.mesh), records[static_cast<std::size_t>(o.mesh)]);
@@ -193,7 +199,10 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             std::fprintf(stderr, "requantize check: mesh %d h %g: BER %g, carriers %zu of %zu read right\n", o.mesh,
                          records[static_cast<std::size_t>(o.mesh)].params.h, r.ber, r.carriers_correct,
                          records[static_cast<std::size_t>(o.mesh)].patches.size());
-        if (!survives(r)) weak.push_back(&o);
+        if (!survives(r)) {
+            weak.push_back(&o);
+            first[o.mesh] = r;
+        }
     }
     bool changed = false;
     // Per mesh, the grid's BER of its latest mark (kept or tried): a mesh
@@ -202,59 +211,119 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     // h 0.045 before the core refused it, 30 s of CPU for no change).
     std::map<int, double> last_ber;
     for (MeshOutcome* o : weak) last_ber[o->mesh] = o->requantize_ber;
+    // Rounds 1..kAvoidRounds mark again at the same h without the carriers
+    // the grid broke (their window centres, the core's avoid_centres; a
+    // further round would add the carriers that failed in the one before,
+    // and a mesh leaves these rounds when its reading on the grid does not
+    // improve or the core refuses): one window's value moved by the grid (rhino on the
+    // 11-bit grid: one carrier at +0.3 % instead of +2 %) need not cost the
+    // whole mesh a stronger mark, or its mark when the stronger one is
+    // refused. The rounds after them raise h kStrengthen times per round,
+    // with every carrier allowed again.
+    struct Avoiding {
+        std::vector<long> centres;
+        double ber = 1;
+        bool on = false;
+    };
+    std::map<int, Avoiding> avoid;
+    auto add_failures = [&](int mesh, const Report& r, const Record& rec) {
+        auto& c = avoid[mesh].centres;
+        for (const PatchReport& pr : r.per_patch) {
+            if (pr.bit == pr.expected || pr.record_index < 0 ||
+                static_cast<std::size_t>(pr.record_index) >= rec.patches.size())
+                continue;
+            const long v = rec.patches[static_cast<std::size_t>(pr.record_index)].centre_vertex;
+            if (v >= 0 && std::find(c.begin(), c.end(), v) == c.end()) c.push_back(v);
+        }
+    };
+    for (MeshOutcome* o : weak) {
+        add_failures(o->mesh, first[o->mesh], records[static_cast<std::size_t>(o->mesh)]);
+        avoid[o->mesh].ber = o->requantize_ber;
+        avoid[o->mesh].on = !avoid[o->mesh].centres.empty();
+    }
     for (int round = 1; round <= opt.requantize_rounds && !weak.empty(); ++round) {
+        const bool avoiding = round <= kAvoidRounds;
+        const int strength = avoiding ? 0 : round - kAvoidRounds;
         std::vector<std::vector<double>> trial = positions;
         std::vector<Record> trial_records(records.size());
         std::vector<double> trial_psnr(records.size(), 0.0);
         std::vector<MeshOutcome*> tried;
         for (MeshOutcome* o : weak) {
             const std::size_t k = static_cast<std::size_t>(o->mesh);
+            if (avoiding && !avoid[o->mesh].on) continue;  // on to the stronger rounds
             try {
-                EmbedResult er = meshmark::embed(parts[k].surface, mesh_options(parts[k], round));
+                meshmark::EmbedOptions eo = mesh_options(parts[k], strength);
+                if (avoiding) eo.avoid_centres = avoid[o->mesh].centres;
+                EmbedResult er = meshmark::embed(parts[k].surface, eo);
                 trial[k] = std::move(er.positions);
                 trial_records[k] = er.record;
                 trial_psnr[k] = er.psnr;
                 tried.push_back(o);
             } catch (const Error& e) {
                 if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
-                // stronger is refused (the PSNR floor, no carriers): keep the mark there is
+                // refused (the PSNR floor, no carriers left): keep the mark there is
+                if (avoiding) avoid[o->mesh].on = false;
                 if (std::getenv("MESHMARK_DEBUG"))
                     std::fprintf(stderr, "requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
             }
         }
-        if (tried.empty()) break;
-        WriteStats unused;
-        const std::string bytes = encode(trial, &unused);
-        const Asset again = Asset::read_memory(bytes.data(), bytes.size());
         std::vector<MeshOutcome*> still;
-        for (MeshOutcome* o : tried) {
-            const std::size_t k = static_cast<std::size_t>(o->mesh);
-            Report plain;
-            if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
-                plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
-            if (!plain.detected || plain.ber > 0) continue;  // does not read back in full unattacked: keep the mark there is
-            const Report r = check(again, k, trial_records[k]);
-            if (std::getenv("MESHMARK_DEBUG"))
-                std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
-                             o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
-                             trial_records[k].patches.size());
-            if (!survives(r)) {
-                if (r.ber < last_ber[o->mesh]) still.push_back(o);
-                else if (std::getenv("MESHMARK_DEBUG"))
-                    std::fprintf(stderr, "requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
-                last_ber[o->mesh] = r.ber;
-                continue;
+        if (!tried.empty()) {
+            WriteStats unused;
+            const std::string bytes = encode(trial, &unused);
+            const Asset again = Asset::read_memory(bytes.data(), bytes.size());
+            for (MeshOutcome* o : tried) {
+                const std::size_t k = static_cast<std::size_t>(o->mesh);
+                Report plain;
+                if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
+                    plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
+                if (!plain.detected || plain.ber > 0) {  // does not read back in full unattacked: keep the mark there is
+                    if (avoiding) avoid[o->mesh].on = false;
+                    continue;
+                }
+                const Report r = check(again, k, trial_records[k]);
+                if (std::getenv("MESHMARK_DEBUG"))
+                    std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
+                                 o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
+                                 trial_records[k].patches.size());
+                if (!survives(r)) {
+                    if (avoiding) {
+                        // the stronger rounds still compare with the first mark's reading
+                        Avoiding& av = avoid[o->mesh];
+                        if (r.ber < av.ber) {
+                            av.ber = r.ber;
+                            add_failures(o->mesh, r, trial_records[k]);
+                        } else {
+                            av.on = false;
+                        }
+                        continue;
+                    }
+                    if (r.ber < last_ber[o->mesh]) still.push_back(o);
+                    else if (std::getenv("MESHMARK_DEBUG"))
+                        std::fprintf(stderr, "requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
+                    last_ber[o->mesh] = r.ber;
+                    continue;
+                }
+                positions[k] = std::move(trial[k]);
+                records[k] = trial_records[k];
+                o->psnr = trial_psnr[k];
+                o->h = trial_records[k].params.h;
+                o->verify_ber = plain.ber;
+                o->verify_p_value = plain.p_value;
+                o->requantize_ber = r.ber;
+                o->requantize_p_value = r.p_value;
+                o->strengthened = round;
+                o->avoided = avoiding ? static_cast<int>(avoid[o->mesh].centres.size()) : 0;
+                changed = true;
             }
-            positions[k] = std::move(trial[k]);
-            records[k] = trial_records[k];
-            o->psnr = trial_psnr[k];
-            o->h = trial_records[k].params.h;
-            o->verify_ber = plain.ber;
-            o->verify_p_value = plain.p_value;
-            o->requantize_ber = r.ber;
-            o->requantize_p_value = r.p_value;
-            o->strengthened = round;
-            changed = true;
+        } else if (!avoiding) {
+            break;
+        }
+        if (avoiding) {
+            // In the avoiding rounds every weak mesh whose mark was not
+            // replaced goes on (to the next avoiding round or the stronger ones).
+            for (MeshOutcome* o : weak)
+                if (o->strengthened == 0) still.push_back(o);
         }
         weak = still;
     }
@@ -356,8 +425,32 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
         if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
             fail_all("no mark read back from the encoded output");
         if (reverted) bytes = encode(positions, &res.stats);
-        if (opt.requantize_bits > 0 && requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode))
-            bytes = encode(positions, &res.stats);
+        if (opt.requantize_bits > 0) {
+            bool changed = requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode);
+            // A mark that still fails the check, in an asset where another
+            // mesh's mark passes it, is not written: a re-encode (Draco -qp
+            // 11) would make it read wrong bits while the asset's verdict
+            // rests on the marks that survive (BrainStem_threejs-reexport
+            // mesh 34, seed 20261214: BER 0.42 on the 11-bit grid, and the
+            // asset read BER 0.05 after draco_transcoder -qp 11 with it).
+            auto passes = [&](const MeshOutcome& o) {
+                return o.marked && o.requantize_ber == 0 && o.requantize_p_value <= opt.embed.params.alpha_detect;
+            };
+            if (opt.drop_fragile && std::any_of(res.meshes.begin(), res.meshes.end(), passes)) {
+                for (auto& o : res.meshes) {
+                    if (!o.marked || o.requantize_ber < 0 || passes(o)) continue;
+                    std::ostringstream os;
+                    os << "its mark reads BER " << o.requantize_ber << " (p " << o.requantize_p_value
+                       << ") after re-quantization to " << opt.requantize_bits << " or " << opt.requantize_fine_bits
+                       << " bits and other meshes of the asset carry marks that survive it; left unmarked";
+                    o.reason = os.str();
+                    o.marked = false;
+                    positions[static_cast<std::size_t>(o.mesh)].clear();
+                    changed = true;
+                }
+            }
+            if (changed) bytes = encode(positions, &res.stats);
+        }
     }
     res.output = std::move(bytes);
 
@@ -403,6 +496,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                 m["requantize_ber"] = o.requantize_ber;
                 m["requantize_p_value"] = o.requantize_p_value;
                 m["strengthened"] = o.strengthened;
+                m["avoided"] = o.avoided;
             }
         } else {
             m["reason"] = o.reason;

@@ -362,6 +362,40 @@ TEST(EmbedDetect, Deterministic) {
     EXPECT_EQ(a.record.bits.size(), 12u);
 }
 
+// EmbedOptions::avoid_centres: patches whose window is centred at a listed
+// vertex carry no bit, and the mark still reads back in full. Listing every
+// patch's centre leaves nothing to carry with: the capacity error.
+TEST(EmbedDetect, AvoidedCentresCarryNoBit) {
+    EmbedOptions eo;
+    eo.seed = 99;
+    const Mesh m = model();
+    const EmbedResult first = embed(m, eo);
+    std::vector<long> avoid;
+    for (std::size_t i = 0; i < first.record.patches.size() && avoid.size() < 3; ++i)
+        if (first.record.patches[i].centre_vertex >= 0) avoid.push_back(first.record.patches[i].centre_vertex);
+    ASSERT_EQ(avoid.size(), 3u);
+    eo.avoid_centres = avoid;
+    const EmbedResult again = embed(m, eo);
+    for (const RecordPatch& rp : again.record.patches)
+        EXPECT_EQ(std::find(avoid.begin(), avoid.end(), rp.centre_vertex), avoid.end()) << rp.centre_vertex;
+    Mesh marked = m;
+    marked.positions = again.positions;
+    const Report r = detect(marked, again.record);
+    EXPECT_TRUE(r.detected);
+    EXPECT_EQ(r.ber, 0.0);
+    EXPECT_NE(again.positions, first.positions);
+
+    const Analysis an = analyze(m, eo.params);
+    eo.avoid_centres.clear();
+    for (long v = 0; v < static_cast<long>(m.vertex_count()); ++v) eo.avoid_centres.push_back(v);
+    try {
+        embed(m, eo);
+        FAIL() << "every centre avoided, yet " << an.capacity << " patches marked";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::capacity);
+    }
+}
+
 TEST(EmbedDetect, CapacityError) {
     EmbedOptions eo;
     eo.nbits = 200;

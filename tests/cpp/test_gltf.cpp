@@ -819,11 +819,12 @@ std::vector<double> on_grid(const std::vector<double>& p, int bits) {
 }  // namespace
 
 // The re-quantization check of embed: the mark is read on the output put on
-// a grid, and a mark that does not survive it is made again with h raised.
+// a grid, and a mark that does not survive it is made again, first without
+// the carriers the grid broke, then with h raised.
 // At the default 11 bits tennyson's mark survives as it is (the output is
 // byte for byte the unchecked one); on a 9-bit grid the first mark (h 0.02)
 // does not (the check finds it: requantize_rounds 0 keeps it, not detected
-// there), and over seeds 7-10 a stronger mark replaces such a first mark at
+// there), and over seeds 7-16 a new mark replaces such a first mark at
 // least once, which a grid the test makes itself confirms; where none
 // passes, the first mark stays.
 TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
@@ -882,16 +883,19 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
         const gltf::AssetEmbedResult first = with_seed(0);
         ASSERT_TRUE(first.meshes[0].marked);
         if (first.meshes[0].requantize_p_value <= 1e-3) continue;  // survives the grid as it is
-        const gltf::AssetEmbedResult strong = with_seed(2);
+        const gltf::AssetEmbedResult strong = with_seed(3);
         ASSERT_TRUE(strong.meshes[0].marked);
         const int rounds = strong.meshes[0].strengthened;
-        EXPECT_LE(rounds, 2) << strong.summary_json;
+        EXPECT_LE(rounds, 3) << strong.summary_json;
         if (rounds == 0) {
             EXPECT_EQ(strong.output, first.output) << "no stronger mark passed: the first must stay";
             continue;
         }
         ++replaced;
-        EXPECT_NEAR(strong.meshes[0].h, 0.02 * std::pow(1.5, rounds), 1e-12);
+        // round 1: the same h without the carriers the grid broke; then h x 1.5 per round
+        if (rounds == 1) EXPECT_GT(strong.meshes[0].avoided, 0) << strong.summary_json;
+        else EXPECT_EQ(strong.meshes[0].avoided, 0) << strong.summary_json;
+        EXPECT_NEAR(strong.meshes[0].h, 0.02 * std::pow(1.5, rounds - 1), 1e-12);
         EXPECT_LE(strong.meshes[0].requantize_p_value, 1e-3);
         EXPECT_EQ(strong.meshes[0].verify_ber, 0.0);
         EXPECT_GE(strong.meshes[0].psnr, 70.0);

@@ -280,6 +280,50 @@ TEST(GltfCorpus, DracoEinsteinAfterDracoTranscoder) {
     }
 }
 
+// AssetEmbedOptions::drop_fragile: a mesh whose mark fails the
+// re-quantization check is left unmarked when other meshes' marks pass it.
+// BrainStem_threejs-reexport with seed 20261214 has such a mesh (34: BER
+// 0.42 on the 11-bit grid, after every round of the check); kept, it made
+// the asset read BER 0.05 after draco_transcoder -qp 11.
+TEST(GltfCorpus, FragileMarksAreLeftOutWhereOthersSurvive) {
+    std::string dir = gltf_test::corpus_dir();
+    if (dir.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    const std::string in = io::read_file(dir + "/skinned/BrainStem_threejs-reexport.glb");
+    gltf::AssetEmbedOptions eo;
+    eo.embed.seed = 20261214;
+    eo.drop_fragile = false;
+    const gltf::AssetEmbedResult kept = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+    eo.drop_fragile = true;
+    const gltf::AssetEmbedResult dropped = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+    ASSERT_EQ(kept.meshes.size(), dropped.meshes.size());
+    int fragile = 0, surviving = 0;
+    for (std::size_t i = 0; i < kept.meshes.size(); ++i) {
+        const auto& a = kept.meshes[i];
+        const auto& b = dropped.meshes[i];
+        if (!a.marked) {
+            EXPECT_FALSE(b.marked) << "mesh " << a.mesh;
+            continue;
+        }
+        if (a.requantize_ber == 0) {
+            ++surviving;
+            EXPECT_TRUE(b.marked) << "mesh " << a.mesh;
+            EXPECT_EQ(b.psnr, a.psnr) << "mesh " << a.mesh;
+        } else {
+            ++fragile;
+            EXPECT_FALSE(b.marked) << "mesh " << a.mesh << ": " << dropped.summary_json;
+            EXPECT_NE(b.reason.find("left unmarked"), std::string::npos) << b.reason;
+        }
+    }
+    ASSERT_GE(fragile, 1) << "the premise: a mesh whose mark fails the check (" << kept.summary_json << ")";
+    ASSERT_GE(surviving, 1);
+    for (const auto& m : dropped.meshes)
+        if (m.marked) EXPECT_EQ(m.requantize_ber, 0.0) << "mesh " << m.mesh;
+    const gltf::AssetReport d = gltf::detect_memory(dropped.output.data(), dropped.output.size(), dropped.record_json);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0) << d.to_json();
+    EXPECT_EQ(d.meshes.size(), static_cast<std::size_t>(surviving));
+}
+
 // Every mesh the embedder keeps marked reads back in full from the bytes it
 // wrote. BrainStem_threejs-reexport (59 meshes, seed 20261214): its mesh 11
 // was kept at PSNR 101.9 dB reading 11 of 12 bits from the output (detected,

@@ -15,9 +15,11 @@ for (const j of lines) {
   const psnr = Math.min(...marked.map((m) => m.psnr));
   const d = j.diff || {};
   const v = j.validator && j.validator.new_issues ? (j.validator.new_issues.length ? j.validator.new_issues.join(' ') : 'none') : '-';
-  // the embedder's re-quantization check per marked mesh: BER there, and h where it was raised
+  // the embedder's re-quantization check per marked mesh: BER there, and where
+  // the mark was made again, how (carriers left out, or h raised)
+  const again = (m) => (m.avoided ? ` (${m.avoided} carrier${m.avoided > 1 ? 's' : ''} left out)` : ` (h ${f(m.h, 3)})`);
   const rq = marked.filter((m) => m.requantize_ber !== undefined)
-    .map((m) => `${m.mesh}: ${f(m.requantize_ber)}${m.strengthened ? ` (h ${f(m.h, 3)})` : ''}`).join(', ') || '-';
+    .map((m) => `${m.mesh}: ${f(m.requantize_ber)}${m.strengthened ? again(m) : ''}`).join(', ') || '-';
   const q = (k) => (j[k] ? (j[k].error ? 'error' : `${f(j[k].ber)}${j[k].detected ? '' : ' (not detected)'}`) : '-');
   console.log(`| ${j.asset} | ${marked.length}/${ms.length} | ${f(psnr, 1)} | ${f(j.embed_seconds, 1)} | ${f(j.detect.ber)} | ${d.positions_moved} | ${d.normals_changed} | ${d.normals_changed_unmoved} | ${(d.other_attribute_diffs || 0) + (d.structure_diffs || 0)} | ${v} | ${rq} | ${q('transcode_qp14')} | ${q('transcode_qp11')} |`);
 }

@@ -126,14 +126,20 @@ struct AssetEmbedOptions {
     // over each primitive's bounding box (what a third party's re-encode with
     // Draco -qp N does to it) and detected there, then likewise on a grid of
     // requantize_fine_bits; a mesh whose mark does not read on both with BER 0
-    // is marked again with h raised 1.5 times per round
-    // (at most requantize_rounds rounds, each mark within min_psnr), and the
+    // is marked again: in round 1 at the same h without the carriers that
+    // failed on the grid, in rounds 2, 3, ... with h raised 1.5 times per
+    // round after the first (at
+    // most requantize_rounds rounds, each mark within min_psnr), and the
     // first mark that reads back and reads with BER 0 on both grids is kept
-    // (else the first mark). 0: no such check (docs/gltf.md, "Re-quantization
-    // check").
+    // (else the first mark). 0: no such check (docs/gltf.md,
+    // "Re-quantization check").
     int requantize_bits = 11;
     int requantize_fine_bits = 14;  // a second grid each mark must also read on (0: none)
-    int requantize_rounds = 2;
+    int requantize_rounds = 3;
+    // With the check: a mesh whose kept mark still fails it is left unmarked
+    // (its reason says so) when another mesh of the asset has a mark that
+    // passes it. false: every mark that reads back is written.
+    bool drop_fragile = true;
 };
 
 struct MeshOutcome {
@@ -150,6 +156,7 @@ struct MeshOutcome {
     double requantize_p_value = 1;
     double h = 0;                  // the embedding strength of the kept mark (params.h)
     int strengthened = 0;          // rounds of the re-quantization check it took (0: the first mark)
+    int avoided = 0;               // window centres left out of the kept mark (round 1 of the check)
 };
 
 struct AssetEmbedResult {

@@ -157,6 +157,11 @@ struct EmbedOptions {
     int carriers = 0;           // patches carrying the payload: 0 = up to twice the payload bits, as capacity allows;
                                 // otherwise at most this many (at least one per payload bit)
     Params params;
+    // Patches whose window is centred at one of these vertices (of the mesh
+    // as embed welds it: RecordPatch::centre_vertex of an earlier mark of the
+    // same mesh) carry no bit. The glTF re-quantization check uses it to mark
+    // again without the carriers a coarser grid broke. Empty: no such rule.
+    std::vector<long> avoid_centres;
 };
 
 struct EmbedResult {
