@@ -20,6 +20,13 @@ namespace {
 // A window is read only where at least this fraction of its (tapered) area
 // on the original is still there (docs/method.md §5).
 constexpr double kMinWindowArea = 0.85;
+// ... and where the registration locked on the original's vertices (a crop):
+// there every intact window keeps 0.95-1.05 of its area (correspondence/dragon
+// and nefertiti cut by 10-20 %), and a window the cut clipped to 0.88 read
+// +2.5 % off (nefertiti, 20 %), a wrong bit. Elsewhere the looser bound
+// stays: a registration that did not lock places windows up to an edge off,
+// and smoothing shrinks the surface.
+constexpr double kMinWindowAreaLocked = 0.92;
 
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
@@ -572,6 +579,138 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
     return close >= 7 && 4 * close >= 3 * near;
 }
 
+// A lock searched for where the snaps of a registration do not find one: a
+// start a few edges off (a registration from the centres of patches a crop
+// changed: correspondence/dragon cut by 10 %, 1.0 degree and half an edge to
+// an edge off at the centres) snaps most centres to a neighbour of their
+// vertex, and the snaps' refit does not walk back. Here every mapped centre
+// takes the vertices within kLockRings rings of its nearest vertex as
+// candidates; three centres far apart are tried with every candidate triple
+// whose triangle has the record triangle's shape at the start's scale (within
+// 5 % and kLockSideTol edges per side), each such triple proposes a
+// similarity, and the one that brings most centres within a fifth of an edge
+// of a vertex (ties: the smaller move from the start) is taken when
+// locked_on_vertices accepts it. Positions only, never the bits read.
+bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
+    constexpr int kLockRings = 3;
+    constexpr double kLockSideTol = 0.4;
+    const Surface& s = a.surface;
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<Eigen::Vector3d> X(m);
+    for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
+    // Candidates per centre: the rings around the nearest vertex of its mapped position.
+    std::vector<std::vector<std::uint32_t>> cand(m);
+    std::vector<double> edge_of(m, 0.0);
+    std::vector<int> valid;
+    std::vector<std::uint32_t> mark(s.n(), 0);
+    std::uint32_t stamp = 0;
+    for (int i = 0; i < m; ++i) {
+        double d = 0;
+        const long v0 = nearest.find(vv(T.apply(X[i])), &d);
+        if (v0 < 0) continue;
+        const double e = mean_edge_at(a, v0);
+        if (!(e > 0) || d > 2 * e) continue;  // cropped away or off the surface
+        ++stamp;
+        std::vector<std::uint32_t> ring{static_cast<std::uint32_t>(v0)}, all{static_cast<std::uint32_t>(v0)};
+        mark[v0] = stamp;
+        for (int r = 0; r < kLockRings; ++r) {
+            std::vector<std::uint32_t> next;
+            for (std::uint32_t v : ring)
+                for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k) {
+                    const std::uint32_t u = s.adj[k];
+                    if (mark[u] == stamp) continue;
+                    mark[u] = stamp;
+                    next.push_back(u);
+                }
+            all.insert(all.end(), next.begin(), next.end());
+            ring.swap(next);
+        }
+        cand[i] = std::move(all);
+        edge_of[i] = e;
+        valid.push_back(i);
+    }
+    if (valid.size() < 7) return false;
+    // Base triples: the valid centre farthest from the valid centres' mean,
+    // the one farthest from it, and the one farthest from both's line; then
+    // the same from the next starts, up to four distinct triples.
+    std::vector<std::array<int, 3>> bases;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int i : valid) mean += X[i];
+    mean /= static_cast<double>(valid.size());
+    std::vector<int> by_spread = valid;
+    std::stable_sort(by_spread.begin(), by_spread.end(),
+                     [&](int x, int y) { return (X[x] - mean).norm() > (X[y] - mean).norm(); });
+    for (int b = 0; b < static_cast<int>(by_spread.size()) && bases.size() < 4; ++b) {
+        const int i = by_spread[b];
+        int j = -1, k = -1;
+        double dj = -1, dk = -1;
+        for (int q : valid)
+            if (q != i && (X[q] - X[i]).norm() > dj) { dj = (X[q] - X[i]).norm(); j = q; }
+        if (j < 0) break;
+        const Eigen::Vector3d u = (X[j] - X[i]).normalized();
+        for (int q : valid) {
+            if (q == i || q == j) continue;
+            const Eigen::Vector3d w = X[q] - X[i];
+            const double h = (w - w.dot(u) * u).norm();
+            if (h > dk) { dk = h; k = q; }
+        }
+        if (k < 0) break;
+        std::array<int, 3> t{i, j, k};
+        std::sort(t.begin(), t.end());
+        if (std::find(bases.begin(), bases.end(), t) == bases.end()) bases.push_back(t);
+    }
+    auto inliers = [&](const Similarity& F, double* moved) {
+        int close = 0;
+        double mv = 0;
+        for (int i : valid) {
+            double d = 0;
+            const long v = nearest.find(vv(F.apply(X[i])), &d);
+            if (v >= 0 && d < 0.2 * mean_edge_at(a, v)) ++close;
+            mv += (F.apply(X[i]) - T.apply(X[i])).norm();
+        }
+        if (moved) *moved = mv;
+        return close;
+    };
+    int best_in = 0;
+    double best_moved = 0;
+    Similarity best;
+    std::vector<Eigen::Vector3d> Y(m);
+    for (const auto& t : bases) {
+        const int i = t[0], j = t[1], k = t[2];
+        const double xij = (X[i] - X[j]).norm(), xik = (X[i] - X[k]).norm(), xjk = (X[j] - X[k]).norm();
+        const double tol = kLockSideTol * std::max({edge_of[i], edge_of[j], edge_of[k]});
+        for (std::uint32_t vi : cand[i])
+            for (std::uint32_t vj : cand[j]) {
+                const double sij = (ev(s.P[vi]) - ev(s.P[vj])).norm() / xij;
+                if (!(std::fabs(sij - T.s) < 0.05 * T.s)) continue;
+                for (std::uint32_t vk : cand[k]) {
+                    if (std::fabs((ev(s.P[vi]) - ev(s.P[vk])).norm() - sij * xik) > tol ||
+                        std::fabs((ev(s.P[vj]) - ev(s.P[vk])).norm() - sij * xjk) > tol)
+                        continue;
+                    Y[i] = ev(s.P[vi]);
+                    Y[j] = ev(s.P[vj]);
+                    Y[k] = ev(s.P[vk]);
+                    Similarity F;
+                    if (!fit_similarity(X, Y, {i, j, k}, F)) continue;
+                    double moved = 0;
+                    const int in = inliers(F, &moved);
+                    if (in > best_in || (in == best_in && in > 0 && moved < best_moved)) {
+                        best_in = in;
+                        best_moved = moved;
+                        best = F;
+                    }
+                }
+            }
+    }
+    if (best_in < 7) return false;
+    Similarity S = best;
+    if (!snap_registration(rec, a, nearest, false, S) || !locked_on_vertices(rec, a, nearest, S)) return false;
+    if (std::getenv("MESHMARK_DEBUG"))
+        std::fprintf(stderr, "register searched: locked, %d of %zu centres within a fifth of an edge\n", best_in, valid.size());
+    T = S;
+    return true;
+}
+
 // Suspect length per record length unit (anchor-normalised), from the matched anchors.
 double match_scale(const Record& rec, const Analyzed& a, const Match& match) {
     double sd = 0, sr = 0;
@@ -622,6 +761,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // can slide the centres along the surface when it does not lock
     // (armadillo cut by 20 %: 0.5 to 4.9 degrees), and then the closer
     // start is kept.
+    bool vertex_locked = given;
     if (registered && !given) {
         Similarity Ti = T;
         const NearestVertex nearest(a.surface);
@@ -647,8 +787,18 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
                         locked = true;
                     }
                 }
+            // Last, a lock searched for around the chosen registration's
+            // start (search_lock), and around the refined one's.
+            for (int refine = 0; !locked && refine <= 1; ++refine) {
+                Similarity Tl = refine ? Ti : T;
+                if (search_lock(rec, a, nearest, Tl)) {
+                    Ts = Tl;
+                    locked = true;
+                }
+            }
             if (locked || snapped) T = Ts;
         }
+        vertex_locked = locked;
         if (lock) {
             lock->locked = locked;
             lock->T = T;
@@ -710,7 +860,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
         // A window that lost part of its disc (a crop or a hole cut into it)
         // reads another value: not read rather than misread.
-        if (area_ratio < kMinWindowArea) continue;
+        if (area_ratio < (vertex_locked && registered && !hints_only ? kMinWindowAreaLocked : kMinWindowArea)) continue;
         match.window_vertex[i] = at;
         match.window_radius[i] = r;
         found_s[i] = sv;

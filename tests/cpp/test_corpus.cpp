@@ -204,6 +204,36 @@ TEST(Corpus, CropKeepsTheLockedRegistration) {
     }
 }
 
+// Crops of the evaluation (its seeds: embed seeds derived from 2026 and the
+// model's name, the directions of crop_plane's seeds). correspondence/dragon
+// cut by 10 %: the registration from patch centres starts 1-1.5 degrees off
+// and its snaps do not lock; 6 carriers read, 1 wrong (docs/method.md §5,
+// "a lock searched for"); with the searched lock 10 read, none wrong.
+// nefertiti cut by 20 %: with the searched lock, a window the cut clipped
+// (0.88 of its area in the evaluation's copy) read 2.5 % off: 13 read, 1
+// wrong, not detected; the stricter area bound where the registration locked
+// leaves it unread: 12 read, none wrong, detected.
+TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
+    struct Case { const char* model; std::uint64_t seed; double dir[3]; double fraction; bool detected; int min_read; };
+    const Case cases[2] = {
+        {"classic/correspondence/dragon.obj", 2748625364783771097ull, {0.29110284, 0.25447775, 0.92222568}, 0.1, false, 10},
+        {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.27808493, -0.87515167, 0.39595243}, 0.2, true, 12}};
+    for (const Case& c : cases) {
+        Marked mk = mark(c.model, c.seed);
+        Report rep = detect(cropped(mk.marked, c.dir, c.fraction), mk.record);
+        int read = 0, wrong = 0;
+        for (const PatchReport& p : rep.per_patch)
+            if (p.bit == '0' || p.bit == '1') {
+                ++read;
+                wrong += p.bit != p.expected;
+            }
+        if (c.detected) EXPECT_TRUE(rep.detected) << c.model << " " << rep.to_json();
+        EXPECT_TRUE(rep.registered) << c.model;
+        EXPECT_GE(read, c.min_read) << c.model << " " << rep.to_json();
+        EXPECT_EQ(wrong, 0) << c.model << " " << rep.to_json();
+    }
+}
+
 // Position quantization to `bits` per axis over the bounding box (the
 // evaluation's quantize attack): the vertex order is kept, and vertices that
 // land on one grid point merge in the suspect's weld.
