@@ -659,19 +659,28 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         std::sort(t.begin(), t.end());
         if (std::find(bases.begin(), bases.end(), t) == bases.end()) bases.push_back(t);
     }
+    // A hypothesis moves each centre by less than the candidates' rings, so
+    // its vertex, if any, is among the centre's candidates: the inliers are
+    // counted over those (a nearest-vertex search per centre and hypothesis
+    // cost 1-2 s on a 200 k-vertex suspect with 7 600 hypotheses).
     auto inliers = [&](const Similarity& F, double* moved) {
         int close = 0;
         double mv = 0;
         for (int i : valid) {
-            double d = 0;
-            const long v = nearest.find(vv(F.apply(X[i])), &d);
-            if (v >= 0 && d < 0.2 * mean_edge_at(a, v)) ++close;
-            mv += (F.apply(X[i]) - T.apply(X[i])).norm();
+            const Eigen::Vector3d q = F.apply(X[i]);
+            const double tol2 = 0.04 * edge_of[i] * edge_of[i];
+            for (std::uint32_t v : cand[i])
+                if ((ev(s.P[v]) - q).squaredNorm() < tol2) {
+                    ++close;
+                    break;
+                }
+            mv += (q - T.apply(X[i])).norm();
         }
         if (moved) *moved = mv;
         return close;
     };
     int best_in = 0;
+    long n_fits = 0;
     double best_moved = 0;
     Similarity best;
     std::vector<Eigen::Vector3d> Y(m);
@@ -691,6 +700,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                     Y[j] = ev(s.P[vj]);
                     Y[k] = ev(s.P[vk]);
                     Similarity F;
+                    ++n_fits;
                     if (!fit_similarity(X, Y, {i, j, k}, F)) continue;
                     double moved = 0;
                     const int in = inliers(F, &moved);
@@ -702,6 +712,8 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                 }
             }
     }
+    if (std::getenv("MESHMARK_DEBUG"))
+        std::fprintf(stderr, "lock search: %zu centres, %ld candidate triples fitted, best %d\n", valid.size(), n_fits, best_in);
     if (best_in < 7) return false;
     Similarity S = best;
     if (!snap_registration(rec, a, nearest, false, S) || !locked_on_vertices(rec, a, nearest, S)) return false;
