@@ -587,13 +587,14 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
 // takes the vertices within kLockRings rings of its nearest vertex as
 // candidates; three centres far apart are tried with every candidate triple
 // whose triangle has the record triangle's shape at the start's scale (within
-// 5 % and kLockSideTol edges per side), each such triple proposes a
+// kLockScaleTol and kLockSideTol edges per side), each such triple proposes a
 // similarity, and the one that brings most centres within a fifth of an edge
 // of a vertex (ties: the smaller move from the start) is taken when
 // locked_on_vertices accepts it. Positions only, never the bits read.
 bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
     constexpr int kLockRings = 3;
     constexpr double kLockSideTol = 0.4;
+    constexpr double kLockScaleTol = 0.08;  // rocker-arm cut by 40 %: registered at 0.946
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m);
@@ -659,21 +660,46 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         std::sort(t.begin(), t.end());
         if (std::find(bases.begin(), bases.end(), t) == bases.end()) bases.push_back(t);
     }
-    // A hypothesis moves each centre by less than the candidates' rings, so
-    // its vertex, if any, is among the centre's candidates: the inliers are
-    // counted over those (a nearest-vertex search per centre and hypothesis
-    // cost 1-2 s on a 200 k-vertex suspect with 7 600 hypotheses).
+    // The inliers of a hypothesis: centres within a fifth of a local edge of
+    // a suspect vertex, looked up in a hash of the vertices by cells of the
+    // mean edge (a nearest-vertex search per centre and hypothesis cost 1-2 s
+    // on a 200 k-vertex suspect with 7 600 hypotheses; counting only among
+    // the start's candidate rings missed the vertices of a start 5 % off in
+    // scale: rocker-arm cut by 40 %).
+    double edge_sum = 0;
+    for (double l : a.metrics.edge_length) edge_sum += l;
+    const double cell = a.metrics.edge_length.empty() ? 0.0 : edge_sum / static_cast<double>(a.metrics.edge_length.size());
+    if (!(cell > 0)) return false;
+    auto key_of = [&](long x, long y, long z) {
+        return (static_cast<std::uint64_t>(x & 0x1FFFFF) << 42) | (static_cast<std::uint64_t>(y & 0x1FFFFF) << 21) |
+               static_cast<std::uint64_t>(z & 0x1FFFFF);
+    };
+    auto cell_of = [&](double c) { return static_cast<long>(std::floor(c / cell)); };
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> grid;
+    grid.reserve(s.n());
+    for (std::uint32_t v = 0; v < s.n(); ++v)
+        if (s.used[v]) grid.push_back({key_of(cell_of(s.P[v].x), cell_of(s.P[v].y), cell_of(s.P[v].z)), v});
+    std::sort(grid.begin(), grid.end());
+    auto on_vertex = [&](const Eigen::Vector3d& q, double tol) {
+        const double t2 = tol * tol;
+        const long x0 = cell_of(q.x() - tol), x1 = cell_of(q.x() + tol), y0 = cell_of(q.y() - tol), y1 = cell_of(q.y() + tol),
+                   z0 = cell_of(q.z() - tol), z1 = cell_of(q.z() + tol);
+        for (long x = x0; x <= x1; ++x)
+            for (long y = y0; y <= y1; ++y)
+                for (long z = z0; z <= z1; ++z) {
+                    const std::uint64_t k = key_of(x, y, z);
+                    auto it = std::lower_bound(grid.begin(), grid.end(), std::make_pair(k, std::uint32_t(0)));
+                    for (; it != grid.end() && it->first == k; ++it)
+                        if ((ev(s.P[it->second]) - q).squaredNorm() < t2) return true;
+                }
+        return false;
+    };
     auto inliers = [&](const Similarity& F, double* moved) {
         int close = 0;
         double mv = 0;
         for (int i : valid) {
             const Eigen::Vector3d q = F.apply(X[i]);
-            const double tol2 = 0.04 * edge_of[i] * edge_of[i];
-            for (std::uint32_t v : cand[i])
-                if ((ev(s.P[v]) - q).squaredNorm() < tol2) {
-                    ++close;
-                    break;
-                }
+            if (on_vertex(q, 0.2 * edge_of[i])) ++close;
             mv += (q - T.apply(X[i])).norm();
         }
         if (moved) *moved = mv;
@@ -691,7 +717,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         for (std::uint32_t vi : cand[i])
             for (std::uint32_t vj : cand[j]) {
                 const double sij = (ev(s.P[vi]) - ev(s.P[vj])).norm() / xij;
-                if (!(std::fabs(sij - T.s) < 0.05 * T.s)) continue;
+                if (!(std::fabs(sij - T.s) < kLockScaleTol * T.s)) continue;
                 for (std::uint32_t vk : cand[k]) {
                     if (std::fabs((ev(s.P[vi]) - ev(s.P[vk])).norm() - sij * xik) > tol ||
                         std::fabs((ev(s.P[vj]) - ev(s.P[vk])).norm() - sij * xjk) > tol)
@@ -702,6 +728,15 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                     Similarity F;
                     ++n_fits;
                     if (!fit_similarity(X, Y, {i, j, k}, F)) continue;
+                    // Two witnesses first: a hypothesis that puts neither on
+                    // a vertex is not counted in full.
+                    int seen = 0, hit = 0;
+                    for (int w : valid) {
+                        if (w == i || w == j || w == k) continue;
+                        hit += on_vertex(F.apply(X[w]), 0.2 * edge_of[w]);
+                        if (++seen == 2) break;
+                    }
+                    if (seen == 2 && hit == 0) continue;
                     double moved = 0;
                     const int in = inliers(F, &moved);
                     if (in > best_in || (in == best_in && in > 0 && moved < best_moved)) {
