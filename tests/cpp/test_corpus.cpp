@@ -177,6 +177,22 @@ TEST(Corpus, CropReadsAtTheOriginalsVertices) {
     }
 }
 
+// A crop of the marked model read through a registration: at least
+// min_read carriers give a bit, none of them wrong, and detected if asked.
+void expect_crop_reads(const Marked& mk, const double dir[3], double fraction, bool detected, int min_read) {
+    Report rep = detect(cropped(mk.marked, dir, fraction), mk.record);
+    int read = 0, wrong = 0;
+    for (const PatchReport& p : rep.per_patch)
+        if (p.bit == '0' || p.bit == '1') {
+            ++read;
+            wrong += p.bit != p.expected;
+        }
+    if (detected) EXPECT_TRUE(rep.detected) << rep.to_json();
+    EXPECT_TRUE(rep.registered) << rep.to_json();
+    EXPECT_GE(read, min_read) << rep.to_json();
+    EXPECT_EQ(wrong, 0) << rep.to_json();
+}
+
 // Crops of correspondence/dragon.obj (seed 12345) read at the original's
 // vertices. Cut by 10 % from +y and by 20 % from +z, the first analysis
 // locks on them, and the analysis redone at the registered scale finds other
@@ -189,19 +205,7 @@ TEST(Corpus, CropKeepsTheLockedRegistration) {
     Marked mk = mark("classic/correspondence/dragon.obj", 12345);
     struct Cut { double dir[3]; double fraction; bool detected; int min_read; };
     const Cut cuts[3] = {{{0, 1, 0}, 0.1, true, 12}, {{0, 0, 1}, 0.2, false, 7}, {{1, 0, 0}, 0.3, true, 11}};
-    for (const Cut& c : cuts) {
-        Report rep = detect(cropped(mk.marked, c.dir, c.fraction), mk.record);
-        int read = 0, wrong = 0;
-        for (const PatchReport& p : rep.per_patch)
-            if (p.bit == '0' || p.bit == '1') {
-                ++read;
-                wrong += p.bit != p.expected;
-            }
-        if (c.detected) EXPECT_TRUE(rep.detected) << rep.to_json();
-        EXPECT_TRUE(rep.registered) << rep.to_json();
-        EXPECT_GE(read, c.min_read) << rep.to_json();
-        EXPECT_EQ(wrong, 0) << rep.to_json();
-    }
+    for (const Cut& c : cuts) expect_crop_reads(mk, c.dir, c.fraction, c.detected, c.min_read);
 }
 
 // Crops of the evaluation (its seeds: embed seeds derived from 2026 and the
@@ -219,18 +223,8 @@ TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
         {"classic/correspondence/dragon.obj", 2748625364783771097ull, {0.29110284, 0.25447775, 0.92222568}, 0.1, false, 10},
         {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.27808493, -0.87515167, 0.39595243}, 0.2, true, 12}};
     for (const Case& c : cases) {
-        Marked mk = mark(c.model, c.seed);
-        Report rep = detect(cropped(mk.marked, c.dir, c.fraction), mk.record);
-        int read = 0, wrong = 0;
-        for (const PatchReport& p : rep.per_patch)
-            if (p.bit == '0' || p.bit == '1') {
-                ++read;
-                wrong += p.bit != p.expected;
-            }
-        if (c.detected) EXPECT_TRUE(rep.detected) << c.model << " " << rep.to_json();
-        EXPECT_TRUE(rep.registered) << c.model;
-        EXPECT_GE(read, c.min_read) << c.model << " " << rep.to_json();
-        EXPECT_EQ(wrong, 0) << c.model << " " << rep.to_json();
+        SCOPED_TRACE(c.model);
+        expect_crop_reads(mark(c.model, c.seed), c.dir, c.fraction, c.detected, c.min_read);
     }
 }
 
