@@ -666,9 +666,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
     // on a 200 k-vertex suspect with 7 600 hypotheses; counting only among
     // the start's candidate rings missed the vertices of a start 5 % off in
     // scale: rocker-arm cut by 40 %).
-    double edge_sum = 0;
-    for (double l : a.metrics.edge_length) edge_sum += l;
-    const double cell = a.metrics.edge_length.empty() ? 0.0 : edge_sum / static_cast<double>(a.metrics.edge_length.size());
+    const double cell = mean_edge_length(a.metrics);
     if (!(cell > 0)) return false;
     auto key_of = [&](long x, long y, long z) {
         return (static_cast<std::uint64_t>(x & 0x1FFFFF) << 42) | (static_cast<std::uint64_t>(y & 0x1FFFFF) << 21) |
@@ -977,14 +975,9 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     rep.bits.assign(nb, '?');
     int bits_right = 0, bits_wrong = 0;
     for (int b = 0; b < nb; ++b) {
-        if (!voters[b] || vote[b] == 0) {
-            if (above[b] == 0) continue;
-            rep.bits[b] = above[b] > 0 ? '1' : '0';
-            if (rep.bits[b] == rec.bits[b]) ++bits_right;
-            else ++bits_wrong;
-            continue;
-        }
-        rep.bits[b] = vote[b] > 0 ? '1' : '0';
+        const bool voted = voters[b] && vote[b] != 0;
+        if (!voted && above[b] == 0) continue;
+        rep.bits[b] = (voted ? vote[b] > 0 : above[b] > 0) ? '1' : '0';
         if (rep.bits[b] == rec.bits[b]) ++bits_right;
         else ++bits_wrong;
     }

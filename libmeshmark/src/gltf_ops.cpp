@@ -140,12 +140,7 @@ Mesh requantized_suspect(const MeshPart& part, int bits, const Record& rec) {
     return dist(tol) < dist(exact) ? tol : exact;
 }
 
-const double kStrengthen = 1.5;  // h per round of the re-quantization check, after the avoiding rounds
-// Rounds of the check that mark again without the carriers the grid broke.
-// A second such round (also without round 1's failures) was tried and not
-// kept: BrainStem_threejs-reexport mesh 34 (seed 20261214) read BER 0.42 on
-// the 11-bit grid, 0.17 after round 1 and 0.58 after a second round.
-const int kAvoidRounds = 1;
+const double kStrengthen = 1.5;  // h per round of the re-quantization check, after round 1
 
 // The re-quantization check of AssetEmbedOptions: each marked mesh, as read
 // back from the encoded output (`back`), is put on the requantize_bits grid
@@ -189,7 +184,9 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
         return r;
     };
     std::vector<MeshOutcome*> weak;
-    std::map<int, Report> first;  // per weak mesh: the first mark's reading on the grid
+    // per weak mesh: the window centres of the carriers its first mark read
+    // wrong or not at all on the grid (the core's avoid_centres)
+    std::map<int, std::vector<long>> avoid;
     for (auto& o : outcomes) {
         if (!o.marked) continue;
         const Report r = check(back, static_cast<std::size_t>(o.mesh), records[static_cast<std::size_t>(o.mesh)]);
@@ -201,7 +198,15 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
                          records[static_cast<std::size_t>(o.mesh)].patches.size());
         if (!survives(r)) {
             weak.push_back(&o);
-            first[o.mesh] = r;
+            const Record& rec = records[static_cast<std::size_t>(o.mesh)];
+            auto& c = avoid[o.mesh];
+            for (const PatchReport& pr : r.per_patch) {
+                if (pr.bit == pr.expected || pr.record_index < 0 ||
+                    static_cast<std::size_t>(pr.record_index) >= rec.patches.size())
+                    continue;
+                const long v = rec.patches[static_cast<std::size_t>(pr.record_index)].centre_vertex;
+                if (v >= 0 && std::find(c.begin(), c.end(), v) == c.end()) c.push_back(v);
+            }
         }
     }
     bool changed = false;
@@ -211,49 +216,28 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     // h 0.045 before the core refused it, 30 s of CPU for no change).
     std::map<int, double> last_ber;
     for (MeshOutcome* o : weak) last_ber[o->mesh] = o->requantize_ber;
-    // Rounds 1..kAvoidRounds mark again at the same h without the carriers
-    // the grid broke (their window centres, the core's avoid_centres; a
-    // further round would add the carriers that failed in the one before,
-    // and a mesh leaves these rounds when its reading on the grid does not
-    // improve or the core refuses): one window's value moved by the grid (rhino on the
-    // 11-bit grid: one carrier at +0.3 % instead of +2 %) need not cost the
-    // whole mesh a stronger mark, or its mark when the stronger one is
-    // refused. The rounds after them raise h kStrengthen times per round,
-    // with every carrier allowed again.
-    struct Avoiding {
-        std::vector<long> centres;
-        double ber = 1;
-        bool on = false;
-    };
-    std::map<int, Avoiding> avoid;
-    auto add_failures = [&](int mesh, const Report& r, const Record& rec) {
-        auto& c = avoid[mesh].centres;
-        for (const PatchReport& pr : r.per_patch) {
-            if (pr.bit == pr.expected || pr.record_index < 0 ||
-                static_cast<std::size_t>(pr.record_index) >= rec.patches.size())
-                continue;
-            const long v = rec.patches[static_cast<std::size_t>(pr.record_index)].centre_vertex;
-            if (v >= 0 && std::find(c.begin(), c.end(), v) == c.end()) c.push_back(v);
-        }
-    };
-    for (MeshOutcome* o : weak) {
-        add_failures(o->mesh, first[o->mesh], records[static_cast<std::size_t>(o->mesh)]);
-        avoid[o->mesh].ber = o->requantize_ber;
-        avoid[o->mesh].on = !avoid[o->mesh].centres.empty();
-    }
+    // Round 1 marks again at the same h without the carriers the grid broke
+    // (their window centres, the core's avoid_centres): one window's value
+    // moved by the grid (rhino on the 11-bit grid: one carrier at +0.3 %
+    // instead of +2 %) need not cost the whole mesh a stronger mark, or its
+    // mark when the stronger one is refused. Rounds 2, 3, ... raise h
+    // kStrengthen times per round, with every carrier allowed again. A second
+    // round without the carriers (also without round 1's failures) was tried
+    // and not kept: BrainStem_threejs-reexport mesh 34 (seed 20261214) read
+    // BER 0.42 on the 11-bit grid, 0.17 after round 1 and 0.58 after it.
     for (int round = 1; round <= opt.requantize_rounds && !weak.empty(); ++round) {
-        const bool avoiding = round <= kAvoidRounds;
-        const int strength = avoiding ? 0 : round - kAvoidRounds;
+        const bool avoiding = round == 1;
+        const int strength = round - 1;
         std::vector<std::vector<double>> trial = positions;
         std::vector<Record> trial_records(records.size());
         std::vector<double> trial_psnr(records.size(), 0.0);
         std::vector<MeshOutcome*> tried;
         for (MeshOutcome* o : weak) {
             const std::size_t k = static_cast<std::size_t>(o->mesh);
-            if (avoiding && !avoid[o->mesh].on) continue;  // on to the stronger rounds
+            if (avoiding && avoid[o->mesh].empty()) continue;  // nothing to leave out: on to the stronger rounds
             try {
                 meshmark::EmbedOptions eo = mesh_options(parts[k], strength);
-                if (avoiding) eo.avoid_centres = avoid[o->mesh].centres;
+                if (avoiding) eo.avoid_centres = avoid[o->mesh];
                 EmbedResult er = meshmark::embed(parts[k].surface, eo);
                 trial[k] = std::move(er.positions);
                 trial_records[k] = er.record;
@@ -262,7 +246,6 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             } catch (const Error& e) {
                 if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
                 // refused (the PSNR floor, no carriers left): keep the mark there is
-                if (avoiding) avoid[o->mesh].on = false;
                 if (std::getenv("MESHMARK_DEBUG"))
                     std::fprintf(stderr, "requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
             }
@@ -277,27 +260,14 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
                 Report plain;
                 if (k < again.meshes().size() && again.meshes()[k].surface.face_count() > 0)
                     plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
-                if (!plain.detected || plain.ber > 0) {  // does not read back in full unattacked: keep the mark there is
-                    if (avoiding) avoid[o->mesh].on = false;
-                    continue;
-                }
+                if (!plain.detected || plain.ber > 0) continue;  // does not read back in full unattacked: keep the mark there is
                 const Report r = check(again, k, trial_records[k]);
                 if (std::getenv("MESHMARK_DEBUG"))
                     std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
                                  o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
                                  trial_records[k].patches.size());
                 if (!survives(r)) {
-                    if (avoiding) {
-                        // the stronger rounds still compare with the first mark's reading
-                        Avoiding& av = avoid[o->mesh];
-                        if (r.ber < av.ber) {
-                            av.ber = r.ber;
-                            add_failures(o->mesh, r, trial_records[k]);
-                        } else {
-                            av.on = false;
-                        }
-                        continue;
-                    }
+                    if (avoiding) continue;  // the stronger rounds compare with the first mark's reading
                     if (r.ber < last_ber[o->mesh]) still.push_back(o);
                     else if (std::getenv("MESHMARK_DEBUG"))
                         std::fprintf(stderr, "requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
@@ -313,15 +283,15 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
                 o->requantize_ber = r.ber;
                 o->requantize_p_value = r.p_value;
                 o->strengthened = round;
-                o->avoided = avoiding ? static_cast<int>(avoid[o->mesh].centres.size()) : 0;
+                o->avoided = avoiding ? static_cast<int>(avoid[o->mesh].size()) : 0;
                 changed = true;
             }
         } else if (!avoiding) {
             break;
         }
         if (avoiding) {
-            // In the avoiding rounds every weak mesh whose mark was not
-            // replaced goes on (to the next avoiding round or the stronger ones).
+            // After round 1 every weak mesh whose mark was not replaced goes
+            // on to the stronger rounds.
             for (MeshOutcome* o : weak)
                 if (o->strengthened == 0) still.push_back(o);
         }

@@ -73,6 +73,12 @@ struct Metrics {  // geometric quantities of a surface at its current positions
     double bbox_diag = 0;
 };
 Metrics compute_metrics(const Surface& s);
+// The mean of the edge lengths, summed in edge order (0 without edges).
+inline double mean_edge_length(const Metrics& m) {
+    double sum = 0;
+    for (double l : m.edge_length) sum += l;
+    return m.edge_length.empty() ? 0.0 : sum / static_cast<double>(m.edge_length.size());
+}
 
 // ---------------------------------------------------------------- curvature.cpp
 // Per-vertex mean curvature magnitude (eq. 1 as engineered in docs/method.md):

@@ -244,9 +244,7 @@ std::vector<std::vector<double>> patch_distances(const Surface& s, const Metrics
     for (auto& p : ps.patches) for (std::uint32_t v : p.vertices) { is_target[v] = 1; ++targets; }
     // Bucket width: the mean edge length (measured: 1.2-1.3 label settings per
     // vertex; half or twice that width is no faster).
-    double len_sum = 0;
-    for (double l : m.edge_length) len_sum += l;
-    const double delta = m.edge_length.empty() ? 0.0 : len_sum / static_cast<double>(m.edge_length.size());
+    const double delta = mean_edge_length(m);
     std::unique_ptr<BucketSearch> buckets;
     if (delta > 0 && std::isfinite(delta)) buckets.reset(new BucketSearch(s, m, delta));
     std::unique_ptr<Dijkstra> dijkstra;
