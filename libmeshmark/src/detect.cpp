@@ -27,6 +27,15 @@ constexpr double kMinWindowArea = 0.85;
 // stays: a registration that did not lock places windows up to an edge off,
 // and smoothing shrinks the surface.
 constexpr double kMinWindowAreaLocked = 0.92;
+// ... and where a boundary the original did not have there (a cut) comes
+// within this fraction of the radius of the centre, whatever the area: near
+// a new boundary the filtered normals (§1) change, and the windows of the
+// evaluation's 128 plane crops with the cut within 0.7 r read wrong 7 times
+// in 85, against once in about 1 300 further out (docs/method.md §5).
+constexpr double kMinClearance = 0.7;
+// (The original's clearance, from the record, less this margin: an open
+// original's own boundary moves by up to an edge under resampling.)
+constexpr double kClearanceMargin = 0.1;
 
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
@@ -898,14 +907,16 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         } else {
             continue;
         }
-        double snap = 0, area = 0;
+        double snap = 0, area = 0, clearance = 1;
         long at = -1;
-        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at, &area);
+        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at, &area, &clearance);
         const double area_ratio = area / (rp.window_area * (r / rp.radius) * (r / rp.radius));
         if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
         // A window that lost part of its disc (a crop or a hole cut into it)
         // reads another value: not read rather than misread.
         if (area_ratio < (vertex_locked && registered && !hints_only ? kMinWindowAreaLocked : kMinWindowArea)) continue;
+        if (rp.boundary_clearance >= 0 && clearance < kMinClearance && clearance < rp.boundary_clearance - kClearanceMargin)
+            continue;
         match.window_vertex[i] = at;
         match.window_radius[i] = r;
         found_s[i] = sv;

@@ -75,7 +75,7 @@ namespace {
 struct Windows {
     std::vector<Vec3> centre;
     std::vector<long> centre_vertex;
-    std::vector<double> radius, s0, area;
+    std::vector<double> radius, s0, area, clearance;
     Support support;  // where a gain on the patch acts (window_support)
 };
 
@@ -86,10 +86,11 @@ Windows patch_windows(const Analyzed& a) {
         w.centre.push_back(patch_centre(a.surface, a.metrics, a.kappa, pt.vertices, a.patches.threshold, &cv));
         w.centre_vertex.push_back(cv);
         w.radius.push_back(window_radius(pt.area * a.metrics.area));
-        double ar = 0;
+        double ar = 0, cl = 1;
         w.s0.push_back(window_salient(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold,
-                                      nullptr, nullptr, &ar));
+                                      nullptr, nullptr, &ar, &cl));
         w.area.push_back(ar);
+        w.clearance.push_back(cl);
         w.support.push_back(window_support(a.surface, a.metrics, a.kappa, w.centre.back(), w.radius.back(), a.patches.threshold));
     }
     return w;
@@ -396,6 +397,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         rp.centre[2] = win.centre[pid[i]].z;
         rp.radius = win.radius[pid[i]];
         rp.window_area = win.area[pid[i]];
+        rp.boundary_clearance = win.clearance[pid[i]];
         rp.centre_vertex = win.centre_vertex[pid[i]];
         rp.area = ordered_copy[i].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;

@@ -52,6 +52,7 @@ struct Surface {
     // t[k+1], t[k+2]), so that the metrics need no adjacency search
     std::vector<std::array<std::uint32_t, 3>> face_edges;
     std::vector<std::uint8_t> used;               // vertex referenced by a face
+    std::vector<std::uint8_t> on_boundary;        // vertex of an edge with one face
     std::size_t boundary_edges = 0, nonmanifold_edges = 0, components = 0;
     std::size_t dropped_degenerate = 0, dropped_duplicate = 0, unreferenced = 0;
 
@@ -131,9 +132,12 @@ double salient_value(const Surface& s, const std::vector<std::uint32_t>& vertice
 // (Euclidean to the centre), so the value moves continuously with the centre. Returns 0 if no vertex is within
 // `radius` of the centre. `snap` (optional) receives that nearest distance,
 // `area` the disc's area weighted by (1 - (d/r)^2)^2 (a crop that cuts into
-// the window lowers it).
+// the window lowers it), `clearance` the geodesic distance from the centre to
+// the nearest boundary vertex of the disc over the radius (1 where the disc
+// holds none).
 double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap = nullptr, long* at = nullptr, double* area = nullptr);
+                      double radius, double threshold, double* snap = nullptr, long* at = nullptr, double* area = nullptr,
+                      double* clearance = nullptr);
 // The vertices within geodesic `radius` of `centre` with their distances, in
 // the order Dijkstra settles them (the distance model of window_salient).
 std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, const Metrics& m, const Vec3& centre,

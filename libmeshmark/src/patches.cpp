@@ -128,10 +128,11 @@ std::vector<std::pair<std::uint32_t, double>> geodesic_disc(const Surface& s, co
 }
 
 double window_salient(const Surface& s, const Metrics& m, const std::vector<double>& kappa, const Vec3& centre,
-                      double radius, double threshold, double* snap, long* at, double* area) {
-    double num = 0, den = 0, ar = 0;
+                      double radius, double threshold, double* snap, long* at, double* area, double* clearance) {
+    double num = 0, den = 0, ar = 0, cl = 1;
     for (auto [v, d] : geodesic_disc(s, m, centre, radius, snap, at)) {
         double x = d / radius;
+        if (s.on_boundary[v]) cl = std::min(cl, x);
         double a = (1 - x * x) * (1 - x * x) * m.vertex_area[v];
         double w = a * (std::max(kappa[v] - threshold, 0.0) + 0.02 * threshold);
         num += w * kappa[v];
@@ -139,6 +140,7 @@ double window_salient(const Surface& s, const Metrics& m, const std::vector<doub
         ar += a;
     }
     if (area) *area = ar;
+    if (clearance) *clearance = cl;
     return den > 0 ? num / den : 0.0;
 }
 

@@ -71,6 +71,7 @@ json body_json(const Record& r) {
                                {"centre_vertex", p.centre_vertex},
                                {"payload_bit", p.payload_bit},
                                {"embedded", p.embedded}});
+        if (p.boundary_clearance >= 0) patches.back()["boundary_clearance"] = p.boundary_clearance;
     }
     return json{{"format", "meshmark-record"},
                 {"format_version", r.format_version},
@@ -212,6 +213,11 @@ Record Record::from_json(const std::string& text) {
         if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
         rp.window_area = get_num(q, "window_area", where.c_str());
         if (!(rp.window_area > 0)) bad_record(where + ": window_area must be positive");
+        if (q.contains("boundary_clearance")) {  // optional: written since 2026-12-15
+            rp.boundary_clearance = get_num(q, "boundary_clearance", where.c_str());
+            if (!(rp.boundary_clearance >= 0 && rp.boundary_clearance <= 1))
+                bad_record(where + ": boundary_clearance must be between 0 and 1");
+        }
         auto cv = q.find("centre_vertex");
         if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
             bad_record(where + ": 'centre_vertex' must be a vertex index or -1");

@@ -215,12 +215,16 @@ Surface build_surface(const MeshView& mesh) {
         counting_pass(he, he_lo, n, tmp);
     }
     s.edges.reserve(he.size() / 2 + 1);
+    s.on_boundary.assign(n, 0);
     for (std::size_t i = 0; i < he.size();) {
         const std::uint32_t a = he_lo[he[i]], b = he_hi[he[i]];
         std::size_t j = i + 1;
         while (j < he.size() && he_lo[he[j]] == a && he_hi[he[j]] == b) ++j;
         std::size_t count = j - i;
-        if (count == 1) ++s.boundary_edges;
+        if (count == 1) {
+            ++s.boundary_edges;
+            s.on_boundary[a] = s.on_boundary[b] = 1;
+        }
         else if (count > 2) ++s.nonmanifold_edges;
         s.edges.push_back({a, b});
         i = j;

@@ -231,6 +231,31 @@ TEST(Record, DeformationField) {
     }
 }
 
+// patches[i].boundary_clearance: written by every embed (1 on a closed
+// model: no boundary in any window), read back; records made before it
+// existed read -1 (not known: detection does not use it); outside [0, 1]
+// the record is refused, naming the field.
+TEST(Record, BoundaryClearanceField) {
+    EmbedOptions eo;
+    eo.seed = 3;
+    EmbedResult r = embed(model(), eo);
+    const nlohmann::json j = nlohmann::json::parse(r.record.to_json());
+    for (const auto& p : j["patches"]) EXPECT_EQ(p["boundary_clearance"], 1.0);
+    EXPECT_EQ(Record::from_json(r.record.to_json()).patches[0].boundary_clearance, 1.0);
+    nlohmann::json old = j;
+    for (auto& p : old["patches"]) p.erase("boundary_clearance");
+    for (const auto& p : Record::from_json(rechecksum(old)).patches) EXPECT_EQ(p.boundary_clearance, -1.0);
+    nlohmann::json bad = j;
+    bad["patches"][2]["boundary_clearance"] = 1.5;
+    try {
+        Record::from_json(rechecksum(bad));
+        FAIL() << "clearance 1.5 accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_record);
+        EXPECT_NE(std::string(e.what()).find("boundary_clearance"), std::string::npos) << e.what();
+    }
+}
+
 TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     Mesh m = model();
     EmbedOptions eo;

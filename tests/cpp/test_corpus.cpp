@@ -200,11 +200,13 @@ void expect_crop_reads(const Marked& mk, const double dir[3], double fraction, b
 // again from its own patch centres (before: 2 of 10 read carriers wrong and
 // not detected; 3 read, 1 wrong, at 0.7 degrees instead of 0.1). Cut by 30 %
 // from +x, the registration not chosen (the pattern one) locks where the
-// chosen one does not (before: 7 read, 1 wrong, not detected).
+// chosen one does not (before: 7 read, 1 wrong, not detected). (One carrier
+// fewer reads in the first two since windows within 0.7 r of a cut are left
+// unread: 12 and 7 before, all right.)
 TEST(Corpus, CropKeepsTheLockedRegistration) {
     Marked mk = mark("classic/correspondence/dragon.obj", 12345);
     struct Cut { double dir[3]; double fraction; bool detected; int min_read; };
-    const Cut cuts[3] = {{{0, 1, 0}, 0.1, true, 12}, {{0, 0, 1}, 0.2, false, 7}, {{1, 0, 0}, 0.3, true, 11}};
+    const Cut cuts[3] = {{{0, 1, 0}, 0.1, true, 11}, {{0, 0, 1}, 0.2, false, 6}, {{1, 0, 0}, 0.3, true, 11}};
     for (const Cut& c : cuts) expect_crop_reads(mk, c.dir, c.fraction, c.detected, c.min_read);
 }
 
@@ -216,12 +218,19 @@ TEST(Corpus, CropKeepsTheLockedRegistration) {
 // nefertiti cut by 20 %: with the searched lock, a window the cut clipped
 // (0.88 of its area in the evaluation's copy) read 2.5 % off: 13 read, 1
 // wrong, not detected; the stricter area bound where the registration locked
-// leaves it unread: 12 read, none wrong, detected.
+// leaves it unread: 12 read, none wrong, detected (11 since the rule below).
+// horse48k (alecjacobson/horse.ply) cut by 10 % and nefertiti by 30 %: a
+// cut passed 0.62 and 0.44 of the radius from a window's centre and took
+// less than 8 % of its area; the windows read +0.4 % for +2 % and +1.5 % for
+// 0, one wrong bit each, not detected. A window with a boundary the original
+// did not have within 0.7 of its radius is left unread.
 TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
     struct Case { const char* model; std::uint64_t seed; double dir[3]; double fraction; bool detected; int min_read; };
-    const Case cases[2] = {
+    const Case cases[4] = {
         {"classic/correspondence/dragon.obj", 2748625364783771097ull, {0.29110284, 0.25447775, 0.92222568}, 0.1, false, 10},
-        {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.27808493, -0.87515167, 0.39595243}, 0.2, true, 12}};
+        {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.27808493, -0.87515167, 0.39595243}, 0.2, true, 11},
+        {"classic/alecjacobson/horse.ply", 3880526455150920631ull, {0.27690175, 0.89637347, 0.34617918}, 0.1, false, 9},
+        {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.47257487, -0.40767612, 0.78132783}, 0.3, false, 10}};
     for (const Case& c : cases) {
         SCOPED_TRACE(c.model);
         expect_crop_reads(mark(c.model, c.seed), c.dir, c.fraction, c.detected, c.min_read);

@@ -70,7 +70,8 @@ class Record:
     def psnr(self) -> float: ...
     @property
     def patches(self) -> List[Dict[str, Any]]:
-        """Per bit: salient, salient_marked, gain, area, dist (3-tuple), embedded."""
+        """Per carrier: salient, salient_marked, gain, area, dist (3-tuple), centre (3-tuple), radius,
+        window_area, boundary_clearance (-1 in records made before it), centre_vertex, payload_bit, embedded."""
     def __eq__(self, other: object) -> bool: ...
 
 class Report:

@@ -127,6 +127,7 @@ py::dict record_patch_dict(const meshmark::RecordPatch& p) {
     d["centre"] = py::make_tuple(p.centre[0], p.centre[1], p.centre[2]);
     d["radius"] = p.radius;
     d["window_area"] = p.window_area;
+    d["boundary_clearance"] = p.boundary_clearance;  // -1: not recorded (records before 2026-12-15)
     d["centre_vertex"] = p.centre_vertex;
     d["payload_bit"] = p.payload_bit;
     d["embedded"] = p.embedded;

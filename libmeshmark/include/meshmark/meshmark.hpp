@@ -97,6 +97,7 @@ struct RecordPatch {
     double centre[3] = {0, 0, 0};  // where S_i is measured: the patch's centre, original-mesh coordinates
     double radius = 0;       // radius of the window S_i is measured in, original-mesh units
     double window_area = 0;  // the window's tapered area on the original (window_salient), original units squared
+    double boundary_clearance = -1;  // geodesic distance from the centre to the original's boundary in the window / radius (1: none; -1: not recorded)
     long centre_vertex = -1; // the original's (welded surface) vertex at the centre; a hint, checked geometrically (-1: none)
     int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
     int payload_bit = 0;     // which payload bit this patch carries (index into Record::bits)
