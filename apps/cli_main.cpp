@@ -42,7 +42,8 @@ const char* kHelp =
     "usage: meshmark <command> [options]\n"
     "\n"
     "commands:\n"
-    "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--carriers N] [--force]\n"
+    "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--carriers N]\n"
+    "        [--target-psnr DB] [--force]\n"
     "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
     "  detect IN --record REC.json [--json]\n"
     "        look for the record's watermark in IN (exit 0 detected, 1 not detected)\n"
@@ -58,6 +59,8 @@ const char* kHelp =
     "parameters (embed, info): --sigma F --growing F --min-patch F --h F --alpha F --beta F\n"
     "                          --min-psnr DB --alpha-detect P --max-iterations N\n"
     "embed: --carriers N  patches carrying the payload (default: up to twice the bits, as capacity allows)\n"
+    "       --target-psnr DB  spend this distortion budget: the strongest mark (h up to 11 x --h) whose\n"
+    "                         PSNR is at least DB, or a weaker one if the --h mark is below it\n"
     "other options: --timings (print stage times to stderr)\n"
     "formats: .obj .ply .off .stl"
 #ifdef MESHMARK_CLI_WITH_GLTF
@@ -79,7 +82,8 @@ struct Args {
 
 const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
-                         "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers"};
+                         "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
+                         "--target-psnr"};
 
 Args parse(int argc, char** argv) {
     Args a;
@@ -213,6 +217,8 @@ int cmd_embed(const Args& a) {
     eo.nbits = static_cast<int>(unsigned_num(a, "--nbits", 12));
     eo.seed = unsigned_num(a, "--seed", 0);
     eo.carriers = static_cast<int>(unsigned_num(a, "--carriers", 0));
+    eo.target_psnr = num(a, "--target-psnr", 0.0);
+    if (a.has("--target-psnr") && !(eo.target_psnr > 0)) throw Usage("--target-psnr needs a PSNR in dB, above 0");
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {
@@ -260,8 +266,8 @@ int cmd_embed(const Args& a) {
         throw Error(Status::io_error, rec_path + ": cannot write the record");
     }
     t.lap("write");
-    std::printf("marked %s -> %s: %zu bits %s, PSNR %.2f dB, record %s\n", in.c_str(), out.c_str(),
-                r.record.bits.size(), r.record.bits.c_str(), r.psnr, rec_path.c_str());
+    std::printf("marked %s -> %s: %zu bits %s, PSNR %.2f dB, strength h %.4g, record %s\n", in.c_str(), out.c_str(),
+                r.record.bits.size(), r.record.bits.c_str(), r.psnr, r.record.params.h, rec_path.c_str());
     return 0;
 }
 

@@ -105,6 +105,8 @@ export interface EmbedOptions extends FormatOption {
   /** 64-bit seed: a decimal string, a safe integer or a bigint; 0/omitted takes one from the clock (recorded). */
   seed?: string | number | bigint;
   params?: Params;
+  /** A PSNR budget in dB: the strongest mark (h up to 11.4 x params.h) whose PSNR is at least this; 0/omitted: params.h. */
+  target_psnr?: number;
 }
 
 export interface EmbedResult {

@@ -88,6 +88,7 @@ inline meshmark::EmbedOptions read_embed(const meshmark_embed_options* o) {
     if (has_field(o, &o->seed, sizeof(o->seed))) eo.seed = o->seed;
     if (has_field(o, &o->params, sizeof(o->params))) eo.params = read_params(o->params);
     if (has_field(o, &o->carriers, sizeof(o->carriers))) eo.carriers = static_cast<int>(o->carriers);
+    if (has_field(o, &o->target_psnr, sizeof(o->target_psnr))) eo.target_psnr = o->target_psnr;
     return eo;
 }
 

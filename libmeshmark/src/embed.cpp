@@ -574,6 +574,65 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     return out;
 }
 
+// The strength search of EmbedOptions::target_psnr (docs/method.md §4, "a
+// PSNR budget"): the marks at h = params.h x 1.5^k. From params.h up while
+// the mark keeps the target (the strongest such is kept; the first that fails
+// or falls below it ends the search), or, where params.h's own mark is below
+// the target, down (k = -1, -2, -3) to the first that keeps it. PSNR falls
+// with h nearly always but not strictly (other carriers can win), so the
+// search stops at the first step down rather than skipping over it.
+constexpr double kStrengthStep = 1.5;
+constexpr int kStrengthStepsUp = 6;    // up to 11.4 x params.h (0.23 at the default)
+constexpr int kStrengthStepsDown = 3;  // down to 0.30 x params.h (0.0059)
+
+template <class Mark>
+EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, bool debug) {
+    Params q = p;
+    auto at = [&](int k) {
+        q.h = p.h * std::pow(kStrengthStep, k);
+        return q;
+    };
+    EmbedResult base = mark_at(p);  // a failure here is the embedder's answer, as without a target
+    if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB (target %.2f)\n", p.h, base.psnr, target);
+    if (base.psnr >= target) {
+        for (int k = 1; k <= kStrengthStepsUp; ++k) {
+            EmbedResult r;
+            try {
+                r = mark_at(at(k));
+            } catch (const Error& e) {
+                if (e.code() != Status::capacity) throw;
+                if (debug) std::fprintf(stderr, "strength h = %.4g: %s\n", q.h, e.what());
+                break;
+            }
+            if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
+            if (r.psnr < target) break;
+            r.iterations += base.iterations;
+            base = std::move(r);
+        }
+        return base;
+    }
+    std::string last;
+    for (int k = 1; k <= kStrengthStepsDown; ++k) {
+        EmbedResult r;
+        try {
+            r = mark_at(at(-k));
+        } catch (const Error& e) {
+            if (e.code() != Status::capacity) throw;
+            last = std::string("refused (") + e.what() + ")";
+            continue;
+        }
+        if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
+        if (r.psnr >= target) return r;
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.2f dB", r.psnr);
+        last = buf;
+    }
+    char msg[160];
+    std::snprintf(msg, sizeof msg, "no mark keeps the target PSNR of %g dB: %.2f dB at h = %g, and at h = %g (the weakest tried) ",
+                  target, base.psnr, p.h, q.h);
+    capacity_error(msg + last);
+}
+
 }  // namespace
 }  // namespace detail
 
@@ -586,6 +645,12 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     for (char c : bits)
         if (c != '0' && c != '1') throw Error(Status::invalid_argument, "bits must be a string of '0' and '1'");
     if (m < 3 || m > 256) throw Error(Status::invalid_argument, "the payload must have 3 to 256 bits");
+    if (!(opt.target_psnr == 0 || (std::isfinite(opt.target_psnr) && opt.target_psnr >= p.min_psnr))) {
+        char msg[160];
+        std::snprintf(msg, sizeof msg, "target_psnr must be 0 (off) or a PSNR in dB of at least min_psnr (%g), got %g",
+                      p.min_psnr, opt.target_psnr);
+        throw Error(Status::invalid_argument, msg);
+    }
     std::uint64_t seed = opt.seed;
     if (seed == 0) {
         seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
@@ -634,64 +699,73 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     // Attempts that fail drop their worst patch (and with it a carrier, while
     // there are more carriers than bits); a mark below the PSNR limit is tried
     // again with fewer carriers before the embedder gives up.
-    const int max_carriers = opt.carriers > 0 ? std::max(m, opt.carriers) : 2 * m;
     const std::vector<std::uint8_t> probe_excluded = excluded;
     const int probe_usable = usable;
-    int cap = max_carriers;
-    Attempt best;
+    // The responses to unit gains do not depend on the strength: kept across
+    // the marks of a strength search.
     ResponseCache cache;
-    EmbedResult res;
-    int iterations = 0;
-    bool failed_with_extras = false, restarted = false;
-    // Once, and only after attempts with extra carriers excluded patches:
-    // back to the probe's exclusions with one carrier per bit.
-    auto restart_with_one_per_bit = [&]() {
-        if (!failed_with_extras || restarted) return false;
-        excluded = probe_excluded;
-        usable = probe_usable;
-        cap = m;
-        restarted = true;
-        return true;
+    // One mark at the parameters q (q.h its strength): the carrier loop.
+    auto mark_at = [&](const Params& q) -> EmbedResult {
+        std::vector<std::uint8_t> excluded = probe_excluded;
+        int usable = probe_usable;
+        const int max_carriers = opt.carriers > 0 ? std::max(m, opt.carriers) : 2 * m;
+        int cap = max_carriers;
+        Attempt best;
+        EmbedResult res;
+        int iterations = 0;
+        bool failed_with_extras = false, restarted = false;
+        // Once, and only after attempts with extra carriers excluded patches:
+        // back to the probe's exclusions with one carrier per bit.
+        auto restart_with_one_per_bit = [&]() {
+            if (!failed_with_extras || restarted) return false;
+            excluded = probe_excluded;
+            usable = probe_usable;
+            cap = m;
+            restarted = true;
+            return true;
+        };
+        for (;;) {
+            // Failures with extra carriers have used up the patches: start again
+            // with one carrier per bit and only the probe's exclusions.
+            if (usable < m) restart_with_one_per_bit();
+            if (usable < m)
+                capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
+                               " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
+                               (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
+            best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, q, cache, debug);
+            iterations += best.iterations;
+            const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
+            if (!best.ok) {
+                if (debug) std::fprintf(stderr, "attempt with %d carriers failed: %s\n", n, best.why.c_str());
+                if (n > m) failed_with_extras = true;
+                excluded[best.bad_patch] = 1;
+                --usable;
+                continue;
+            }
+            res.positions = input_positions(s, best.P);
+            res.psnr = psnr(mesh, res.positions.data());
+            if (res.psnr >= q.min_psnr) break;
+            if (n <= m) {
+                // Below the limit with one carrier per bit: if attempts with extra
+                // carriers excluded patches, try once more without those
+                // exclusions (spot, seed 99: 64.4 dB on the patches left, where
+                // one carrier per bit from the start gives a mark above 70 dB).
+                if (restart_with_one_per_bit()) continue;
+                break;
+            }
+            if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
+            cap = std::max(m, n - std::max(2, (n - m) / 2));
+        }
+        if (res.psnr < q.min_psnr)
+            capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
+                           " dB, below the limit of " + std::to_string(q.min_psnr) + " dB");
+        best.rec.psnr = res.psnr;
+        res.record = std::move(best.rec);
+        res.iterations = iterations;
+        return res;
     };
-    for (;;) {
-        // Failures with extra carriers have used up the patches: start again
-        // with one carrier per bit and only the probe's exclusions.
-        if (usable < m) restart_with_one_per_bit();
-        if (usable < m)
-            capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
-                           " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
-                           (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-        best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, p, cache, debug);
-        iterations += best.iterations;
-        const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
-        if (!best.ok) {
-            if (debug) std::fprintf(stderr, "attempt with %d carriers failed: %s\n", n, best.why.c_str());
-            if (n > m) failed_with_extras = true;
-            excluded[best.bad_patch] = 1;
-            --usable;
-            continue;
-        }
-        res.positions = input_positions(s, best.P);
-        res.psnr = psnr(mesh, res.positions.data());
-        if (res.psnr >= p.min_psnr) break;
-        if (n <= m) {
-            // Below the limit with one carrier per bit: if attempts with extra
-            // carriers excluded patches, try once more without those
-            // exclusions (spot, seed 99: 64.4 dB on the patches left, where
-            // one carrier per bit from the start gives a mark above 70 dB).
-            if (restart_with_one_per_bit()) continue;
-            break;
-        }
-        if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
-        cap = std::max(m, n - std::max(2, (n - m) / 2));
-    }
-    if (res.psnr < p.min_psnr)
-        capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
-                       " dB, below the limit of " + std::to_string(p.min_psnr) + " dB");
-    best.rec.psnr = res.psnr;
-    res.record = std::move(best.rec);
-    res.iterations = iterations;
-    return res;
+    if (!(opt.target_psnr > 0)) return mark_at(p);
+    return strongest_within(p, opt.target_psnr, mark_at, debug);
 }
 
 }  // namespace meshmark

@@ -214,8 +214,11 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     // whose stronger mark reads no better there is not tried again (rhino,
     // 141 018 vertices: BER 0.083 at h 0.02 and at h 0.03, then 9 attempts at
     // h 0.045 before the core refused it, 30 s of CPU for no change).
-    std::map<int, double> last_ber;
-    for (MeshOutcome* o : weak) last_ber[o->mesh] = o->requantize_ber;
+    std::map<int, double> last_ber, first_h;
+    for (MeshOutcome* o : weak) {
+        last_ber[o->mesh] = o->requantize_ber;
+        first_h[o->mesh] = records[static_cast<std::size_t>(o->mesh)].params.h;
+    }
     // Round 1 marks again at the same h without the carriers the grid broke
     // (their window centres, the core's avoid_centres): one window's value
     // moved by the grid (rhino on the 11-bit grid: one carrier at +0.3 %
@@ -237,6 +240,10 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             if (avoiding && avoid[o->mesh].empty()) continue;  // nothing to leave out: on to the stronger rounds
             try {
                 meshmark::EmbedOptions eo = mesh_options(parts[k], strength);
+                // From the first mark's h (a target_psnr chose it), without
+                // a search of its own.
+                eo.params.h = first_h[o->mesh] * std::pow(kStrengthen, strength);
+                eo.target_psnr = 0;
                 if (avoiding) eo.avoid_centres = avoid[o->mesh];
                 EmbedResult er = meshmark::embed(parts[k].surface, eo);
                 trial[k] = std::move(er.positions);

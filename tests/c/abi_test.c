@@ -1,6 +1,7 @@
 /* The C ABI driven from C99: embed, detect, recover on a generated model,
  * and the error paths. Compiled with -std=c99 -pedantic -Werror. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -118,6 +119,31 @@ int main(void) {
         CHECK(st == MESHMARK_OK, "recover: %s", meshmark_last_error());
         st = meshmark_psnr(&mesh, restored, &db);
         CHECK(st == MESHMARK_OK && db >= 90.0, "recovered PSNR %.2f dB", db);
+    }
+    /* A PSNR budget: 5 dB below the default mark buys a stronger one that
+     * keeps it; a caller built before the field (size without it) gets the
+     * default mark, whatever the memory past its struct holds. */
+    {
+        meshmark_embed_options eb = eo;
+        meshmark_record* rb = NULL;
+        double base = db, budget = 0;
+        st = meshmark_psnr(&mesh, marked, &base);
+        CHECK(st == MESHMARK_OK, "psnr: %s", meshmark_last_error());
+        eb.target_psnr = base - 5;
+        st = meshmark_embed(&mesh, &eb, restored, &rb);
+        CHECK(st == MESHMARK_OK, "embed with target_psnr: %s", meshmark_last_error());
+        st = meshmark_psnr(&mesh, restored, &budget);
+        CHECK(st == MESHMARK_OK && budget >= eb.target_psnr && budget < base - 1, "PSNR %.2f dB for a budget of %.2f (default %.2f)",
+              budget, eb.target_psnr, base);
+        CHECK(rb && strstr(meshmark_record_json(rb), "\"h\": 0.02,") == NULL, "the budget kept h 0.02");
+        meshmark_record_destroy(rb);
+        rb = NULL;
+        eb.size = offsetof(meshmark_embed_options, target_psnr);
+        st = meshmark_embed(&mesh, &eb, restored, &rb);
+        CHECK(st == MESHMARK_OK, "embed, older size: %s", meshmark_last_error());
+        st = meshmark_psnr(&mesh, restored, &budget);
+        CHECK(st == MESHMARK_OK && budget == base, "older size: PSNR %.4f dB, default %.4f", budget, base);
+        meshmark_record_destroy(rb);
     }
     /* The unmarked mesh is not detected, and recovery on it is refused. */
     st = meshmark_detect(&mesh, rec2, &rep);

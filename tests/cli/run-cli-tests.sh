@@ -55,6 +55,22 @@ expect_exit 3 "recover with another model's record" -- "$MM" recover "$T/k.obj" 
 expect_exit 0 "embed again" -- "$MM" embed "$DRAGON" "$T/m2.obj" --record "$T/r2.json" --bits 101100111000 --seed 5
 cmp -s "$T/m.obj" "$T/m2.obj" && cmp -s "$T/r.json" "$T/r2.json" && ok || bad "embedding is not deterministic"
 
+# --- a PSNR budget -------------------------------------------------------------
+# the kitten's default mark (h 0.02) is at 76.2 dB: a budget of 73 dB buys a stronger
+# mark that keeps it, the record names the strength, and it reads back
+expect_exit 0 "embed with --target-psnr" -- "$MM" embed "$KITTEN" "$T/kt.obj" --record "$T/kt.json" --seed 9 --target-psnr 73
+python3 - "$T/out" "$T/kt.json" <<'PY' && ok || bad "target-psnr embed: $(cat "$T/out")"
+import json, re, sys
+line = open(sys.argv[1]).read()
+psnr, h = float(re.search(r"PSNR ([0-9.]+) dB", line).group(1)), float(re.search(r"strength h ([0-9.e-]+)", line).group(1))
+rec = json.load(open(sys.argv[2]))
+assert psnr >= 73 and h > 0.02 and abs(rec["params"]["h"] - h) <= 1e-4 * h, (psnr, h, rec["params"]["h"])
+PY
+expect_exit 0 "detect the budget's mark" -- "$MM" detect "$T/kt.obj" --record "$T/kt.json"
+expect_exit 2 "--target-psnr below min-psnr" -- "$MM" embed "$KITTEN" "$T/kx.obj" --record "$T/kx.json" --target-psnr 65
+grep -q "target_psnr" "$T/err" && [ ! -e "$T/kx.obj" ] && [ ! -e "$T/kx.json" ] && ok || bad "target below the floor: $(cat "$T/err")"
+expect_exit 2 "--target-psnr not a number" -- "$MM" embed "$KITTEN" "$T/kx.obj" --record "$T/kx.json" --target-psnr loud
+
 # --- usage ------------------------------------------------------------------
 expect_exit 2 "no command" -- "$MM"
 expect_exit 2 "unknown command" -- "$MM" frobnicate x

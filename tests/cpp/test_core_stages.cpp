@@ -256,6 +256,62 @@ TEST(Record, BoundaryClearanceField) {
     }
 }
 
+// EmbedOptions::target_psnr: the strongest mark of the ladder h x 1.5^k
+// whose PSNR keeps the budget. Checked against the marks at the chosen
+// strength and one step above, made directly: the chosen one is the same
+// mark, the one above is refused or below the target. A budget above the
+// default mark's PSNR gives a weaker mark that keeps it; one below min_psnr
+// is an invalid argument.
+TEST(EmbedDetect, TargetPsnrSpendsTheBudget) {
+    const Mesh m = model();
+    EmbedOptions eo;
+    eo.bits = "101100111000";
+    eo.seed = 21;
+    const EmbedResult plain = embed(m, eo);
+    EmbedOptions to = eo;
+    to.target_psnr = plain.psnr - 6;
+    const EmbedResult r = embed(m, to);
+    EXPECT_GE(r.psnr, to.target_psnr);
+    EXPECT_GT(r.record.params.h, eo.params.h * 1.4) << "6 dB of budget bought no strength";
+    EXPECT_LT(r.psnr, plain.psnr);
+    EmbedOptions same = eo;
+    same.params.h = r.record.params.h;
+    const EmbedResult direct = embed(m, same);
+    EXPECT_EQ(direct.positions, r.positions);
+    EmbedOptions above = same;
+    above.params.h *= 1.5;
+    bool refused = false;
+    double above_psnr = 0;
+    try {
+        above_psnr = embed(m, above).psnr;
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::capacity);
+        refused = true;
+    }
+    if (r.record.params.h < eo.params.h * std::pow(1.5, 6) * 0.999) EXPECT_TRUE(refused || above_psnr < to.target_psnr) << above_psnr;
+    Mesh marked = m;
+    marked.positions = r.positions;
+    const Report rep = detect(marked, r.record);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_EQ(rep.bits, eo.bits);
+    // a budget the default strength overspends: weaker, within it
+    EmbedOptions weaker = eo;
+    weaker.target_psnr = plain.psnr + 2;
+    const EmbedResult w = embed(m, weaker);
+    EXPECT_GE(w.psnr, weaker.target_psnr);
+    EXPECT_LT(w.record.params.h, eo.params.h);
+    // below the floor: refused before any work
+    EmbedOptions low = eo;
+    low.target_psnr = low.params.min_psnr - 1;
+    try {
+        embed(m, low);
+        FAIL() << "target below min_psnr accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_argument);
+        EXPECT_NE(std::string(e.what()).find("target_psnr"), std::string::npos) << e.what();
+    }
+}
+
 TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     Mesh m = model();
     EmbedOptions eo;

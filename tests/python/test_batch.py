@@ -107,6 +107,26 @@ def test_embed_dir_marks_reports_and_resumes(mm, mixed_tree, tmp_path):
     assert (r4.marked, r4.skipped) == (3, 0)
 
 
+def test_embed_dir_target_psnr(mm, corpus, tmp_path):
+    """--target-psnr: each model's mark keeps the budget and is the mark made
+    alone with it; changing the budget marks again."""
+    src = tree(corpus, tmp_path / "src", {"a.obj": "corpus:" + MODEL})
+    dst = tmp_path / "out"
+    one = mm.load(src / "a.obj")
+    plain, prec = mm.embed(one, bits=BITS, seed=11)
+    target = prec.psnr - 4  # spot with seed 11: 74.2 dB at h 0.02, 70.9 at h 0.03
+    r = mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False)
+    assert (r.marked, r.failed) == (1, 0)
+    e = manifest_lines(dst / "manifest.jsonl")[0]
+    assert e["psnr"] >= target and e["h"] > prec.params.h and e["settings"]["target_psnr"] == target
+    marked, rec = mm.embed(one, bits=BITS, seed=11, target_psnr=target)
+    assert rec.to_json() == (dst / "a.obj.record.json").read_text()
+    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False).skipped == 1
+    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, progress=False).marked == 1
+    with pytest.raises(mm.InvalidInputError, match="target_psnr"):
+        mm.embed_dir(src, dst, bits=BITS, seed=11, target_psnr=-1, progress=False)
+
+
 def test_record_dir_manifest_and_gltf(mm, corpus, tmp_path):
     src = tree(corpus, tmp_path / "src", {"a/model.obj": "corpus:" + MODEL,
                                           "b/asset.glb": "corpus:classic/threedscans/tennyson_10k.glb"})

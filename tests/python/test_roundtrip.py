@@ -87,6 +87,25 @@ def test_carriers_choose_the_patches_per_bit(mm, marked_model):
         mm.embed(m.mesh.vertices, m.mesh.faces, m.bits, seed=m.seed, carriers=len(m.bits) - 1)
 
 
+def test_target_psnr_spends_the_budget(mm, marked_model):
+    """A PSNR budget 4 dB below the default mark: a stronger mark within it,
+    the same as the mark made directly at the strength the record names."""
+    m = marked_model(ROUNDTRIP_MODELS[0])
+    v, f = m.mesh.vertices, m.mesh.faces
+    base = mm.psnr(v, m.marked, f)
+    marked, rec = mm.embed(v, f, m.bits, seed=m.seed, target_psnr=base - 4)
+    assert rec.psnr >= base - 4 and rec.params.h > m.record.params.h
+    direct, _ = mm.embed(v, f, m.bits, seed=m.seed, h=rec.params.h)
+    assert np.array_equal(direct, marked)
+    r = mm.detect(marked, f, rec)
+    assert r.detected and r.bits == m.bits
+    for bad in (0, -3, "75", True, float("nan")):
+        with pytest.raises(mm.InvalidInputError, match="target_psnr"):
+            mm.embed(v, f, m.bits, seed=m.seed, target_psnr=bad)
+    with pytest.raises(mm.InvalidInputError, match="min_psnr"):
+        mm.embed(v, f, m.bits, seed=m.seed, target_psnr=60)
+
+
 def test_random_bits_are_recorded(mm, marked_model):
     m = marked_model(ROUNDTRIP_MODELS[0])
     marked, rec = mm.embed(m.mesh.vertices, m.mesh.faces, nbits=len(m.bits), seed=99)

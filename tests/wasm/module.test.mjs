@@ -130,6 +130,23 @@ test('embed then detect in WASM reads the payload back; the original does not ca
   assert.ok(miss.p_value > hit.p_value);
 });
 
+test('a PSNR budget buys a stronger mark that keeps it, and reads back', () => {
+  // kitten's mark with these bits and seed is at 78.0 dB: a budget 4 dB lower buys h 0.03 or more
+  const bytes = readBytes(corpusFile('classic/correspondence/kitten.obj'));
+  const bits = '101100111000';
+  const plain = mm.embed(bytes, { bits, seed: '7' });
+  const target = plain.summary.psnr - 4;
+  const out = mm.embed(bytes, { bits, seed: '7', target_psnr: target });
+  const rec = JSON.parse(out.record);
+  assert.ok(out.summary.psnr >= target && out.summary.psnr < plain.summary.psnr, `${out.summary.psnr} dB for ${target}`);
+  assert.ok(rec.params.h > JSON.parse(plain.record).params.h, `h ${rec.params.h}`);
+  const hit = mm.detect(out.bytes, out.record);
+  assert.equal(hit.detected, true);
+  assert.equal(hit.bits, bits);
+  assert.throws(() => mm.embed(bytes, { bits, target_psnr: 'loud' }), (e) => e.code === 'invalid_argument' && /target_psnr/.test(e.message));
+  assert.throws(() => mm.embed(bytes, { bits, target_psnr: 50 }), (e) => e.code === 'invalid_argument' && /min_psnr/.test(e.message));
+});
+
 test('the module is under 1 MB gzipped (wasm + JS glue + wrapper)', async () => {
   const { gzipSync } = await import('node:zlib');
   let gz = 0;

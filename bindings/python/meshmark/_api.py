@@ -89,6 +89,16 @@ def _warn(messages: Any) -> None:
         warnings.warn(str(w), MeshmarkWarning, stacklevel=3)
 
 
+def target_value(target_psnr: Any) -> float:
+    """The core's target_psnr: 0.0 for None, else a PSNR in dB above 0."""
+    if target_psnr is None:
+        return 0.0
+    if isinstance(target_psnr, bool) or not isinstance(target_psnr, (int, float, np.integer, np.floating)) \
+            or not target_psnr > 0:
+        raise InvalidInputError(f"target_psnr must be a PSNR in dB above 0, got {target_psnr!r}")
+    return float(target_psnr)
+
+
 def embed(
     vertices: Any,
     faces: Any = None,
@@ -97,6 +107,7 @@ def embed(
     *,
     nbits: Optional[int] = None,
     carriers: Optional[int] = None,
+    target_psnr: Optional[float] = None,
     **params: Any,
 ) -> Tuple[Any, Record]:
     """Embeds a watermark; returns (marked, record).
@@ -111,8 +122,11 @@ def embed(
     bits (default 12) from ``seed``. seed None: the core picks one and
     stores it in the record. carriers: the most patches carrying the payload
     (None: up to two per bit as capacity allows; ``len(bits)``: one per
-    bit, the paper's). **params: meshmark Params fields (sigma, h,
-    min_psnr, ...).
+    bit, the paper's). target_psnr: a distortion budget in dB: the
+    strongest mark (h up to 11.4 x params' h) whose PSNR is at least this,
+    or a weaker one where the h mark is below it; ``record.params.h`` is the
+    strength chosen (None: h as given). **params: meshmark Params fields
+    (sigma, h, min_psnr, ...).
     """
     template = vertices
     if is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
@@ -134,7 +148,8 @@ def embed(
         if isinstance(carriers, bool) or not isinstance(carriers, (int, np.integer)) or carriers < n:
             raise InvalidInputError(f"carriers must be an integer of at least the {n} payload bits, got {carriers!r}")
         c = int(carriers)
-    positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c)
+    positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c,
+                                                               target_value(target_psnr))
     _warn(warns)
     return like_input(template, positions), record
 

@@ -156,7 +156,8 @@ class Analysis:
         """Representative vertex of each patch, in embedding order."""
 
 def embed(
-    positions: _Positions, faces: _Faces, bits: str, nbits: int, seed: int, params: Params, carriers: int = 0
+    positions: _Positions, faces: _Faces, bits: str, nbits: int, seed: int, params: Params, carriers: int = 0,
+    target_psnr: float = 0.0,
 ) -> Tuple[_Positions, Record, float, int, List[str]]: ...
 def detect(positions: _Positions, faces: _Faces, record: Record) -> Report: ...
 def recover(positions: _Positions, faces: _Faces, record: Record) -> Tuple[_Positions, Report]: ...

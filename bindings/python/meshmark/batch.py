@@ -178,7 +178,8 @@ def _mark_one(task: Dict[str, Any]) -> Dict[str, Any]:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             marked, record = _api.embed(
-                mesh.vertices, mesh.faces, bits=task["bits"], seed=task["seed"], nbits=task["nbits"], **task["params"]
+                mesh.vertices, mesh.faces, bits=task["bits"], seed=task["seed"], nbits=task["nbits"],
+                target_psnr=task.get("target_psnr"), **task["params"]
             )
         save(task["out"], marked, like=mesh)
         record.save(task["record_path"])
@@ -188,6 +189,7 @@ def _mark_one(task: Dict[str, Any]) -> Dict[str, Any]:
             bits=record.bits,
             seed=record.seed,
             psnr=record.psnr,
+            h=record.params.h,
             vertices=int(len(mesh.vertices)),
             output_sha256=_sha256(task["out"]),
             record_sha256=_sha256(task["record_path"]),
@@ -209,7 +211,7 @@ def _mark_asset(task: Dict[str, Any]) -> Dict[str, Any]:
 
     r = gltf.embed_file(
         task["src"], task["out"], bits=task["bits"], seed=task["seed"], nbits=task["nbits"],
-        record=task["record_path"], **task["params"],
+        record=task["record_path"], target_psnr=task.get("target_psnr"), **task["params"],
     )
     marked = [m for m in r["meshes"] if m["marked"]]
     rec = json.loads(r["record_json"])
@@ -354,12 +356,13 @@ def embed_dir(
     nbits: Optional[int] = None,
     seed: Optional[int] = None,
     progress: bool = True,
+    target_psnr: Optional[float] = None,
     **params: Any,
 ) -> BatchResult:
     """Marks every model under src into dst (see the module's doc).
 
     jobs: worker processes (default: the CPU count). bits / nbits / seed /
-    **params: as for meshmark.embed, the same for every model. Returns a
+    target_psnr / **params: as for meshmark.embed, the same for every model. Returns a
     BatchResult; failures are in it and in the manifest, never raised.
     """
     from . import _api
@@ -383,7 +386,10 @@ def embed_dir(
         raise InvalidInputError(f"bits has {len(b)} bits but nbits is {nbits}")
     base_seed = seed_value(seed) if seed is not None else None
     resolved = _api.make_params(**params).to_dict()  # checks the names and values now, not in every worker
+    target = _api.target_value(target_psnr)
     settings: Dict[str, Any] = {"bits": b, "nbits": nbits, "seed": base_seed, "params": resolved}
+    if target:
+        settings["target_psnr"] = target  # absent without one: manifests from before the option stay current
 
     models = find_models(src_s, exclude=(dst_s, rec_s))
     tasks: List[Dict[str, Any]] = []
@@ -402,6 +408,7 @@ def embed_dir(
                 "nbits": nbits,
                 "seed": base_seed,
                 "params": dict(params),
+                "target_psnr": target or None,
                 "settings": settings,
             }
         )
@@ -481,6 +488,8 @@ def _parser() -> argparse.ArgumentParser:
         "--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
         help="an embedding parameter (sigma, h, min_psnr, ...); repeatable",
     )
+    p.add_argument("--target-psnr", type=float, metavar="DB",
+                   help="a PSNR budget per model: the strongest mark that keeps it (as meshmark embed --target-psnr)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -505,6 +514,7 @@ def cli(argv: Sequence[str]) -> int:
             nbits=args.nbits,
             seed=args.seed,
             progress=not args.no_progress,
+            target_psnr=args.target_psnr,
             **dict(args.param),
         )
     except InvalidInputError as e:

@@ -16,7 +16,7 @@ import os
 from typing import Any, Dict, Optional, Tuple
 
 from . import _core
-from ._api import DEFAULT_NBITS, make_params
+from ._api import DEFAULT_NBITS, make_params, target_value
 from ._convert import bits_string, fspath, seed_value
 from ._errors import InvalidInputError
 
@@ -96,6 +96,7 @@ def embed_file(
     draco_qp: int = 0,
     no_draco: bool = False,
     verify: bool = True,
+    target_psnr: Optional[float] = None,
     **params: Any,
 ) -> Dict[str, Any]:
     """Marks every usable mesh of the asset src into dst (format by extension).
@@ -103,12 +104,14 @@ def embed_file(
     Returns a dict: record_json (the asset record), summary_json, meshes
     (per-mesh outcome: marked, reason, psnr, verify_ber, ...), stats. With
     ``record=PATH`` the asset record is also written there (atomically).
+    target_psnr: each mesh's distortion budget in dB, as for meshmark.embed
+    (the re-quantization check of Draco output may strengthen a mark beyond it).
     No output is written on failure."""
     _need()
     b, n = _payload(bits, nbits)
     r = _core.gltf_embed_file(
         fspath(src), fspath(dst), b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco),
-        bool(verify),
+        bool(verify), target_value(target_psnr),
     )
     if record is not None:
         _core.write_file_atomic(fspath(record), r["record_json"].encode("utf-8"))
@@ -125,13 +128,15 @@ def embed_bytes(
     draco_qp: int = 0,
     no_draco: bool = False,
     verify: bool = True,
+    target_psnr: Optional[float] = None,
     **params: Any,
 ) -> Dict[str, Any]:
     """embed_file on bytes: the result dict has 'output' (the marked asset's bytes)."""
     _need()
     b, n = _payload(bits, nbits)
     return _core.gltf_embed_memory(
-        data, format, b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco), bool(verify)
+        data, format, b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco), bool(verify),
+        target_value(target_psnr),
     )
 
 

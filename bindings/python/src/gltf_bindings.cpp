@@ -132,12 +132,14 @@ py::dict embed_result_dict(const gltf::AssetEmbedResult& r, bool with_output) {
 }
 
 gltf::AssetEmbedOptions embed_options(const std::string& bits, int nbits, std::uint64_t seed,
-                                      const meshmark::Params& params, int draco_qp, bool no_draco, bool verify) {
+                                      const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
+                                      double target_psnr) {
     gltf::AssetEmbedOptions o;
     o.embed.bits = bits;
     o.embed.nbits = nbits;
     o.embed.seed = seed;
     o.embed.params = params;
+    o.embed.target_psnr = target_psnr;
     o.write.draco_qp = draco_qp;
     o.write.no_draco = no_draco;
     o.verify = verify;
@@ -249,8 +251,9 @@ void bind_gltf(py::module_& m) {
     m.def(
         "gltf_embed_file",
         [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& bits, int nbits,
-           std::uint64_t seed, const meshmark::Params& params, int draco_qp, bool no_draco, bool verify) {
-            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify);
+           std::uint64_t seed, const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
+           double target_psnr) {
+            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr);
             gltf::AssetEmbedResult r;
             {
                 py::gil_scoped_release nogil;
@@ -259,13 +262,13 @@ void bind_gltf(py::module_& m) {
             return embed_result_dict(r, false);
         },
         py::arg("input"), py::arg("output"), py::arg("bits"), py::arg("nbits"), py::arg("seed"), py::arg("params"),
-        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true);
+        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0);
     m.def(
         "gltf_embed_memory",
         [](const py::object& data, const std::string& format, const std::string& bits, int nbits, std::uint64_t seed,
-           const meshmark::Params& params, int draco_qp, bool no_draco, bool verify) {
+           const meshmark::Params& params, int draco_qp, bool no_draco, bool verify, double target_psnr) {
             std::string bytes = bytes_of(data);
-            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify);
+            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr);
             gltf::Format f = format_of(format);
             gltf::AssetEmbedResult r;
             {
@@ -275,7 +278,7 @@ void bind_gltf(py::module_& m) {
             return embed_result_dict(r, true);
         },
         py::arg("data"), py::arg("format"), py::arg("bits"), py::arg("nbits"), py::arg("seed"), py::arg("params"),
-        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true);
+        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0);
 
     m.def(
         "gltf_detect_file",

@@ -224,6 +224,10 @@ val embed(std::string bytes, std::string options_json, std::string format) {
             }
         }
         if (o.contains("params")) eo.params = params_from(o["params"], eo.params);
+        if (o.contains("target_psnr") && !o["target_psnr"].is_null()) {
+            if (!o["target_psnr"].is_number()) throw Error(Status::invalid_argument, "options.target_psnr must be a number (dB)");
+            eo.target_psnr = o["target_psnr"].get<double>();
+        }
 
         if (is_gltf(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)

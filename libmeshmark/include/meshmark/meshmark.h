@@ -89,6 +89,8 @@ typedef struct meshmark_embed_options {
     uint64_t seed;        /* 0: seed from the clock (stored in the record) */
     const meshmark_params* params; /* NULL: defaults */
     uint32_t carriers;    /* patches carrying the payload, at least one per bit; 0: up to twice the payload bits */
+    double target_psnr;   /* 0: params->h is the strength; else the strongest mark (h up to 11.4 x params->h) whose
+                             PSNR is at least this many dB (since 0.1.0 of 2026-12-15; older callers' size omits it) */
 } meshmark_embed_options;
 
 typedef struct meshmark_record meshmark_record;

@@ -163,6 +163,12 @@ struct EmbedOptions {
     // same mesh) carry no bit. The glTF re-quantization check uses it to mark
     // again without the carriers a coarser grid broke. Empty: no such rule.
     std::vector<long> avoid_centres;
+    // A PSNR budget (dB): 0 = off, params.h is the strength. Otherwise the
+    // strongest mark of h = params.h x 1.5^k, k = 0..6, whose PSNR is at
+    // least this (or, if params.h's mark is below it, the first of
+    // k = -1..-3 that is); the record keeps the h chosen. At least
+    // params.min_psnr. Costs one closed loop per strength tried.
+    double target_psnr = 0;
 };
 
 struct EmbedResult {

@@ -215,9 +215,10 @@ def _mm():
     return meshmark
 
 
-def _embed(V, F, seed, nbits=NBITS):
+def _embed(V, F, seed, nbits=NBITS, target_psnr=None):
     mm = _mm()
-    marked, record = mm.embed(V, F, nbits=int(nbits), seed=int(seed))
+    kw = {"target_psnr": float(target_psnr)} if target_psnr else {}
+    marked, record = mm.embed(V, F, nbits=int(nbits), seed=int(seed), **kw)
     return np.asarray(marked, dtype=np.float64).reshape(-1, 3), record
 
 
@@ -320,7 +321,7 @@ def evaluate_model(job: dict) -> dict:
         info["embed_seed"] = seed
         t = time.perf_counter()
         try:
-            marked, record = _embed(V, F, seed, job["nbits"])
+            marked, record = _embed(V, F, seed, job["nbits"], job.get("target_psnr"))
         except Exception as e:  # the core refusing a model is a result, not a failure of the run
             info["embed_error"] = f"{type(e).__name__}: {e}"
             info["embed_seconds"] = time.perf_counter() - t
@@ -328,6 +329,7 @@ def evaluate_model(job: dict) -> dict:
             return out
         info["embed_seconds"] = time.perf_counter() - t
         info["record_psnr"] = float(getattr(record, "psnr", float("nan")))
+        info["h"] = float(record.params.h)
         d = M.distortion(V, F, marked, F, seed=seed % 2**31)
         info.update(psnr=d.psnr, mrms_pct=d.mrms_pct, hausdorff_pct=d.hausdorff_pct)
         try:
@@ -409,13 +411,13 @@ def fp_chunk(job: dict) -> dict:
         out["error"] = f"{type(e).__name__}: {e}"
         return out
     try:
-        marked, _ = _embed(V, F, derive_seed(master, name, "embed"), nbits)
+        marked, _ = _embed(V, F, derive_seed(master, name, "embed"), nbits, job.get("target_psnr"))
     except Exception:
         marked = None   # reported with the model; the unmarked trials still run
     for k in job["seeds"]:
         s = derive_seed(master, name, "fp", k)
         try:
-            _, rec = _embed(V, F, s, nbits)
+            _, rec = _embed(V, F, s, nbits, job.get("target_psnr"))
         except Exception as e:
             out["fp"].append({"model": name, "record_of": name, "mesh": "unmarked", "seed": s,
                               "detected": False, "p_value": float("nan"), "ber": float("nan"),
@@ -451,7 +453,8 @@ def _skinned_asset_trials(job: dict, out: dict) -> None:
         data = fh.read()
     t = time.perf_counter()
     try:
-        res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed)
+        kw = {"target_psnr": float(job["target_psnr"])} if job.get("target_psnr") else {}
+        res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed, **kw)
         marked_glb, record_json = bytes(res["output"]), res["record_json"]
     except Exception as e:
         info["asset_embed_error"] = f"{type(e).__name__}: {e}"
@@ -703,7 +706,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     out.csv("paper_comparison.csv", cmp_header, cmp_rows)
 
     # ---- imperceptibility
-    imp_header = ["model", "vertices", "faces", "closed", "goal model", "PSNR marked (dB)", "MRMS marked (%)",
+    imp_header = ["model", "vertices", "faces", "closed", "goal model", "strength h", "PSNR marked (dB)", "MRMS marked (%)",
                   "Hausdorff marked (%)", "PSNR recovered (dB)", "MRMS recovered (%)", "Hausdorff recovered (%)",
                   "BER unattacked", "embed (s)", "detect (s)"]
     imp_rows = []
@@ -713,11 +716,11 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
         if "embed_error" in i or r["error"]:
             why = i.get("embed_error") or r["error"]
             imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
-                             i.get("goal_model", False), "not marked: " + why.replace("|", "/")]
+                             i.get("goal_model", False), "–", "not marked: " + why.replace("|", "/")]
                             + ["–"] * 7 + [_f(i.get("embed_seconds")), "–"])
             continue
         imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
-                         i.get("goal_model", False), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
+                         i.get("goal_model", False), _f(i.get("h"), 4), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
                          _f(i.get("hausdorff_pct"), 4), _f(i.get("rec_psnr")), _f(i.get("rec_mrms_pct"), 5),
                          _f(i.get("rec_hausdorff_pct"), 4), base.cell if base else "E: " + r["error"],
                          _f(i.get("embed_seconds")), _f(base.detect_seconds if base else None)])
@@ -841,7 +844,9 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            f"{settings['jobs']} worker process(es)"]
     md += [f"- command: `{settings['command']}`", f"- corpus: `{settings['corpus']}`",
            f"- payload: {settings['nbits']} bits, random per model from its embed seed; core parameters: the "
-           f"defaults (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=...)`)"
+           + (f"defaults (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=...)`)" if not settings.get("target_psnr") else
+              f"defaults with a PSNR budget (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=..., "
+              f"target_psnr={settings['target_psnr']:g})`: the strongest h = 0.02 x 1.5^k keeping it, or a weaker one)")
            + ("" if settings["nbits"] == NBITS else f" — **not the paper's {NBITS} bits: the goals do not apply as stated**"),
            f"- master seed {settings['seed']}; every other seed is derived from it and the trial's labels "
            "(listed in trials.csv and false_positives.csv)",
@@ -996,7 +1001,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
         note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None,
         max_reps: Optional[int] = None, pairs: Optional[List[Tuple[str, str]]] = None,
-        skinned: Optional[List[str]] = None) -> dict:
+        skinned: Optional[List[str]] = None, target_psnr: Optional[float] = None) -> dict:
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     root = corpus_root(corpus)
@@ -1029,7 +1034,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     for rel in skinned_list:
         jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
     for j in jobs_list:
-        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {})
+        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {}, target_psnr=target_psnr)
     chunk = 10
     manifest = _manifest(root)
     fp_jobs = []
@@ -1039,7 +1044,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         n = fp_seeds if manifest.get(j["rel"], {}).get("V", 0) <= 20000 else big_fp_seeds
         j["fp_seeds"] = n
         fp_jobs += [{"rel": j["rel"], "name": j["name"], "root": root, "master": seed, "nbits": nbits,
-                     "cross_records": cross_records, "seeds": list(range(k, min(k + chunk, n)))}
+                     "target_psnr": target_psnr, "cross_records": cross_records, "seeds": list(range(k, min(k + chunk, n)))}
                     for k in range(0, n, chunk)]
     if jobs > 1:
         with ProcessPoolExecutor(max_workers=jobs) as ex:
@@ -1073,7 +1078,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
             fp_rows += cross_detect(j)
 
     settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
-                "jobs": jobs, "nbits": nbits, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
+                "jobs": jobs, "nbits": nbits, "target_psnr": target_psnr, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
                 "big_fp_seeds": big_fp_seeds, "max_reps": max_reps, "versions": library_versions(), "note": note,
                 "source": source_state(),
                 "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
@@ -1097,6 +1102,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--corpus", help="corpus folder (default: $MESHMARK_CORPUS or ../shared/corpus)")
     p.add_argument("--seed", type=int, default=2026, help="master seed (default 2026)")
     p.add_argument("--nbits", type=int, default=NBITS, help=f"payload bits (default {NBITS}, the paper's)")
+    p.add_argument("--target-psnr", type=float, metavar="DB",
+                   help="mark every model with this PSNR budget (meshmark.embed's target_psnr; default: h as given)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--fp-seeds", type=int, help="would-be records per model for the false-positive trials")
     p.add_argument("--cross-records", type=int, help="records per model tried on the other models")
@@ -1118,6 +1125,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         p.error(f"--nbits must be in 3..256, got {a.nbits}")
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
+    if a.target_psnr is not None and not a.target_psnr >= 70:
+        p.error(f"--target-psnr must be a PSNR in dB of at least 70 (the core's min_psnr), got {a.target_psnr}")
     pairs = None
     if a.pair:
         pairs = []
@@ -1153,7 +1162,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
-                      max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan,
+                      max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan, target_psnr=a.target_psnr,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
         print(f"meshmark.eval: error: {e}", file=sys.stderr)
