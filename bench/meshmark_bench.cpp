@@ -2,7 +2,7 @@
 // models, and how much memory they need. A benchmark, not a test.
 //
 //   meshmark-bench [--models A,B,...] [--reps N] [--corpus DIR] [--seed S]
-//                  [--bits N] [--timeout SECONDS]
+//                  [--bits N] [--target-psnr DB] [--timeout SECONDS]
 //
 // Each model runs in a forked child process, so its peak resident memory
 // (getrusage ru_maxrss) is its own and not the high-water mark of the models
@@ -87,6 +87,7 @@ struct Options {
     int nbits = 12;
     std::uint64_t seed = 20261214;
     int timeout = 900;
+    double target_psnr = 0;  // EmbedOptions::target_psnr (0: off)
     std::string corpus;
 };
 
@@ -94,7 +95,7 @@ struct Options {
     std::fprintf(stderr, "meshmark-bench: error: %s\n", msg.c_str());
     std::fprintf(stderr,
                  "usage: meshmark-bench [--models A,B,...] [--reps N] [--corpus DIR] [--seed S]\n"
-                 "                      [--bits N] [--timeout SECONDS]\n");
+                 "                      [--bits N] [--target-psnr DB] [--timeout SECONDS]\n");
     std::exit(2);
 }
 
@@ -153,6 +154,7 @@ Options parse(int argc, char** argv) {
                 "  --corpus DIR      corpus folder (default: $MESHMARK_CORPUS, else ../shared/corpus)\n"
                 "  --seed S          embedding seed (default 20261214)\n"
                 "  --bits N          payload length (default 12)\n"
+                "  --target-psnr DB  embed with this PSNR budget (the strength search; default off)\n"
                 "  --timeout S       per-model limit in seconds (default 900)\n");
             std::exit(0);
         } else if (a == "--models") {
@@ -168,6 +170,8 @@ Options parse(int argc, char** argv) {
             o.nbits = static_cast<int>(parse_int(a, value(), 1, 256));
         } else if (a == "--seed") {
             o.seed = static_cast<std::uint64_t>(parse_int(a, value(), 1, 0x7fffffffL));
+        } else if (a == "--target-psnr") {
+            o.target_psnr = static_cast<double>(parse_int(a, value(), 70, 200));
         } else if (a == "--timeout") {
             o.timeout = static_cast<int>(parse_int(a, value(), 1, 86400));
         } else if (a == "--corpus") {
@@ -305,6 +309,7 @@ void run_child(const Options& o, const std::string& path, Result& r) {
     meshmark::EmbedOptions eo;
     eo.nbits = o.nbits;
     eo.seed = o.seed;
+    eo.target_psnr = o.target_psnr;
     std::vector<double> first_positions;
     std::string first_record;
     for (int rep = 0; rep < o.reps; ++rep) {
@@ -420,6 +425,7 @@ int main(int argc, char** argv) {
                 sysconf(_SC_NPROCESSORS_ONLN));
     std::printf("- payload %d bits, seed %llu, %d repetition%s per model; each model in its own process\n",
                 o.nbits, static_cast<unsigned long long>(o.seed), o.reps, o.reps == 1 ? "" : "s");
+    if (o.target_psnr > 0) std::printf("- embedding with a PSNR budget of %g dB (target_psnr: the strength search)\n", o.target_psnr);
     std::printf("- corpus: %s\n", o.corpus.c_str());
     std::printf("- load average (1, 5, 15 min) at start: %s\n\n", load_start.c_str());
     std::fflush(stdout);

@@ -347,11 +347,17 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // bound, or opposite to their probe, once their neighbours carry too:
     // correspondence/dragon.obj failed 11 attempts with them; a bound of 1
     // left armadillo and nefertiti with 12-13 carriers, 2 gives them 16-18).
+    // Above the default h the bound is 2 h / 0.02 (and the gains' upper
+    // bound below 3 h / 0.02): at a fixed bound a stronger mark (a PSNR
+    // budget's, EmbedOptions::target_psnr) kept fewer carriers, horse48k 14
+    // at h 0.02 and 12 at 0.03 and 0.045, nefertiti 17 -> 12 by h 0.0675,
+    // and one carrier per bit loses a bit and the detection to any crop
+    // (docs/method.md §4, "a PSNR budget"). At the default h nothing changes.
     const int nb = static_cast<int>(bits.size());
     {
         std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
         for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
-            if (std::fabs(pr.sens[chosen[q]]) >= 0.5 * D) c.push_back(chosen[q]);
+            if (std::fabs(pr.sens[chosen[q]]) >= 0.5 * D * std::min(1.0, Params().h / p.h)) c.push_back(chosen[q]);
         chosen = std::move(c);
         m = static_cast<int>(chosen.size());
     }
@@ -429,7 +435,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     };
     if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);
     t0 = cpu_seconds();
-    const double gmin = -0.8, gmax = 3.0;
+    const double gmin = -0.8, gmax = 3.0 * std::max(1.0, p.h / Params().h);  // above: stronger marks
     auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
     // Gains are signed: where magnifying delta lowers the salient value
     // (measured on some concave and saddle-shaped patches), it is minified.
