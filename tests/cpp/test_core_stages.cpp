@@ -204,6 +204,17 @@ std::string rechecksum(nlohmann::json j) {
     return j.dump(1);
 }
 
+// An edited record (checksum made anew) is refused as invalid, naming `needle`.
+void expect_record_refused(const nlohmann::json& j, const char* needle) {
+    try {
+        Record::from_json(rechecksum(j));
+        ADD_FAILURE() << "record accepted: " << needle;
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_record);
+        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+}
+
 // params.deformation: written by every embed, read back; records made
 // before it existed (no field) were embedded jointly and are read so.
 TEST(Record, DeformationField) {
@@ -222,13 +233,7 @@ TEST(Record, DeformationField) {
     EXPECT_EQ(legacy.params.deformation, Deformation::joint);
     nlohmann::json bad = j;
     bad["params"]["deformation"] = "sideways";
-    try {
-        Record::from_json(rechecksum(bad));
-        FAIL() << "unknown deformation accepted";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), Status::invalid_record);
-        EXPECT_NE(std::string(e.what()).find("sideways"), std::string::npos) << e.what();
-    }
+    expect_record_refused(bad, "sideways");
 }
 
 // patches[i].boundary_clearance: written by every embed (1 on a closed
@@ -247,13 +252,7 @@ TEST(Record, BoundaryClearanceField) {
     for (const auto& p : Record::from_json(rechecksum(old)).patches) EXPECT_EQ(p.boundary_clearance, -1.0);
     nlohmann::json bad = j;
     bad["patches"][2]["boundary_clearance"] = 1.5;
-    try {
-        Record::from_json(rechecksum(bad));
-        FAIL() << "clearance 1.5 accepted";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), Status::invalid_record);
-        EXPECT_NE(std::string(e.what()).find("boundary_clearance"), std::string::npos) << e.what();
-    }
+    expect_record_refused(bad, "boundary_clearance");
 }
 
 // EmbedOptions::target_psnr: the strongest mark of the ladder h x 1.5^k
