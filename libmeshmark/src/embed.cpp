@@ -235,7 +235,26 @@ struct Attempt {
     std::vector<Vec3> P;
     Record rec;
     int iterations = 0;
+    // Per carrier (record order), on success: its patch (index into
+    // a.patches) and its share of the displacement's energy, the sum over
+    // vertices of |gain x unit response|^2 over that of all carriers.
+    std::vector<int> patch_of;
+    std::vector<double> share;
 };
+
+// The carrier to leave out of a good mark that one carrier's displacement
+// dominates: the one with more than half of the energy, if its payload bit
+// has another carrier (docs/method.md §4, "a dominant carrier"); else -1.
+int dominant_carrier(const Attempt& at) {
+    const int n = static_cast<int>(at.share.size());
+    int best = -1;
+    for (int i = 0; i < n; ++i)
+        if (at.share[i] > 0.5) best = i;
+    if (best < 0) return -1;
+    int copies = 0;
+    for (const RecordPatch& rp : at.rec.patches) copies += rp.payload_bit == at.rec.patches[best].payload_bit;
+    return copies >= 2 ? best : -1;
+}
 
 // Which payload bit each carrier (in embedding order) takes: the first
 // len(bits) carriers take the bits in order; each further carrier goes to the
@@ -560,6 +579,17 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         if (good) {
             out.ok = true;
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
+            out.patch_of = pid;
+            out.share.assign(m, 0.0);
+            double total = 0;
+            for (int g = 0; g < ng; ++g) {
+                double e = 0;
+                for (const Vec3& d : U[g]->d) e += d.dot(d);
+                out.share[gained[g]] = gains[g] * gains[g] * e;
+                total += out.share[gained[g]];
+            }
+            if (total > 0)
+                for (double& x : out.share) x /= total;
             return out;
         }
         out.bad_patch = pid[worst];
@@ -760,11 +790,42 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
                 break;
             }
             if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
-            cap = std::max(m, n - std::max(2, (n - m) / 2));
+            // Fewer: without the carrier that dominates the displacement if
+            // there is one, else the least efficient ones.
+            const int dom = dominant_carrier(best);
+            if (dom >= 0) {
+                excluded[best.patch_of[dom]] = 1;
+                --usable;
+                cap = n - 1;
+            } else {
+                cap = std::max(m, n - std::max(2, (n - m) / 2));
+            }
         }
         if (res.psnr < q.min_psnr)
             capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
                            " dB, below the limit of " + std::to_string(q.min_psnr) + " dB");
+        // A good mark that one carrier's displacement dominates is tried
+        // again without it (up to twice), and the new mark is kept if it
+        // reads back at a higher PSNR: armadillo (the evaluation's seed)
+        // had one carrier at its gain bound with 87 % of the energy.
+        for (int round = 0; round < 2; ++round) {
+            const int dom = dominant_carrier(best);
+            const int n = static_cast<int>(best.rec.patches.size());
+            if (dom < 0 || n <= m) break;
+            std::vector<std::uint8_t> ex = excluded;
+            ex[best.patch_of[dom]] = 1;
+            Attempt t = attempt(a, win, pr, base, ex, n - 1, bits, seed, q, cache, debug);
+            iterations += t.iterations;
+            if (!t.ok) break;
+            std::vector<double> pos = input_positions(s, t.P);
+            const double ps = psnr(mesh, pos.data());
+            if (debug) std::fprintf(stderr, "without the dominant carrier %d: PSNR %.2f dB (was %.2f)\n", dom, ps, res.psnr);
+            if (!(ps > res.psnr)) break;
+            best = std::move(t);
+            res.positions = std::move(pos);
+            res.psnr = ps;
+            excluded = std::move(ex);
+        }
         best.rec.psnr = res.psnr;
         res.record = std::move(best.rec);
         res.iterations = iterations;

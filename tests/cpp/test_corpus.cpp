@@ -98,6 +98,24 @@ INSTANTIATE_TEST_SUITE_P(Closed10k, CorpusModel,
                          ::testing::Values("classic/correspondence/dragon.obj", "classic/correspondence/kitten.obj",
                                            "classic/alecjacobson/rocker-arm.obj"));
 
+// A mark one carrier's displacement dominates is made again without it:
+// libigl/armadillo.obj with seed 12345 had 16 carriers at 72.49 dB, one of
+// them at its gain bound; without it, 15 at 78.83 dB, still reading in full
+// and recovering.
+TEST(Corpus, DominantCarrierIsLeftOut) {
+    Marked mk = mark("classic/libigl/armadillo.obj", 12345);
+    EXPECT_GE(mk.psnr, 76.0);
+    EXPECT_EQ(mk.record.patches.size(), 15u);
+    std::vector<int> per_bit(mk.record.bits.size(), 0);
+    for (const RecordPatch& p : mk.record.patches) ++per_bit[static_cast<std::size_t>(p.payload_bit)];
+    for (int c : per_bit) EXPECT_GE(c, 1);
+    Report rep = detect(mk.marked, mk.record);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_EQ(rep.ber, 0.0);
+    RecoverResult rr = recover(mk.marked, mk.record);
+    EXPECT_GE(psnr(mk.original, rr.positions.data()), 120.0);
+}
+
 TEST(Corpus, OtherModelsRecordIsNotDetected) {
     Marked a = mark("classic/correspondence/dragon.obj", 5);
     Marked b = mark("classic/correspondence/kitten.obj", 6);

@@ -831,9 +831,9 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
     std::string bust = corpus_file("classic/threedscans/tennyson_10k.glb");
     if (bust.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
     const std::string in = io::read_file(bust);
-    auto embed_with = [&](int bits, int rounds) {
+    auto embed_with = [&](int bits, int rounds, std::uint64_t seed = 7) {
         gltf::AssetEmbedOptions eo;
-        eo.embed.seed = 7;
+        eo.embed.seed = seed;
         eo.requantize_bits = bits;
         eo.requantize_rounds = rounds;
         return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
@@ -856,12 +856,20 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
     EXPECT_EQ(at11.record_json, off.record_json);
     EXPECT_TRUE(grid_detect(at11, 11).detected);
 
-    const gltf::AssetEmbedResult weak = embed_with(9, 0);
-    ASSERT_TRUE(weak.meshes[0].marked);
-    EXPECT_EQ(weak.meshes[0].strengthened, 0);
-    EXPECT_GT(weak.meshes[0].requantize_p_value, 1e-3) << weak.summary_json;
-    EXPECT_EQ(weak.output, off.output);
-    EXPECT_FALSE(grid_detect(weak, 9).detected);
+    // Without rounds, a mark the 9-bit grid breaks is reported and kept as
+    // it is: the first seed from 7 whose mark the grid breaks (7 until the
+    // dominant-carrier rule of 2026-12-15 made its mark another).
+    std::uint64_t weak_seed = 0;
+    for (std::uint64_t seed = 7; seed <= 16 && weak_seed == 0; ++seed) {
+        const gltf::AssetEmbedResult weak = embed_with(9, 0, seed);
+        ASSERT_TRUE(weak.meshes[0].marked);
+        EXPECT_EQ(weak.meshes[0].strengthened, 0);
+        if (weak.meshes[0].requantize_p_value <= 1e-3) continue;
+        weak_seed = seed;
+        EXPECT_EQ(weak.output, embed_with(0, 2, seed).output);
+        EXPECT_FALSE(grid_detect(weak, 9).detected) << "seed " << seed;
+    }
+    EXPECT_NE(weak_seed, 0u) << "no seed's mark is broken by the 9-bit grid";
 
     // The rounds: where the 9-bit grid breaks the first mark, a stronger one
     // (h raised by half per round) that reads there replaces it, or the first
