@@ -243,13 +243,15 @@ struct Attempt {
 };
 
 // The carrier to leave out of a good mark that one carrier's displacement
-// dominates: the one with more than half of the energy, if its payload bit
+// dominates: the one with more than 60 % of the energy, if its payload bit
 // has another carrier (docs/method.md §4, "a dominant carrier"); else -1.
+// At 50 % euclid/dragon.ply (58 %, seed 20261214) was made again for 0.9 dB
+// and its embedding took 1.1 s instead of 0.84 (the 50 k goal is 1 s).
 int dominant_carrier(const Attempt& at) {
     const int n = static_cast<int>(at.share.size());
     int best = -1;
     for (int i = 0; i < n; ++i)
-        if (at.share[i] > 0.5) best = i;
+        if (at.share[i] > 0.6) best = i;
     if (best < 0) return -1;
     int copies = 0;
     for (const RecordPatch& rp : at.rec.patches) copies += rp.payload_bit == at.rec.patches[best].payload_bit;
@@ -819,7 +821,9 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             if (!t.ok) break;
             std::vector<double> pos = input_positions(s, t.P);
             const double ps = psnr(mesh, pos.data());
-            if (debug) std::fprintf(stderr, "without the dominant carrier %d: PSNR %.2f dB (was %.2f)\n", dom, ps, res.psnr);
+            if (debug)
+                std::fprintf(stderr, "without the dominant carrier %d (%.0f %% of the energy): PSNR %.2f dB (was %.2f)\n", dom,
+                             100 * best.share[dom], ps, res.psnr);
             if (!(ps > res.psnr)) break;
             best = std::move(t);
             res.positions = std::move(pos);
