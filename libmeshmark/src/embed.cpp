@@ -806,11 +806,15 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
         if (res.psnr < q.min_psnr)
             capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
                            " dB, below the limit of " + std::to_string(q.min_psnr) + " dB");
-        // A good mark that one carrier's displacement dominates is tried
-        // again without it (up to twice), and the new mark is kept if it
-        // reads back at a higher PSNR: armadillo (the evaluation's seed)
-        // had one carrier at its gain bound with 87 % of the energy.
-        for (int round = 0; round < 2; ++round) {
+        // With a PSNR budget, a good mark that one carrier's displacement
+        // dominates is tried again without it (up to twice), and the new
+        // mark is kept if it reads back at a higher PSNR: armadillo (the
+        // evaluation's seed) had one carrier at its gain bound with 87 % of
+        // the energy. Without a budget the strength is given and the carriers
+        // are what the crops need: the full evaluation with the rule on every
+        // mark read armadillo at 79.88 dB instead of 73.09 but detected 63 of
+        // 128 crops instead of 66 and misread one (docs/method.md §4).
+        for (int round = 0; opt.target_psnr > 0 && round < 2; ++round) {
             const int dom = dominant_carrier(best);
             const int n = static_cast<int>(best.rec.patches.size());
             if (dom < 0 || n <= m) break;

@@ -59,7 +59,7 @@ struct Marked {
     double psnr = 0;
 };
 
-Marked mark(const std::string& rel, std::uint64_t seed) {
+Marked mark(const std::string& rel, std::uint64_t seed, double target_psnr = 0) {
     std::string path = corpus() + "/" + rel;
     struct stat st;
     if (stat(path.c_str(), &st) != 0) throw std::runtime_error("corpus model missing: " + path);
@@ -67,6 +67,7 @@ Marked mark(const std::string& rel, std::uint64_t seed) {
     mk.original = io::Document::read(path).mesh();
     EmbedOptions eo;
     eo.seed = seed;
+    eo.target_psnr = target_psnr;
     EmbedResult r = embed(mk.original, eo);
     mk.marked = mk.original;
     mk.marked.positions = r.positions;
@@ -98,13 +99,17 @@ INSTANTIATE_TEST_SUITE_P(Closed10k, CorpusModel,
                          ::testing::Values("classic/correspondence/dragon.obj", "classic/correspondence/kitten.obj",
                                            "classic/alecjacobson/rocker-arm.obj"));
 
-// A mark one carrier's displacement dominates is made again without it:
-// libigl/armadillo.obj with seed 12345 had 16 carriers at 72.49 dB, one of
-// them at its gain bound; without it, 15 at 78.83 dB, still reading in full
-// and recovering.
-TEST(Corpus, DominantCarrierIsLeftOut) {
-    Marked mk = mark("classic/libigl/armadillo.obj", 12345);
-    EXPECT_GE(mk.psnr, 76.0);
+// With a PSNR budget, a mark one carrier's displacement dominates is made
+// again without it: libigl/armadillo.obj with seed 12345 has 16 carriers at
+// 72.49 dB at h 0.02, one of them at its gain bound; without it, 15 at
+// 78.83 dB, which keeps a 78 dB budget at h 0.02 (without the rule the
+// search has to go below h 0.02), still reading in full and recovering.
+TEST(Corpus, DominantCarrierIsLeftOutWithABudget) {
+    Marked plain = mark("classic/libigl/armadillo.obj", 12345);
+    EXPECT_EQ(plain.record.patches.size(), 16u) << "without a budget the carriers stay";
+    Marked mk = mark("classic/libigl/armadillo.obj", 12345, 78.0);
+    EXPECT_GE(mk.psnr, 78.0);
+    EXPECT_EQ(mk.record.params.h, 0.02);
     EXPECT_EQ(mk.record.patches.size(), 15u);
     std::vector<int> per_bit(mk.record.bits.size(), 0);
     for (const RecordPatch& p : mk.record.patches) ++per_bit[static_cast<std::size_t>(p.payload_bit)];
