@@ -490,14 +490,6 @@ void refine_to_surface(const Record& rec, const Analyzed& a, const NearestVertex
 // a recovery error of -90 dB; docs/method.md §7). On a resampled suspect no
 // vertex lies that close and the registration stays as it was.
 // The mean length of the edges at vertex v (0 for an isolated vertex).
-double mean_edge_at(const Analyzed& a, long v) {
-    const Surface& s = a.surface;
-    double edge = 0;
-    int deg = 0;
-    for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) edge += a.metrics.edge_length[s.edge_of_adj[k]];
-    return deg > 0 ? edge / deg : 0.0;
-}
-
 bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex& nearest, bool use_hint, Similarity& T) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
@@ -520,7 +512,7 @@ bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex
         if (use.size() >= 4 && fit_similarity(X, Y, use, F)) {
             std::vector<int> close;
             for (int i : use)
-                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * mean_edge_at(a, rec.patches[i].centre_vertex)) close.push_back(i);
+                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * mean_edge_at(a.surface, a.metrics, rec.patches[i].centre_vertex)) close.push_back(i);
             if (close.size() >= 4 && close.size() * 4 >= use.size() * 3 && fit_similarity(X, Y, close, F)) {
                 T = F;
                 return true;
@@ -580,7 +572,7 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
         double d = 0;
         const long v = nearest.find(vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2]))), &d);
         if (v < 0) continue;
-        const double edge = mean_edge_at(a, v);
+        const double edge = mean_edge_at(a.surface, a.metrics, v);
         if (!(edge > 0)) continue;
         if (d < 2 * edge) ++near;
         if (d < 0.2 * edge) ++close;
@@ -618,7 +610,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         double d = 0;
         const long v0 = nearest.find(vv(T.apply(X[i])), &d);
         if (v0 < 0) continue;
-        const double e = mean_edge_at(a, v0);
+        const double e = mean_edge_at(a.surface, a.metrics, v0);
         if (!(e > 0) || d > 2 * e) continue;  // cropped away or off the surface
         ++stamp;
         std::vector<std::uint32_t> ring{static_cast<std::uint32_t>(v0)}, all{static_cast<std::uint32_t>(v0)};

@@ -239,7 +239,7 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             const std::size_t k = static_cast<std::size_t>(o->mesh);
             if (avoiding && avoid[o->mesh].empty()) continue;  // nothing to leave out: on to the stronger rounds
             try {
-                meshmark::EmbedOptions eo = mesh_options(parts[k], strength);
+                meshmark::EmbedOptions eo = mesh_options(parts[k]);
                 // From the first mark's h (a target_psnr chose it), without
                 // a search of its own.
                 eo.params.h = first_h[o->mesh] * std::pow(kStrengthen, strength);
@@ -313,11 +313,10 @@ template <class Encode>
 AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
     const auto& parts = asset.meshes();
     AssetEmbedResult res;
-    // The core's options for a mesh; round > 0 raises h for the re-quantization check.
-    auto mesh_options = [&](const MeshPart& part, int round) {
+    // The core's options for a mesh (the re-quantization check sets its own h).
+    auto mesh_options = [&](const MeshPart& part) {
         meshmark::EmbedOptions eo = opt.embed;
         if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
-        eo.params.h *= std::pow(kStrengthen, round);
         return eo;
     };
     std::vector<std::vector<double>> positions(parts.size());
@@ -346,7 +345,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
                 res.meshes.push_back(o);
                 continue;
             }
-            EmbedResult er = meshmark::embed(part.surface, mesh_options(part, 0));
+            EmbedResult er = meshmark::embed(part.surface, mesh_options(part));
             positions[static_cast<std::size_t>(part.mesh_index)] = std::move(er.positions);
             records[static_cast<std::size_t>(part.mesh_index)] = er.record;
             o.psnr = er.psnr;

@@ -75,6 +75,13 @@ struct Metrics {  // geometric quantities of a surface at its current positions
 };
 Metrics compute_metrics(const Surface& s);
 // The mean of the edge lengths, summed in edge order (0 without edges).
+// The mean length of the edges at vertex v (0 for an isolated vertex).
+inline double mean_edge_at(const Surface& s, const Metrics& m, long v) {
+    double e = 0;
+    int deg = 0;
+    for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) e += m.edge_length[s.edge_of_adj[k]];
+    return deg > 0 ? e / deg : 0.0;
+}
 inline double mean_edge_length(const Metrics& m) {
     double sum = 0;
     for (double l : m.edge_length) sum += l;

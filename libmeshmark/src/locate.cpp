@@ -135,15 +135,6 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
     return h;
 }
 
-namespace {
-double mean_edge_at(const Surface& s, const Metrics& met, long v) {
-    double e = 0;
-    int deg = 0;
-    for (std::uint32_t k = s.adj_start[v]; k < s.adj_start[v + 1]; ++k, ++deg) e += met.edge_length[s.edge_of_adj[k]];
-    return deg > 0 ? e / deg : 0.0;
-}
-}  // namespace
-
 // Which windows a registration that the hints agree with (by_registration)
 // misplaces. On the marked file, transformed or not, the registration (snapped
 // to the original's vertices) puts every centre within 0.16 of an edge of its

@@ -217,8 +217,7 @@ def _mm():
 
 def _embed(V, F, seed, nbits=NBITS, target_psnr=None):
     mm = _mm()
-    kw = {"target_psnr": float(target_psnr)} if target_psnr else {}
-    marked, record = mm.embed(V, F, nbits=int(nbits), seed=int(seed), **kw)
+    marked, record = mm.embed(V, F, nbits=int(nbits), seed=int(seed), target_psnr=target_psnr or None)
     return np.asarray(marked, dtype=np.float64).reshape(-1, 3), record
 
 
@@ -453,8 +452,7 @@ def _skinned_asset_trials(job: dict, out: dict) -> None:
         data = fh.read()
     t = time.perf_counter()
     try:
-        kw = {"target_psnr": float(job["target_psnr"])} if job.get("target_psnr") else {}
-        res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed, **kw)
+        res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed, target_psnr=job.get("target_psnr") or None)
         marked_glb, record_json = bytes(res["output"]), res["record_json"]
     except Exception as e:
         info["asset_embed_error"] = f"{type(e).__name__}: {e}"
