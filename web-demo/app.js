@@ -254,14 +254,29 @@ function perPatchOf(r) {
   return null;
 }
 
+// The payload length of a report (a mesh report, or a one-mesh asset report).
+function payloadLengthOf(r) {
+  if (r && typeof r.expected_bits === 'string') return r.expected_bits.length;
+  const inner = r && Array.isArray(r.meshes) && r.meshes.length === 1 && r.meshes[0].report;
+  return inner && typeof inner.expected_bits === 'string' ? inner.expected_bits.length : 0;
+}
+
+// What a carrier carries: a payload bit (1-based) or, beyond the payload,
+// parity check k of a format 5 record.
+function carriedLabel(e, i, nb) {
+  const b = e.payload_bit ?? e.record_index ?? e.index ?? i;
+  return nb > 0 && b >= nb ? `check ${b - nb + 1}` : String(b + 1);
+}
+
 function showPatchTable(r) {
   const rows = perPatchOf(r) || [];
+  const nb = payloadLengthOf(r);
   // A patch's window can be read without a matched patch (registration).
   const isLocated = (e) => (typeof e.located === 'boolean' ? e.located : e.found_patch >= 0);
   $('per-patch').hidden = rows.length === 0;
   const cols = [
     ['carrier', (e, i) => String((e.record_index ?? e.index ?? i) + 1)],
-    ['bit', (e, i) => String((e.payload_bit ?? e.record_index ?? e.index ?? i) + 1)],
+    ['bit', (e, i) => carriedLabel(e, i, nb)],
     ['patch on model', (e) => (typeof e.found_patch === 'number' && e.found_patch >= 0 ? String(e.found_patch + 1) : '—')],
     ['S (record)', (e) => formatNumber(e.salient_record)],
     ['S* (model)', (e) => (isLocated(e) ? formatNumber(e.salient_found) : '—')],
@@ -356,7 +371,7 @@ function recolourBitChips(meshCount, count) {
     const idx = cell.querySelector('.idx');
     let p = i;
     if (perPatch) {
-      // the bit's first carrier (a payload bit may have several)
+      // the bit's carrier (format 4 records may have several; the first)
       const entry = perPatch.find((e) => (e.payload_bit ?? e.record_index ?? e.index) === i) || perPatch[i];
       p = entry && typeof entry.found_patch === 'number' ? entry.found_patch : -1;
       cell.title += p >= 0 ? `; read from patch ${p + 1} of the model` : '; no matching patch on the model';

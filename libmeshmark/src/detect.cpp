@@ -939,6 +939,12 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // unread bit counts as wrong in the BER anyway, so the guess can lower
     // the BER and never raise it (it can raise ber_read).
     std::vector<int> above(nb, 0);
+    // With a parity code (format_version 5) the same evidence goes to the
+    // soft maximum-likelihood decoder instead (docs/method.md §6, "a parity
+    // code"): the readings as votes for their code bits, the carriers above
+    // the band as its fallback.
+    const std::string code = rec.codeword();
+    std::vector<CodeVote> votes, fallback;
     int correct = 0, read = 0, read_ones = 0;
     for (int i = 0; i < m; ++i) {
         PatchReport pr;
@@ -947,7 +953,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         pr.salient_record = rec.patches[i].salient;
         pr.match_cost = match.cost[i];
         pr.payload_bit = rec.patches[i].payload_bit;
-        pr.expected = rec.bits[pr.payload_bit];
+        pr.expected = code[pr.payload_bit];
         if (pr.found_patch >= 0) ++rep.matched;
         if (l_of[i] >= 0) {
             ++rep.located;
@@ -966,21 +972,33 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
                 read_ones += e;
                 if (pr.bit == pr.expected) ++correct;
                 double conf = std::min(0.5, std::fabs(x / D - 0.5));
-                vote[pr.payload_bit] += bit ? conf : -conf;
-                ++voters[pr.payload_bit];
+                if (rec.parity.empty()) {
+                    vote[pr.payload_bit] += bit ? conf : -conf;
+                    ++voters[pr.payload_bit];
+                } else {
+                    votes.push_back({pr.payload_bit, bit, vote_weight(conf)});
+                }
             } else if (x >= 1.5 * D && x < 2.5 * D) {
-                above[pr.payload_bit] += (1 ^ (rec.mask[i] - '0')) ? 1 : -1;
+                if (rec.parity.empty()) above[pr.payload_bit] += (1 ^ (rec.mask[i] - '0')) ? 1 : -1;
+                else fallback.push_back({pr.payload_bit, 1 ^ (rec.mask[i] - '0'), 1});
             }
         }
         rep.carrier_bits[i] = pr.bit;
         rep.per_patch.push_back(pr);
     }
     rep.bits.assign(nb, '?');
+    if (rec.parity.empty()) {
+        for (int b = 0; b < nb; ++b) {
+            const bool voted = voters[b] && vote[b] != 0;
+            if (!voted && above[b] == 0) continue;
+            rep.bits[b] = (voted ? vote[b] > 0 : above[b] > 0) ? '1' : '0';
+        }
+    } else {
+        rep.bits = decode_payload(nb, rec.parity, votes, fallback);
+    }
     int bits_right = 0, bits_wrong = 0;
     for (int b = 0; b < nb; ++b) {
-        const bool voted = voters[b] && vote[b] != 0;
-        if (!voted && above[b] == 0) continue;
-        rep.bits[b] = (voted ? vote[b] > 0 : above[b] > 0) ? '1' : '0';
+        if (rep.bits[b] == '?') continue;
         if (rep.bits[b] == rec.bits[b]) ++bits_right;
         else ++bits_wrong;
     }

@@ -240,6 +240,9 @@ struct Attempt {
     // vertices of |gain x unit response|^2 over that of all carriers.
     std::vector<int> patch_of;
     std::vector<double> share;
+    // Per carrier: the payload bit assign_payload spreads it to (the code
+    // bit where there is no parity code).
+    std::vector<int> spread;
 };
 
 // The carrier to leave out of a good mark that one carrier's displacement
@@ -254,7 +257,7 @@ int dominant_carrier(const Attempt& at) {
         if (at.share[i] > 0.6) best = i;
     if (best < 0) return -1;
     int copies = 0;
-    for (const RecordPatch& rp : at.rec.patches) copies += rp.payload_bit == at.rec.patches[best].payload_bit;
+    for (int g : at.spread) copies += g == at.spread[best];
     return copies >= 2 ? best : -1;
 }
 
@@ -402,10 +405,24 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     rec.params = p;
     rec.bits = bits;
     rec.seed = seed;
+    // The first len(bits) carriers take the payload bits in order. The
+    // carriers beyond them carry parity checks of the payload (docs/method.md
+    // §6, "a parity code"): with two checks over the 12 bits a lost or
+    // misread carrier anywhere can be corrected, where a second copy of one
+    // bit protects that bit only. Payloads above kMaxCodedBits repeat bits
+    // as before. The embedded levels are the keyed pattern E either way, so
+    // the mark itself does not depend on the code; assign_payload's spread
+    // copies still say which carriers the dominant-carrier rule may drop.
     const std::vector<int> pb = assign_payload(m, nb, Go);
+    rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
+    rec.format_version = rec.parity.empty() ? 4 : 5;
+    std::vector<int> code_bit(pb);
+    if (!rec.parity.empty())
+        for (int i = nb; i < m; ++i) code_bit[i] = i;  // check i - nb
+    const std::string cw = rec.codeword();
     std::string E = balanced_pattern(seed, m);
     rec.mask.resize(m);
-    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((bits[pb[i]] - '0') ^ (E[i] - '0')));
+    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((cw[code_bit[i]] - '0') ^ (E[i] - '0')));
     for (int c = 0; c < 3; ++c) rec.anchors[c] = anc.a[c];
     const double sqrtA = std::sqrt(a.metrics.area);
     rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
@@ -429,7 +446,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         rp.area = ordered_copy[i].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
         rp.embedded = E[i] - '0';
-        rp.payload_bit = pb[i];
+        rp.payload_bit = code_bit[i];
     }
 
     // Deformation system over the bit patches' windows; its response is linear in the gains.
@@ -572,7 +589,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             if (q.located) {
                 double x = std::log1p(q.relative_change);
                 err = std::fabs(x - (E[i] == '1' ? D : 0.0)) / D;
-                if (q.bit != bits[pb[i]]) err = std::max(err, 1.0);
+                if (q.bit != cw[code_bit[i]]) err = std::max(err, 1.0);
             }
             if (err > 0.3) good = false;
             if (err > worst_err) { worst_err = err; worst = i; }
@@ -582,6 +599,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             out.ok = true;
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
             out.patch_of = pid;
+            out.spread = pb;
             out.share.assign(m, 0.0);
             double total = 0;
             for (int g = 0; g < ng; ++g) {

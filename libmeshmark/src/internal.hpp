@@ -254,6 +254,31 @@ Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints
 // Laplacian deformation on the region around the gained patches. See embed.cpp.
 struct Deformer;
 
+// ---------------------------------------------------------------- code.cpp
+// The payload's parity code (docs/method.md §6, "a parity code"): carriers
+// beyond one per payload bit carry parity checks of the payload instead of
+// second copies of single bits.
+constexpr int kMaxCodedBits = 16;  // ML decoding enumerates 2^bits codewords
+// r parity checks over nb payload bits, chosen greedily for the largest
+// minimum distance (then the fewest codewords at it): row k has '1' at the
+// payload bits check k adds up. Empty when r is 0 or nb > kMaxCodedBits.
+std::vector<std::string> parity_rows(int nb, int r);
+// One carrier's evidence for the decoder: the code bit it carries (payload
+// bit, or bits.size() + k for check k), the bit it reads and its weight.
+struct CodeVote {
+    int code_bit = 0;
+    int bit = 0;
+    std::int64_t weight = 0;
+};
+// Soft maximum-likelihood decoding: the payloads whose codewords agree best
+// with the votes (sum of the weights of agreeing minus disagreeing votes,
+// exact in integers); among those, the ones the fallback votes agree with
+// best. A payload bit on which the remaining payloads disagree is '?'.
+std::string decode_payload(int nb, const std::vector<std::string>& parity, const std::vector<CodeVote>& votes,
+                           const std::vector<CodeVote>& fallback);
+// A carrier's confidence (in [0, 1/2]) as an exact integer weight.
+std::int64_t vote_weight(double conf);
+
 // ---------------------------------------------------------------- util.cpp
 std::uint64_t splitmix64(std::uint64_t& state);
 std::uint32_t crc32(const std::string& bytes);

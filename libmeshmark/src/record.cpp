@@ -73,8 +73,8 @@ json body_json(const Record& r) {
                                {"embedded", p.embedded}});
         if (p.boundary_clearance >= 0) patches.back()["boundary_clearance"] = p.boundary_clearance;
     }
-    return json{{"format", "meshmark-record"},
-                {"format_version", r.format_version},
+    json body{{"format", "meshmark-record"},
+                {"format_version", r.parity.empty() ? 4 : 5},
                 {"library_version", MESHMARK_VERSION_STRING},
                 {"params", params_json(r.params)},
                 {"bits", r.bits},
@@ -90,9 +90,21 @@ json body_json(const Record& r) {
                                                     : json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
                 {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
                 {"patches", patches}};
+    if (!r.parity.empty()) body["parity"] = r.parity;
+    return body;
 }
 
 }  // namespace
+
+std::string Record::codeword() const {
+    std::string c = bits;
+    for (const std::string& row : parity) {
+        int v = 0;
+        for (std::size_t b = 0; b < row.size() && b < bits.size(); ++b) v ^= (row[b] == '1') & (bits[b] == '1');
+        c.push_back(static_cast<char>('0' + v));
+    }
+    return c;
+}
 
 std::string Record::to_json() const {
     json j = body_json(*this);
@@ -112,8 +124,8 @@ Record Record::from_json(const std::string& text) {
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
     int version = get<int>(j, "format_version", "the record");
-    if (version != 4)
-        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 4" +
+    if (version != 4 && version != 5)
+        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 4 and 5" +
                    (version >= 1 && version <= 3 ? "; versions 1 to 3 came from development builds before 0.1.0: embed again)"
                                                  : ")"));
     auto cs = j.find("checksum");
@@ -160,6 +172,27 @@ Record Record::from_json(const std::string& text) {
     for (char c : r.bits + r.mask)
         if (c != '0' && c != '1') bad_record("bits and mask must be strings of '0' and '1'");
     if (r.bits.empty()) bad_record("no bits");
+    // Parity checks (format_version 5, docs/method.md §6): the carriers
+    // beyond one per payload bit carry them.
+    auto par = j.find("parity");
+    if (version == 4 && par != j.end()) bad_record("'parity' needs format_version 5");
+    if (version == 5) {
+        if (par == j.end() || !par->is_array() || par->empty()) bad_record("format_version 5 needs a non-empty 'parity' array");
+        if (r.bits.size() > static_cast<std::size_t>(detail::kMaxCodedBits))
+            bad_record("has parity checks over " + std::to_string(r.bits.size()) + " bits (at most " +
+                       std::to_string(detail::kMaxCodedBits) + ")");
+        for (std::size_t k = 0; k < par->size(); ++k) {
+            const json& row = (*par)[k];
+            std::string text = row.is_string() ? row.get<std::string>() : std::string();
+            bool ok = text.size() == r.bits.size() && text.find('1') != std::string::npos;
+            for (char c : text) ok = ok && (c == '0' || c == '1');
+            if (!ok)
+                bad_record("parity check " + std::to_string(k) + " must be a string of " + std::to_string(r.bits.size()) +
+                           " '0'/'1' characters with at least one '1'");
+            r.parity.push_back(text);
+        }
+    }
+    const std::string code = r.codeword();
 
     const json& a = j.at("anchors");
     if (!a.is_array() || a.size() != 3) bad_record("'anchors' must be an array of 3 indices");
@@ -227,12 +260,13 @@ Record Record::from_json(const std::string& text) {
         if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
         auto pb = q.find("payload_bit");
         if (pb == q.end() || !pb->is_number_integer() || pb->get<long long>() < 0 ||
-            pb->get<long long>() >= static_cast<long long>(r.bits.size()))
-            bad_record(where + ": 'payload_bit' must index the payload (0 to " + std::to_string(r.bits.size() - 1) + ")");
+            pb->get<long long>() >= static_cast<long long>(code.size()))
+            bad_record(where + ": 'payload_bit' must index the " + (r.parity.empty() ? "payload" : "payload and its parity checks") +
+                       " (0 to " + std::to_string(code.size() - 1) + ")");
         rp.payload_bit = static_cast<int>(pb->get<long long>());
-        ++carried[rp.payload_bit];
-        int expect = (r.bits[rp.payload_bit] - '0') ^ (r.mask[i] - '0');
-        if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with bits xor mask");
+        if (rp.payload_bit < static_cast<int>(r.bits.size())) ++carried[rp.payload_bit];
+        int expect = (code[rp.payload_bit] - '0') ^ (r.mask[i] - '0');
+        if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with the code bit xor mask");
         r.patches.push_back(rp);
     }
     for (std::size_t b = 0; b < carried.size(); ++b)

@@ -345,8 +345,9 @@ TEST(EmbedDetect, ReadsBackAndSurvivesSimilarity) {
     EXPECT_FALSE(detect(m, rz.record).detected) << "an unmarked mesh reads all zeros";
 }
 
-// More carriers than payload bits: each payload bit is read from all of its
-// carriers, so cutting away one carrier's window loses a carrier, not a bit.
+// More carriers than payload bits: the extra carriers carry parity checks
+// of the payload (docs/method.md §6), so cutting away the window of the only
+// carrier of a payload bit loses a carrier, not the bit.
 TEST(EmbedDetect, CarriersOutliveALostWindow) {
     const Mesh m = model();
     EmbedOptions eo;
@@ -355,18 +356,23 @@ TEST(EmbedDetect, CarriersOutliveALostWindow) {
     EmbedResult r = embed(m, eo);
     const Record& rec = r.record;
     ASSERT_GT(rec.patches.size(), rec.bits.size()) << "the fixture should have room for extra carriers";
-    std::vector<int> count(rec.bits.size(), 0);
-    for (const RecordPatch& p : rec.patches) ++count[p.payload_bit];
-    for (int c : count) EXPECT_GE(c, 1);
-    // one carrier per bit when asked
+    ASSERT_EQ(rec.parity.size(), rec.patches.size() - rec.bits.size());
+    EXPECT_EQ(rec.format_version, 5);
+    std::vector<int> count(rec.bits.size() + rec.parity.size(), 0);
+    for (const RecordPatch& p : rec.patches) ++count[static_cast<std::size_t>(p.payload_bit)];
+    for (int c : count) EXPECT_EQ(c, 1) << "one carrier per code bit";
+    // one carrier per bit when asked: no parity, a format 4 record
     EmbedOptions one = eo;
     one.carriers = 12;
-    EXPECT_EQ(embed(m, one).record.patches.size(), 12u);
-    // a carrier whose bit has another carrier: cut away the far side of its
-    // window (a crop through it; its centre stays on the surface)
+    EmbedResult r1 = embed(m, one);
+    EXPECT_EQ(r1.record.patches.size(), 12u);
+    EXPECT_TRUE(r1.record.parity.empty());
+    EXPECT_EQ(Record::from_json(r1.record.to_json()).format_version, 4);
+    // the carrier of payload bit 0: cut away the far side of its window (a
+    // crop through it; its centre stays on the surface)
     int victim = -1;
     for (std::size_t i = 0; i < rec.patches.size() && victim < 0; ++i)
-        if (count[rec.patches[i].payload_bit] >= 2) victim = static_cast<int>(i);
+        if (rec.patches[i].payload_bit == 0) victim = static_cast<int>(i);
     ASSERT_GE(victim, 0);
     const RecordPatch& v = rec.patches[victim];
     // a tangent direction of the sphere at the centre (the fixture is centred at the origin)

@@ -111,9 +111,9 @@ TEST(Corpus, DominantCarrierIsLeftOutWithABudget) {
     EXPECT_GE(mk.psnr, 78.0);
     EXPECT_EQ(mk.record.params.h, 0.02);
     EXPECT_EQ(mk.record.patches.size(), 15u);
-    std::vector<int> per_bit(mk.record.bits.size(), 0);
-    for (const RecordPatch& p : mk.record.patches) ++per_bit[static_cast<std::size_t>(p.payload_bit)];
-    for (int c : per_bit) EXPECT_GE(c, 1);
+    std::vector<int> per_bit(mk.record.bits.size() + mk.record.parity.size(), 0);
+    for (const RecordPatch& p : mk.record.patches) ++per_bit.at(static_cast<std::size_t>(p.payload_bit));
+    for (int c : per_bit) EXPECT_EQ(c, 1) << "one carrier per payload bit and per parity check";
     Report rep = detect(mk.marked, mk.record);
     EXPECT_TRUE(rep.detected);
     EXPECT_EQ(rep.ber, 0.0);
@@ -283,6 +283,9 @@ Mesh quantized(const Mesh& m, int bits) {
 // correspondence/dragon.obj (seed 6) quantized to 9 bits per axis read
 // 011010?11111 (BER 1/12) before; rocker-arm (seed 7) at 9 bits 10111?000111.
 // The decision is not touched: the p-value counts carriers that give a bit.
+// With the parity code (format 5 records) such a bit also comes back through
+// its checks; the raised carrier then only settles what they leave tied
+// (Code.DecodingCorrectsErasuresAndErrors).
 TEST(Corpus, UnreadBitTakesItsRaisedCarrier) {
     struct Case { const char* model; std::uint64_t seed; };
     for (const Case& c : {Case{"classic/correspondence/dragon.obj", 6}, Case{"classic/alecjacobson/rocker-arm.obj", 7}}) {

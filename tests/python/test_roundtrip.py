@@ -26,7 +26,14 @@ def test_roundtrip(mm, marked_model, rel):
     assert rec.vertex_count == len(v) and rec.face_count == len(f)
     # one or more carriers per payload bit (up to two by default)
     assert len(m.bits) <= len(rec.patches) <= 2 * len(m.bits)
-    assert sorted({p["payload_bit"] for p in rec.patches}) == list(range(len(m.bits)))
+    # carrier i carries code bit i: the payload bits, then one parity check each (format 5)
+    assert [p["payload_bit"] for p in rec.patches] == list(range(len(rec.patches)))
+    assert len(rec.parity) == len(rec.patches) - len(m.bits)
+    assert rec.format_version == (5 if rec.parity else 4)
+    code = rec.codeword
+    assert code[: len(m.bits)] == m.bits and len(code) == len(rec.patches)
+    for row, value in zip(rec.parity, code[len(m.bits):]):
+        assert int(value) == sum(int(r) & int(b) for r, b in zip(row, m.bits)) % 2
 
     report = mm.detect(m.marked, f, rec)
     assert report.detected
@@ -36,8 +43,8 @@ def test_roundtrip(mm, marked_model, rel):
     assert report.patches >= len(m.bits) and report.located == len(rec.patches)
     assert len(report.per_patch) == len(rec.patches)
     assert report.carriers_read == report.carriers_correct == len(rec.patches)
-    assert report.carrier_bits == "".join(m.bits[p["payload_bit"]] for p in rec.patches)
-    assert [p["bit"] for p in report.per_patch] == [m.bits[p["payload_bit"]] for p in report.per_patch]
+    assert report.carrier_bits == "".join(code[p["payload_bit"]] for p in rec.patches)
+    assert [p["bit"] for p in report.per_patch] == [code[p["payload_bit"]] for p in report.per_patch]
     assert all(p["located"] for p in report.per_patch)
 
     psnr_marked = mm.psnr(v, m.marked, f)

@@ -85,10 +85,15 @@ function recordBits(rec) {
   return rec.entries[0].record.bits;
 }
 
-// The bit each carrier (record patch) should read: its payload bit's.
+// The bit each carrier (record patch) should read: its code bit's, the
+// payload followed by the parity checks of a format 5 record (row k: '1' at
+// the payload bits check k adds up), computed here from the JSON.
 function carrierBits(rec) {
   const r = typeof rec.bits === 'string' ? rec : rec.entries[0].record;
-  return r.patches.map((p) => r.bits[p.payload_bit]).join('');
+  const checks = (r.parity || []).map((row) =>
+    String([...row].reduce((v, c, b) => v ^ (c === '1' && r.bits[b] === '1' ? 1 : 0), 0)));
+  const code = r.bits + checks.join('');
+  return r.patches.map((p) => code[p.payload_bit]).join('');
 }
 
 async function shot(page, name) {

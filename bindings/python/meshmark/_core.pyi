@@ -55,6 +55,13 @@ class Record:
     @property
     def mask(self) -> str: ...
     @property
+    def parity(self) -> List[str]:
+        """Parity checks carried by the carriers beyond one per payload bit (row k: '1' at the payload
+        bits check k adds up); empty in format 4 records."""
+    @property
+    def codeword(self) -> str:
+        """The payload followed by each parity check's value; a carrier's payload_bit indexes it."""
+    @property
     def seed(self) -> int: ...
     @property
     def anchors(self) -> Tuple[int, int, int]: ...

@@ -337,6 +337,11 @@ PYBIND11_MODULE(_core, m) {
         .def_property_readonly("params", [](const meshmark::Record& r) { return r.params; })
         .def_readonly("bits", &meshmark::Record::bits)
         .def_readonly("mask", &meshmark::Record::mask)
+        .def_readonly("parity", &meshmark::Record::parity,
+                      "Parity checks the carriers beyond one per payload bit carry: row k has '1' at the payload bits "
+                      "check k adds up (empty in format 4 records)")
+        .def_property_readonly("codeword", &meshmark::Record::codeword,
+                               "The payload followed by each parity check's value; a carrier's payload_bit indexes it")
         .def_readonly("seed", &meshmark::Record::seed)
         .def_property_readonly("anchors",
                                [](const meshmark::Record& r) { return py::make_tuple(r.anchors[0], r.anchors[1], r.anchors[2]); })

@@ -99,15 +99,21 @@ struct RecordPatch {
     double window_area = 0;  // the window's tapered area on the original (window_salient), original units squared
     double boundary_clearance = -1;  // geodesic distance from the centre to the original's boundary in the window / radius (1: none; -1: not recorded)
     long centre_vertex = -1; // the original's (welded surface) vertex at the centre; a hint, checked geometrically (-1: none)
-    int embedded = 0;        // the bit physically embedded (payload bit xor mask bit)
-    int payload_bit = 0;     // which payload bit this patch carries (index into Record::bits)
+    int embedded = 0;        // the bit physically embedded (code bit xor mask bit)
+    // Which code bit this patch carries (an index into Record::codeword()):
+    // below bits.size() that payload bit; bits.size() + k the parity check k.
+    int payload_bit = 0;
 };
 
 struct Record {
     int format_version = 4;
     Params params;
     std::string bits;        // the payload, '0'/'1' characters
-    std::string mask;        // one per patch: embedded pattern = bits[payload_bit] xor mask (balanced on purpose)
+    std::string mask;        // one per patch: embedded pattern = codeword()[payload_bit] xor mask (balanced on purpose)
+    // Parity checks carried by the carriers beyond one per payload bit
+    // (format_version 5): row k has '1' at the payload bits whose sum mod 2
+    // check k is. Empty (format_version 4): extra carriers repeat payload bits.
+    std::vector<std::string> parity;
     std::uint64_t seed = 0;
     int anchors[3] = {0, 1, 2};  // indices (into patches) of the three anchor patches
     double diag_over_sqrt_area = 0;  // bbox diagonal / sqrt(area) of the original, to rebuild sigma
@@ -120,6 +126,8 @@ struct Record {
     double psnr = 0;             // watermarked PSNR measured at embedding
     std::vector<RecordPatch> patches;  // the carriers, in embedding order; each payload bit has one or more
 
+    // The payload followed by the value of each parity check (just bits when there are none).
+    std::string codeword() const;
     std::string to_json() const;                      // with checksum
     static Record from_json(const std::string& text); // throws Error(invalid_record)
 };
@@ -189,14 +197,14 @@ struct PatchReport {
     double relative_change = 0; // after alignment: S*_i * exp(-offset) / S_i - 1
     double match_cost = 0;      // geometric matching residual
     bool located = false;       // the window of this patch was found on the suspect (S*_i valid)
-    int payload_bit = 0;        // the payload bit this patch carries
+    int payload_bit = 0;        // the code bit this patch carries (RecordPatch::payload_bit)
     char bit = '?';             // the bit this patch reads ('?': not located, or its value fits neither bit)
     char expected = '0';
 };
 
 struct Report {
     bool detected = false;
-    std::string bits;           // payload bits decoded from the carriers' soft votes, '?' where none read
+    std::string bits;           // payload bits decoded from the carriers' soft votes, '?' where undecided
     std::string expected_bits;
     double ber = 1;             // (wrong + unread) payload bits / payload bits
     double ber_read = 1;        // wrong / decoded payload bits (the paper's BER under cropping)
