@@ -407,9 +407,10 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     rec.seed = seed;
     // The first len(bits) carriers take the payload bits in order. The
     // carriers beyond them carry parity checks of the payload (docs/method.md
-    // §6, "a parity code"): with two checks over the 12 bits a lost or
-    // misread carrier anywhere can be corrected, where a second copy of one
-    // bit protects that bit only. Payloads above kMaxCodedBits repeat bits
+    // §6, "a parity code"): with two checks over the 12 bits a lost carrier
+    // anywhere is recovered (a misread one is outvoted when it is the least
+    // sure of its checks), where a second copy of one bit protects that bit
+    // only. Payloads above kMaxCodedBits repeat bits
     // as before. The embedded levels are the keyed pattern E either way, so
     // the mark itself does not depend on the code; assign_payload's spread
     // copies still say which carriers the dominant-carrier rule may drop.
