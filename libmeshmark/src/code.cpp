@@ -17,10 +17,11 @@ namespace detail {
 
 namespace {
 
-int popcount32(std::uint32_t x) {
-    int c = 0;
-    while (x) { x &= x - 1; ++c; }
-    return c;
+int popcount32(std::uint32_t x) {  // SWAR: the same count everywhere, in constant time
+    x = x - ((x >> 1) & 0x55555555u);
+    x = (x & 0x33333333u) + ((x >> 2) & 0x33333333u);
+    x = (x + (x >> 4)) & 0x0f0f0f0fu;
+    return static_cast<int>((x * 0x01010101u) >> 24);
 }
 
 // Column b of the checks (bit k set: check k adds payload bit b).
@@ -116,6 +117,8 @@ std::vector<std::uint32_t> greedy_columns(int nb, int r) {
                 const int w = popcount32(static_cast<std::uint32_t>(u)) + 1 + popcount32(syn[u] ^ c);
                 if (w < d) { d = w; a = 1; }
                 else if (w == d) ++a;
+                // d only falls and a only grows: this candidate can no longer win
+                if (d < best_d || (d == best_d && a >= best_a)) break;
             }
             if (d > best_d || (d == best_d && a < best_a)) { best_d = d; best_a = a; best_c = c; }
         }
