@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -10,6 +9,7 @@
 
 #include "fixtures.hpp"
 #include "internal.hpp"
+#include "record_edit.hpp"
 
 using namespace meshmark;
 using namespace meshmark::detail;
@@ -37,24 +37,6 @@ std::string codeword_of(const std::string& bits, const std::vector<std::string>&
     r.bits = bits;
     r.parity = rows;
     return r.codeword();
-}
-
-std::string rechecksum(nlohmann::json j) {
-    j.erase("checksum");
-    char hex[16];
-    std::snprintf(hex, sizeof hex, "%08x", static_cast<unsigned>(crc32(j.dump())));
-    j["checksum"] = std::string("crc32:") + hex;
-    return j.dump(1);
-}
-
-void expect_refused(const nlohmann::json& j, const char* needle) {
-    try {
-        Record::from_json(rechecksum(j));
-        ADD_FAILURE() << "record accepted: " << needle;
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), Status::invalid_record);
-        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
 }
 
 }  // namespace
@@ -154,29 +136,32 @@ TEST(Code, RecordCarriesTheChecks) {
 
     nlohmann::json v4 = j;
     v4["format_version"] = 4;
-    expect_refused(v4, "needs format_version 5");
+    record_edit::expect_refused(v4, "needs format_version 5");
     nlohmann::json none = j;
     none.erase("parity");
-    expect_refused(none, "non-empty 'parity'");
+    record_edit::expect_refused(none, "non-empty 'parity'");
     nlohmann::json shortrow = j;
     shortrow["parity"][0] = "0101";
-    expect_refused(shortrow, "parity check 0");
+    record_edit::expect_refused(shortrow, "parity check 0");
     nlohmann::json zero = j;
     zero["parity"][0] = std::string(12, '0');
-    expect_refused(zero, "parity check 0");
+    record_edit::expect_refused(zero, "parity check 0");
     nlohmann::json far = j;
     far["patches"][0]["payload_bit"] = static_cast<int>(r.record.patches.size());
-    expect_refused(far, "payload_bit");
-    // a changed check no longer agrees with what the carriers embedded
+    record_edit::expect_refused(far, "payload_bit");
+    // a changed check no longer agrees with what its carrier embedded: flip
+    // the check's use of a payload bit that is 1 (its value flips)
     nlohmann::json flipped = j;
     std::string row = flipped["parity"][0].get<std::string>();
-    row[0] = row[0] == '1' ? '0' : '1';
-    if (row.find('1') == std::string::npos) row[1] = '1';
+    const std::size_t at1 = r.record.bits.find('1');
+    ASSERT_NE(at1, std::string::npos);
+    row[at1] = row[at1] == '1' ? '0' : '1';
+    if (row.find('1') == std::string::npos) row[r.record.bits.find('0')] = '1';  // a 0 bit: the value stays flipped
     flipped["parity"][0] = row;
-    std::string cw_before = Record::from_json(r.record.to_json()).codeword();
     Record edited = r.record;
     edited.parity[0] = row;
-    if (edited.codeword() != cw_before) expect_refused(flipped, "disagrees");
+    ASSERT_NE(edited.codeword(), r.record.codeword());
+    record_edit::expect_refused(flipped, "disagrees");
 
     // format 4 (one carrier per payload bit): no parity field
     EmbedOptions one = eo;

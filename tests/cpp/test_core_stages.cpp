@@ -12,6 +12,7 @@
 
 #include "fixtures.hpp"
 #include "internal.hpp"
+#include "record_edit.hpp"
 
 using namespace meshmark;
 using namespace meshmark::detail;
@@ -194,26 +195,8 @@ TEST(Record, RoundTripAndChecksum) {
     EXPECT_THROW(Record::from_json(j.substr(0, j.size() / 2)), Error);
 }
 
-// A record edited as JSON, its checksum made anew (as the writer makes it:
-// crc32 of the compact dump without the checksum).
-std::string rechecksum(nlohmann::json j) {
-    j.erase("checksum");
-    char hex[16];
-    std::snprintf(hex, sizeof hex, "%08x", static_cast<unsigned>(meshmark::detail::crc32(j.dump())));
-    j["checksum"] = std::string("crc32:") + hex;
-    return j.dump(1);
-}
-
-// An edited record (checksum made anew) is refused as invalid, naming `needle`.
-void expect_record_refused(const nlohmann::json& j, const char* needle) {
-    try {
-        Record::from_json(rechecksum(j));
-        ADD_FAILURE() << "record accepted: " << needle;
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), Status::invalid_record);
-        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
-}
+using record_edit::rechecksum;
+void expect_record_refused(const nlohmann::json& j, const char* needle) { record_edit::expect_refused(j, needle); }
 
 // params.deformation: written by every embed, read back; records made
 // before it existed (no field) were embedded jointly and are read so.
