@@ -322,6 +322,10 @@ int cmd_detect(const Args& a) {
         std::printf("%s: %s\n  bits     %s\n  expected %s\n  BER %.3f (read bits: %.3f), p-value %.3g, %zu patches, %zu matched\n",
                     in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found", rep.bits.c_str(),
                     rep.expected_bits.c_str(), rep.ber, rep.ber_read, rep.p_value, rep.patches, rep.matched);
+        // The carriers behind the verdict, and how many carry parity checks
+        // rather than payload bits (docs/method.md §6).
+        std::printf("  carriers %zu read of %zu, %zu agree; %zu carry parity checks\n", rep.carriers_read,
+                    rec.patches.size(), rep.carriers_correct, rec.parity.size());
     }
     return rep.detected ? 0 : 1;
 }
