@@ -57,7 +57,7 @@ std::vector<std::uint32_t> greedy_columns(int nb, int r);
 
 std::vector<std::string> parity_rows(int nb, int r) {
     if (r <= 0 || nb <= 0 || nb > kMaxCodedBits) return {};
-    r = std::min(r, 31);
+    r = std::min(r, kMaxChecks);
     // A pure function of (nb, r), asked for at every attempt of an embedding
     // (tens of milliseconds at 12 bits): made once per process.
     static std::mutex lock;
@@ -92,10 +92,10 @@ namespace {
 // Columns chosen one payload bit at a time, each the candidate that keeps
 // the largest minimum distance, then the fewest codewords at it.
 std::vector<std::uint32_t> greedy_columns(int nb, int r) {
-    // Candidate columns: every nonzero r-bit value, heavier first, then by
-    // value; at most 1023 of them (r >= 10), which is plenty for 16 bits.
+    // Candidate columns: every nonzero r-bit value (r <= kMaxChecks), heavier
+    // first, then by value.
     std::vector<std::uint32_t> cand;
-    for (std::uint32_t c = 1; c < (1u << std::min(r, 20)); ++c) cand.push_back(c);
+    for (std::uint32_t c = 1; c < (1u << r); ++c) cand.push_back(c);
     std::stable_sort(cand.begin(), cand.end(),
                      [](std::uint32_t a, std::uint32_t b) { return popcount32(a) > popcount32(b); });
     // At most 2^22 weight counts per payload bit: 1023 candidates for 12 bits, 64 for 16.

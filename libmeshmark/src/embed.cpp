@@ -411,15 +411,14 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // anywhere is recovered (a misread one is outvoted when it is the least
     // sure of its checks), where a second copy of one bit protects that bit
     // only. Payloads above kMaxCodedBits repeat bits
-    // as before. The embedded levels are the keyed pattern E either way, so
+    // as before, and so do carriers beyond kMaxChecks checks. The embedded levels are the keyed pattern E either way, so
     // the mark itself does not depend on the code; assign_payload's spread
     // copies still say which carriers the dominant-carrier rule may drop.
     const std::vector<int> pb = assign_payload(m, nb, Go);
     rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
     rec.format_version = rec.parity.empty() ? 4 : 5;
-    std::vector<int> code_bit(pb);
-    if (!rec.parity.empty())
-        for (int i = nb; i < m; ++i) code_bit[i] = i;  // check i - nb
+    std::vector<int> code_bit(pb);  // beyond the checks (more than kMaxChecks extra carriers): repeated bits
+    for (int i = nb; i < m && i < nb + static_cast<int>(rec.parity.size()); ++i) code_bit[i] = i;  // check i - nb
     const std::string cw = rec.codeword();
     std::string E = balanced_pattern(seed, m);
     rec.mask.resize(m);

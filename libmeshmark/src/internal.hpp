@@ -259,9 +259,11 @@ struct Deformer;
 // beyond one per payload bit carry parity checks of the payload instead of
 // second copies of single bits.
 constexpr int kMaxCodedBits = 16;  // ML decoding enumerates 2^bits codewords
-// r parity checks over nb payload bits, chosen greedily for the largest
-// minimum distance (then the fewest codewords at it): row k has '1' at the
-// payload bits check k adds up. Empty when r is 0 or nb > kMaxCodedBits.
+constexpr int kMaxChecks = 16;     // carriers beyond bits + kMaxChecks repeat payload bits
+// min(r, kMaxChecks) parity checks over nb payload bits, chosen greedily for
+// the largest minimum distance (then the fewest codewords at it): row k has
+// '1' at the payload bits check k adds up. Empty when r is 0 or nb >
+// kMaxCodedBits.
 std::vector<std::string> parity_rows(int nb, int r);
 // One carrier's evidence for the decoder: the code bit it carries (payload
 // bit, or bits.size() + k for check k), the bit it reads and its weight.

@@ -106,6 +106,13 @@ TEST(Code, DecodingCorrectsErasuresAndErrors) {
     EXPECT_EQ(decode_payload(12, one, votes_of(e2), {}), want);
     // ... unless a carrier above its band (the fallback) settles the tie
     EXPECT_EQ(decode_payload(12, one, votes_of(e2), {{4, bits[4] - '0', 1}}), bits);
+    // A payload bit with two carriers (beyond kMaxChecks checks) is their vote, checks and all.
+    std::vector<CodeVote> twice = votes_of(c1);
+    twice[2].bit ^= 1;
+    twice[2].weight = vote_weight(0.3);
+    twice.push_back({2, bits[2] - '0', vote_weight(0.45)});
+    EXPECT_EQ(decode_payload(12, one, twice, {}), bits);
+    EXPECT_EQ(parity_rows(12, kMaxChecks + 5).size(), static_cast<std::size_t>(kMaxChecks));
     // Without checks each bit is its own carriers' vote.
     std::string plain = bits;
     plain[3] = '?';
