@@ -410,10 +410,11 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // §6, "a parity code"): with two checks over the 12 bits a lost carrier
     // anywhere is recovered (a misread one is outvoted when it is the least
     // sure of its checks), where a second copy of one bit protects that bit
-    // only. Payloads above kMaxCodedBits repeat bits
-    // as before, and so do carriers beyond kMaxChecks checks. The embedded levels are the keyed pattern E either way, so
-    // the mark itself does not depend on the code; assign_payload's spread
-    // copies still say which carriers the dominant-carrier rule may drop.
+    // only. Payloads above kMaxCodedBits repeat bits as before, and so do
+    // carriers beyond kMaxChecks checks. The embedded levels are the keyed
+    // pattern E either way, so the mark itself does not depend on the code;
+    // assign_payload's spread copies still say which carriers the
+    // dominant-carrier rule may drop.
     const std::vector<int> pb = assign_payload(m, nb, Go);
     rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
     rec.format_version = rec.parity.empty() ? 4 : 5;

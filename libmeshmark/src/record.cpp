@@ -74,22 +74,22 @@ json body_json(const Record& r) {
         if (p.boundary_clearance >= 0) patches.back()["boundary_clearance"] = p.boundary_clearance;
     }
     json body{{"format", "meshmark-record"},
-                {"format_version", r.parity.empty() ? 4 : 5},
-                {"library_version", MESHMARK_VERSION_STRING},
-                {"params", params_json(r.params)},
-                {"bits", r.bits},
-                {"mask", r.mask},
-                {"seed", std::to_string(r.seed)},
-                {"anchors", json::array({r.anchors[0], r.anchors[1], r.anchors[2]})},
-                {"reference", json{{"diag_over_sqrt_area", r.diag_over_sqrt_area},
-                                   {"anchor_length", r.anchor_length},
-                                   {"surface_area", r.surface_area},
-                                   {"threshold", r.threshold}}},
-                {"mesh", r.welded_vertex_count > 0 ? json{{"vertices", r.vertex_count}, {"faces", r.face_count},
-                                                          {"welded_vertices", r.welded_vertex_count}}
-                                                    : json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
-                {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
-                {"patches", patches}};
+              {"format_version", r.parity.empty() ? 4 : 5},
+              {"library_version", MESHMARK_VERSION_STRING},
+              {"params", params_json(r.params)},
+              {"bits", r.bits},
+              {"mask", r.mask},
+              {"seed", std::to_string(r.seed)},
+              {"anchors", json::array({r.anchors[0], r.anchors[1], r.anchors[2]})},
+              {"reference", json{{"diag_over_sqrt_area", r.diag_over_sqrt_area},
+                                 {"anchor_length", r.anchor_length},
+                                 {"surface_area", r.surface_area},
+                                 {"threshold", r.threshold}}},
+              {"mesh", r.welded_vertex_count > 0 ? json{{"vertices", r.vertex_count}, {"faces", r.face_count},
+                                                        {"welded_vertices", r.welded_vertex_count}}
+                                                  : json{{"vertices", r.vertex_count}, {"faces", r.face_count}}},
+              {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
+              {"patches", patches}};
     if (!r.parity.empty()) body["parity"] = r.parity;
     return body;
 }
@@ -181,6 +181,9 @@ Record Record::from_json(const std::string& text) {
         if (r.bits.size() > static_cast<std::size_t>(detail::kMaxCodedBits))
             bad_record("has parity checks over " + std::to_string(r.bits.size()) + " bits (at most " +
                        std::to_string(detail::kMaxCodedBits) + ")");
+        if (par->size() > static_cast<std::size_t>(detail::kMaxChecks))
+            bad_record("has " + std::to_string(par->size()) + " parity checks (at most " +
+                       std::to_string(detail::kMaxChecks) + ")");
         for (std::size_t k = 0; k < par->size(); ++k) {
             const json& row = (*par)[k];
             std::string text = row.is_string() ? row.get<std::string>() : std::string();

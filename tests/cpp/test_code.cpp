@@ -153,6 +153,9 @@ TEST(Code, RecordCarriesTheChecks) {
     nlohmann::json zero = j;
     zero["parity"][0] = std::string(12, '0');
     record_edit::expect_refused(zero, "parity check 0");
+    nlohmann::json many = j;
+    while (many["parity"].size() <= static_cast<std::size_t>(kMaxChecks)) many["parity"].push_back(j["parity"][0]);
+    record_edit::expect_refused(many, "parity checks (at most");
     nlohmann::json far = j;
     far["patches"][0]["payload_bit"] = static_cast<int>(r.record.patches.size());
     record_edit::expect_refused(far, "payload_bit");
