@@ -106,12 +106,17 @@ TEST(Code, DecodingCorrectsErasuresAndErrors) {
     EXPECT_EQ(decode_payload(12, one, votes_of(e2), {}), want);
     // ... unless a carrier above its band (the fallback) settles the tie
     EXPECT_EQ(decode_payload(12, one, votes_of(e2), {{4, bits[4] - '0', 1}}), bits);
-    // A payload bit with two carriers (beyond kMaxChecks checks) is their vote, checks and all.
-    std::vector<CodeVote> twice = votes_of(c1);
+    // A payload bit with two carriers (beyond kMaxChecks checks) is their
+    // summed vote: the surer right one outweighs the wrong one, and alone the
+    // wrong one would win (no checks here to overrule it).
+    std::vector<CodeVote> twice = votes_of(bits);
     twice[2].bit ^= 1;
     twice[2].weight = vote_weight(0.3);
+    std::string flipped2 = bits;
+    flipped2[2] = flipped2[2] == '1' ? '0' : '1';
+    EXPECT_EQ(decode_payload(12, {}, twice, {}), flipped2);
     twice.push_back({2, bits[2] - '0', vote_weight(0.45)});
-    EXPECT_EQ(decode_payload(12, one, twice, {}), bits);
+    EXPECT_EQ(decode_payload(12, {}, twice, {}), bits);
     EXPECT_EQ(parity_rows(12, kMaxChecks + 5).size(), static_cast<std::size_t>(kMaxChecks));
     // Without checks each bit is its own carriers' vote.
     std::string plain = bits;
