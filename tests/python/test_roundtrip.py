@@ -94,6 +94,29 @@ def test_carriers_choose_the_patches_per_bit(mm, marked_model):
         mm.embed(m.mesh.vertices, m.mesh.faces, m.bits, seed=m.seed, carriers=len(m.bits) - 1)
 
 
+def test_avoid_centres_leaves_those_patches_out(mm, marked_model):
+    """avoid_centres: a second mark of the same mesh without one of the
+    first mark's carriers carries the payload on other patches, and reads;
+    indices that are not vertices are refused by name."""
+    m = marked_model(ROUNDTRIP_MODELS[0])
+    v, f = m.mesh.vertices, m.mesh.faces
+    first = [p["centre_vertex"] for p in m.record.patches]
+    avoid = first[-1:]
+    marked, rec = mm.embed(v, f, m.bits, seed=m.seed, avoid_centres=np.array(avoid, dtype=np.int32))
+    centres = [p["centre_vertex"] for p in rec.patches]
+    assert not set(avoid) & set(centres), (avoid, centres)
+    assert centres != first
+    r = mm.detect(marked, f, rec)
+    assert r.detected and r.bits == m.bits
+    # nothing to avoid is the plain mark, byte for byte
+    plain, _ = mm.embed(v, f, m.bits, seed=m.seed, avoid_centres=[])
+    assert np.array_equal(plain, m.marked)
+    with pytest.raises(mm.InvalidInputError, match=r"avoid_centres\[1\] = -3"):
+        mm.embed(v, f, m.bits, seed=m.seed, avoid_centres=[0, -3])
+    with pytest.raises(mm.InvalidInputError, match="avoid_centres.*integer"):
+        mm.embed(v, f, m.bits, seed=m.seed, avoid_centres=[0.5])
+
+
 def test_target_psnr_spends_the_budget(mm, marked_model):
     """A PSNR budget 4 dB below the default mark: a stronger mark within it,
     the same as the mark made directly at the strength the record names."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Any, Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
@@ -99,6 +99,26 @@ def target_value(target_psnr: Any) -> float:
     return float(target_psnr)
 
 
+def _vertex_list(values: Any, count: int, what: str) -> List[int]:
+    """A list of vertex indices in [0, count), or a clear error naming the first bad one."""
+    if values is None:
+        return []
+    try:
+        arr = np.asarray(values)
+    except Exception as e:  # ragged or odd objects
+        raise InvalidInputError(f"{what} must be a sequence of vertex indices: {e}") from None
+    if arr.size == 0:
+        return []
+    if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidInputError(f"{what} must be a 1-D sequence of integer vertex indices, got dtype "
+                                f"{arr.dtype} and shape {arr.shape}")
+    bad = np.flatnonzero((arr < 0) | (arr >= count))
+    if len(bad):
+        raise InvalidInputError(f"{what}[{int(bad[0])}] = {int(arr[bad[0]])} is not a vertex index "
+                                f"(the mesh has {count} vertices)")
+    return [int(x) for x in arr]
+
+
 def embed(
     vertices: Any,
     faces: Any = None,
@@ -108,6 +128,7 @@ def embed(
     nbits: Optional[int] = None,
     carriers: Optional[int] = None,
     target_psnr: Optional[float] = None,
+    avoid_centres: Any = None,
     **params: Any,
 ) -> Tuple[Any, Record]:
     """Embeds a watermark; returns (marked, record).
@@ -125,8 +146,11 @@ def embed(
     bit, the paper's). target_psnr: a distortion budget in dB: the
     strongest mark (h up to 11.4 x params' h) whose PSNR is at least this,
     or a weaker one where the h mark is below it; ``record.params.h`` is the
-    strength chosen (None: h as given). **params: meshmark Params fields
-    (sigma, h, min_psnr, ...).
+    strength chosen (None: h as given). avoid_centres: vertex indices (of
+    the mesh as embed welds it, i.e. ``record.patches[i].centre_vertex`` of
+    an earlier mark of the same mesh); patches whose window is centred at
+    one of them carry no bit, e.g. the carriers an attack you expect broke.
+    **params: meshmark Params fields (sigma, h, min_psnr, ...).
     """
     template = vertices
     if is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
@@ -148,8 +172,9 @@ def embed(
         if isinstance(carriers, bool) or not isinstance(carriers, (int, np.integer)) or carriers < n:
             raise InvalidInputError(f"carriers must be an integer of at least the {n} payload bits, got {carriers!r}")
         c = int(carriers)
+    avoid = _vertex_list(avoid_centres, len(v), "avoid_centres")
     positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c,
-                                                               target_value(target_psnr))
+                                                               target_value(target_psnr), avoid)
     _warn(warns)
     return like_input(template, positions), record
 

@@ -5,7 +5,7 @@ checks and converts arguments that the extension only accepts in one form."""
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Tuple, Union
+from typing import Any, Dict, List, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -164,7 +164,7 @@ class Analysis:
 
 def embed(
     positions: _Positions, faces: _Faces, bits: str, nbits: int, seed: int, params: Params, carriers: int = 0,
-    target_psnr: float = 0.0,
+    target_psnr: float = 0.0, avoid_centres: Sequence[int] = ...,
 ) -> Tuple[_Positions, Record, float, int, List[str]]: ...
 def detect(positions: _Positions, faces: _Faces, record: Record) -> Report: ...
 def recover(positions: _Positions, faces: _Faces, record: Record) -> Tuple[_Positions, Report]: ...

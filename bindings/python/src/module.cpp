@@ -208,9 +208,11 @@ void translate_exceptions(std::exception_ptr p) {
 // ------------------------------------------------------------ the calls
 
 py::tuple py_embed(const py::array& positions, const py::array& faces, const std::string& bits, int nbits,
-                   std::uint64_t seed, const meshmark::Params& params, int carriers, double target_psnr) {
+                   std::uint64_t seed, const meshmark::Params& params, int carriers, double target_psnr,
+                   const std::vector<long>& avoid_centres) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::EmbedOptions options;
+    options.avoid_centres = avoid_centres;
     options.bits = bits;
     options.nbits = nbits;
     options.seed = seed;
@@ -450,8 +452,9 @@ PYBIND11_MODULE(_core, m) {
     // ---------------------------------------------------------------- compute
     m.def("embed", &py_embed, py::arg("positions"), py::arg("faces"), py::arg("bits"), py::arg("nbits"),
           py::arg("seed"), py::arg("params"), py::arg("carriers") = 0, py::arg("target_psnr") = 0.0,
-          "embed(positions, faces, bits, nbits, seed, params, carriers=0, target_psnr=0) -> (positions, Record, psnr, "
-          "iterations, warnings)");
+          py::arg("avoid_centres") = std::vector<long>{},
+          "embed(positions, faces, bits, nbits, seed, params, carriers=0, target_psnr=0, avoid_centres=[]) -> "
+          "(positions, Record, psnr, iterations, warnings)");
     m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"));
     m.def("recover", &py_recover, py::arg("positions"), py::arg("faces"), py::arg("record"),
           "recover(positions, faces, record) -> (positions, Report)");
