@@ -484,3 +484,44 @@ def test_bit_accounting_counts_windows_read_without_a_matched_patch():
     t2 = R.Trial("m", "a", "f", 0, "", 0, 1)
     R._diagnose(t2, report, record)
     assert (t2.unmatched, t2.unlocated) == (3, 3)
+
+
+def test_strain_measures_how_far_an_attack_is_from_an_isometry():
+    """Trial.strain_p95 / window_strain: nothing for a similarity (the median edge ratio
+    takes out the scale), the stretch inside a window that a one-sided stretch reaches,
+    and NaN where the faces changed."""
+    from types import SimpleNamespace as NS
+
+    R = importlib.import_module(EV.__name__ + ".run")
+    n = 21
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    V = np.c_[x.ravel(), y.ravel(), np.zeros(n * n)]
+    q = np.arange(n * n).reshape(n, n)
+    a, b, c, d = q[:-1, :-1].ravel(), q[:-1, 1:].ravel(), q[1:, :-1].ravel(), q[1:, 1:].ravel()
+    F = np.r_[np.c_[a, b, d], np.c_[a, d, c]]
+    left = int(q[n // 2, 2])      # x = 0.1
+    right = int(q[n // 2, -3])    # x = 0.9
+    record = NS(patches=[{"centre_vertex": left, "radius": 0.15}, {"centre_vertex": right, "radius": 0.15}])
+    s = R._Strain(V, F, record)
+
+    t = R.Trial("m", "similarity", "f", 0, "", 0, 1)
+    Rz = np.array([[0.6, -0.8, 0], [0.8, 0.6, 0], [0, 0, 1.0]])
+    s.apply(t, 3.0 * V @ Rz.T + 5.0, F)
+    assert t.strain_p95 == pytest.approx(0, abs=1e-12) and t.window_strain == pytest.approx(0, abs=1e-12)
+
+    # the right half stretched by 10 % along x: the left window keeps its lengths, the right one does not
+    W = V.copy()
+    W[:, 0] = np.where(V[:, 0] > 0.5, 0.5 + 1.1 * (V[:, 0] - 0.5), V[:, 0])
+    t = R.Trial("m", "arap_bend", "f", 0, "", 0, 1)
+    s.apply(t, W, F)
+    # in the right window: horizontal edges +10 %, vertical 0 %, diagonals +5.1 %
+    assert 0.04 < t.window_strain < 0.06, t.window_strain
+    assert t.strain_p95 == pytest.approx(0.1, rel=1e-6)
+    only_left = R._Strain(V, F, NS(patches=[{"centre_vertex": left, "radius": 0.15}]))
+    t = R.Trial("m", "arap_bend", "f", 0, "", 0, 1)
+    only_left.apply(t, W, F)
+    assert t.window_strain == pytest.approx(0, abs=1e-12)
+
+    t = R.Trial("m", "reorder", "f", 0, "", 0, 1)
+    s.apply(t, V, F[::-1])
+    assert np.isnan(t.strain_p95) and np.isnan(t.window_strain)

@@ -4,7 +4,7 @@
     python -m meshmark.eval --full  --out DIR     # the benchmark (docs/robustness/)
 
 Writes into DIR: report.md, robustness.csv (rows attack + strength, columns
-models, cells BER or N), imperceptibility.csv, poses.csv, crops.csv,
+models, cells BER or N), imperceptibility.csv, poses.csv, strain.csv, crops.csv,
 false_positives.csv, paper_comparison.csv, trials.csv (every trial), and one
 PNG per attack family (BER against strength). Files are written to a
 temporary name and renamed, so a failed run leaves no half-written file.
@@ -32,6 +32,9 @@ from . import attacks as A
 from . import metrics as M
 
 NBITS = 12
+# Attacks whose strain (Trial.window_strain) the report sets against the reading, and its bins.
+STRAIN_ATTACKS = ("arap_bend", "arap_twist", "pose_pair", "skin_pose")
+STRAIN_BINS = (0.0, 0.0025, 0.005, 0.01, 0.02, 0.05)
 
 # --------------------------------------------------------------- models
 QUICK_MODELS = ["classic/correspondence/dragon.obj", "classic/alecjacobson/rocker-arm.obj"]
@@ -144,6 +147,12 @@ class Trial:
     carriers_correct: int = 0 # ... read right
     wrong: int = 0            # read as the other bit
     drift_h: float = float("nan")  # median |salient change - its value on the marked mesh| / h, located windows
+    # How far the attack is from an isometry, for attacks that keep the marked mesh's faces
+    # (poses, noise, smoothing, quantization): |edge length ratio / its median - 1| over all
+    # edges (95th percentile), and the largest over the record's windows of its mean over the
+    # edges inside the window. NaN where the connectivity changed.
+    strain_p95: float = float("nan")
+    window_strain: float = float("nan")
     attack_seconds: float = 0.0
     detect_seconds: float = 0.0
     error: str = ""
@@ -239,6 +248,41 @@ def _run_detect(trial: Trial, V, F, record):
         return
     trial.detect_seconds = time.perf_counter() - t
     _diagnose(trial, r, record)
+
+
+class _Strain:
+    """Edge-length change of an attacked copy that kept the marked mesh's
+    faces (see Trial.strain_p95 / window_strain). A uniform scale is not
+    strain: ratios are taken relative to their median."""
+
+    def __init__(self, V, F, record):
+        self.F = np.asarray(F)
+        self.E = A.unique_edges(self.F)
+        self.L0 = np.linalg.norm(V[self.E[:, 0]] - V[self.E[:, 1]], axis=1)
+        self.windows = []
+        for p in record.patches:
+            c = int(p.get("centre_vertex", -1))
+            if not 0 <= c < len(V):
+                continue
+            inside = np.linalg.norm(V - V[c], axis=1) < float(p["radius"])
+            mask = inside[self.E[:, 0]] & inside[self.E[:, 1]]
+            if mask.any():
+                self.windows.append(mask)
+
+    def apply(self, trial: Trial, Va, Fa) -> None:
+        Fa = np.asarray(Fa)
+        if Fa.shape != self.F.shape or len(Va) <= int(self.E.max()) or not np.array_equal(Fa, self.F):
+            return
+        ok = self.L0 > 0
+        ratio = np.linalg.norm(Va[self.E[:, 0]] - Va[self.E[:, 1]], axis=1)[ok] / self.L0[ok]
+        med = float(np.median(ratio))
+        if not med > 0:
+            return
+        strain = np.zeros(len(self.E))
+        strain[ok] = np.abs(ratio / med - 1)
+        trial.strain_p95 = float(np.quantile(strain[ok], 0.95))
+        if self.windows:
+            trial.window_strain = float(max(strain[w].mean() for w in self.windows))
 
 
 def _diagnose(trial: Trial, report, record) -> None:
@@ -345,6 +389,7 @@ def evaluate_model(job: dict) -> dict:
 
         # ---- attacks
         patches = _patch_sets(V, F) if "crop" in plan else []
+        strain = _Strain(marked, F, record)
         todo = []
         if kind == "model":
             for attack, (strengths, reps) in plan.items():
@@ -386,6 +431,7 @@ def evaluate_model(job: dict) -> dict:
                 continue
             tr.attack_seconds = time.perf_counter() - t
             tr.vertices_after = int(len(Va))
+            strain.apply(tr, np.asarray(Va, dtype=np.float64), Fa)
             _run_detect(tr, Va, Fa, record)
             out["trials"].append(asdict(tr))
 
@@ -731,6 +777,23 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
             pose_rows.append([t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error])
     out.csv("poses.csv", ["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows)
 
+    # ---- strain of the pose attacks: how far each is from an isometry, against the reading
+    strain_header = ["model", "attack", "strength", "rep", "edge strain p95 (%)", "window strain max (%)", "BER",
+                     "detected"]
+    strain_trials = [t for t in trials if t.attack in STRAIN_ATTACKS and not math.isnan(t.window_strain)]
+    strain_rows = [[t.model, t.attack, t.label, t.rep, _f(100 * t.strain_p95, 3), _f(100 * t.window_strain, 3),
+                    t.cell, t.detected] for t in strain_trials]
+    out.csv("strain.csv", strain_header, strain_rows)
+    strain_bins = []
+    edges = STRAIN_BINS + (math.inf,)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        ts = [t for t in strain_trials if lo <= t.window_strain < hi and not t.error]
+        if not ts:
+            continue
+        name = f">= {100 * lo:g} %" if hi == math.inf else f"{100 * lo:g}-{100 * hi:g} %"
+        strain_bins.append([name, len(ts), sum(t.ber == 0 for t in ts), sum(t.detected for t in ts),
+                            _f(float(np.mean([t.ber for t in ts])), 3)])
+
     # ---- crops
     crop_rows = [[t.model, t.label, t.rep, _f(t.patches_left, 2), t.cell, f"{100 * t.ber:.0f}%", t.matched]
                  for t in trials if t.attack == "crop"]
@@ -887,6 +950,14 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "meshmark.gltf.embed_bytes, posed, written back as a .glb and read by meshmark.gltf.detect_bytes "
                "(its first row is the marked file unposed).", "",
                md_table(["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows), ""]
+    if strain_bins:
+        md += ["## Strain of the pose deformations", "",
+               "A pose that bends a limb at a joint keeps the rest of the surface's edge lengths; the salient "
+               "values ride on curvature, which a stretched or compressed surface changes by the same order as "
+               "the strain. Per trial (ARAP bends and twists, pose pairs, skinned poses; all models): the mean "
+               "|edge length ratio / its median - 1| over the edges inside each of the record's windows, its "
+               "largest over the windows ('window strain'), binned; per-trial values in strain.csv.", "",
+               md_table(["window strain", "trials", "BER 0", "detected", "mean BER"], strain_bins), ""]
     if crop_rows:
         md += ["## Crops", "", "Patches left: fraction of the original's significant patches (meshmark.info) "
                "with at least half their vertices kept.", "",
