@@ -326,6 +326,11 @@ int cmd_detect(const Args& a) {
         // rather than payload bits (docs/method.md §6).
         std::printf("  carriers %zu read of %zu, %zu agree; %zu carry parity checks\n", rep.carriers_read,
                     rec.patches.size(), rep.carriers_correct, rec.parity.size());
+        // A re-posed copy: windows read at the record's vertices, and those
+        // the pose deformed, left unread (docs/method.md §5).
+        if (rep.hinted > 0 || rep.reshaped > 0)
+            std::printf("  re-posed copy: %zu windows read at the record's vertices, %zu left unread (reshaped by the pose)\n",
+                        rep.hinted, rep.reshaped);
     }
     return rep.detected ? 0 : 1;
 }

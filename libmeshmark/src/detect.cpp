@@ -36,6 +36,14 @@ constexpr double kMinClearance = 0.7;
 // (The original's clearance, from the record, less this margin: an open
 // original's own boundary moves by up to an edge under resampling.)
 constexpr double kClearanceMargin = 0.1;
+// A re-posed copy's window whose shape changed by more than this (root mean
+// square change of the log distances from its centre, record_shape), and by
+// more than kShapeOverMedian times the median change of the copy's windows,
+// is not read (docs/method.md §5, "a window's shape"). The median keeps the
+// rule to what a pose does to some windows: noise or smoothing strong enough
+// to be taken for a pose changes every window's shape alike.
+constexpr double kMaxShapeChange = 0.03;
+constexpr double kShapeOverMedian = 2.0;
 
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
@@ -875,7 +883,24 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     match.window_vertex.assign(m, -1);
     match.window_radius.assign(m, 0.0);
     int ones = 0;
-    std::size_t hinted = 0;
+    std::size_t hinted = 0, reshaped = 0;
+    // Each window's change of shape on a copy judged re-posed (-1: not judged).
+    std::vector<double> shape(m, -1.0);
+    double shape_limit = kMaxShapeChange;
+    if (posed || hints_only) {
+        std::vector<double> seen;
+        for (int i = 0; i < m; ++i) {
+            const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
+            if (hv >= 0 && rec.patches[i].shape_hops > 0) shape[i] = shape_change(a.surface, hv, rec.patches[i]);
+            if (shape[i] >= 0) seen.push_back(shape[i]);
+        }
+        if (!seen.empty()) {
+            std::sort(seen.begin(), seen.end());
+            const std::size_t n = seen.size();
+            const double median = n % 2 ? seen[n / 2] : 0.5 * (seen[n / 2 - 1] + seen[n / 2]);
+            shape_limit = std::max(kMaxShapeChange, kShapeOverMedian * median);
+        }
+    }
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
@@ -899,6 +924,14 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         } else {
             continue;
         }
+        // A re-posed copy keeps the original's connectivity: a window the pose
+        // stretched or bent out of its shape reads the deformation, not the
+        // mark (docs/method.md §5, "a window's shape"), and is left unread.
+        // Positions only, never bits (§6).
+        if (shape[i] > shape_limit) {
+            ++reshaped;
+            continue;
+        }
         double snap = 0, area = 0, clearance = 1;
         long at = -1;
         double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at, &area, &clearance);
@@ -920,6 +953,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     rep.patches = a.patches.patches.size();
     rep.registered = registered;
     rep.hinted = hinted;
+    rep.reshaped = reshaped;
     rep.offset = o;
     rep.expected_bits = rec.bits;
     const int nb = static_cast<int>(rec.bits.size());

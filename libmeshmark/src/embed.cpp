@@ -599,6 +599,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         if (good) {
             out.ok = true;
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
+            // Each window's shape on the marked mesh, for detection on copies
+            // that kept the vertex order (docs/method.md §5, "a window's shape").
+            for (int i = 0; i < m; ++i) record_shape(check.surface, rec.patches[i].centre_vertex, rec.patches[i].radius, rec.patches[i]);
             out.patch_of = pid;
             out.spread = pb;
             out.share.assign(m, 0.0);

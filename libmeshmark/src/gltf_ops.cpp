@@ -777,6 +777,7 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         o.matched += d.report.matched;
         o.located += d.report.located;
         o.hinted += d.report.hinted;
+        o.reshaped += d.report.reshaped;
         o.carriers_read += d.report.carriers_read;
         o.carriers_correct += d.report.carriers_correct;
         o.registered = o.registered || d.report.registered;

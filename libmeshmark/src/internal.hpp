@@ -231,6 +231,19 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& m, co
 // window is read at its hinted vertex rather than where the similarity puts it.
 std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const Metrics& m, const OrderHints& h,
                                     const Similarity& T);
+// A window's shape (docs/method.md §5, "a window's shape"), for suspects
+// that kept the vertex order. The window's vertices are those within
+// RecordPatch::shape_hops edges of its centre vertex (by the connectivity,
+// so a posed copy has the same ones); its shape is kShapeSums keyed sums of
+// the logarithms of their distances to the centre, with weights of mean
+// zero, so that a rigid motion or a uniform scale changes none of them.
+// record_shape fills rp.shape_* from surface s (the marked mesh) for the
+// window at vertex c of radius r; false (and nothing recorded) when it
+// cannot. shape_change: on a suspect, the root mean square change of the
+// log distances those sums estimate; -1 where the suspect's window has
+// another vertex count (another connectivity) or a distance is zero.
+bool record_shape(const Surface& s, long c, double radius, RecordPatch& rp);
+double shape_change(const Surface& s, long c, const RecordPatch& rp);
 
 // ---------------------------------------------------------------- detect.cpp
 // exact_windows: also place the windows by the record's centre_vertex hints

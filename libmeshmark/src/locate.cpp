@@ -17,6 +17,7 @@
 // within 25 %) and the largest set of hints one of them explains must reach
 // kMinCoreAlone: a triple alone fits by chance often (3 of 12 on 13 of 18
 // reordered copies, docs/method.md §5).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -175,6 +176,120 @@ std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const M
     if (!posed) return out;
     for (int i = 0; i < m; ++i) out[i] = h.vertex[i] >= 0 && off[i] > kSnapEdge;
     return out;
+}
+
+// ---------------------------------------------------------------- a window's shape
+namespace {
+constexpr int kMaxShapeHops = 64;
+
+// The vertices within `hops` edges of c (breadth first), sorted by index, c
+// left out; with stop_beyond > 0 the search also ends at the first ring
+// with no vertex nearer than stop_beyond to c (the window's disc is behind).
+std::vector<std::uint32_t> hop_ball(const Surface& s, long c, int hops, double stop_beyond,
+                                    std::vector<int>* hop_of = nullptr) {
+    std::vector<std::uint32_t> ring{static_cast<std::uint32_t>(c)}, ball;
+    std::vector<int> hop;  // parallel to ball
+    std::vector<std::uint32_t> seen{static_cast<std::uint32_t>(c)};
+    auto visited = [&](std::uint32_t v) { return std::binary_search(seen.begin(), seen.end(), v); };
+    for (int k = 1; k <= hops && !ring.empty(); ++k) {
+        std::vector<std::uint32_t> next;
+        for (std::uint32_t u : ring)
+            for (std::uint32_t a = s.adj_start[u]; a < s.adj_start[u + 1]; ++a) next.push_back(s.adj[a]);
+        std::sort(next.begin(), next.end());
+        next.erase(std::unique(next.begin(), next.end()), next.end());
+        next.erase(std::remove_if(next.begin(), next.end(), visited), next.end());
+        bool near = false;
+        for (std::uint32_t v : next) {
+            ball.push_back(v);
+            hop.push_back(k);
+            near = near || (s.P[v] - s.P[c]).norm() < stop_beyond;
+        }
+        std::vector<std::uint32_t> merged;
+        std::merge(seen.begin(), seen.end(), next.begin(), next.end(), std::back_inserter(merged));
+        seen.swap(merged);
+        ring.swap(next);
+        if (stop_beyond > 0 && !near) break;
+    }
+    std::vector<std::size_t> order(ball.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return ball[x] < ball[y]; });
+    std::vector<std::uint32_t> out(ball.size());
+    if (hop_of) hop_of->resize(ball.size());
+    for (std::size_t i = 0; i < order.size(); ++i) {
+        out[i] = ball[order[i]];
+        if (hop_of) (*hop_of)[i] = hop[order[i]];
+    }
+    return out;
+}
+
+// The keyed weight of vertex v in sum k: +1 or -1, the same in every build.
+int shape_sign(std::uint32_t v, int k) {
+    std::uint64_t st = (static_cast<std::uint64_t>(v) << 3 | static_cast<std::uint64_t>(k)) ^ 0x6d6573686d61726bULL;
+    return splitmix64(st) >> 63 ? 1 : -1;
+}
+
+// The sums over the ball and their weights' squared norms; false where a
+// distance to the centre is zero.
+bool shape_sums(const Surface& s, long c, const std::vector<std::uint32_t>& ball, double sums[], double norms[]) {
+    const int K = RecordPatch::kShapeSums;
+    const double n = static_cast<double>(ball.size());
+    for (int k = 0; k < K; ++k) {
+        double sg = 0, sgl = 0, sl = 0;
+        for (std::uint32_t v : ball) {
+            const double d = (s.P[v] - s.P[c]).norm();
+            if (!(d > 0) || !std::isfinite(d)) return false;
+            const double l = std::log(d);
+            const int g = shape_sign(v, k);
+            sg += g;
+            sgl += g * l;
+            sl += l;
+        }
+        // weights g - mean(g): a constant added to every log distance (a scale) cancels
+        sums[k] = sgl - (sg / n) * sl;
+        norms[k] = n - sg * sg / n;
+    }
+    return true;
+}
+}  // namespace
+
+bool record_shape(const Surface& s, long c, double radius, RecordPatch& rp) {
+    rp.shape_hops = 0;
+    if (c < 0 || c >= static_cast<long>(s.n()) || !(radius > 0)) return false;
+    // The hop count whose ball reaches the window's rim: the median hop count
+    // of the vertices between 0.8 and 1.0 of the radius from the centre.
+    std::vector<int> hop_of;
+    const std::vector<std::uint32_t> wide = hop_ball(s, c, kMaxShapeHops, radius, &hop_of);
+    std::vector<int> rim;
+    for (std::size_t i = 0; i < wide.size(); ++i) {
+        const double d = (s.P[wide[i]] - s.P[c]).norm();
+        if (d >= 0.8 * radius && d < radius) rim.push_back(hop_of[i]);
+    }
+    if (rim.empty()) return false;
+    std::sort(rim.begin(), rim.end());
+    const int hops = rim[(rim.size() - 1) / 2];
+    const std::vector<std::uint32_t> ball = hop_ball(s, c, hops, 0);
+    if (ball.size() < 2) return false;
+    double sums[RecordPatch::kShapeSums], norms[RecordPatch::kShapeSums];
+    if (!shape_sums(s, c, ball, sums, norms)) return false;
+    rp.shape_hops = hops;
+    rp.shape_count = static_cast<long>(ball.size());
+    for (int k = 0; k < RecordPatch::kShapeSums; ++k) rp.shape_sums[k] = sums[k];
+    return true;
+}
+
+double shape_change(const Surface& s, long c, const RecordPatch& rp) {
+    if (rp.shape_hops <= 0 || c < 0 || c >= static_cast<long>(s.n())) return -1;
+    const std::vector<std::uint32_t> ball = hop_ball(s, c, rp.shape_hops, 0);
+    if (static_cast<long>(ball.size()) != rp.shape_count) return -1;
+    double sums[RecordPatch::kShapeSums], norms[RecordPatch::kShapeSums];
+    if (!shape_sums(s, c, ball, sums, norms)) return -1;
+    double num = 0, den = 0;
+    for (int k = 0; k < RecordPatch::kShapeSums; ++k) {
+        const double d = sums[k] - rp.shape_sums[k];
+        num += d * d;
+        den += norms[k];
+    }
+    return den > 0 ? std::sqrt(num / den) : -1;
 }
 
 }  // namespace detail

@@ -72,6 +72,11 @@ json body_json(const Record& r) {
                                {"payload_bit", p.payload_bit},
                                {"embedded", p.embedded}});
         if (p.boundary_clearance >= 0) patches.back()["boundary_clearance"] = p.boundary_clearance;
+        if (p.shape_hops > 0) {
+            json sums = json::array();
+            for (double x : p.shape_sums) sums.push_back(x);
+            patches.back()["shape"] = json{{"hops", p.shape_hops}, {"count", p.shape_count}, {"sums", sums}};
+        }
     }
     json body{{"format", "meshmark-record"},
               {"format_version", r.parity.empty() ? 4 : 5},
@@ -254,6 +259,27 @@ Record Record::from_json(const std::string& text) {
             if (!(rp.boundary_clearance >= 0 && rp.boundary_clearance <= 1))
                 bad_record(where + ": boundary_clearance must be between 0 and 1");
         }
+        if (q.contains("shape")) {  // optional: written since 2026-12-15
+            const json& sh = q.at("shape");
+            if (!sh.is_object()) bad_record(where + ": 'shape' must be an object");
+            auto hops = sh.find("hops");
+            auto count = sh.find("count");
+            auto sums = sh.find("sums");
+            if (hops == sh.end() || !hops->is_number_integer() || hops->get<long long>() < 1 || hops->get<long long>() > 64)
+                bad_record(where + ": shape 'hops' must be an integer from 1 to 64");
+            if (count == sh.end() || !count->is_number_integer() || count->get<long long>() < 2 ||
+                count->get<long long>() > 0xffffffffLL)
+                bad_record(where + ": shape 'count' must be a vertex count of at least 2");
+            if (sums == sh.end() || !sums->is_array() || sums->size() != RecordPatch::kShapeSums)
+                bad_record(where + ": shape 'sums' must hold " + std::to_string(RecordPatch::kShapeSums) + " numbers");
+            for (int k = 0; k < RecordPatch::kShapeSums; ++k) {
+                if (!(*sums)[k].is_number() || !std::isfinite((*sums)[k].get<double>()))
+                    bad_record(where + ": shape 'sums' must hold finite numbers");
+                rp.shape_sums[k] = (*sums)[k].get<double>();
+            }
+            rp.shape_hops = static_cast<int>(hops->get<long long>());
+            rp.shape_count = static_cast<long>(count->get<long long>());
+        }
         auto cv = q.find("centre_vertex");
         if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
             bad_record(where + ": 'centre_vertex' must be a vertex index or -1");
@@ -299,7 +325,7 @@ std::string Report::to_json() const {
            {"patches", patches},   {"matched", matched},   {"located", located},
            {"registered", registered}, {"offset", offset},
            {"carrier_bits", carrier_bits}, {"carriers_read", carriers_read}, {"carriers_correct", carriers_correct},
-           {"hinted", hinted},
+           {"hinted", hinted},     {"reshaped", reshaped},
            {"per_patch", pp}};
     return j.dump();
 }

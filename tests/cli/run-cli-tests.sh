@@ -47,6 +47,30 @@ python3 -c "import json; j=json.load(open('$T/out')); assert j['vertices']==1000
 expect_exit 0 "random bits" -- "$MM" embed "$KITTEN" "$T/k.obj" --record "$T/k.json" --seed 9
 [ "$(json_field "$T/k.json" bits | tr -d 01 | wc -c)" = "1" ] && [ "$(json_field "$T/k.json" bits | wc -c)" = "13" ] && ok || bad "random payload is not 12 bits"
 expect_exit 0 "detect kitten" -- "$MM" detect "$T/k.obj" --record "$T/k.json"
+grep -q "re-posed" "$T/out" && bad "the marked file reads as a re-posed copy: $(cat "$T/out")" || ok
+# Half the marked kitten stretched by 25 % along x, in the file's vertex order:
+# a deformed copy whose windows there changed their shape (docs/method.md §5).
+# They are left unread, not misread, and the text says so.
+python3 - "$T/k.obj" "$T/ks.obj" <<'EOF'
+import sys
+lines = open(sys.argv[1]).read().splitlines()
+xs = sorted(float(l.split()[1]) for l in lines if l.startswith("v "))
+mid = xs[len(xs) // 2]
+out = []
+for l in lines:
+    if l.startswith("v "):
+        p = l.split()
+        x = float(p[1])
+        if x > mid:
+            x = mid + 1.25 * (x - mid)
+        l = "v %r %s %s" % (x, p[2], p[3])
+    out.append(l)
+open(sys.argv[2], "w").write("\n".join(out) + "\n")
+EOF
+"$MM" detect "$T/ks.obj" --record "$T/k.json" >"$T/ks.txt" 2>"$T/err"
+"$MM" detect "$T/ks.obj" --record "$T/k.json" --json >"$T/ks.json" 2>"$T/err"
+python3 -c "import json; j=json.load(open('$T/ks.json')); assert j['reshaped'] >= 1 and j['carriers_correct'] == j['carriers_read'], j" && ok || bad "stretched copy: $(head -c 300 "$T/ks.json")"
+grep -q "left unread (reshaped by the pose)" "$T/ks.txt" && ok || bad "stretched copy text: $(cat "$T/ks.txt")"
 expect_exit 1 "record of another model" -- "$MM" detect "$T/k.obj" --record "$T/r.json" --json
 [ "$(json_field "$T/out" detected)" = "False" ] && ok || bad "other model's record reads detected"
 expect_exit 3 "recover with another model's record" -- "$MM" recover "$T/k.obj" "$T/x.obj" --record "$T/r.json"

@@ -238,6 +238,75 @@ TEST(Record, BoundaryClearanceField) {
     expect_record_refused(bad, "boundary_clearance");
 }
 
+// A window's shape (docs/method.md §5): recorded for every carrier of a
+// mark, read back as no change on the marked mesh moved rigidly and scaled,
+// as a change of the stretch where the window is stretched, and as "cannot
+// tell" on another connectivity. The record keeps the field, reads records
+// without it, and refuses a malformed one by name.
+TEST(Record, ShapeOfTheWindows) {
+    EmbedOptions eo;
+    eo.seed = 3;
+    const Mesh m = model();
+    EmbedResult r = embed(m, eo);
+    Mesh marked = m;
+    marked.positions = r.positions;
+    const Surface s = build_surface(marked);
+    for (const RecordPatch& p : r.record.patches) {
+        ASSERT_GT(p.shape_hops, 0);
+        ASSERT_GE(p.shape_count, 2);
+        EXPECT_LT(shape_change(s, p.centre_vertex, p), 1e-12);
+    }
+    // a rigid motion and a uniform scale: no change
+    Surface moved = s;
+    const double c = std::cos(0.7), sn = std::sin(0.7);
+    for (Vec3& q : moved.P) q = Vec3(3.5 * (c * q.x - sn * q.y) + 2, 3.5 * (sn * q.x + c * q.y) - 1, 3.5 * q.z + 4);
+    // stretched by 8 % along x: the log distances change by up to log 1.08
+    Surface stretched = s;
+    for (Vec3& q : stretched.P) q.x *= 1.08;
+    for (const RecordPatch& p : r.record.patches) {
+        EXPECT_LT(shape_change(moved, p.centre_vertex, p), 1e-9);
+        const double ch = shape_change(stretched, p.centre_vertex, p);
+        EXPECT_GT(ch, 0.005);
+        EXPECT_LT(ch, std::log(1.08));
+    }
+    // another connectivity around the centre: a face split adds a vertex to the window
+    const RecordPatch& p0 = r.record.patches[0];
+    Mesh split = marked;
+    std::uint32_t f = 0;
+    for (; f < split.face_count(); ++f)
+        if (split.faces[3 * f] == static_cast<std::uint32_t>(p0.centre_vertex)) break;
+    ASSERT_LT(f, split.face_count());
+    const std::uint32_t a = split.faces[3 * f], b = split.faces[3 * f + 1], cc = split.faces[3 * f + 2];
+    const std::uint32_t nv = static_cast<std::uint32_t>(split.vertex_count());
+    for (int k = 0; k < 3; ++k)
+        split.positions.push_back((split.positions[3 * a + k] + split.positions[3 * b + k] + split.positions[3 * cc + k]) / 3);
+    split.faces[3 * f + 2] = nv;
+    for (std::uint32_t t : {b, cc, nv, cc, a, nv}) split.faces.push_back(t);
+    EXPECT_EQ(shape_change(build_surface(split), p0.centre_vertex, p0), -1.0);
+
+    const nlohmann::json j = nlohmann::json::parse(r.record.to_json());
+    for (const auto& p : j["patches"]) EXPECT_EQ(p["shape"]["sums"].size(), static_cast<std::size_t>(RecordPatch::kShapeSums));
+    const Record back = Record::from_json(r.record.to_json());
+    for (std::size_t i = 0; i < back.patches.size(); ++i) {
+        EXPECT_EQ(back.patches[i].shape_hops, r.record.patches[i].shape_hops);
+        EXPECT_EQ(back.patches[i].shape_count, r.record.patches[i].shape_count);
+        for (int k = 0; k < RecordPatch::kShapeSums; ++k)
+            EXPECT_EQ(back.patches[i].shape_sums[k], r.record.patches[i].shape_sums[k]);  // exactly
+    }
+    nlohmann::json old = j;
+    for (auto& p : old["patches"]) p.erase("shape");
+    for (const auto& p : Record::from_json(rechecksum(old)).patches) EXPECT_EQ(p.shape_hops, 0);
+    nlohmann::json bad = j;
+    bad["patches"][1]["shape"]["hops"] = 0;
+    expect_record_refused(bad, "hops");
+    bad = j;
+    bad["patches"][1]["shape"]["sums"].erase(0);
+    expect_record_refused(bad, "sums");
+    bad = j;
+    bad["patches"][1]["shape"]["count"] = 1;
+    expect_record_refused(bad, "count");
+}
+
 // EmbedOptions::target_psnr: the strongest mark of the ladder h x 1.5^k
 // whose PSNR keeps the budget. Checked against the marks at the chosen
 // strength and one step above, made directly: the chosen one is the same

@@ -30,3 +30,32 @@ def test_reposed_character_reads_in_full(mm, corpus):
         rep = mm.detect(Vp, Fp, record)
         assert rep.detected, (frame, rep.bits, rep.expected_bits)
         assert rep.ber == 0, (frame, rep.bits, rep.expected_bits)
+
+
+def test_windows_the_pose_reshaped_are_left_unread(mm, corpus):
+    """A re-posed copy keeps the original's connectivity; a window the pose
+    stretched or bent out of its shape (the record's keyed sums of its log
+    distances from the centre, docs/method.md §5 "a window's shape") reads the
+    deformation, not the mark, and is left unread. rocker-arm with the
+    evaluation's mark, twisted by 30 degrees (its first trial): 6 of 23 windows
+    are left unread and the payload reads in full; read, they made BER 0.42
+    (measured before the rule, 2026-12-15). The marked mesh and a rigid copy
+    of it leave every window read."""
+    pytest.importorskip("igl")
+    from meshmark.eval import attacks, run
+
+    path = os.path.join(corpus, "classic", "alecjacobson", "rocker-arm.obj")
+    if not os.path.isfile(path):
+        pytest.skip(f"corpus model missing: {path}")
+    V, F = run.load_mesh(path)
+    marked, record = mm.embed(V, F, nbits=12, seed=run.derive_seed(2026, "rocker-arm", "embed"))
+    assert all(p["shape"]["count"] >= 2 for p in record.patches)
+    for copy in (marked, attacks.similarity(marked, F, 2.0, 5)[0]):
+        rep = mm.detect(copy, F, record)
+        assert rep.reshaped == 0 and rep.ber == 0 and rep.carriers_read == len(record.patches)
+    twisted, _ = attacks.arap_twist(marked, F, 30, run.derive_seed(2026, "rocker-arm", "arap_twist", 30, 0))
+    rep = mm.detect(twisted, F, record)
+    assert rep.hinted > 0, "not taken for a re-posed copy"
+    assert rep.reshaped >= 3, rep.reshaped
+    assert rep.carriers_read + rep.reshaped <= len(record.patches)
+    assert rep.detected and rep.ber == 0, (rep.bits, rep.expected_bits, rep.reshaped)

@@ -78,7 +78,8 @@ class Record:
     @property
     def patches(self) -> List[Dict[str, Any]]:
         """Per carrier: salient, salient_marked, gain, area, dist (3-tuple), centre (3-tuple), radius,
-        window_area, boundary_clearance (-1 in records made before it), centre_vertex, payload_bit, embedded."""
+        window_area, boundary_clearance (-1 in records made before it), centre_vertex, payload_bit, embedded,
+        shape ({hops, count, sums}: the window's shape, docs/record-format.md; None in records made before it)."""
     def __eq__(self, other: object) -> bool: ...
 
 class Report:
@@ -110,6 +111,9 @@ class Report:
     @property
     def hinted(self) -> int:
         """Windows read at the record's vertex indices (re-posed copy that kept the vertex order)."""
+    @property
+    def reshaped(self) -> int:
+        """Of a re-posed copy's windows, those left unread because the pose changed their shape."""
     @property
     def patches(self) -> int:
         """Significant patches found on the suspect."""

@@ -131,6 +131,17 @@ py::dict record_patch_dict(const meshmark::RecordPatch& p) {
     d["centre_vertex"] = p.centre_vertex;
     d["payload_bit"] = p.payload_bit;
     d["embedded"] = p.embedded;
+    if (p.shape_hops > 0) {  // records before 2026-12-15 have none
+        py::list sums;
+        for (double x : p.shape_sums) sums.append(x);
+        py::dict shape;
+        shape["hops"] = p.shape_hops;
+        shape["count"] = p.shape_count;
+        shape["sums"] = sums;
+        d["shape"] = shape;
+    } else {
+        d["shape"] = py::none();
+    }
     return d;
 }
 
@@ -181,6 +192,7 @@ py::dict report_dict(const meshmark::Report& r) {
     d["carriers_read"] = r.carriers_read;
     d["carriers_correct"] = r.carriers_correct;
     d["hinted"] = r.hinted;
+    d["reshaped"] = r.reshaped;
     d["per_patch"] = report_per_patch(r);
     return d;
 }
@@ -399,6 +411,7 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("carriers_read", &meshmark::Report::carriers_read)
         .def_readonly("carriers_correct", &meshmark::Report::carriers_correct)
         .def_readonly("hinted", &meshmark::Report::hinted)
+        .def_readonly("reshaped", &meshmark::Report::reshaped)
         .def_readonly("p_value", &meshmark::Report::p_value)
         .def_readonly("patches", &meshmark::Report::patches)
         .def_readonly("matched", &meshmark::Report::matched)

@@ -99,6 +99,15 @@ struct RecordPatch {
     double window_area = 0;  // the window's tapered area on the original (window_salient), original units squared
     double boundary_clearance = -1;  // geodesic distance from the centre to the original's boundary in the window / radius (1: none; -1: not recorded)
     long centre_vertex = -1; // the original's (welded surface) vertex at the centre; a hint, checked geometrically (-1: none)
+    // The window's shape on the marked mesh, for suspects that kept the
+    // vertex order (docs/method.md §5, "a window's shape"): the vertices
+    // within shape_hops edges of centre_vertex (shape_count of them, the
+    // centre not counted) and kShapeSums keyed sums of the logarithms of
+    // their distances to the centre. shape_hops 0: not recorded.
+    static constexpr int kShapeSums = 8;
+    int shape_hops = 0;
+    long shape_count = 0;
+    double shape_sums[kShapeSums] = {0, 0, 0, 0, 0, 0, 0, 0};
     int embedded = 0;        // the bit physically embedded (code bit xor mask bit)
     // Which code bit this patch carries (an index into Record::codeword()):
     // below bits.size() that payload bit; bits.size() + k the parity check k.
@@ -217,6 +226,7 @@ struct Report {
     std::size_t located = 0;    // record patches whose window was found (matched or registered)
     bool registered = false;    // the record's centres were mapped by one similarity transform
     std::size_t hinted = 0;     // windows placed at the record's vertex indices (suspect kept the vertex order; re-posed)
+    std::size_t reshaped = 0;   // of the re-posed copy's windows, those left unread because the pose changed their shape
     double offset = 0;          // salient-value alignment (log scale), eq. 7 generalised
     std::vector<PatchReport> per_patch;
     std::string to_json() const;
