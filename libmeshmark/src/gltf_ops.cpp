@@ -828,6 +828,8 @@ std::string AssetReport::to_json() const {
     ov["located"] = overall.located;
     ov["carriers_read"] = overall.carriers_read;
     ov["carriers_correct"] = overall.carriers_correct;
+    ov["hinted"] = overall.hinted;
+    ov["reshaped"] = overall.reshaped;
     ov["entries"] = meshes.size();
     ov["tests"] = tests;
     ov["alpha"] = alpha;

@@ -698,8 +698,9 @@ TEST(GltfOps, EmbedDetectRecoverOnAnAssetWithTwoMeshes) {
     EXPECT_TRUE(d.meshes[0].by_index);
     nlohmann::json dj = nlohmann::json::parse(d.to_json());
     for (const char* k : {"detected", "bits", "expected_bits", "ber", "ber_read", "p_value", "patches", "matched", "located",
-                          "carriers_read", "carriers_correct"})
+                          "carriers_read", "carriers_correct", "hinted", "reshaped"})
         EXPECT_TRUE(dj["overall"].contains(k)) << k;
+    EXPECT_EQ(dj["overall"]["reshaped"], 0);  // the marked file itself is no re-posed copy
     // the overall counts are the entries' (located was left at 0, ber_read at 1)
     EXPECT_EQ(d.overall.located, d.meshes[0].report.located);
     EXPECT_GT(d.overall.located, 0u);
