@@ -108,6 +108,13 @@ start=$(date +%s.%N)
 "$cli" detect "$fixtures/large-marked.glb" --record "$fixtures/large-marked.json" --timings \
     > "$fixtures/large-native.txt" 2>&1 || die "native detect did not detect the mark on large-marked.glb"
 awk -v s="$start" -v e="$(date +%s.%N)" 'BEGIN { printf "wall %.3f s\n", e - s }' >> "$fixtures/large-native.txt"
+# a deformed copy in the file's vertex order (the top fifth stretched by 25 %
+# along x): a re-posed copy whose windows there changed their shape; the
+# native reading of it, for the page to agree with (docs/method.md §5)
+node "$root/tests/web/stretch.js" "$fixtures/marked.glb" "$fixtures/stretched.glb" \
+    || die "could not make the stretched copy of the marked asset"
+"$cli" detect "$fixtures/stretched.glb" --record "$fixtures/marked.json" --json > "$fixtures/stretched-native.json" \
+    || [ $? -eq 1 ] || die "native detect failed on stretched.glb"
 # a corrupt model: the marked file cut in the middle of its binary chunk
 size=$(stat -c %s "$fixtures/marked.glb")
 head -c $((size / 2)) "$fixtures/marked.glb" > "$fixtures/corrupt.glb"

@@ -231,6 +231,12 @@ function showReport(r, ms) {
   bits.dataset.expected = String(r.expected_bits ?? '');
 
   const warnings = [].concat(r.warnings || []);
+  // A re-posed copy (it kept the marked model's vertices): windows the pose
+  // stretched or bent read the deformation, not the mark, and were left unread.
+  if (Number(r.reshaped) > 0) {
+    warnings.unshift(`This copy is re-posed: ${r.reshaped} of the mark's regions were stretched or bent by the pose ` +
+      'and left unread (they would read the deformation, not the mark).');
+  }
   for (const w of warnings) {
     const li = document.createElement('li');
     li.textContent = String(w);

@@ -50,6 +50,10 @@ export interface DetectReport {
   patches: number;
   matched?: number;
   offset?: number;
+  /** Re-posed copy that kept the vertex order: windows read at the record's vertices. */
+  hinted?: number;
+  /** ... and windows left unread because the pose changed their shape. */
+  reshaped?: number;
   per_patch?: PatchReport[];
   /** For glTF assets: one report per marked mesh of the record. */
   meshes?: Array<DetectReport & { index?: number; name?: string; [key: string]: unknown }>;

@@ -5,8 +5,9 @@
 //   MESHMARK_WEB_DIST        the built page with its module (web-demo/build.sh)
 //   MESHMARK_WEB_DIST_BARE   the same page built --without-module
 //   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, marked-draco.glb, original.glb,
-//                            corrupt.glb, tampered.json, other.glb (made by run-web.sh with the
-//                            native CLI and draco_transcoder)
+//                            corrupt.glb, tampered.json, other.glb, stretched.glb and
+//                            stretched-native.json (made by run-web.sh with the native CLI,
+//                            draco_transcoder and stretch.js)
 //   MESHMARK_CORPUS          the shared corpus (for a .gltf with a separate .bin)
 //   MESHMARK_WEB_ARTIFACTS   where screenshots go
 import { test, before, after } from 'node:test';
@@ -208,6 +209,23 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   t.diagnostic(`browser detect time: ${shown.ms} ms (marked.glb)`);
   await shot(page, 'detected');
   assertOnlyOwnRequests(page, servers.full);
+  assert.deepEqual(page.problems, []);
+  await page.close();
+});
+
+test('a re-posed copy: the page reads what the native CLI reads and says which regions the pose reshaped', { skip: noFixtures }, async () => {
+  const native = JSON.parse(fs.readFileSync(fix('stretched-native.json'), 'utf8')).overall;
+  assert.ok(native.reshaped >= 1, `the fixture has windows the stretch reshaped: ${JSON.stringify(native)}`);
+  const page = await open(servers.full);
+  await pick(page, fix('stretched.glb'), fix('marked.json'));
+  const s = await waitForState(page, ['detected', 'not-detected', 'error']);
+  assert.equal(s, native.detected ? 'detected' : 'not-detected', await errorText(page));
+  const shown = await bitsShown(page);
+  assert.equal(shown.read, native.bits, 'the browser build reads the bits the native build reads');
+  const warnings = await page.$$eval('#warnings li', (li) => li.map((x) => x.textContent));
+  const line = warnings.find((w) => /re-posed/.test(w));
+  assert.ok(line, `a warning names the re-pose: ${JSON.stringify(warnings)}`);
+  assert.match(line, new RegExp(`: ${native.reshaped} of the mark's regions`), 'the count is the native one');
   assert.deepEqual(page.problems, []);
   await page.close();
 });
