@@ -1,6 +1,7 @@
 // Stage 6: extraction (paper eq. 6) with salient-value alignment (eq. 7,
 // generalised) and the detection decision. docs/method.md §5-§6.
 #include <algorithm>
+#include <limits>
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -39,11 +40,14 @@ constexpr double kClearanceMargin = 0.1;
 // A re-posed copy's window whose shape changed by more than this (root mean
 // square change of the log distances from its centre, record_shape), and by
 // more than kShapeOverMedian times the median change of the copy's windows,
-// is not read (docs/method.md §5, "a window's shape"). The median keeps the
-// rule to what a pose does to some windows: noise or smoothing strong enough
-// to be taken for a pose changes every window's shape alike.
+// is not read (docs/method.md §5, "a window's shape"). Only where some window
+// kept its shape (changed by less than kRigidShape): a pose moves parts of a
+// model rigidly, while noise or smoothing strong enough to be taken for a
+// pose changes every window's shape (horse48k after a Laplacian step of
+// 35 %: the least changed window by 0.009; ARAP bends and twists: 0).
 constexpr double kMaxShapeChange = 0.03;
 constexpr double kShapeOverMedian = 2.0;
+constexpr double kRigidShape = 0.002;
 
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
@@ -894,11 +898,13 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
             if (hv >= 0 && rec.patches[i].shape_hops > 0) shape[i] = shape_change(a.surface, hv, rec.patches[i]);
             if (shape[i] >= 0) seen.push_back(shape[i]);
         }
-        if (!seen.empty()) {
-            std::sort(seen.begin(), seen.end());
+        std::sort(seen.begin(), seen.end());
+        if (!seen.empty() && seen.front() < kRigidShape) {
             const std::size_t n = seen.size();
             const double median = n % 2 ? seen[n / 2] : 0.5 * (seen[n / 2 - 1] + seen[n / 2]);
             shape_limit = std::max(kMaxShapeChange, kShapeOverMedian * median);
+        } else {
+            shape_limit = std::numeric_limits<double>::infinity();  // no rigid part: not a pose
         }
     }
     for (int i = 0; i < m; ++i) {
@@ -988,6 +994,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         pr.match_cost = match.cost[i];
         pr.payload_bit = rec.patches[i].payload_bit;
         pr.expected = code[pr.payload_bit];
+        pr.shape_change = shape[i];
         if (pr.found_patch >= 0) ++rep.matched;
         if (l_of[i] >= 0) {
             ++rep.located;

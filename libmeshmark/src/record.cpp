@@ -318,7 +318,8 @@ std::string Report::to_json() const {
                           {"located", p.located},
                           {"payload_bit", p.payload_bit},
                           {"bit", std::string(1, p.bit)},
-                          {"expected", std::string(1, p.expected)}});
+                          {"expected", std::string(1, p.expected)},
+                          {"shape_change", p.shape_change}});
     }
     json j{{"detected", detected}, {"bits", bits},         {"expected_bits", expected_bits},
            {"ber", ber},           {"ber_read", ber_read}, {"p_value", p_value},

@@ -71,6 +71,34 @@ EOF
 "$MM" detect "$T/ks.obj" --record "$T/k.json" --json >"$T/ks.json" 2>"$T/err"
 python3 -c "import json; j=json.load(open('$T/ks.json')); assert j['reshaped'] >= 1 and j['carriers_correct'] == j['carriers_read'], j" && ok || bad "stretched copy: $(head -c 300 "$T/ks.json")"
 grep -q "left unread (reshaped by the pose)" "$T/ks.txt" && ok || bad "stretched copy text: $(cat "$T/ks.txt")"
+# The whole kitten a little out of shape (y by 3 %, z by -3 %) and its top fifth
+# in x stretched by 40 %: one window changed far more than the others, but no
+# part kept its shape, so this is no pose (what heavy smoothing does) and
+# nothing is left unread for its shape.
+python3 - "$T/k.obj" "$T/kmix.obj" <<'EOF'
+import sys
+lines = open(sys.argv[1]).read().splitlines()
+xs = sorted(float(l.split()[1]) for l in lines if l.startswith("v "))
+cut = xs[int(len(xs) * 0.8)]
+out = []
+for l in lines:
+    if l.startswith("v "):
+        p = l.split()
+        x = float(p[1])
+        if x > cut:
+            x = cut + 1.4 * (x - cut)
+        l = "v %r %r %r" % (x, 1.03 * float(p[2]), 0.97 * float(p[3]))
+    out.append(l)
+open(sys.argv[2], "w").write("\n".join(out) + "\n")
+EOF
+"$MM" detect "$T/kmix.obj" --record "$T/k.json" --json >"$T/kmix.json" 2>"$T/err"
+python3 -c "
+import json, statistics
+j = json.load(open('$T/kmix.json'))
+c = sorted(p['shape_change'] for p in j['per_patch'])
+assert c[0] > 0.002 and c[-1] > 0.03 and c[-1] > 2 * statistics.median(c), c  # the case the rigid-part test decides
+assert j['reshaped'] == 0, j
+" && ok || bad "no rigid part: $(head -c 300 "$T/kmix.json")"
 expect_exit 1 "record of another model" -- "$MM" detect "$T/k.obj" --record "$T/r.json" --json
 [ "$(json_field "$T/out" detected)" = "False" ] && ok || bad "other model's record reads detected"
 expect_exit 3 "recover with another model's record" -- "$MM" recover "$T/k.obj" "$T/x.obj" --record "$T/r.json"

@@ -157,6 +157,7 @@ py::dict patch_report_dict(const meshmark::PatchReport& p) {
     d["payload_bit"] = p.payload_bit;
     d["bit"] = std::string(1, p.bit);
     d["expected"] = std::string(1, p.expected);
+    d["shape_change"] = p.shape_change;
     return d;
 }
 

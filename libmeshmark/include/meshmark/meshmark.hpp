@@ -209,6 +209,7 @@ struct PatchReport {
     int payload_bit = 0;        // the code bit this patch carries (RecordPatch::payload_bit)
     char bit = '?';             // the bit this patch reads ('?': not located, or its value fits neither bit)
     char expected = '0';
+    double shape_change = -1;   // on a copy taken for re-posed: how much the window's shape changed (docs/method.md §5); -1: not measured
 };
 
 struct Report {
