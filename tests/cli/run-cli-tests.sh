@@ -51,22 +51,7 @@ grep -q "re-posed" "$T/out" && bad "the marked file reads as a re-posed copy: $(
 # Half the marked kitten stretched by 25 % along x, in the file's vertex order:
 # a deformed copy whose windows there changed their shape (docs/method.md §5).
 # They are left unread, not misread, and the text says so.
-python3 - "$T/k.obj" "$T/ks.obj" <<'EOF'
-import sys
-lines = open(sys.argv[1]).read().splitlines()
-xs = sorted(float(l.split()[1]) for l in lines if l.startswith("v "))
-mid = xs[len(xs) // 2]
-out = []
-for l in lines:
-    if l.startswith("v "):
-        p = l.split()
-        x = float(p[1])
-        if x > mid:
-            x = mid + 1.25 * (x - mid)
-        l = "v %r %s %s" % (x, p[2], p[3])
-    out.append(l)
-open(sys.argv[2], "w").write("\n".join(out) + "\n")
-EOF
+python3 "$(dirname "$0")/deform_obj.py" "$T/k.obj" "$T/ks.obj" 0.5 1.25
 "$MM" detect "$T/ks.obj" --record "$T/k.json" >"$T/ks.txt" 2>"$T/err"
 "$MM" detect "$T/ks.obj" --record "$T/k.json" --json >"$T/ks.json" 2>"$T/err"
 python3 -c "import json; j=json.load(open('$T/ks.json')); assert j['reshaped'] >= 1 and j['carriers_correct'] == j['carriers_read'], j" && ok || bad "stretched copy: $(head -c 300 "$T/ks.json")"
@@ -75,22 +60,7 @@ grep -q "left unread (reshaped by the pose)" "$T/ks.txt" && ok || bad "stretched
 # in x stretched by 40 %: one window changed far more than the others, but no
 # part kept its shape, so this is no pose (what heavy smoothing does) and
 # nothing is left unread for its shape.
-python3 - "$T/k.obj" "$T/kmix.obj" <<'EOF'
-import sys
-lines = open(sys.argv[1]).read().splitlines()
-xs = sorted(float(l.split()[1]) for l in lines if l.startswith("v "))
-cut = xs[int(len(xs) * 0.8)]
-out = []
-for l in lines:
-    if l.startswith("v "):
-        p = l.split()
-        x = float(p[1])
-        if x > cut:
-            x = cut + 1.4 * (x - cut)
-        l = "v %r %r %r" % (x, 1.03 * float(p[2]), 0.97 * float(p[3]))
-    out.append(l)
-open(sys.argv[2], "w").write("\n".join(out) + "\n")
-EOF
+python3 "$(dirname "$0")/deform_obj.py" "$T/k.obj" "$T/kmix.obj" 0.8 1.4 1.03 0.97
 "$MM" detect "$T/kmix.obj" --record "$T/k.json" --json >"$T/kmix.json" 2>"$T/err"
 python3 -c "
 import json, statistics
