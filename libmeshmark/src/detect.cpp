@@ -888,13 +888,14 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     match.window_radius.assign(m, 0.0);
     int ones = 0;
     std::size_t hinted = 0, reshaped = 0;
+    auto hinted_vertex = [&](int i) -> long { return i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1; };
     // Each window's change of shape on a copy judged re-posed (-1: not judged).
     std::vector<double> shape(m, -1.0);
     double shape_limit = kMaxShapeChange;
     if (posed || hints_only) {
         std::vector<double> seen;
         for (int i = 0; i < m; ++i) {
-            const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
+            const long hv = hinted_vertex(i);
             if (hv >= 0 && rec.patches[i].shape_hops > 0) shape[i] = shape_change(a.surface, hv, rec.patches[i]);
             if (shape[i] >= 0) seen.push_back(shape[i]);
         }
@@ -910,7 +911,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     for (int i = 0; i < m; ++i) {
         ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
-        const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
+        const long hv = hinted_vertex(i);
         Vec3 c;
         double r = 0;
         if (registered && !hints_only) {

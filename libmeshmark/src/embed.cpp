@@ -599,9 +599,6 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         if (good) {
             out.ok = true;
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
-            // Each window's shape on the marked mesh, for detection on copies
-            // that kept the vertex order (docs/method.md §5, "a window's shape").
-            for (int i = 0; i < m; ++i) record_shape(check.surface, rec.patches[i].centre_vertex, rec.patches[i].radius, rec.patches[i]);
             out.patch_of = pid;
             out.spread = pb;
             out.share.assign(m, 0.0);
@@ -857,6 +854,13 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
             excluded = std::move(ex);
         }
         best.rec.psnr = res.psnr;
+        // Each window's shape on the mark kept, for detection on copies that
+        // kept the vertex order (docs/method.md §5, "a window's shape").
+        {
+            Surface marked = s;
+            marked.P = best.P;
+            for (RecordPatch& rp : best.rec.patches) record_shape(marked, rp.centre_vertex, rp.radius, rp);
+        }
         res.record = std::move(best.rec);
         res.iterations = iterations;
         return res;

@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 
 #include "internal.hpp"
 #include "similarity.hpp"
@@ -187,37 +188,31 @@ constexpr int kMaxShapeHops = 64;
 // with no vertex nearer than stop_beyond to c (the window's disc is behind).
 std::vector<std::uint32_t> hop_ball(const Surface& s, long c, int hops, double stop_beyond,
                                     std::vector<int>* hop_of = nullptr) {
-    std::vector<std::uint32_t> ring{static_cast<std::uint32_t>(c)}, ball;
-    std::vector<int> hop;  // parallel to ball
-    std::vector<std::uint32_t> seen{static_cast<std::uint32_t>(c)};
-    auto visited = [&](std::uint32_t v) { return std::binary_search(seen.begin(), seen.end(), v); };
+    std::vector<char> seen(s.n(), 0);
+    seen[c] = 1;
+    std::vector<std::pair<std::uint32_t, int>> ball;  // (vertex, hop count)
+    std::vector<std::uint32_t> ring{static_cast<std::uint32_t>(c)};
     for (int k = 1; k <= hops && !ring.empty(); ++k) {
         std::vector<std::uint32_t> next;
-        for (std::uint32_t u : ring)
-            for (std::uint32_t a = s.adj_start[u]; a < s.adj_start[u + 1]; ++a) next.push_back(s.adj[a]);
-        std::sort(next.begin(), next.end());
-        next.erase(std::unique(next.begin(), next.end()), next.end());
-        next.erase(std::remove_if(next.begin(), next.end(), visited), next.end());
         bool near = false;
-        for (std::uint32_t v : next) {
-            ball.push_back(v);
-            hop.push_back(k);
-            near = near || (s.P[v] - s.P[c]).norm() < stop_beyond;
-        }
-        std::vector<std::uint32_t> merged;
-        std::merge(seen.begin(), seen.end(), next.begin(), next.end(), std::back_inserter(merged));
-        seen.swap(merged);
+        for (std::uint32_t u : ring)
+            for (std::uint32_t a = s.adj_start[u]; a < s.adj_start[u + 1]; ++a) {
+                const std::uint32_t v = s.adj[a];
+                if (seen[v]) continue;
+                seen[v] = 1;
+                next.push_back(v);
+                ball.emplace_back(v, k);
+                near = near || (s.P[v] - s.P[c]).norm() < stop_beyond;
+            }
         ring.swap(next);
         if (stop_beyond > 0 && !near) break;
     }
-    std::vector<std::size_t> order(ball.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return ball[x] < ball[y]; });
+    std::sort(ball.begin(), ball.end());
     std::vector<std::uint32_t> out(ball.size());
     if (hop_of) hop_of->resize(ball.size());
-    for (std::size_t i = 0; i < order.size(); ++i) {
-        out[i] = ball[order[i]];
-        if (hop_of) (*hop_of)[i] = hop[order[i]];
+    for (std::size_t i = 0; i < ball.size(); ++i) {
+        out[i] = ball[i].first;
+        if (hop_of) (*hop_of)[i] = ball[i].second;
     }
     return out;
 }

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import os
 import warnings
-from typing import Any, List, Optional, Tuple
+from typing import Any, Optional, Tuple
 
 import numpy as np
 
 from . import _core
 from ._convert import (
     bits_string,
+    vertex_indices,
     is_meshlike,
     like_input,
     mesh_arrays,
@@ -99,26 +100,6 @@ def target_value(target_psnr: Any) -> float:
     return float(target_psnr)
 
 
-def _vertex_list(values: Any, count: int, what: str) -> List[int]:
-    """A list of vertex indices in [0, count), or a clear error naming the first bad one."""
-    if values is None:
-        return []
-    try:
-        arr = np.asarray(values)
-    except Exception as e:  # ragged or odd objects
-        raise InvalidInputError(f"{what} must be a sequence of vertex indices: {e}") from None
-    if arr.size == 0:
-        return []
-    if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
-        raise InvalidInputError(f"{what} must be a 1-D sequence of integer vertex indices, got dtype "
-                                f"{arr.dtype} and shape {arr.shape}")
-    bad = np.flatnonzero((arr < 0) | (arr >= count))
-    if len(bad):
-        raise InvalidInputError(f"{what}[{int(bad[0])}] = {int(arr[bad[0]])} is not a vertex index "
-                                f"(the mesh has {count} vertices)")
-    return [int(x) for x in arr]
-
-
 def embed(
     vertices: Any,
     faces: Any = None,
@@ -172,7 +153,7 @@ def embed(
         if isinstance(carriers, bool) or not isinstance(carriers, (int, np.integer)) or carriers < n:
             raise InvalidInputError(f"carriers must be an integer of at least the {n} payload bits, got {carriers!r}")
         c = int(carriers)
-    avoid = _vertex_list(avoid_centres, len(v), "avoid_centres")
+    avoid = [] if avoid_centres is None else vertex_indices(avoid_centres, len(v), "avoid_centres")
     positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c,
                                                                target_value(target_psnr), avoid)
     _warn(warns)

@@ -9,7 +9,7 @@ copies, and the extension copies them again before it computes.
 from __future__ import annotations
 
 import os
-from typing import Any, Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
@@ -86,6 +86,22 @@ def faces_array(obj: Any, vertex_count: int, what: str = "faces") -> np.ndarray:
     if vertex_count - 1 > _UINT32_MAX:
         raise InvalidInputError(f"{what}: meshes of more than 2**32 vertices are not supported")
     return np.ascontiguousarray(a, dtype=np.uint32)
+
+
+def vertex_indices(obj: Any, vertex_count: int, what: str) -> List[int]:
+    """A 1-D sequence of vertex indices in 0..vertex_count-1 (empty allowed), or
+    a clear error naming the first bad one."""
+    a = _array(obj, what)
+    if a.size == 0:
+        return []
+    if a.ndim != 1 or a.dtype.kind not in "iu":
+        raise InvalidInputError(f"{what} must be a 1-D sequence of integer vertex indices, got dtype "
+                                f"{a.dtype} and shape {_shape(a)}")
+    bad = np.flatnonzero((a < 0) | (a >= vertex_count))
+    if len(bad):
+        raise InvalidInputError(f"{what}[{int(bad[0])}] = {int(a[bad[0]])} is not a vertex index "
+                                f"(the mesh has {vertex_count} vertices)")
+    return [int(x) for x in a]
 
 
 def mesh_arrays(vertices: Any, faces: Any = None) -> Tuple[np.ndarray, np.ndarray]:
