@@ -30,6 +30,7 @@ import numpy as np
 
 from . import attacks as A
 from . import metrics as M
+from . import splits as S
 
 NBITS = 12
 # Attacks whose strain (Trial.window_strain) the report sets against the reading, and its bins.
@@ -37,6 +38,8 @@ STRAIN_ATTACKS = ("arap_bend", "arap_twist", "pose_pair", "skin_pose")
 STRAIN_BINS = (0.0, 0.0025, 0.005, 0.01, 0.02, 0.05)
 
 # --------------------------------------------------------------- models
+# The development set's lists (splits.py says which models are which); the
+# validation set's are splits.VALIDATION_*.
 QUICK_MODELS = ["classic/correspondence/dragon.obj", "classic/alecjacobson/rocker-arm.obj"]
 FULL_MODELS = QUICK_MODELS + [
     "classic/correspondence/horse.obj",
@@ -357,7 +360,9 @@ def evaluate_model(job: dict) -> dict:
         info = out["info"]
         info.update(vertices=int(len(V)), faces=int(len(F)), closed=A._is_closed(F),
                     diag=A.bbox_diagonal(V))
-        info["goal_model"] = bool(kind == "model" and info["closed"] and len(V) >= 10000)
+        # Validation models are all reported on; development goal models are the closed ones of 10 k+.
+        info["goal_model"] = bool(kind == "model" and (job.get("split") == "validation"
+                                                        or (info["closed"] and len(V) >= 10000)))
         if kind == "skinned":
             _skinned_asset_trials(job, out)
         seed = derive_seed(master, name, "embed")
@@ -899,7 +904,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     plots = make_plots(trials, names, out)
 
     # ---- markdown
-    md = [f"# meshmark robustness report ({settings['mode']} mode)", ""]
+    md = [f"# meshmark robustness report ({settings['mode']} mode, {settings.get('split', 'development')} set)", ""]
     md += ["## Run", ""]
     md += [f"- started {settings['started']}, took {settings['seconds']:.0f} s on {settings['cpus']} CPU(s), "
            f"{settings['jobs']} worker process(es)"]
@@ -918,7 +923,11 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            "- library versions: " + ", ".join(f"{k} {v}" for k, v in settings["versions"].items()), ""]
     md += ["## Goals (issue 4)", "", md_table(["goal", "met", "numbers"],
                                              [[g["goal"], "yes" if g["pass"] else "**NO**", g["detail"]] for g in goals]), ""]
-    md += ["Goal models are the closed models of 10 k vertices or more: " + (", ".join(goal_names) or "none") + ".", ""]
+    split = settings.get("split", "development")
+    md += [(f"Models of the {split} set (meshmark/eval/splits.py); "
+            + ("the goals are judged on every one of them: " if split == "validation" else
+               "goal models are the closed ones of 10 k vertices or more: ")
+            + (", ".join(goal_names) or "none") + "."), ""]
     md += ["## Imperceptibility", "",
            "PSNR as in the paper (§4.4): 20 log10(bbox diagonal / RMSE over vertices); MRMS: the benchmark's "
            "maximum of the two one-sided RMS surface distances; Hausdorff: maximum of the two one-sided "
@@ -1066,20 +1075,35 @@ def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
 
 
 # --------------------------------------------------------------- main
+def split_lists(split: str, quick: bool) -> Tuple[List[str], List[Tuple[str, str]], List[str]]:
+    """(models, pose pairs, skinned characters) a mode runs on a split by default."""
+    if split == "development":
+        if quick:
+            return QUICK_MODELS, QUICK_PAIRS, QUICK_SKINNED
+        return FULL_MODELS, FULL_PAIRS, FULL_SKINNED
+    if split == "validation":
+        if quick:
+            return S.VALIDATION_QUICK, [], []
+        return S.VALIDATION_MODELS, S.VALIDATION_PAIRS, S.VALIDATION_SKINNED
+    raise ValueError(f"unknown split {split!r} (development or validation)")
+
+
 def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026, jobs: int = 2, nbits: int = NBITS,
         fp_seeds: Optional[int] = None, cross_records: Optional[int] = None, models: Optional[List[str]] = None,
         note: str = "", command: str = "", plan: Optional[Dict[str, Tuple[Sequence, int]]] = None,
         max_reps: Optional[int] = None, pairs: Optional[List[Tuple[str, str]]] = None,
-        skinned: Optional[List[str]] = None, target_psnr: Optional[float] = None) -> dict:
+        skinned: Optional[List[str]] = None, target_psnr: Optional[float] = None,
+        split: str = "development") -> dict:
     t0 = time.perf_counter()
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
     root = corpus_root(corpus)
     quick = mode == "quick"
-    model_list = models or (QUICK_MODELS if quick else FULL_MODELS)
+    defaults = split_lists(split, quick)
+    model_list = models or defaults[0]
     if models is not None:   # an explicit model list: pose pairs and characters only when named
         pairs, skinned = pairs or [], skinned or []
-    pair_list = (QUICK_PAIRS if quick else FULL_PAIRS) if pairs is None else pairs
-    skinned_list = (QUICK_SKINNED if quick else FULL_SKINNED) if skinned is None else skinned
+    pair_list = defaults[1] if pairs is None else pairs
+    skinned_list = defaults[2] if skinned is None else skinned
     for rel in model_list + [p for pr in pair_list for p in pr] + skinned_list:
         if not os.path.isfile(os.path.join(root, rel)):
             raise FileNotFoundError(f"model {rel}: not found under {root}")
@@ -1103,7 +1127,8 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     for rel in skinned_list:
         jobs_list.append({"rel": rel, "name": short(rel), "kind": "skinned"})
     for j in jobs_list:
-        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {}, target_psnr=target_psnr)
+        j.update(root=root, master=seed, nbits=nbits, plan=plan if j["kind"] == "model" else {}, target_psnr=target_psnr,
+                 split=split)
     chunk = 10
     manifest = _manifest(root)
     fp_jobs = []
@@ -1146,11 +1171,11 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         for j in cross_jobs:
             fp_rows += cross_detect(j)
 
-    settings = {"mode": mode, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
+    settings = {"mode": mode, "split": split, "started": started, "seconds": time.perf_counter() - t0, "cpus": os.cpu_count(),
                 "jobs": jobs, "nbits": nbits, "target_psnr": target_psnr, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
                 "big_fp_seeds": big_fp_seeds, "max_reps": max_reps, "versions": library_versions(), "note": note,
                 "source": source_state(),
-                "command": command or f"python -m meshmark.eval --{mode} --out {out_dir}"}
+                "command": command or f"python -m meshmark.eval --{mode} --split {split} --out {out_dir}"}
     out = Output(out_dir)
     summary = build_report(results, fp_rows, settings, out)
     settings["seconds"] = time.perf_counter() - t0
@@ -1168,6 +1193,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     g.add_argument("--quick", action="store_true", help="a fixed small subset, a few minutes on 2 cores")
     g.add_argument("--full", action="store_true", help="every model and strength (a benchmark)")
     p.add_argument("--out", required=True, help="output directory (created)")
+    p.add_argument("--split", choices=("development", "validation"), default="development",
+                   help="which corpus models (meshmark/eval/splits.py): development, the models constants were "
+                        "set on (default), or validation, the models that only report")
     p.add_argument("--corpus", help="corpus folder (default: $MESHMARK_CORPUS or ../shared/corpus)")
     p.add_argument("--seed", type=int, default=2026, help="master seed (default 2026)")
     p.add_argument("--nbits", type=int, default=NBITS, help=f"payload bits (default {NBITS}, the paper's)")
@@ -1232,6 +1260,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
                       fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
                       max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan, target_psnr=a.target_psnr,
+                      split=a.split,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
         print(f"meshmark.eval: error: {e}", file=sys.stderr)

@@ -34,6 +34,7 @@ DEVELOPMENT: Dict[str, str] = {
     "skinned/BrainStem_threejs-reexport.glb": "skinned character: the shape rule",
     "skinned/Fox.glb": "skinned character in the evaluation",
     "draco/threedscans_einstein.glb": "the glTF re-quantization check",
+    "draco/threedscans_rhino.glb": "the glTF re-quantization rounds",
     # The same surfaces at other resolutions or in other files.
     "classic/euclid/dragon.ply": "same surface as the correspondence dragon",
     "classic/stanford_lab2/dragon_vrip_res4.ply": "same surface as the correspondence dragon",

@@ -1,0 +1,145 @@
+"""The development and validation reports side by side.
+
+    python -m meshmark.eval.sidebyside DEV_DIR VAL_DIR --out FILE.md
+
+DEV_DIR and VAL_DIR are output folders of ``python -m meshmark.eval`` run with
+``--split development`` and ``--split validation`` (their trials.csv,
+imperceptibility.csv, false_positives.csv and settings.json). Per attack and
+strength, each set's row counts the trials of its reported models that read
+BER 0 (crops: of the bits read) and that were detected. FILE.md gets the
+table, the imperceptibility range and the false-positive counts of both sets.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from .run import md_table
+
+POSE_ATTACKS = ("pose_pair", "skin_pose", "skin_pose_asset")
+
+
+class SplitReport:
+    """One evaluation folder: its reported models' trials, PSNRs and false positives."""
+
+    def __init__(self, folder: str):
+        self.folder = folder
+        self.settings = _read_json(os.path.join(folder, "settings.json"))
+        imp = _read_csv(os.path.join(folder, "imperceptibility.csv"))
+        self.models = [r["model"] for r in imp if r.get("goal model") == "True"]
+        self.psnr = {r["model"]: _num(r.get("PSNR marked (dB)")) for r in imp if r["model"] in self.models}
+        self.refused = [r["model"] for r in imp
+                        if r["model"] in self.models and r.get("PSNR marked (dB)", "").startswith("not marked")]
+        trials = _read_csv(os.path.join(folder, "trials.csv"))
+        self.trials = [t for t in trials if t["attack"] not in ("none", "fp")
+                       and (t["model"] in self.models or t["attack"] in POSE_ATTACKS)]
+        self.fp = _read_csv(os.path.join(folder, "false_positives.csv"))
+
+    @property
+    def split(self) -> str:
+        return str(self.settings.get("split", "development"))
+
+    def rows(self) -> Dict[Tuple[str, str], Tuple[int, int, int]]:
+        """(attack, label) -> (trials, BER 0, detected)."""
+        out: Dict[Tuple[str, str], List[int]] = {}
+        for t in self.trials:
+            if t["label"] == "marked .glb, unposed":
+                continue
+            n = out.setdefault((t["attack"], t["label"]), [0, 0, 0])
+            n[0] += 1
+            n[1] += int(reads_clean(t))
+            n[2] += int(t["detected"] == "True")
+        return {k: (v[0], v[1], v[2]) for k, v in out.items()}
+
+    def false_positives(self) -> Tuple[int, int, float]:
+        """(unmarked trials, detected, smallest p) over the trials without an error."""
+        ok = [r for r in self.fp if not r.get("error") and r["mesh"] == "unmarked"]
+        ps = [_num(r["p-value"]) for r in ok]
+        return len(ok), sum(r["detected"] == "True" for r in ok), min(ps) if ps else math.nan
+
+
+def reads_clean(t: dict) -> bool:
+    """BER 0: every payload bit right; for crops, every bit read right and at least one window placed."""
+    if t.get("error") or int(float(t.get("located") or 0)) == 0:
+        return False
+    value = t["ber_read"] if t["attack"] == "crop" else t["ber"]
+    return _num(value) == 0
+
+
+def compare(dev: SplitReport, val: SplitReport) -> str:
+    """The side-by-side page (markdown)."""
+    a, b = dev.rows(), val.rows()
+    keys = list(a) + [k for k in b if k not in a]
+    rows = [[attack, label, _cell(a.get((attack, label))), _cell(b.get((attack, label)))] for attack, label in keys]
+    md = ["# Development and validation sets side by side", "",
+          f"Development: `{dev.settings.get('command', '?')}` ({dev.settings.get('source', '?')}).",
+          f"Validation: `{val.settings.get('command', '?')}` ({val.settings.get('source', '?')}).",
+          f"Side by side: `python -m meshmark.eval.sidebyside {dev.folder} {val.folder} --out FILE`.", "",
+          "Each cell: trials reading BER 0 (crops: no wrong bit among those read) / detected / trials, over the "
+          "set's reported models (development: the closed goal models of 10 k vertices or more; validation: every "
+          "model) and, on the pose rows, its pose pairs and characters.", ""]
+    md += [md_table(["attack", "strength", "development", "validation"], rows), ""]
+    md += ["| set | models | refused | PSNR marked (dB) | unmarked trials | false positives | smallest p |",
+           "|---|---|---|---|---|---|---|"]
+    for rep in (dev, val):
+        n, hits, pmin = rep.false_positives()
+        psnrs = [p for p in rep.psnr.values() if not math.isnan(p)]
+        span = f"{min(psnrs):.1f}–{max(psnrs):.1f}" if psnrs else "–"
+        md.append(f"| {rep.split} | {len(rep.models)} | {len(rep.refused)} | {span} | {n} | {hits} | {pmin:.3g} |")
+    md.append("")
+    return "\n".join(md)
+
+
+def _cell(v: Optional[Tuple[int, int, int]]) -> str:
+    return "–" if v is None else f"{v[1]} / {v[2]} / {v[0]}"
+
+
+def _num(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _read_csv(path: str) -> List[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _read_json(path: str) -> dict:
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m meshmark.eval.sidebyside",
+                                description="the development and validation evaluation reports side by side")
+    p.add_argument("development", help="output folder of python -m meshmark.eval --split development")
+    p.add_argument("validation", help="output folder of python -m meshmark.eval --split validation")
+    p.add_argument("--out", required=True, help="the markdown file to write")
+    a = p.parse_args(argv)
+    try:
+        dev, val = SplitReport(a.development), SplitReport(a.validation)
+    except (OSError, ValueError, KeyError) as e:
+        print(f"meshmark.eval.sidebyside: error: {e}", file=sys.stderr)
+        return 2
+    for rep, want in ((dev, "development"), (val, "validation")):
+        if rep.split != want:
+            print(f"meshmark.eval.sidebyside: error: {rep.folder} is a report of the {rep.split} set, "
+                  f"expected {want}", file=sys.stderr)
+            return 2
+    tmp = a.out + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write(compare(dev, val))
+    os.replace(tmp, a.out)
+    print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

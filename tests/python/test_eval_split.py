@@ -1,0 +1,88 @@
+"""The corpus split and the side-by-side page of the two sets' reports."""
+import csv
+import json
+import os
+
+import pytest
+
+from meshmark.eval import run, sidebyside, splits
+
+CORPUS = os.environ.get("MESHMARK_CORPUS", os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "corpus"))
+
+
+def test_no_model_is_in_both_sets():
+    listed = splits.VALIDATION_MODELS + splits.VALIDATION_QUICK + splits.VALIDATION_SKINNED
+    assert not set(listed) & set(splits.DEVELOPMENT)
+    assert all(splits.split_of(m) == "validation" for m in listed)
+
+
+def test_every_model_the_development_runs_use_is_a_development_model():
+    for quick in (True, False):
+        models, pairs, skinned = run.split_lists("development", quick)
+        for rel in models + [p for pr in pairs for p in pr] + skinned:
+            assert splits.split_of(rel) == "development", rel
+
+
+def test_split_models_exist_in_the_corpus():
+    if not os.path.isfile(os.path.join(CORPUS, "manifest.json")):
+        pytest.skip("no corpus here")
+    with open(os.path.join(CORPUS, "manifest.json")) as fh:
+        files = {m["path"] for m in json.load(fh)}
+    listed = list(splits.DEVELOPMENT) + splits.VALIDATION_MODELS + splits.VALIDATION_SKINNED
+    assert not [m for m in listed if m not in files]
+
+
+def test_an_unknown_split_is_refused():
+    with pytest.raises(ValueError, match="unknown split"):
+        run.split_lists("test", True)
+
+
+def _write_report(folder, split, trials, models):
+    folder.mkdir()
+    (folder / "settings.json").write_text(json.dumps({"split": split, "command": "eval", "source": "here"}))
+    with open(folder / "imperceptibility.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["model", "goal model", "PSNR marked (dB)"])
+        for name, psnr in models:
+            w.writerow([name, "True", psnr])
+    with open(folder / "trials.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["model", "attack", "label", "ber", "ber_read", "detected", "located", "error"])
+        w.writerows(trials)
+    with open(folder / "false_positives.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["model", "record of", "mesh", "seed", "detected", "p-value", "BER", "error"])
+        w.writerow(["a", "a", "unmarked", 1, "False", 0.5, 0.5, ""])
+        w.writerow(["a", "b", "unmarked", 2, "True", 1e-5, 0.0, ""])
+
+
+def test_side_by_side_counts_each_sets_clean_readings(tmp_path):
+    dev_trials = [["a", "noise_gaussian", "0.1%", 0.0, 0.0, "True", 10, ""],
+                  ["a", "noise_gaussian", "0.1%", 0.25, 0.25, "False", 10, ""],
+                  ["a", "crop", "10%", 0.5, 0.0, "True", 4, ""],      # crops count the bits read
+                  ["a", "crop", "20%", 1.0, 0.0, "False", 0, ""]]     # nothing placed: not clean
+    val_trials = [["v", "noise_gaussian", "0.1%", 0.0, 0.0, "True", 10, ""],
+                  ["v", "noise_gaussian", "0.1%", 0.0, 0.0, "True", 10, "detect: boom"]]
+    _write_report(tmp_path / "dev", "development", dev_trials, [("a", "75.0")])
+    _write_report(tmp_path / "val", "validation", val_trials, [("v", "71.5"), ("w", "not marked: capacity")])
+    dev, val = sidebyside.SplitReport(str(tmp_path / "dev")), sidebyside.SplitReport(str(tmp_path / "val"))
+    assert dev.rows()[("noise_gaussian", "0.1%")] == (2, 1, 1)
+    assert dev.rows()[("crop", "10%")] == (1, 1, 1)
+    assert dev.rows()[("crop", "20%")] == (1, 0, 0)
+    assert val.rows()[("noise_gaussian", "0.1%")] == (2, 1, 2)
+    assert val.refused == ["w"]
+    assert dev.false_positives()[:2] == (2, 1)
+    page = sidebyside.compare(dev, val)
+    assert "| noise_gaussian | 0.1% | 1 / 1 / 2 | 1 / 2 / 2 |" in page
+    assert "| crop | 20% | 0 / 0 / 1 | – |" in page
+
+
+def test_side_by_side_refuses_reports_given_in_the_wrong_order(tmp_path, capsys):
+    _write_report(tmp_path / "dev", "development", [], [("a", "75.0")])
+    _write_report(tmp_path / "val", "validation", [], [("v", "71.5")])
+    out = tmp_path / "page.md"
+    assert sidebyside.main([str(tmp_path / "val"), str(tmp_path / "dev"), "--out", str(out)]) == 2
+    assert "expected development" in capsys.readouterr().err
+    assert not out.exists()
+    assert sidebyside.main([str(tmp_path / "dev"), str(tmp_path / "val"), "--out", str(out)]) == 0
+    assert out.read_text().startswith("# Development and validation sets side by side")
