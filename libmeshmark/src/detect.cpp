@@ -8,6 +8,7 @@
 
 #include "internal.hpp"
 #include "similarity.hpp"
+#include "tuning.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -18,36 +19,7 @@ double reference_length_for(const Metrics& m, const Record& rec) {
 
 namespace {
 
-// A window is read only where at least this fraction of its (tapered) area
-// on the original is still there (docs/method.md §5).
-constexpr double kMinWindowArea = 0.85;
-// ... and where the registration locked on the original's vertices (a crop):
-// there every intact window keeps 0.95-1.05 of its area (correspondence/dragon
-// and nefertiti cut by 10-20 %), and a window the cut clipped to 0.88 read
-// +2.5 % off (nefertiti, 20 %), a wrong bit. Elsewhere the looser bound
-// stays: a registration that did not lock places windows up to an edge off,
-// and smoothing shrinks the surface.
-constexpr double kMinWindowAreaLocked = 0.92;
-// ... and where a boundary the original did not have there (a cut) comes
-// within this fraction of the radius of the centre, whatever the area: near
-// a new boundary the filtered normals (§1) change, and the windows of the
-// evaluation's 128 plane crops with the cut within 0.7 r read wrong 7 times
-// in 85, against once in about 1 300 further out (docs/method.md §5).
-constexpr double kMinClearance = 0.7;
-// (The original's clearance, from the record, less this margin: an open
-// original's own boundary moves by up to an edge under resampling.)
-constexpr double kClearanceMargin = 0.1;
-// A re-posed copy's window whose shape changed by more than this (root mean
-// square change of the log distances from its centre, record_shape), and by
-// more than kShapeOverMedian times the median change of the copy's windows,
-// is not read (docs/method.md §5, "a window's shape"). Only where some window
-// kept its shape (changed by less than kRigidShape): a pose moves parts of a
-// model rigidly, while noise or smoothing strong enough to be taken for a
-// pose changes every window's shape (horse48k after a Laplacian step of
-// 35 %: the least changed window by 0.009; ARAP bends and twists: 0).
-constexpr double kMaxShapeChange = 0.03;
-constexpr double kShapeOverMedian = 2.0;
-constexpr double kRigidShape = 0.002;
+using namespace tuning;  // the measured thresholds (tuning.hpp)
 
 // Alignment: the offset o (log scale) that best explains the log ratios l_i as
 // o + bit * D, D = log(1 + h). The paper aligns by the mean difference when
@@ -151,7 +123,7 @@ bool register_matched(const Record& rec, const Analyzed& a, const Match& match, 
         const RecordPatch& rp = rec.patches[i];
         X.emplace_back(rp.centre[0], rp.centre[1], rp.centre[2]);
         Y.push_back(ev(patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[j].vertices, a.patches.threshold)));
-        tol.push_back(0.3 * rp.radius);
+        tol.push_back(kCentreTolerance * rp.radius);
         cost.push_back(match.cost[i]);
     }
     const int n = static_cast<int>(X.size());
@@ -233,7 +205,7 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* 
         for (int i = 0; i < m; ++i) {
             Eigen::Vector3d z = S.apply(X[i]);
             int best = -1;
-            double bd = 0.3 * rad[i] * S.s;
+            double bd = kCentreTolerance * rad[i] * S.s;
             for (int j = 0; j < k; ++j) {
                 double d = (Y[j] - z).norm();
                 if (d < bd) { bd = d; best = j; }
@@ -241,7 +213,7 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* 
             if (best >= 0 && !used[best]) {
                 used[best] = 1;
                 ++in;
-                res += bd / (0.3 * rad[i] * S.s);
+                res += bd / (kCentreTolerance * rad[i] * S.s);
                 if (in_out) in_out->push_back(i);
                 if (partner) partner->push_back(best);
             }
@@ -274,8 +246,8 @@ bool register_pattern(const Record& rec, const Analyzed& a, Similarity& T, int* 
                         const double sc = dpq / dij;  // this pair's scale
                         for (int r = 0; r < k; ++r) {
                             if (r == p || r == q) continue;
-                            if (std::fabs(DY[p * k + r] - sc * dil) > 0.3 * sc * (rad[i] + rad[l])) continue;
-                            if (std::fabs(DY[q * k + r] - sc * djl) > 0.3 * sc * (rad[j] + rad[l])) continue;
+                            if (std::fabs(DY[p * k + r] - sc * dil) > kCentreTolerance * sc * (rad[i] + rad[l])) continue;
+                            if (std::fabs(DY[q * k + r] - sc * djl) > kCentreTolerance * sc * (rad[j] + rad[l])) continue;
                             Xs = {X[i], X[j], X[l]};
                             Ys = {Y[p], Y[q], Y[r]};
                             Similarity S;
@@ -524,7 +496,7 @@ bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex
         if (use.size() >= 4 && fit_similarity(X, Y, use, F)) {
             std::vector<int> close;
             for (int i : use)
-                if ((F.apply(X[i]) - Y[i]).norm() < 0.2 * mean_edge_at(a.surface, a.metrics, rec.patches[i].centre_vertex)) close.push_back(i);
+                if ((F.apply(X[i]) - Y[i]).norm() < kSnapEdge * mean_edge_at(a.surface, a.metrics, rec.patches[i].centre_vertex)) close.push_back(i);
             if (close.size() >= 4 && close.size() * 4 >= use.size() * 3 && fit_similarity(X, Y, close, F)) {
                 T = F;
                 return true;
@@ -558,7 +530,7 @@ bool snap_registration(const Record& rec, const Analyzed& a, const NearestVertex
             std::sort(use.begin(), use.end());
         } else {
             for (auto& [d, i] : near)
-                if (d < 0.2) use.push_back(i);
+                if (d < kSnapEdge) use.push_back(i);
         }
         if (use.size() < 4) return false;
         if (round > 0 && use == prev) break;
@@ -587,7 +559,7 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
         const double edge = mean_edge_at(a.surface, a.metrics, v);
         if (!(edge > 0)) continue;
         if (d < 2 * edge) ++near;
-        if (d < 0.2 * edge) ++close;
+        if (d < kSnapEdge * edge) ++close;
     }
     return close >= 7 && 4 * close >= 3 * near;
 }
@@ -605,9 +577,6 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
 // of a vertex (ties: the smaller move from the start) is taken when
 // locked_on_vertices accepts it. Positions only, never the bits read.
 bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
-    constexpr int kLockRings = 3;
-    constexpr double kLockSideTol = 0.4;
-    constexpr double kLockScaleTol = 0.08;  // rocker-arm cut by 40 %: registered at 0.946
     const Surface& s = a.surface;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<Eigen::Vector3d> X(m);
@@ -710,7 +679,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         double mv = 0;
         for (int i : valid) {
             const Eigen::Vector3d q = F.apply(X[i]);
-            if (on_vertex(q, 0.2 * edge_of[i])) ++close;
+            if (on_vertex(q, kSnapEdge * edge_of[i])) ++close;
             mv += (q - T.apply(X[i])).norm();
         }
         if (moved) *moved = mv;
@@ -744,7 +713,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                     int seen = 0, hit = 0;
                     for (int w : valid) {
                         if (w == i || w == j || w == k) continue;
-                        hit += on_vertex(F.apply(X[w]), 0.2 * edge_of[w]);
+                        hit += on_vertex(F.apply(X[w]), kSnapEdge * edge_of[w]);
                         if (++seen == 2) break;
                     }
                     if (seen == 2 && hit == 0) continue;

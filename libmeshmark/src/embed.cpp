@@ -22,6 +22,7 @@
 
 #include "deform.hpp"
 #include "internal.hpp"
+#include "tuning.hpp"
 
 namespace meshmark {
 
@@ -96,18 +97,10 @@ Windows patch_windows(const Analyzed& a) {
     return w;
 }
 
-// The relative residual of the filter's solves in the probe and in phase 1
-// (steering only). Phase 2, the verdict, solves to the detector's
-// kFilterTolerance. Phase 1 at 1e-4 reads the log ratios to within 2e-5 of
-// 1e-5's (euclid/dragon.ply, seed 20261214), a fiftieth of the target band
-// (5 % of h = 0.02 in log ratio, 0.001), and saves one or two of the 6-8 CG
-// iterations per copy. (1e-7 until 2026-12-15, then 1e-5; with seeds 12345
-// and 20261214 on the 25 sweep models 1e-4 marked the same 45 of 50, in 144
-// attempts against 143.) The probe stays at 1e-5: its copies move a salient
-// value by only 0.1-0.6 %, and at 1e-4 its sensitivities moved enough to
-// change which patches carry (dragon_vrip_res4 refused with seed 20261214).
-constexpr double kLoopTolerance = 1e-4;
-constexpr double kProbeTolerance = 1e-5;
+// The filter's residual in the probe and in phase 1 (steering only); phase 2,
+// the verdict, solves to the detector's kFilterTolerance.
+using tuning::kLoopTolerance;
+using tuning::kProbeTolerance;
 
 // A displacement field that is zero but at `vertex` (increasing).
 struct Response {
@@ -246,15 +239,14 @@ struct Attempt {
 };
 
 // The carrier to leave out of a good mark that one carrier's displacement
-// dominates: the one with more than 60 % of the energy, if its payload bit
-// has another carrier (docs/method.md §4, "a dominant carrier"); else -1.
-// At 50 % euclid/dragon.ply (58 %, seed 20261214) was made again for 0.9 dB
-// and its embedding took 1.1 s instead of 0.84 (the 50 k goal is 1 s).
+// dominates: the one with more than kDominantShare of the energy, if its
+// payload bit has another carrier (docs/method.md §4, "a dominant carrier");
+// else -1.
 int dominant_carrier(const Attempt& at) {
     const int n = static_cast<int>(at.share.size());
     int best = -1;
     for (int i = 0; i < n; ++i)
-        if (at.share[i] > 0.6) best = i;
+        if (at.share[i] > tuning::kDominantShare) best = i;
     if (best < 0) return -1;
     int copies = 0;
     for (int g : at.spread) copies += g == at.spread[best];
@@ -367,21 +359,15 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         return ax != ay ? ax > ay : x < y;
     });
     // Beyond one carrier per payload bit, only patches that reach the rise
-    // with a gain of at most 2 by the probe (weaker ones end at the gain
-    // bound, or opposite to their probe, once their neighbours carry too:
-    // correspondence/dragon.obj failed 11 attempts with them; a bound of 1
-    // left armadillo and nefertiti with 12-13 carriers, 2 gives them 16-18).
-    // Above the default h the bound is 2 h / 0.02 (and the gains' upper
-    // bound below 3 h / 0.02): at a fixed bound a stronger mark (a PSNR
-    // budget's, EmbedOptions::target_psnr) kept fewer carriers, horse48k 14
-    // at h 0.02 and 12 at 0.03 and 0.045, nefertiti 17 -> 12 by h 0.0675,
-    // and one carrier per bit loses a bit and the detection to any crop
-    // (docs/method.md §4, "a PSNR budget"). At the default h nothing changes.
+    // with a probe gain of at most kMaxExtraCarrierGain (h / 0.02 times that
+    // above the default h, so that stronger marks keep their carriers;
+    // docs/tuning.md).
     const int nb = static_cast<int>(bits.size());
     {
         std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
         for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
-            if (std::fabs(pr.sens[chosen[q]]) >= 0.5 * D * std::min(1.0, Params().h / p.h)) c.push_back(chosen[q]);
+            if (std::fabs(pr.sens[chosen[q]]) >= D / tuning::kMaxExtraCarrierGain * std::min(1.0, Params().h / p.h))
+                c.push_back(chosen[q]);
         chosen = std::move(c);
         m = static_cast<int>(chosen.size());
     }

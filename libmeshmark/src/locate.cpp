@@ -25,6 +25,7 @@
 
 #include "internal.hpp"
 #include "similarity.hpp"
+#include "tuning.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -32,7 +33,7 @@ namespace detail {
 namespace {
 constexpr int kMinCore = 4;        // hinted centres the registration must explain
 constexpr int kMinCoreAlone = 6;   // hinted centres one of their own similarities must explain
-constexpr double kCoreTol = 0.3;   // in window radii (the registration's tolerance)
+constexpr double kCoreTol = tuning::kCentreTolerance;  // in window radii
 constexpr double kScaleTol = 1.25; // the core's scale against the areas' scale
 }  // namespace
 
@@ -151,8 +152,8 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
 // the snap tolerance (kSnapEdge edges) is read at its vertex.
 std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const Metrics& met, const OrderHints& h,
                                     const Similarity& T) {
-    constexpr double kPosedEdge = 0.5;
-    constexpr double kSnapEdge = 0.2;
+    using tuning::kPosedEdge;
+    using tuning::kSnapEdge;
     const int m = static_cast<int>(rec.patches.size());
     std::vector<char> out(m, 0);
     if (!h.by_registration || static_cast<int>(h.vertex.size()) != m) return out;
