@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <csignal>
 #include <cstring>
 #include <iostream>
 #include <limits>
@@ -26,6 +27,7 @@
 
 #include "meshmark/io.hpp"
 #include "meshmark/meshmark.hpp"
+#include "meshmark/output.hpp"
 #ifdef MESHMARK_CLI_WITH_GLTF
 #include "meshmark/gltf.hpp"
 #endif
@@ -61,6 +63,8 @@ const char* kHelp =
     "embed: --carriers N  patches carrying the payload (default: up to twice the bits, as capacity allows)\n"
     "       --target-psnr DB  spend this distortion budget: the strongest mark (h up to 11 x --h) whose\n"
     "                         PSNR is at least DB, or a weaker one if the --h mark is below it\n"
+    "glTF input: --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
+    "                                inside the asset's own folder)\n"
     "other options: --timings (print stage times to stderr)\n"
     "formats: .obj .ply .off .stl"
 #ifdef MESHMARK_CLI_WITH_GLTF
@@ -83,7 +87,7 @@ struct Args {
 const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
                          "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
-                         "--target-psnr"};
+                         "--target-psnr", "--resource-dir"};
 
 Args parse(int argc, char** argv) {
     Args a;
@@ -155,18 +159,14 @@ void need_positional(const Args& a, std::size_t n, const char* what) {
 
 bool exists(const std::string& p) {
     struct stat st;
-    return stat(p.c_str(), &st) == 0;
+    return lstat(p.c_str(), &st) == 0;
 }
 
-bool same_file(const std::string& x, const std::string& y) {
-    struct stat a, b;
-    if (stat(x.c_str(), &a) != 0 || stat(y.c_str(), &b) != 0) return false;
-    return a.st_dev == b.st_dev && a.st_ino == b.st_ino;
-}
-
+// Refuses early (before the work) what the output writer would refuse when
+// publishing; the writer checks again, with the input's side files too.
 void check_outputs(const Args& a, const std::string& in, const std::vector<std::string>& outs) {
     for (std::size_t i = 0; i < outs.size(); ++i) {
-        if (same_file(in, outs[i]) || outs[i] == in)
+        if (io::same_file(in, outs[i]) || outs[i] == in)
             throw Usage("output " + outs[i] + " is the input file: refusing to overwrite it");
         for (std::size_t j = i + 1; j < outs.size(); ++j)
             if (outs[i] == outs[j]) throw Usage("the same path is given for two outputs: " + outs[i]);
@@ -174,6 +174,15 @@ void check_outputs(const Args& a, const std::string& in, const std::vector<std::
             throw Usage(outs[i] + " exists: refusing to overwrite it (use --force)");
     }
 }
+
+#ifdef MESHMARK_CLI_WITH_GLTF
+gltf::ReadOptions read_options(const Args& a) {
+    gltf::ReadOptions r;
+    r.allow_dir = a.get("--resource-dir");
+    if (a.has("--resource-dir") && r.allow_dir.empty()) throw Usage("--resource-dir needs a folder");
+    return r;
+}
+#endif
 
 bool is_gltf(const std::string& path) {
 #ifdef MESHMARK_CLI_WITH_GLTF
@@ -227,14 +236,11 @@ int cmd_embed(const Args& a) {
         ao.embed = eo;
         if (a.has("--draco-qp")) throw Usage("--draco-qp is not supported yet: Draco input keeps its quantization");
         ao.write.no_draco = a.has("--no-draco");
+        ao.write.overwrite = a.has("--force");
+        ao.read = read_options(a);
+        ao.record_path = rec_path;  // published with the output, before it
         gltf::AssetEmbedResult r = gltf::embed_file(in, out, ao);
         t.lap("embed (asset)");
-        try {
-            io::write_file_atomic(rec_path, r.record_json);
-        } catch (...) {
-            std::remove(out.c_str());
-            throw;
-        }
         for (const auto& mo : r.meshes) {
             if (mo.marked)
                 std::printf("mesh %d '%s': marked, %zu vertices, PSNR %.2f dB, read back from the output with BER %.3f\n",
@@ -250,21 +256,13 @@ int cmd_embed(const Args& a) {
     t.lap("read");
     EmbedResult r = embed(doc.mesh(), eo);
     t.lap("embed");
-    // Record first (to a temporary name), then the mesh, then the record into place.
-    std::string rec_json = r.record.to_json();
-    std::string rec_tmp = rec_path + ".tmp-meshmark-" + std::to_string(static_cast<long>(getpid()));
-    io::write_file_atomic(rec_tmp, rec_json);
-    try {
-        doc.write(out, r.positions.data());
-    } catch (...) {
-        std::remove(rec_tmp.c_str());
-        throw;
-    }
-    if (std::rename(rec_tmp.c_str(), rec_path.c_str()) != 0) {
-        std::remove(rec_tmp.c_str());
-        std::remove(out.c_str());
-        throw Error(Status::io_error, rec_path + ": cannot write the record");
-    }
+    // Both complete on disk, then published record first: the marked mesh
+    // never exists without its record.
+    io::OutputSet outputs(a.has("--force"));
+    outputs.protect(in);
+    outputs.stage(rec_path, r.record.to_json());
+    outputs.stage(out, doc.encode(out, r.positions.data()));
+    outputs.publish();
     t.lap("write");
     std::printf("marked %s -> %s: %zu bits %s, PSNR %.2f dB, strength h %.4g, record %s\n", in.c_str(), out.c_str(),
                 r.record.bits.size(), r.record.bits.c_str(), r.psnr, r.record.params.h, rec_path.c_str());
@@ -296,7 +294,7 @@ int cmd_detect(const Args& a) {
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in)) {
         std::string rec_text = read_record_text(a.get("--record"));
-        gltf::AssetReport rep = gltf::detect_file(in, rec_text);
+        gltf::AssetReport rep = gltf::detect_file(in, rec_text, read_options(a));
         t.lap("detect (asset)");
         if (a.has("--json")) {
             std::printf("%s\n", rep.to_json().c_str());
@@ -345,7 +343,9 @@ int cmd_recover(const Args& a) {
     if (is_gltf(in) || is_gltf(out)) {
         if (!is_gltf(in) || !is_gltf(out)) throw Usage("glTF input needs a glTF output (.glb or .gltf) and back");
         std::string rec_text = read_record_text(a.get("--record"));
-        gltf::AssetRecoverResult r = gltf::recover_file(in, out, rec_text);
+        gltf::WriteOptions wo;
+        wo.overwrite = a.has("--force");
+        gltf::AssetRecoverResult r = gltf::recover_file(in, out, rec_text, read_options(a), wo);
         t.lap("recover (asset)");
         std::printf("recovered %s -> %s (%zu mesh entries)\n", in.c_str(), out.c_str(), r.report.meshes.size());
         return 0;
@@ -356,7 +356,10 @@ int cmd_recover(const Args& a) {
     t.lap("read");
     RecoverResult r = recover(doc.mesh(), rec);
     t.lap("recover");
-    doc.write(out, r.positions.data());
+    io::OutputSet outputs(a.has("--force"));
+    outputs.protect(in);
+    outputs.stage(out, doc.encode(out, r.positions.data()));
+    outputs.publish();
     t.lap("write");
     std::printf("recovered %s -> %s (mark read with BER %.3f)\n", in.c_str(), out.c_str(), r.report.ber);
     return 0;
@@ -367,7 +370,7 @@ int cmd_info(const Args& a) {
     const std::string in = a.positional[0];
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in)) {
-        gltf::AssetInfo info = gltf::info_file(in, params_from(a));
+        gltf::AssetInfo info = gltf::info_file(in, params_from(a), read_options(a));
         if (a.has("--json")) {
             std::printf("%s\n", info.to_json().c_str());
         } else {
@@ -547,6 +550,43 @@ int cmd_compare(const Args& a) {
     return 0;
 }
 
+// SIGINT, SIGTERM, SIGHUP: remove the outputs being written, then die of the
+// signal as before.
+void remove_outputs_and_die(int sig) {
+    io::remove_pending_outputs();
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+}
+
+// For the time of one command: the handlers above, and SIGXFSZ ignored, so
+// that a file size limit makes the write fail (EFBIG) and be reported and
+// cleaned up like any failed write instead of killing the process. The
+// caller's handlers come back afterwards (the Python console script runs
+// this in the interpreter's process).
+class SignalGuard {
+public:
+    SignalGuard() {
+        struct sigaction sa;
+        std::memset(&sa, 0, sizeof sa);
+        sigemptyset(&sa.sa_mask);
+        for (std::size_t i = 0; i < kCount; ++i) {
+            sa.sa_handler = kSignals[i] == SIGXFSZ ? SIG_IGN : remove_outputs_and_die;
+            sigaction(kSignals[i], &sa, &old_[i]);
+        }
+    }
+    ~SignalGuard() {
+        for (std::size_t i = 0; i < kCount; ++i) sigaction(kSignals[i], &old_[i], nullptr);
+    }
+    SignalGuard(const SignalGuard&) = delete;
+    SignalGuard& operator=(const SignalGuard&) = delete;
+
+private:
+    static constexpr std::size_t kCount = 4;
+    static constexpr int kSignals[kCount] = {SIGINT, SIGTERM, SIGHUP, SIGXFSZ};
+    struct sigaction old_[kCount];
+};
+constexpr int SignalGuard::kSignals[SignalGuard::kCount];
+
 int exit_code(Status s) {
     switch (s) {
         case Status::capacity: return 4;
@@ -569,6 +609,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
             return 0;
         }
         Args a = parse(argc, argv);
+        SignalGuard signals;
         if (a.command == "embed") return cmd_embed(a);
         if (a.command == "detect") return cmd_detect(a);
         if (a.command == "recover") return cmd_recover(a);

@@ -27,8 +27,47 @@ target_link_libraries(meshmark_c_abi_test PRIVATE meshmark::meshmark)
 add_test(NAME c_abi COMMAND meshmark_c_abi_test)
 endif()
 
+# The C ABI from four threads at once (results identical to a run alone), and
+# the same under ThreadSanitizer: a static build of only the library's core
+# sources (no glTF, which the C ABI test does not reach) and that test.
+find_package(Threads REQUIRED)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_threads.c)
+  add_executable(meshmark_c_abi_threads c/abi_threads.c)
+  set_target_properties(meshmark_c_abi_threads PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(meshmark_c_abi_threads PRIVATE -std=c99 -pedantic -Werror -Wall -Wextra)
+  target_compile_definitions(meshmark_c_abi_threads PRIVATE _POSIX_C_SOURCE=200809L)
+  target_link_libraries(meshmark_c_abi_threads PRIVATE meshmark::meshmark Threads::Threads)
+  add_test(NAME c_abi_threads COMMAND meshmark_c_abi_threads)
+endif()
+option(MESHMARK_TSAN_TEST "Run the C ABI thread test under ThreadSanitizer" ON)
+if(MESHMARK_TSAN_TEST AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_threads.c AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  get_target_property(MESHMARK_TSAN_SOURCES meshmark SOURCES)
+  list(FILTER MESHMARK_TSAN_SOURCES EXCLUDE REGEX "/gltf[^/]*\\.cpp$")
+  add_library(meshmark_tsan STATIC ${MESHMARK_TSAN_SOURCES})
+  target_include_directories(meshmark_tsan
+    PUBLIC ${PROJECT_SOURCE_DIR}/libmeshmark/include ${PROJECT_BINARY_DIR}/libmeshmark/include
+    PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src)
+  target_compile_definitions(meshmark_tsan PUBLIC MESHMARK_STATIC
+    PRIVATE MESHMARK_BUILDING _USE_MATH_DEFINES EIGEN_DONT_VECTORIZE EIGEN_MPL2_ONLY)
+  target_compile_options(meshmark_tsan PRIVATE -fsanitize=thread -O2 -g)
+  target_link_libraries(meshmark_tsan PRIVATE Eigen3::Eigen OpenMeshCore)
+  add_executable(meshmark_c_abi_tsan c/abi_threads.c)
+  set_target_properties(meshmark_c_abi_tsan PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+    LINKER_LANGUAGE CXX)
+  target_compile_definitions(meshmark_c_abi_tsan PRIVATE _POSIX_C_SOURCE=200809L)
+  target_compile_options(meshmark_c_abi_tsan PRIVATE -fsanitize=thread -O2 -g)
+  target_link_options(meshmark_c_abi_tsan PRIVATE -fsanitize=thread)
+  target_link_libraries(meshmark_c_abi_tsan PRIVATE meshmark_tsan Threads::Threads)
+  add_test(NAME c_abi_tsan COMMAND meshmark_c_abi_tsan)
+  # any report fails the test
+  set_tests_properties(c_abi_tsan PROPERTIES ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:exitcode=66:report_signal_unsafe=0")
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh)
+  add_test(NAME cli_writes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
 endif()
 if(MESHMARK_WITH_GLTF AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.sh)
   # the Khronos validator (npm gltf-validator, installed by tests/gltf/setup.sh) on our outputs

@@ -32,6 +32,7 @@
 
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
+#include "gltf_resource.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -323,6 +324,8 @@ struct Asset::Impl {
     std::vector<MeshData> mesh_data;
     std::vector<MeshPart> parts;
     bool draco = false;
+    std::vector<std::string> source_files;  // the asset file and the external buffers read
+    std::string allow_dir;                  // ReadOptions::allow_dir
 
     void load(const std::string& bytes, const std::string* base_dir);
     Layout layout(long long accessor, const std::string& where) const;
@@ -342,10 +345,13 @@ Asset& Asset::operator=(Asset&&) noexcept = default;
 
 const std::vector<MeshPart>& Asset::meshes() const { return impl_->parts; }
 bool Asset::had_draco() const { return impl_->draco; }
+const std::vector<std::string>& Asset::source_files() const { return impl_->source_files; }
 
-Asset Asset::read_file(const std::string& path) {
+Asset Asset::read_file(const std::string& path, const ReadOptions& options) {
     std::string bytes = io::read_file(path);
     Asset a;
+    a.impl_->allow_dir = options.allow_dir;
+    a.impl_->source_files.push_back(path);
     std::string dir = dirname_of(path);
     try {
         a.impl_->load(bytes, &dir);
@@ -462,12 +468,14 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
                 } else {
                     if (!base_dir) bad(where + ": external uri '" + u + "' cannot be resolved when reading from memory");
                     if (u.find("://") != std::string::npos) bad(where + ": uri '" + u + "' is not a relative file");
-                    std::string path = *base_dir + percent_decode(u);
+                    std::string path;
                     try {
+                        path = resolve_resource(*base_dir, percent_decode(u), allow_dir);
                         data = io::read_file(path);
-                    } catch (const Error&) {
-                        bad(where + ": cannot read '" + u + "' (" + path + ")");
+                    } catch (const Error& e) {
+                        bad(where + ": cannot read uri '" + u + "': " + e.what());
                     }
+                    source_files.push_back(path);
                     kind = 2;
                 }
                 if (data.size() < static_cast<std::size_t>(len))
@@ -1595,23 +1603,23 @@ std::string Asset::encode(const std::vector<std::vector<double>>& positions, For
     return impl_->encode(positions, format, options, stats, nullptr, nullptr);
 }
 
+std::vector<std::pair<std::string, std::string>> Asset::encode_files(
+    const std::string& path, const std::vector<std::vector<double>>& positions, const WriteOptions& options,
+    WriteStats* stats) const {
+    Format f = format_for(path);
+    std::vector<std::pair<std::string, std::string>> files;
+    std::string stem = dirname_of(path) + stem_of(path);
+    std::string bytes = impl_->encode(positions, f, options, stats, f == Format::gltf ? &stem : nullptr, &files);
+    files.emplace_back(path, std::move(bytes));
+    return files;
+}
+
 void Asset::write_file(const std::string& path, const std::vector<std::vector<double>>& positions,
                        const WriteOptions& options, WriteStats* stats) const {
-    Format f = format_for(path);
-    std::vector<std::pair<std::string, std::string>> side;
-    std::string stem = dirname_of(path) + stem_of(path);
-    std::string bytes = impl_->encode(positions, f, options, stats, f == Format::gltf ? &stem : nullptr, &side);
-    std::vector<std::string> written;
-    try {
-        for (const auto& s : side) {
-            io::write_file_atomic(s.first, s.second);
-            written.push_back(s.first);
-        }
-        io::write_file_atomic(path, bytes);
-    } catch (...) {
-        for (const auto& p : written) std::remove(p.c_str());
-        throw;
-    }
+    io::OutputSet out(options.overwrite);
+    for (const std::string& s : source_files()) out.protect(s);
+    for (const auto& file : encode_files(path, positions, options, stats)) out.stage(file.first, file.second);
+    out.publish();
 }
 
 }  // namespace gltf

@@ -888,16 +888,22 @@ AssetEmbedResult embed_memory(const void* data, std::size_t size, const AssetEmb
 
 AssetEmbedResult embed_file(const std::string& in, const std::string& out, const AssetEmbedOptions& options) {
     if (!handles(out)) throw Error(Status::invalid_argument, out + ": the output of a glTF asset must be .glb or .gltf");
-    Asset a = Asset::read_file(in);
+    Asset a = Asset::read_file(in, options.read);
     std::vector<std::vector<double>> final_positions;
     AssetEmbedResult r = embed_asset(a, options, [&](const std::vector<std::vector<double>>& p, WriteStats* st) {
         final_positions = p;
         return a.encode(p, format_for(out), options.write, st);
     });
-    // the bytes verified above are what write_file produces (for .gltf with
-    // external buffers the same buffers go to .bin files)
-    if (format_for(out) == Format::glb) io::write_file_atomic(out, r.output);
-    else a.write_file(out, final_positions, options.write);
+    // Record first, then the output, published together. The bytes verified
+    // above are what is written (for .gltf with external buffers the same
+    // buffers go to .bin files).
+    io::OutputSet files(options.write.overwrite);
+    for (const std::string& s : a.source_files()) files.protect(s);
+    if (!options.record_path.empty()) files.stage(options.record_path, r.record_json);
+    if (format_for(out) == Format::glb) files.stage(out, r.output);
+    else
+        for (const auto& f : a.encode_files(out, final_positions, options.write)) files.stage(f.first, f.second);
+    files.publish();
     r.output.clear();
     return r;
 }
@@ -908,9 +914,9 @@ AssetReport detect_memory(const void* data, std::size_t size, const std::string&
     return detect_asset(a, entries);
 }
 
-AssetReport detect_file(const std::string& path, const std::string& record_json) {
+AssetReport detect_file(const std::string& path, const std::string& record_json, const ReadOptions& read) {
     std::vector<Entry> entries = parse_record(record_json);
-    Asset a = Asset::read_file(path);
+    Asset a = Asset::read_file(path, read);
     return detect_asset(a, entries);
 }
 
@@ -923,12 +929,13 @@ AssetRecoverResult recover_memory(const void* data, std::size_t size, const std:
     });
 }
 
-AssetRecoverResult recover_file(const std::string& in, const std::string& out, const std::string& record_json) {
+AssetRecoverResult recover_file(const std::string& in, const std::string& out, const std::string& record_json,
+                                const ReadOptions& read, const WriteOptions& write) {
     if (!handles(out)) throw Error(Status::invalid_argument, out + ": the output of a glTF asset must be .glb or .gltf");
     std::vector<Entry> entries = parse_record(record_json);
-    Asset a = Asset::read_file(in);
+    Asset a = Asset::read_file(in, read);
     AssetRecoverResult r = recover_asset(a, entries, [&](const std::vector<std::vector<double>>& p) {
-        a.write_file(out, p);
+        a.write_file(out, p, write);
         return std::string();
     });
     return r;
@@ -973,8 +980,8 @@ AssetInfo info_memory(const void* data, std::size_t size, const Params& params) 
     return info_asset(Asset::read_memory(data, size), params);
 }
 
-AssetInfo info_file(const std::string& path, const Params& params) {
-    return info_asset(Asset::read_file(path), params);
+AssetInfo info_file(const std::string& path, const Params& params, const ReadOptions& read) {
+    return info_asset(Asset::read_file(path, read), params);
 }
 
 }  // namespace gltf

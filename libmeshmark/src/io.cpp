@@ -224,35 +224,17 @@ std::string read_file(const std::string& path) {
     return ss.str();
 }
 
-void write_file_atomic(const std::string& path, const std::string& bytes) {
-    std::string tmp = path + ".tmp-meshmark-" + std::to_string(static_cast<long>(getpid()));
-    {
-        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-        if (!f) throw Error(Status::io_error, path + ": cannot write (" + std::strerror(errno) + ")");
-        f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-        f.flush();
-        if (!f) {
-            f.close();
-            std::remove(tmp.c_str());
-            throw Error(Status::io_error, path + ": write failed");
-        }
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        int err = errno;
-        std::remove(tmp.c_str());
-        throw Error(Status::io_error, path + ": cannot rename into place (" + std::strerror(err) + ")");
-    }
-}
-
 namespace {
 // OpenMesh logs to its own streams (omout/omlog/omerr); a library must not print.
 void quiet_openmesh() {
-    static bool done = false;
-    if (done) return;
-    omout().disable();
-    omlog().disable();
-    omerr().disable();
-    done = true;
+    // once per process, safely when threads read files at once
+    static const bool quiet = [] {
+        omout().disable();
+        omlog().disable();
+        omerr().disable();
+        return true;
+    }();
+    (void)quiet;
 }
 }  // namespace
 
@@ -295,6 +277,10 @@ Document Document::read(const std::string& path) {
     bool ok = OpenMesh::IO::read_mesh(I.om, path, I.opt);
     std::cerr.rdbuf(old);
     if (!ok) throw Error(Status::invalid_mesh, path + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
+    // The STL reader reports back the properties asked for, though STL holds
+    // positions only: keep just whether the file was binary.
+    if (I.ext == "stl") I.opt = I.opt.check(OpenMesh::IO::Options::Binary) ? OpenMesh::IO::Options(OpenMesh::IO::Options::Binary)
+                                                                          : OpenMesh::IO::Options();
     if (I.om.n_vertices() == 0) throw Error(Status::invalid_mesh, path + ": no vertices");
     if (I.om.n_faces() == 0) throw Error(Status::invalid_mesh, path + ": no faces");
     if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
@@ -333,62 +319,79 @@ Document Document::read(const std::string& path) {
 const Mesh& Document::mesh() const { return impl_->mesh; }
 
 void Document::write(const std::string& path, const double* positions) const {
-    Impl& I = *impl_;
-    std::string ext = lower_ext(path);
-    if (!handles(path)) throw Error(Status::invalid_argument, path + ": unsupported output file type");
-    if (ext == "obj" && I.ext == "obj") {
-        write_file_atomic(path, rewrite_obj(I.source_path, positions, I.om.n_vertices()));
-        return;
-    }
-    if (I.strips && ext == "ply") {
-        // the input's bytes, header and strips included, with new x, y, z
-        write_file_atomic(path, ply::rewrite(*I.strips, positions));
-        return;
-    }
+    write_file_atomic(path, encode(path, positions));
+}
+
+const std::string& Document::source_path() const { return impl_->source_path; }
+
+namespace {
+// An OpenMesh mesh for writing: the document's, or for triangle strips the
+// positions and the decoded triangles only. A triangle OpenMesh cannot attach
+// (non-manifold) gets copies of its vertices, appended after the file's, as
+// OpenMesh's own readers do.
+OMesh mesh_for_writing(const OMesh& read, const Mesh& decoded, bool from_strips, const double* positions) {
     OMesh om;
-    OpenMesh::IO::Options wopt;
-    if (I.strips) {
-        // Another format: positions and the decoded triangles only. A triangle
-        // OpenMesh cannot attach (non-manifold) gets copies of its vertices,
-        // appended after the file's, as OpenMesh's own readers do.
-        const std::size_t nv = I.mesh.vertex_count();
+    if (from_strips) {
+        const std::size_t nv = decoded.vertex_count();
         for (std::size_t i = 0; i < nv; ++i)
             om.add_vertex(OMesh::Point(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]));
-        for (std::size_t t = 0; t < I.mesh.face_count(); ++t) {
+        for (std::size_t t = 0; t < decoded.face_count(); ++t) {
             OMesh::VertexHandle h[3];
-            for (int k = 0; k < 3; ++k) h[k] = om.vertex_handle(static_cast<int>(I.mesh.faces[3 * t + k]));
+            for (int k = 0; k < 3; ++k) h[k] = om.vertex_handle(static_cast<int>(decoded.faces[3 * t + k]));
             if (om.add_face(h[0], h[1], h[2]).is_valid()) continue;
             OMesh::VertexHandle c[3];
             for (int k = 0; k < 3; ++k) c[k] = om.add_vertex(om.point(h[k]));
             om.add_face(c[0], c[1], c[2]);
         }
-    } else {
-        om = I.om;  // copy: the document stays as read
-        for (auto v : om.vertices())
-            om.set_point(v, OMesh::Point(positions[3 * v.idx()], positions[3 * v.idx() + 1], positions[3 * v.idx() + 2]));
-        wopt = I.opt;
+        return om;
     }
+    om = read;  // copy: the document stays as read
+    for (auto v : om.vertices())
+        om.set_point(v, OMesh::Point(positions[3 * v.idx()], positions[3 * v.idx() + 1], positions[3 * v.idx() + 2]));
+    return om;
+}
+
+// The options to write ext with: what the input had that ext can hold. The
+// Binary flag comes from the output's format alone (a binary STL input would
+// otherwise ask the OBJ writer for binary output, which it refuses).
+OpenMesh::IO::Options write_options(OpenMesh::IO::Options read, const std::string& input_ext, const std::string& ext) {
+    using O = OpenMesh::IO::Options;
+    O opt = read;
+    opt -= O::Binary;
+    opt -= O::LSB;
+    opt -= O::MSB;
+    opt -= O::Swap;
+    if (ext == "stl") opt = O();  // STL holds positions only
+    if (ext == "obj") opt -= O::VertexColor;  // which OpenMesh's OBJ writer refuses
+    if (ext == input_ext && read.check(O::Binary) && (ext == "ply" || ext == "stl")) opt += O::Binary;
+    return opt;
+}
+}  // namespace
+
+std::string Document::encode(const std::string& path, const double* positions) const {
+    const Impl& I = *impl_;
+    std::string ext = lower_ext(path);
+    if (!handles(path)) throw Error(Status::invalid_argument, path + ": unsupported output file type");
+    if (ext == "obj" && I.ext == "obj") return rewrite_obj(I.source_path, positions, I.om.n_vertices());
+    // the input's bytes, header and strips included, with new x, y, z
+    if (I.strips && ext == "ply") return ply::rewrite(*I.strips, positions);
+    OMesh om = mesh_for_writing(I.om, I.mesh, I.strips != nullptr, positions);
+    OpenMesh::IO::Options wopt = I.strips ? OpenMesh::IO::Options() : write_options(I.opt, I.ext, ext);
     if (om.has_vertex_normals() && wopt.check(OpenMesh::IO::Options::VertexNormal)) {
         // Keep normals consistent with the moved surface.
         om.request_face_normals();
         om.update_normals();
     }
-    // Write to a temporary file next to the target, then rename.
-    std::string tmp = path + ".tmp-meshmark-" + std::to_string(static_cast<long>(getpid())) + "." + ext;
+    // Into our own buffer, so that the writer's failures show as a failed
+    // stream rather than a short file.
+    std::ostringstream bytes(std::ios::out | std::ios::binary);
     std::streambuf* old = std::cerr.rdbuf();
     std::ostringstream sink;
     std::cerr.rdbuf(sink.rdbuf());
-    bool ok = OpenMesh::IO::write_mesh(om, tmp, wopt, 17);
+    bool ok = OpenMesh::IO::write_mesh(om, bytes, "." + ext, wopt, 17);
     std::cerr.rdbuf(old);
-    if (!ok) {
-        std::remove(tmp.c_str());
-        throw Error(Status::io_error, path + ": cannot write " + ext + " file");
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-        int err = errno;
-        std::remove(tmp.c_str());
-        throw Error(Status::io_error, path + ": cannot rename into place (" + std::strerror(err) + ")");
-    }
+    if (!ok || !bytes) throw Error(Status::io_error, path + ": cannot encode the mesh as a ." + ext + " file");
+    return bytes.str();
 }
 
 }  // namespace io

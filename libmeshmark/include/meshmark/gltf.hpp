@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "meshmark/meshmark.hpp"
@@ -70,6 +71,14 @@ struct MeshPart {
 struct WriteOptions {
     int draco_qp = 0;       // >0: Draco position quantization bits (default: the input's)
     bool no_draco = false;  // write Draco primitives as plain accessors
+    bool overwrite = true;  // files: replace outputs that exist (never the input's own files)
+};
+
+// Reading from files: external buffers are read only from inside the asset's
+// folder (no absolute paths, no `..`, no symbolic link leading out), or from
+// inside allow_dir when the caller names one.
+struct ReadOptions {
+    std::string allow_dir;
 };
 
 // What a write changed (filled by encode/write_file if asked).
@@ -88,14 +97,18 @@ public:
     Asset(Asset&&) noexcept;
     Asset& operator=(Asset&&) noexcept;
 
-    // Reads a .glb or .gltf file; external buffers are resolved next to it.
-    static Asset read_file(const std::string& path);
+    // Reads a .glb or .gltf file; external buffers are resolved next to it
+    // (see ReadOptions; a uri leading out is Error(invalid_mesh)).
+    static Asset read_file(const std::string& path, const ReadOptions& options = ReadOptions());
     // Reads .glb or .gltf bytes. External (non data:) buffer URIs cannot be
     // resolved without a filesystem and are reported as invalid_mesh.
     static Asset read_memory(const void* data, std::size_t size);
 
     const std::vector<MeshPart>& meshes() const;
     bool had_draco() const;
+    // The files the asset was read from: the asset file, then its external
+    // buffers (empty for read_memory).
+    const std::vector<std::string>& source_files() const;
 
     // positions[k]: new welded positions of meshes()[k] (3 doubles per surface
     // vertex), or empty to leave mesh k unchanged. positions may be shorter
@@ -104,12 +117,17 @@ public:
     std::string encode(const std::vector<std::vector<double>>& positions, Format format,
                        const WriteOptions& options = WriteOptions(),
                        WriteStats* stats = nullptr) const;
-    // Writes to path (format by extension) through temporary files and a
-    // rename. For .gltf, buffers that were external files in the input are
-    // written as <stem>.bin (<stem>_<i>.bin if several) next to path.
+    // Writes to path (format by extension) through the output writer
+    // (meshmark/output.hpp), never over one of source_files(). For .gltf,
+    // buffers that were external files in the input are written as
+    // <stem>.bin (<stem>_<i>.bin if several) next to path.
     void write_file(const std::string& path, const std::vector<std::vector<double>>& positions,
                     const WriteOptions& options = WriteOptions(),
                     WriteStats* stats = nullptr) const;
+    // What write_file writes, as (path, bytes): the side .bin files, then path.
+    std::vector<std::pair<std::string, std::string>> encode_files(
+        const std::string& path, const std::vector<std::vector<double>>& positions,
+        const WriteOptions& options = WriteOptions(), WriteStats* stats = nullptr) const;
 
 private:
     struct Impl;
@@ -121,6 +139,11 @@ struct AssetEmbedOptions {
     meshmark::EmbedOptions embed;  // payload and parameters, used for every mesh
                                    // (a non-zero seed is offset by the mesh index)
     WriteOptions write;
+    ReadOptions read;              // embed_file: where the input's external buffers may be
+    // embed_file: where to write the asset record (empty: not written). It is
+    // published with the output, before it, so the marked asset never exists
+    // without its record.
+    std::string record_path;
     bool verify = true;            // re-read the encoded output and detect
     // With verify: the read-back mesh is also put on a grid of this many bits
     // over each primitive's bounding box (what a third party's re-encode with
@@ -223,7 +246,8 @@ struct AssetReport {
 // are Bonferroni. The asset is detected iff its p-value <= alpha_detect, which
 // an unmarked asset reaches with probability <= alpha_detect.
 AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
-AssetReport detect_file(const std::string& path, const std::string& record_json);
+AssetReport detect_file(const std::string& path, const std::string& record_json,
+                        const ReadOptions& read = ReadOptions());
 
 struct AssetRecoverResult {
     AssetReport report;
@@ -233,7 +257,8 @@ struct AssetRecoverResult {
 AssetRecoverResult recover_memory(const void* data, std::size_t size,
                                   const std::string& record_json, Format output_format);
 AssetRecoverResult recover_file(const std::string& in, const std::string& out,
-                                const std::string& record_json);
+                                const std::string& record_json, const ReadOptions& read = ReadOptions(),
+                                const WriteOptions& write = WriteOptions());
 
 struct MeshInfo {
     int mesh = 0;
@@ -252,7 +277,8 @@ struct AssetInfo {
 };
 
 AssetInfo info_memory(const void* data, std::size_t size, const Params& params = Params());
-AssetInfo info_file(const std::string& path, const Params& params = Params());
+AssetInfo info_file(const std::string& path, const Params& params = Params(),
+                    const ReadOptions& read = ReadOptions());
 
 }  // namespace gltf
 }  // namespace meshmark

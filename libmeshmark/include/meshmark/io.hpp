@@ -16,6 +16,7 @@
 #include <string>
 
 #include "meshmark/meshmark.hpp"
+#include "meshmark/output.hpp"
 
 namespace meshmark {
 namespace io {
@@ -33,8 +34,14 @@ public:
 
     const Mesh& mesh() const;
     // Writes the document with new positions (vertex_count*3 doubles) to path,
-    // through a temporary file renamed into place: no partial output.
+    // through the output writer (meshmark/output.hpp): no partial output.
     void write(const std::string& path, const double* positions) const;
+    // The same as the bytes of a file of path's format (by its extension), to
+    // stage in an OutputSet with other outputs. Throws Error(io_error) if the
+    // format cannot hold the mesh.
+    std::string encode(const std::string& path, const double* positions) const;
+    // The file the document was read from.
+    const std::string& source_path() const;
 
     // True if path's extension is one of the formats handled here.
     static bool handles(const std::string& path);
@@ -44,8 +51,6 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-// Writes bytes to path through a temporary file in the same folder and a rename.
-void write_file_atomic(const std::string& path, const std::string& bytes);
 std::string read_file(const std::string& path);  // throws Error(io_error)
 
 }  // namespace io
