@@ -29,19 +29,39 @@ std::uint64_t splitmix64(std::uint64_t& state) {
     return z ^ (z >> 31);
 }
 
-std::uint32_t crc32(const std::string& bytes) {
-    static std::uint32_t table[256];
-    static bool ready = false;
-    if (!ready) {
+namespace {
+// The CRC-32 (IEEE, reflected) table, built at compile time: nothing is
+// written when threads first compute a checksum.
+struct CrcTable {
+    std::uint32_t entry[256] = {};
+    constexpr CrcTable() {
         for (std::uint32_t i = 0; i < 256; ++i) {
             std::uint32_t c = i;
             for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
-            table[i] = c;
+            entry[i] = c;
         }
-        ready = true;
     }
+};
+constexpr CrcTable kCrcTable;
+static_assert(kCrcTable.entry[1] == 0x77073096u, "CRC-32 table");
+
+// log Gamma(x) without touching the global `signgam` std::lgamma sets (a
+// data race when threads run detection at once). glibc's lgamma_r is the same
+// computation as its lgamma, so results do not change; elsewhere (the
+// single-threaded WebAssembly build) std::lgamma is used.
+double log_gamma(double x) {
+#ifdef __GLIBC__
+    int sign = 0;
+    return lgamma_r(x, &sign);
+#else
+    return std::lgamma(x);
+#endif
+}
+}  // namespace
+
+std::uint32_t crc32(const std::string& bytes) {
     std::uint32_t c = 0xffffffffu;
-    for (unsigned char ch : bytes) c = table[(c ^ ch) & 0xff] ^ (c >> 8);
+    for (unsigned char ch : bytes) c = kCrcTable.entry[(c ^ ch) & 0xff] ^ (c >> 8);
     return c ^ 0xffffffffu;
 }
 
@@ -51,7 +71,7 @@ double binomial_tail_half(int n, int k) {
     // sum_{i>=k} C(n,i) / 2^n, in log space for large n
     double total = 0;
     for (int i = k; i <= n; ++i) {
-        double lc = std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0);
+        double lc = log_gamma(n + 1.0) - log_gamma(i + 1.0) - log_gamma(n - i + 1.0);
         total += std::exp(lc - n * std::log(2.0));
     }
     return std::min(1.0, total);
@@ -59,7 +79,7 @@ double binomial_tail_half(int n, int k) {
 
 namespace {
 double log_choose(int n, int k) {
-    return std::lgamma(n + 1.0) - std::lgamma(k + 1.0) - std::lgamma(n - k + 1.0);
+    return log_gamma(n + 1.0) - log_gamma(k + 1.0) - log_gamma(n - k + 1.0);
 }
 }  // namespace
 
