@@ -142,13 +142,12 @@ class _Manifest:
         self.fh.close()
 
     def rewrite(self, entries: Iterable[Dict[str, Any]]) -> None:
-        tmp = self.path + ".tmp"
-        with open(tmp, "wb") as fh:
-            for e in entries:
-                fh.write((json.dumps(e, sort_keys=True) + "\n").encode("utf-8"))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, self.path)
+        """Replaces the manifest by these entries, through the core's output
+        writer (an exclusive temporary file, synced, renamed into place)."""
+        from . import _core
+
+        data = b"".join((json.dumps(e, sort_keys=True) + "\n").encode("utf-8") for e in entries)
+        _core.write_file_atomic(self.path, data)
 
 
 # ------------------------------------------------------------------ the worker
@@ -157,7 +156,7 @@ class _Manifest:
 def _mark_one(task: Dict[str, Any]) -> Dict[str, Any]:
     """Marks one model (runs in a worker process). Never raises for a bad model."""
     from . import _api
-    from .io import load, save
+    from .io import _save_with_record, load
 
     t0 = time.perf_counter()
     entry: Dict[str, Any] = {
@@ -181,8 +180,7 @@ def _mark_one(task: Dict[str, Any]) -> Dict[str, Any]:
                 mesh.vertices, mesh.faces, bits=task["bits"], seed=task["seed"], nbits=task["nbits"],
                 target_psnr=task.get("target_psnr"), **task["params"]
             )
-        save(task["out"], marked, like=mesh)
-        record.save(task["record_path"])
+        _save_with_record(task["out"], marked, mesh, record, task["record_path"])
         entry.update(
             status="marked",
             reason="",

@@ -103,19 +103,18 @@ def embed_file(
 
     Returns a dict: record_json (the asset record), summary_json, meshes
     (per-mesh outcome: marked, reason, psnr, verify_ber, ...), stats. With
-    ``record=PATH`` the asset record is also written there (atomically).
+    ``record=PATH`` the asset record is also written there, published with
+    the output and before it (the marked asset never exists without it).
+    Existing outputs are replaced; the input's own files never are.
     target_psnr: each mesh's distortion budget in dB, as for meshmark.embed
     (the re-quantization check of Draco output may strengthen a mark beyond it).
     No output is written on failure."""
     _need()
     b, n = _payload(bits, nbits)
-    r = _core.gltf_embed_file(
+    return _core.gltf_embed_file(
         fspath(src), fspath(dst), b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco),
-        bool(verify), target_value(target_psnr),
+        bool(verify), target_value(target_psnr), fspath(record) if record is not None else "",
     )
-    if record is not None:
-        _core.write_file_atomic(fspath(record), r["record_json"].encode("utf-8"))
-    return r
 
 
 def embed_bytes(

@@ -40,9 +40,12 @@ class _GltfDocument:
         self.asset = asset
         self.index = index
 
-    def write(self, path: str, vertices: np.ndarray) -> None:
+    def encode_files(self, path: str, vertices: np.ndarray) -> list:
         positions: list = [None] * self.index + [vertices]
-        self.asset.write_file(path, positions)
+        return list(self.asset.encode_files(path, positions))
+
+    def sources(self) -> list:
+        return list(self.asset.source_files)
 
 
 FORMATS = _BASE_FORMATS + (_GLTF_FORMATS if _gltf_available() else ())
@@ -172,6 +175,23 @@ def save(path: Any, mesh: Any, faces: Any = None, *, like: Optional[Mesh] = None
     """
     p = fspath(path)
     _check_format(p)
+    files, sources = _encoded(p, mesh, faces, like)
+    _core.publish(files, True, sources)
+
+
+def _save_with_record(path: Any, mesh: Any, like: Mesh, record: Any, record_path: Any, overwrite: bool = True) -> None:
+    """save(path, mesh, like=like) and the record written to record_path, by
+    the core's output writer: both complete before either appears, the record
+    first, so the marked file never exists without its record."""
+    p = fspath(path)
+    _check_format(p)
+    files, sources = _encoded(p, mesh, None, like)
+    _core.publish([(fspath(record_path), record.to_json().encode("utf-8"))] + files, bool(overwrite), sources)
+
+
+def _encoded(p: str, mesh: Any, faces: Any, like: Optional[Mesh]) -> tuple:
+    """The files save writes, as [(path, bytes)], and the files it must not
+    write over (the ones the document was read from)."""
     if like is None and isinstance(mesh, Mesh) and faces is None:
         like = mesh
     if like is not None:
@@ -183,12 +203,15 @@ def save(path: Any, mesh: Any, faces: Any = None, *, like: Optional[Mesh] = None
                 f"vertices must have shape {like.vertices.shape} to be written like {like.path}, got {v.shape}"
             )
         if _is_gltf(p) == _is_gltf_document(like._doc):
-            like._doc.write(p, v)
+            doc = like._doc
         else:  # a document writes its own family of formats; across families, go through arrays
-            _document_for(p, v, like.faces).write(p, v)
-        return
-    v, f = mesh_arrays(mesh, faces)
-    _document_for(p, v, f).write(p, v)
+            doc = _document_for(p, v, like.faces)
+    else:
+        v, f = mesh_arrays(mesh, faces)
+        doc = _document_for(p, v, f)
+    if _is_gltf_document(doc):
+        return doc.encode_files(p, v), doc.sources()
+    return [(p, doc.encode(p, v))], [doc.source_path]
 
 
 def _is_gltf(path: str) -> bool:

@@ -208,7 +208,22 @@ void bind_gltf(py::module_& m) {
                 }
                 return stats_dict(stats);
             },
-            py::arg("path"), py::arg("positions"), py::arg("draco_qp") = 0, py::arg("no_draco") = false);
+            py::arg("path"), py::arg("positions"), py::arg("draco_qp") = 0, py::arg("no_draco") = false)
+        .def(
+            "encode_files",
+            [](const gltf::Asset& a, const std::filesystem::path& path, const py::list& positions) {
+                auto pos = positions_list(a, positions);
+                std::vector<std::pair<std::string, std::string>> files;
+                {
+                    py::gil_scoped_release nogil;
+                    files = a.encode_files(path.string(), pos);
+                }
+                py::list l;
+                for (const auto& f : files) l.append(py::make_tuple(f.first, py::bytes(f.second)));
+                return l;
+            },
+            py::arg("path"), py::arg("positions"), "What write_file writes: [(path, bytes)], side .bin files first.")
+        .def_property_readonly("source_files", &gltf::Asset::source_files);
 
     py::class_<gltf::AssetReport>(m, "AssetReport")
         .def_readonly("detected", &gltf::AssetReport::detected)
@@ -252,8 +267,10 @@ void bind_gltf(py::module_& m) {
         "gltf_embed_file",
         [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& bits, int nbits,
            std::uint64_t seed, const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
-           double target_psnr) {
+           double target_psnr, const std::string& record_path, bool overwrite) {
             auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr);
+            o.record_path = record_path;
+            o.write.overwrite = overwrite;
             gltf::AssetEmbedResult r;
             {
                 py::gil_scoped_release nogil;
@@ -262,7 +279,8 @@ void bind_gltf(py::module_& m) {
             return embed_result_dict(r, false);
         },
         py::arg("input"), py::arg("output"), py::arg("bits"), py::arg("nbits"), py::arg("seed"), py::arg("params"),
-        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0);
+        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0,
+        py::arg("record_path") = "", py::arg("overwrite") = true);
     m.def(
         "gltf_embed_memory",
         [](const py::object& data, const std::string& format, const std::string& bits, int nbits, std::uint64_t seed,

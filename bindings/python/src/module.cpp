@@ -502,7 +502,23 @@ PYBIND11_MODULE(_core, m) {
                 py::gil_scoped_release nogil;
                 d.write(path.string(), p.data());
             },
-            py::arg("path"), py::arg("positions"));
+            py::arg("path"), py::arg("positions"))
+        .def(
+            "encode",
+            [](const meshmark::io::Document& d, const std::filesystem::path& path, const py::array& positions) {
+                std::vector<double> p = copy_positions(positions);
+                if (p.size() != d.mesh().positions.size())
+                    bad_argument("vertices must have shape (" + std::to_string(d.mesh().vertex_count()) +
+                                 ", 3) to be encoded with this document, got " + shape_string(positions));
+                std::string bytes;
+                {
+                    py::gil_scoped_release nogil;
+                    bytes = d.encode(path.string(), p.data());
+                }
+                return py::bytes(bytes);
+            },
+            py::arg("path"), py::arg("positions"), "The bytes write() would write to path.")
+        .def_property_readonly("source_path", &meshmark::io::Document::source_path);
 
     m.def("read_file", [](const std::filesystem::path& path) {
         std::string bytes;
@@ -517,6 +533,21 @@ PYBIND11_MODULE(_core, m) {
         py::gil_scoped_release nogil;
         meshmark::io::write_file_atomic(path.string(), bytes);
     }, py::arg("path"), py::arg("data"));
+    m.def(
+        "publish",
+        [](const std::vector<std::pair<std::filesystem::path, py::bytes>>& files, bool overwrite,
+           const std::vector<std::filesystem::path>& protect) {
+            std::vector<std::pair<std::string, std::string>> staged;
+            for (const auto& f : files) staged.emplace_back(f.first.string(), std::string(f.second));
+            py::gil_scoped_release nogil;
+            meshmark::io::OutputSet out(overwrite);
+            for (const auto& p : protect) out.protect(p.string());
+            for (const auto& f : staged) out.stage(f.first, f.second);
+            out.publish();
+        },
+        py::arg("files"), py::arg("overwrite") = true, py::arg("protect") = std::vector<std::filesystem::path>(),
+        "Writes (path, bytes) pairs through the core's output writer: all published together, in this order, "
+        "never over a protected file.");
 
 #if defined(MESHMARK_PY_HAVE_GLTF)
     bind_gltf(m);
