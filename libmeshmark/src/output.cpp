@@ -155,6 +155,7 @@ struct OutputSet::Impl {
 
     void check_target(const std::string& target) const;
     Staged create_temp(const std::string& target, int& fd) const;
+    void rename_all();  // in staging order; throws at the first that fails
     void discard() noexcept;
 };
 
@@ -234,7 +235,21 @@ void OutputSet::stage(const std::string& target, const std::string& bytes) {
 }
 
 void OutputSet::publish() {
+    try {
+        impl_->rename_all();
+    } catch (...) {
+        impl_->discard();  // the files already renamed go too: all or nothing
+        throw;
+    }
     Impl& I = *impl_;
+    for (const Impl::Staged& s : I.staged) sync_folder(folder_of(s.target));
+    I.done = true;
+    for (Impl::Staged& s : I.staged) unregister_pending(s.slot);
+    I.staged.clear();
+}
+
+void OutputSet::Impl::rename_all() {
+    Impl& I = *this;
     for (Impl::Staged& s : I.staged) {
         // checked again: the folder may have changed since staging
         FileId id;
@@ -255,10 +270,6 @@ void OutputSet::publish() {
         unregister_pending(s.slot);
         s.slot = target_slot;
     }
-    for (const Impl::Staged& s : I.staged) sync_folder(folder_of(s.target));
-    I.done = true;
-    for (Impl::Staged& s : I.staged) unregister_pending(s.slot);
-    I.staged.clear();
 }
 
 void write_file_atomic(const std::string& path, const std::string& bytes, bool overwrite) {

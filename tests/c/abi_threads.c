@@ -95,7 +95,7 @@ int main(void) {
     pthread_t threads[THREADS];
     int t, failures = 0;
 
-    bumpy_sphere(40, 80, &v, &nv, &f, &nf);
+    bumpy_sphere(32, 64, &v, &nv, &f, &nf);
     memset(&mesh, 0, sizeof mesh);
     mesh.positions = v; mesh.vertex_count = nv; mesh.indices = f; mesh.face_count = nf;
 

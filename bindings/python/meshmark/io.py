@@ -175,8 +175,8 @@ def save(path: Any, mesh: Any, faces: Any = None, *, like: Optional[Mesh] = None
     """
     p = fspath(path)
     _check_format(p)
-    files, sources = _encoded(p, mesh, faces, like)
-    _core.publish(files, True, sources)
+    files, _ = _encoded(p, mesh, faces, like)
+    _core.publish(files, True)  # saving over the file a mesh came from is allowed: its bytes were read
 
 
 def _save_with_record(path: Any, mesh: Any, like: Mesh, record: Any, record_path: Any, overwrite: bool = True) -> None:
