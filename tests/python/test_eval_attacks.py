@@ -42,8 +42,7 @@ M = importlib.import_module(EV.__name__ + ".metrics")
 
 
 def corpus():
-    for c in (os.environ.get("MESHMARK_CORPUS"), os.path.join(ROOT, "..", "shared", "corpus"),
-              "/work/shared/corpus"):
+    for c in (os.environ.get("MESHMARK_CORPUS"), os.path.join(ROOT, "..", "shared", "corpus")):
         if c and os.path.isfile(os.path.join(c, "manifest.json")):
             return c
     pytest.skip("test corpus not found (set MESHMARK_CORPUS)")
@@ -525,3 +524,15 @@ def test_strain_measures_how_far_an_attack_is_from_an_isometry():
     t = R.Trial("m", "reorder", "f", 0, "", 0, 1)
     s.apply(t, V, F[::-1])
     assert np.isnan(t.strain_p95) and np.isnan(t.window_strain)
+
+
+def test_a_gltf_with_an_external_buffer_becomes_the_same_asset_as_glb():
+    import trimesh
+
+    path = os.path.join(corpus(), "game/kenney_craft_speederD/craft_speederD.gltf")
+    glb = A.glb_bytes(path)
+    assert glb[:4] == b"glTF"
+    a = trimesh.load(path, process=False, force="mesh")
+    b = trimesh.load(trimesh.util.wrap_as_stream(glb), file_type="glb", process=False, force="mesh")
+    assert np.array_equal(np.asarray(a.faces), np.asarray(b.faces))
+    assert np.allclose(np.asarray(a.vertices), np.asarray(b.vertices))

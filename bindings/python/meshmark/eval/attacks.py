@@ -771,18 +771,32 @@ class SkinnedModel:
         return np.einsum("nij,nj->ni", M[:, :3, :3], P) + M[:, :3, 3]
 
 
+def glb_bytes(path: str) -> bytes:
+    """The asset at ``path`` as .glb bytes: a .glb as it is, a .gltf with its
+    buffers (external files or data URIs) gathered into the binary chunk."""
+    import pygltflib
+
+    if not path.lower().endswith(".gltf"):
+        with open(path, "rb") as fh:
+            return fh.read()
+    g = pygltflib.GLTF2().load(path)
+    g.convert_buffers(pygltflib.BufferFormat.BINARYBLOB)
+    data = g.save_to_bytes()
+    return b"".join(data) if isinstance(data, list) else bytes(data)
+
+
 def load_skinned(source, name: str = "") -> SkinnedModel:
-    """Reads the skinned triangle primitives of a .glb (a path, or the
-    file's bytes) with pygltflib, all of them, in node order. Raises
+    """Reads the skinned triangle primitives of a .glb or .gltf (a path, or
+    .glb bytes) with pygltflib, all of them, in node order. Raises
     ValueError naming the file when it has no skinned triangles."""
     import pygltflib
 
     if isinstance(source, (bytes, bytearray)):
         path = name or "<glb bytes>"
-        g = pygltflib.GLTF2.load_from_bytes(bytes(source))
     else:
         path = os.fspath(source)
-        g = pygltflib.GLTF2().load(path)
+        source = glb_bytes(path)
+    g = pygltflib.GLTF2.load_from_bytes(bytes(source))
     blob = g.binary_blob()
     prims: List[Tuple[int, int, int]] = []
     Vs, Fs, Js, Ws = [], [], [], []

@@ -499,8 +499,7 @@ def _skinned_asset_trials(job: dict, out: dict) -> None:
         return
     name, rel = job["name"], job["rel"]
     seed = derive_seed(job["master"], name, "embed-asset")
-    with open(os.path.join(job["root"], rel), "rb") as fh:
-        data = fh.read()
+    data = A.glb_bytes(os.path.join(job["root"], rel))
     t = time.perf_counter()
     try:
         res = gl.embed_bytes(data, "glb", nbits=int(job["nbits"]), seed=seed, target_psnr=job.get("target_psnr") or None)
