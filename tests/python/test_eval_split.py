@@ -65,7 +65,7 @@ def test_side_by_side_counts_each_sets_clean_readings(tmp_path):
                   ["v", "noise_gaussian", "0.1%", 0.0, 0.0, "True", 10, "detect: boom"]]
     _write_report(tmp_path / "dev", "development", dev_trials, [("a", "75.0")])
     _write_report(tmp_path / "val", "validation", val_trials, [("v", "71.5"), ("w", "not marked: capacity")])
-    dev, val = sidebyside.SplitReport(str(tmp_path / "dev")), sidebyside.SplitReport(str(tmp_path / "val"))
+    dev, val = sidebyside.SplitReport([str(tmp_path / "dev")]), sidebyside.SplitReport([str(tmp_path / "val")])
     assert dev.rows()[("noise_gaussian", "0.1%")] == (2, 1, 1)
     assert dev.rows()[("crop", "10%")] == (1, 1, 1)
     assert dev.rows()[("crop", "20%")] == (1, 0, 0)
@@ -81,8 +81,21 @@ def test_side_by_side_refuses_reports_given_in_the_wrong_order(tmp_path, capsys)
     _write_report(tmp_path / "dev", "development", [], [("a", "75.0")])
     _write_report(tmp_path / "val", "validation", [], [("v", "71.5")])
     out = tmp_path / "page.md"
-    assert sidebyside.main([str(tmp_path / "val"), str(tmp_path / "dev"), "--out", str(out)]) == 2
+    swapped = ["--development", str(tmp_path / "val"), "--validation", str(tmp_path / "dev"), "--out", str(out)]
+    assert sidebyside.main(swapped) == 2
     assert "expected development" in capsys.readouterr().err
     assert not out.exists()
-    assert sidebyside.main([str(tmp_path / "dev"), str(tmp_path / "val"), "--out", str(out)]) == 0
+    right = ["--development", str(tmp_path / "dev"), "--validation", str(tmp_path / "val"), "--out", str(out)]
+    assert sidebyside.main(right) == 0
     assert out.read_text().startswith("# Development and validation sets side by side")
+
+
+def test_runs_of_one_set_are_joined(tmp_path):
+    _write_report(tmp_path / "models", "validation", [["v", "reorder", "V.R.", 0.0, 0.0, "True", 10, ""]], [("v", "71")])
+    _write_report(tmp_path / "chars", "validation", [["c", "skin_pose", "walk @ 0.5", 0.5, 0.5, "False", 3, ""]], [])
+    both = sidebyside.SplitReport([str(tmp_path / "models"), str(tmp_path / "chars")])
+    assert both.rows() == {("reorder", "V.R."): (1, 1, 1), ("skin_pose", "walk @ 0.5"): (1, 0, 0)}
+    assert both.false_positives()[:2] == (4, 2)
+    _write_report(tmp_path / "dev", "development", [], [])
+    with pytest.raises(ValueError, match="different sets"):
+        sidebyside.SplitReport([str(tmp_path / "models"), str(tmp_path / "dev")])

@@ -1098,7 +1098,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
     root = corpus_root(corpus)
     quick = mode == "quick"
     defaults = split_lists(split, quick)
-    model_list = models or defaults[0]
+    model_list = defaults[0] if models is None else models
     if models is not None:   # an explicit model list: pose pairs and characters only when named
         pairs, skinned = pairs or [], skinned or []
     pair_list = defaults[1] if pairs is None else pairs
@@ -1209,6 +1209,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument("--skinned", action="append", metavar="REL",
                    help="a skinned .glb character, repeatable; with --model, none unless named")
     p.add_argument("--model", action="append", help="corpus-relative model path (repeatable; replaces the list)")
+    p.add_argument("--characters-only", action="store_true",
+                   help="only the split's skinned characters (or those named by --skinned): no models, no pairs")
     p.add_argument("--attack", action="append", metavar="NAME",
                    help="only this attack of the mode's plan on the models (repeatable; e.g. arap_twist); "
                         "pose pairs and characters still run unless --model leaves them out")
@@ -1223,6 +1225,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         p.error(f"--seed must be >= 0, got {a.seed}")
     if a.target_psnr is not None and not a.target_psnr >= 70:
         p.error(f"--target-psnr must be a PSNR in dB of at least 70 (the core's min_psnr), got {a.target_psnr}")
+    if a.characters_only and a.model:
+        p.error("--characters-only runs no models: drop --model")
+    if a.characters_only and a.skinned is None:
+        a.skinned = split_lists(a.split, a.quick)[2]
     pairs = None
     if a.pair:
         pairs = []
@@ -1257,7 +1263,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             p.error(f"--note {a.note}: {e.strerror}")
     try:
         summary = run("quick" if a.quick else "full", a.out, corpus=a.corpus, seed=a.seed, jobs=a.jobs, nbits=a.nbits,
-                      fp_seeds=a.fp_seeds, cross_records=a.cross_records, models=a.model, note=note,
+                      fp_seeds=a.fp_seeds, cross_records=a.cross_records, note=note,
+                      models=[] if a.characters_only else a.model,
                       max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan, target_psnr=a.target_psnr,
                       split=a.split,
                       command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))

@@ -1,10 +1,11 @@
 """The development and validation reports side by side.
 
-    python -m meshmark.eval.sidebyside DEV_DIR VAL_DIR --out FILE.md
+    python -m meshmark.eval.sidebyside --development DIR --validation DIR --out FILE.md
 
-DEV_DIR and VAL_DIR are output folders of ``python -m meshmark.eval`` run with
-``--split development`` and ``--split validation`` (their trials.csv,
-imperceptibility.csv, false_positives.csv and settings.json). Per attack and
+Each DIR is an output folder of ``python -m meshmark.eval`` run with that
+``--split`` (its trials.csv, imperceptibility.csv, false_positives.csv and
+settings.json); either option may be repeated to join runs of one set (the
+models in one run, the characters in another). Per attack and
 strength, each set's row counts the trials of its reported models that read
 BER 0 (crops: of the bits read) and that were detected. FILE.md gets the
 table, the imperceptibility range and the false-positive counts of both sets.
@@ -25,24 +26,33 @@ POSE_ATTACKS = ("pose_pair", "skin_pose", "skin_pose_asset")
 
 
 class SplitReport:
-    """One evaluation folder: its reported models' trials, PSNRs and false positives."""
+    """One set's evaluation folders: their reported models' trials, PSNRs and false positives."""
 
-    def __init__(self, folder: str):
-        self.folder = folder
-        self.settings = _read_json(os.path.join(folder, "settings.json"))
+    def __init__(self, folders: Sequence[str]):
+        self.folders = list(folders)
+        self.runs = [_read_json(os.path.join(f, "settings.json")) for f in self.folders]
+        splits = {str(r.get("split", "development")) for r in self.runs}
+        if len(splits) != 1:
+            raise ValueError(f"{', '.join(self.folders)}: runs of different sets ({', '.join(sorted(splits))})")
+        self.split = splits.pop()
+        self.models, self.psnr, self.refused, self.trials, self.fp = [], {}, [], [], []
+        for f in self.folders:
+            self._add(f)
+
+    def _add(self, folder: str) -> None:
         imp = _read_csv(os.path.join(folder, "imperceptibility.csv"))
-        self.models = [r["model"] for r in imp if r.get("goal model") == "True"]
-        self.psnr = {r["model"]: _num(r.get("PSNR marked (dB)")) for r in imp if r["model"] in self.models}
-        self.refused = [r["model"] for r in imp
-                        if r["model"] in self.models and r.get("PSNR marked (dB)", "").startswith("not marked")]
+        models = [r["model"] for r in imp if r.get("goal model") == "True"]
+        self.models += models
+        self.psnr.update({r["model"]: _num(r.get("PSNR marked (dB)")) for r in imp if r["model"] in models})
+        self.refused += [r["model"] for r in imp
+                         if r["model"] in models and r.get("PSNR marked (dB)", "").startswith("not marked")]
         trials = _read_csv(os.path.join(folder, "trials.csv"))
-        self.trials = [t for t in trials if t["attack"] not in ("none", "fp")
-                       and (t["model"] in self.models or t["attack"] in POSE_ATTACKS)]
-        self.fp = _read_csv(os.path.join(folder, "false_positives.csv"))
+        self.trials += [t for t in trials if t["attack"] not in ("none", "fp")
+                        and (t["model"] in models or t["attack"] in POSE_ATTACKS)]
+        self.fp += _read_csv(os.path.join(folder, "false_positives.csv"))
 
-    @property
-    def split(self) -> str:
-        return str(self.settings.get("split", "development"))
+    def commands(self) -> str:
+        return "; ".join(f"`{r.get('command', '?')}` ({r.get('source', '?')})" for r in self.runs)
 
     def rows(self) -> Dict[Tuple[str, str], Tuple[int, int, int]]:
         """(attack, label) -> (trials, BER 0, detected)."""
@@ -76,10 +86,10 @@ def compare(dev: SplitReport, val: SplitReport) -> str:
     a, b = dev.rows(), val.rows()
     keys = list(a) + [k for k in b if k not in a]
     rows = [[attack, label, _cell(a.get((attack, label))), _cell(b.get((attack, label)))] for attack, label in keys]
+    joined = " ".join([f"--development {f}" for f in dev.folders] + [f"--validation {f}" for f in val.folders])
     md = ["# Development and validation sets side by side", "",
-          f"Development: `{dev.settings.get('command', '?')}` ({dev.settings.get('source', '?')}).",
-          f"Validation: `{val.settings.get('command', '?')}` ({val.settings.get('source', '?')}).",
-          f"Side by side: `python -m meshmark.eval.sidebyside {dev.folder} {val.folder} --out FILE`.", "",
+          f"Development: {dev.commands()}.", "", f"Validation: {val.commands()}.", "",
+          f"Side by side: `python -m meshmark.eval.sidebyside {joined} --out FILE`.", "",
           "Each cell: trials reading BER 0 (crops: no wrong bit among those read) / detected / trials, over the "
           "set's reported models (development: the closed goal models of 10 k vertices or more; validation: every "
           "model) and, on the pose rows, its pose pairs and characters.", ""]
@@ -119,8 +129,10 @@ def _read_json(path: str) -> dict:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     p = argparse.ArgumentParser(prog="python -m meshmark.eval.sidebyside",
                                 description="the development and validation evaluation reports side by side")
-    p.add_argument("development", help="output folder of python -m meshmark.eval --split development")
-    p.add_argument("validation", help="output folder of python -m meshmark.eval --split validation")
+    p.add_argument("--development", action="append", required=True, metavar="DIR",
+                   help="output folder of python -m meshmark.eval --split development (repeatable)")
+    p.add_argument("--validation", action="append", required=True, metavar="DIR",
+                   help="output folder of python -m meshmark.eval --split validation (repeatable)")
     p.add_argument("--out", required=True, help="the markdown file to write")
     a = p.parse_args(argv)
     try:
@@ -130,7 +142,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     for rep, want in ((dev, "development"), (val, "validation")):
         if rep.split != want:
-            print(f"meshmark.eval.sidebyside: error: {rep.folder} is a report of the {rep.split} set, "
+            print(f"meshmark.eval.sidebyside: error: {', '.join(rep.folders)}: a report of the {rep.split} set, "
                   f"expected {want}", file=sys.stderr)
             return 2
     tmp = a.out + ".tmp"
