@@ -5,6 +5,8 @@
 // through ply_strips.cpp instead.
 #include "meshmark/io.hpp"
 
+#include "input_guard.hpp"
+#include "mesh_checks.hpp"
 #include "ply_strips.hpp"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
@@ -42,120 +44,6 @@ std::string lower_ext(const std::string& path) {
     return e;
 }
 
-// OpenMesh's text readers skip what they cannot parse (a "nan" coordinate
-// drops the vertex and shifts every later index; an index past the end drops
-// the face) without telling. For the text formats we check the file first and
-// name the line.
-void prevalidate_text(const std::string& path, const std::string& ext) {
-    if (ext != "obj" && ext != "off") return;
-    std::ifstream f(path);
-    if (!f) return;
-    std::string line;
-    long lineno = 0, nv = 0;
-    auto bad = [&](const std::string& what) {
-        throw Error(Status::invalid_mesh, path + ":" + std::to_string(lineno) + ": " + what);
-    };
-    if (ext == "obj") {
-        while (std::getline(f, line)) {
-            ++lineno;
-            if (line.size() < 2) continue;
-            if (line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) {
-                const char* c = line.c_str() + 2;
-                for (int k = 0; k < 3; ++k) {
-                    char* end = nullptr;
-                    double d = std::strtod(c, &end);
-                    if (end == c) bad("vertex " + std::to_string(nv) + " has fewer than 3 coordinates");
-                    if (!std::isfinite(d)) bad("vertex " + std::to_string(nv) + " has a non-finite coordinate");
-                    c = end;
-                }
-                ++nv;
-            } else if (line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) {
-                std::istringstream is(line.substr(2));
-                std::string tok;
-                int count = 0;
-                while (is >> tok) {
-                    char* end = nullptr;
-                    long idx = std::strtol(tok.c_str(), &end, 10);
-                    if (end == tok.c_str()) bad("face has a non-numeric vertex index '" + tok + "'");
-                    long resolved = idx < 0 ? nv + idx : idx - 1;
-                    if (idx == 0 || resolved < 0 || resolved >= nv)
-                        bad("face refers to vertex " + std::to_string(idx) + " but only " + std::to_string(nv) +
-                            " vertices precede it");
-                    ++count;
-                }
-                if (count < 3) bad("face has fewer than 3 vertices");
-            }
-        }
-    } else {  // off: header, counts, then vertices
-        std::vector<std::string> toks;
-        std::string all, tok;
-        while (std::getline(f, line)) {
-            auto hash = line.find('#');
-            if (hash != std::string::npos) line.erase(hash);
-            all += line + "\n";
-        }
-        std::istringstream is(all);
-        while (is >> tok) toks.push_back(tok);
-        std::size_t i = 0;
-        if (i < toks.size() && toks[i].find("OFF") != std::string::npos) ++i;
-        if (toks.size() < i + 3) { lineno = 1; bad("OFF header is incomplete"); }
-        long v = std::strtol(toks[i].c_str(), nullptr, 10), fc = std::strtol(toks[i + 1].c_str(), nullptr, 10);
-        i += 3;
-        lineno = 0;
-        if (v <= 0 || fc < 0) bad("OFF header has invalid counts");
-        if (toks.size() < i + 3 * static_cast<std::size_t>(v)) bad("file is truncated: fewer vertices than the header says");
-        for (long k = 0; k < 3 * v; ++k) {
-            double d = std::strtod(toks[i + k].c_str(), nullptr);
-            if (!std::isfinite(d)) bad("vertex " + std::to_string(k / 3) + " has a non-finite coordinate");
-        }
-        i += 3 * v;
-        for (long q = 0; q < fc; ++q) {
-            if (i >= toks.size()) bad("file is truncated: fewer faces than the header says");
-            long n = std::strtol(toks[i++].c_str(), nullptr, 10);
-            if (n < 3 || i + n > toks.size()) bad("face " + std::to_string(q) + " is malformed or truncated");
-            for (long k = 0; k < n; ++k) {
-                long idx = std::strtol(toks[i++].c_str(), nullptr, 10);
-                if (idx < 0 || idx >= v)
-                    bad("face " + std::to_string(q) + " refers to vertex " + std::to_string(idx) + " of " + std::to_string(v));
-            }
-            // OFF faces may carry a colour after the indices: skip to the next count
-            while (i < toks.size() && q + 1 < fc && toks[i].find('.') != std::string::npos) ++i;
-        }
-    }
-}
-
-// OpenMesh's PLY reader trusts the header: a truncated header or a count far
-// beyond the file's size makes it allocate without bound. Check the header is
-// complete and the file can hold the declared elements (at least 4 bytes per
-// binary scalar, 2 characters per ASCII number).
-void prevalidate_ply(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) return;
-    f.seekg(0, std::ios::end);
-    const long long size = static_cast<long long>(f.tellg());
-    f.seekg(0);
-    std::string line;
-    bool binary = false, ended = false;
-    long long min_bytes = 0, count = 0;
-    int props = 0;
-    auto flush = [&]() { min_bytes += count * props * (binary ? 1 : 2); };
-    for (int i = 0; i < 200 && std::getline(f, line); ++i) {
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        std::istringstream is(line);
-        std::string w;
-        is >> w;
-        if (w == "format") { std::string kind; is >> kind; binary = kind.rfind("binary", 0) == 0; }
-        else if (w == "element") { flush(); std::string name; is >> name >> count; props = 0;
-            if (count < 0 || count > (1LL << 32)) throw Error(Status::invalid_mesh, path + ": PLY header declares " + std::to_string(count) + " " + name + " elements"); }
-        else if (w == "property") { ++props; }
-        else if (w == "end_header") { flush(); ended = true; break; }
-    }
-    if (!ended) throw Error(Status::invalid_mesh, path + ": PLY header is truncated (no end_header)");
-    if (min_bytes > size)
-        throw Error(Status::invalid_mesh, path + ": file is truncated: " + std::to_string(size) +
-                                              " bytes cannot hold the elements its PLY header declares");
-}
-
 }  // namespace
 
 struct Document::Impl {
@@ -164,7 +52,7 @@ struct Document::Impl {
     Mesh mesh;
     std::string ext;
     std::string source_path;
-    std::unique_ptr<ply::StripFile> strips;  // set for a PLY with triangle strips (om is then empty)
+    std::unique_ptr<ply::StripFile> strips;  // set for a PLY read by our own reader (om is then empty)
 };
 
 namespace {
@@ -218,10 +106,18 @@ bool Document::handles(const std::string& path) {
 std::string read_file(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw Error(Status::io_error, path + ": cannot open (" + std::strerror(errno) + ")");
-    std::ostringstream ss;
-    ss << f.rdbuf();
+    // Read at most one byte past the limit, so that a device or a pipe
+    // (a name like /dev/zero) cannot make us read without end.
+    const std::uint64_t limit = current_limits().max_file_bytes;
+    std::string bytes;
+    char chunk[1 << 16];
+    while (f && bytes.size() <= limit) {
+        f.read(chunk, sizeof chunk);
+        bytes.append(chunk, static_cast<std::size_t>(f.gcount()));
+    }
     if (f.bad()) throw Error(Status::io_error, path + ": read failed");
-    return ss.str();
+    guard::at_most(bytes.size(), limit, "max_file_bytes", path + ": the file's size in bytes");
+    return bytes;
 }
 
 namespace {
@@ -248,20 +144,27 @@ Document Document::read(const std::string& path) {
                                                   std::string(")")
 #endif
         );
-    struct stat st;
-    if (stat(path.c_str(), &st) != 0) throw Error(Status::io_error, path + ": cannot open (" + std::strerror(errno) + ")");
-    if (st.st_size == 0) throw Error(Status::invalid_mesh, path + ": file is empty");
     Document d;
     Impl& I = *d.impl_;
     I.ext = lower_ext(path);
     I.source_path = path;
-    prevalidate_text(path, I.ext);
-    if (I.ext == "ply") prevalidate_ply(path);
-    if (I.ext == "ply" && ply::has_tristrips(path)) {
-        I.strips.reset(new ply::StripFile(ply::read(path)));
-        I.mesh.positions = I.strips->positions;
-        I.mesh.faces = I.strips->triangles;
-        return d;
+    const Limits limits = current_limits();
+    std::string bytes = read_file(path);
+    if (bytes.empty()) throw Error(Status::invalid_mesh, path + ": file is empty");
+    std::istringstream checked;  // the bytes OpenMesh reads (OBJ: without its material library)
+    if (I.ext == "obj") checked.str(checked_obj(path, bytes, limits));
+    if (I.ext == "off") check_off(path, bytes, limits);
+    if (I.ext == "stl") check_stl(path, bytes, limits);
+    if (I.ext == "ply") {
+        // Our reader checks every PLY; OpenMesh reads the ones it can (it
+        // keeps normals, colours and texture coordinates for other formats).
+        ply::StripFile parsed = ply::read(path, std::move(bytes), limits);
+        if (parsed.has_tristrips || parsed.faces_first) {
+            I.strips.reset(new ply::StripFile(std::move(parsed)));
+            I.mesh.positions = I.strips->positions;
+            I.mesh.faces = I.strips->triangles;
+            return d;
+        }
     }
     I.om.request_vertex_normals();
     I.om.request_vertex_colors();
@@ -274,7 +177,8 @@ Document Document::read(const std::string& path) {
     std::streambuf* old = std::cerr.rdbuf();
     std::ostringstream sink;
     std::cerr.rdbuf(sink.rdbuf());
-    bool ok = OpenMesh::IO::read_mesh(I.om, path, I.opt);
+    bool ok = I.ext == "obj" ? OpenMesh::IO::read_mesh(I.om, checked, ".obj", I.opt)
+                             : OpenMesh::IO::read_mesh(I.om, path, I.opt);
     std::cerr.rdbuf(old);
     if (!ok) throw Error(Status::invalid_mesh, path + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
     // The STL reader reports back the properties asked for, though STL holds
@@ -283,6 +187,8 @@ Document Document::read(const std::string& path) {
                                                                           : OpenMesh::IO::Options();
     if (I.om.n_vertices() == 0) throw Error(Status::invalid_mesh, path + ": no vertices");
     if (I.om.n_faces() == 0) throw Error(Status::invalid_mesh, path + ": no faces");
+    guard::at_most(I.om.n_vertices(), limits.max_vertices, "max_vertices", path + ": the vertex count");
+    guard::at_most(I.om.n_faces(), limits.max_faces, "max_faces", path + ": the face count");
     if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
     if (!I.opt.check(OpenMesh::IO::Options::VertexColor)) I.om.release_vertex_colors();
     if (!I.opt.check(OpenMesh::IO::Options::VertexTexCoord)) I.om.release_vertex_texcoords2D();

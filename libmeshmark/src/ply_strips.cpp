@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -13,6 +14,7 @@
 #include <fstream>
 #include <limits>
 
+#include "input_guard.hpp"
 #include "meshmark/io.hpp"
 #include "meshmark/meshmark.hpp"
 
@@ -62,6 +64,10 @@ bool parse_type(const std::string& s, Type& t) {
 
 double max_unsigned(Type t) {
     return t == Type::u8 ? 255.0 : t == Type::u16 ? 65535.0 : 4294967295.0;
+}
+
+double max_signed(Type t) {
+    return t == Type::i8 ? 127.0 : t == Type::i16 ? 32767.0 : 2147483647.0;
 }
 
 bool host_little() {
@@ -189,21 +195,10 @@ bool is_index_list(const Prop& p) {
 
 }  // namespace
 
-bool has_tristrips(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    std::string line;
-    for (int i = 0; i < 1000 && std::getline(f, line); ++i) {
-        std::vector<std::string> w = words(line);
-        if (w.size() >= 2 && w[0] == "element" && w[1] == "tristrips") return true;
-        if (!w.empty() && w[0] == "end_header") break;
-    }
-    return false;
-}
-
-StripFile read(const std::string& path) {
+StripFile read(const std::string& path, std::string bytes, const Limits& limits) {
     StripFile f;
     f.path = path;
-    f.bytes = read_file(path);
+    f.bytes = std::move(bytes);
     const std::string& s = f.bytes;
 
     // ---- header
@@ -230,34 +225,41 @@ StripFile read(const std::string& path) {
             if (w[1] == "ascii") f.format = StripFile::Format::ascii;
             else if (w[1] == "binary_little_endian") f.format = StripFile::Format::binary_le;
             else if (w[1] == "binary_big_endian") f.format = StripFile::Format::binary_be;
-            else bad("unknown format '" + w[1] + "'");
+            else bad("unknown format '" + guard::printable(w[1]) + "'");
             have_format = true;
         } else if (w[0] == "element") {
             if (w.size() != 3) bad("element line needs a name and a count");
             char* e = nullptr;
+            errno = 0;
             long long n = std::strtoll(w[2].c_str(), &e, 10);
-            if (*e || n < 0) bad("element " + w[1] + " has an invalid count '" + w[2] + "'");
+            if (*e || n < 0 || errno == ERANGE) bad("element " + guard::printable(w[1]) + " has an invalid count '" + guard::printable(w[2]) + "'");
+            if (w[1] == "vertex") guard::at_most(static_cast<std::uint64_t>(n), limits.max_vertices, "max_vertices", path + ": the PLY header's vertex count");
+            if (w[1] == "face" || w[1] == "tristrips") {
+                guard::at_most(static_cast<std::uint64_t>(n), limits.max_faces, "max_faces", path + ": the PLY header's " + w[1] + " count");
+                f.has_tristrips |= w[1] == "tristrips";
+                f.faces_first |= std::none_of(elems.begin(), elems.end(), [](const Elem& x) { return x.name == "vertex"; });
+            }
             elems.push_back(Elem{w[1], static_cast<std::uint64_t>(n), {}});
         } else if (w[0] == "property") {
             if (elems.empty()) bad("property before any element");
             Prop p;
             if (w.size() == 5 && w[1] == "list") {
                 p.list = true;
-                if (!parse_type(w[2], p.count_type) || is_float(p.count_type)) bad("invalid list count type '" + w[2] + "'");
-                if (!parse_type(w[3], p.type)) bad("unknown type '" + w[3] + "'");
+                if (!parse_type(w[2], p.count_type) || is_float(p.count_type)) bad("invalid list count type '" + guard::printable(w[2].substr(0, 40)) + "'");
+                if (!parse_type(w[3], p.type)) bad("unknown type '" + guard::printable(w[3].substr(0, 40)) + "'");
                 p.name = w[4];
             } else if (w.size() == 3) {
-                if (!parse_type(w[1], p.type)) bad("unknown type '" + w[1] + "'");
+                if (!parse_type(w[1], p.type)) bad("unknown type '" + guard::printable(w[1].substr(0, 40)) + "'");
                 p.name = w[2];
             } else {
-                bad("malformed property line '" + line + "'");
+                bad("malformed property line '" + guard::printable(line.substr(0, 80)) + "'");
             }
             elems.back().props.push_back(p);
         } else if (w[0] == "end_header") {
             data = pos;
             break;
         } else {
-            bad("unknown keyword '" + w[0] + "'");
+            bad("unknown keyword '" + guard::printable(w[0].substr(0, 40)) + "'");
         }
     }
     if (data == std::string::npos) fail(path, "PLY header is truncated (no end_header)");
@@ -307,7 +309,7 @@ StripFile read(const std::string& path) {
             if (!list) fail(path, "the " + el.name + " element has no vertex_indices list property");
             if (is_float(list->type)) fail(path, "the " + el.name + " element's vertex indices are of a floating-point type");
         }
-        for (std::uint64_t i = 0; i < el.count; ++i) {
+        for (std::uint64_t i = 0; !el.props.empty() && i < el.count; ++i) {
             for (std::size_t k = 0; k < el.props.size(); ++k) {
                 const Prop& p = el.props[k];
                 const Where where{el.name, i, p.name};
@@ -327,9 +329,14 @@ StripFile read(const std::string& path) {
                     continue;
                 }
                 double n = c.value(p.count_type, where);
-                if (n < 0 || n != std::floor(n))
-                    fail(path, where.str() + ": invalid list length " + std::to_string(static_cast<long long>(n)));
+                if (n < 0 || n != std::floor(n) || (is_unsigned(p.count_type) && n > max_unsigned(p.count_type)) ||
+                    (!is_unsigned(p.count_type) && n > max_signed(p.count_type)))
+                    fail(path, where.str() + ": invalid list length " + std::to_string(static_cast<long long>(n)) +
+                                   " for its count type " + type_name(p.count_type));
                 const std::uint64_t count = static_cast<std::uint64_t>(n);
+                if (&p == list && faces)
+                    guard::at_most(count, limits.max_polygon_vertices, "max_polygon_vertices",
+                                   path + ": " + where.str() + ": the face's vertex count");
                 const std::size_t per = c.ascii() ? 2 : static_cast<std::size_t>(size_of(p.type));
                 if (count > c.remaining() / per)
                     c.truncated(where.str() + ": a list of " + std::to_string(count) + " values is declared (" +
@@ -369,6 +376,7 @@ StripFile read(const std::string& path) {
         std::uint32_t v0 = check(face_idx[at], where);
         for (std::uint32_t k = 1; k + 1 < n; ++k) {
             f.triangles.insert(f.triangles.end(), {v0, check(face_idx[at + k], where), check(face_idx[at + k + 1], where)});
+            guard::at_most(f.triangles.size() / 3, limits.max_faces, "max_faces", path + ": the triangle count");
         }
         at += n;
     }
@@ -398,6 +406,7 @@ StripFile read(const std::string& path) {
         ++in_strip;
     }
     if (f.triangles.empty()) fail(path, "no faces (the triangle strips hold no non-degenerate triangle)");
+    guard::at_most(f.triangles.size() / 3, limits.max_faces, "max_faces", path + ": the triangle count");
     return f;
 }
 

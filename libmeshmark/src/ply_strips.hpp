@@ -8,14 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "meshmark/limits.hpp"
+
 namespace meshmark {
 namespace io {
 namespace ply {
 
 enum class Type : std::uint8_t { i8, u8, i16, u16, i32, u32, f32, f64 };
-
-// True if the PLY header of the file at path declares a "tristrips" element.
-bool has_tristrips(const std::string& path);
 
 struct StripFile {
     std::string path;   // for messages
@@ -31,14 +30,18 @@ struct StripFile {
     std::vector<std::uint32_t> triangles;  // 3 per triangle, strips (and faces) decoded
     std::size_t strips = 0;                // strips read (restarts count)
     std::size_t degenerate = 0;            // strip triangles skipped for a repeated index
+    bool has_tristrips = false;            // the header declares a "tristrips" element
+    bool faces_first = false;              // an element of faces or strips comes before the vertices
 };
 
-// Reads a PLY with tristrips (and optionally a face element, fan-triangulated).
+// Reads a PLY (bytes, the file at path): its vertices, its faces
+// (fan-triangulated) and its triangle strips, checking every count and list
+// length against the bytes left and the limits.
 // Strip triangle k (counted from the strip's start, degenerate ones included)
 // is (s[k], s[k+1], s[k+2]) for even k and (s[k+1], s[k], s[k+2]) for odd k;
 // triangles with a repeated index are skipped; -1 starts a new strip.
 // Throws Error(invalid_mesh) naming the file and the problem.
-StripFile read(const std::string& path);
+StripFile read(const std::string& path, std::string bytes, const Limits& limits);
 
 // The input file with the x, y, z of every vertex replaced by positions
 // (3 per vertex); header, strips and every other property are unchanged.

@@ -4,6 +4,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "input_guard.hpp"
 #include "internal.hpp"
 
 namespace meshmark {
@@ -12,6 +13,18 @@ namespace detail {
 
 namespace {
 [[noreturn]] void bad_mesh(const std::string& what) { throw Error(Status::invalid_mesh, what); }
+
+// A vertex in very many triangles (a fan of thousands, as a large polygon
+// becomes) makes the neighbourhood stages quadratic: refuse it by the limits.
+void check_vertex_faces(const std::vector<std::array<std::uint32_t, 3>>& T, std::size_t vertex_count) {
+    const std::uint32_t limit = current_limits().max_vertex_faces;
+    std::vector<std::uint32_t> faces_at(vertex_count, 0);
+    for (const auto& t : T)
+        for (std::uint32_t v : t)
+            if (++faces_at[v] > limit)
+                guard::at_most(faces_at[v], limit, "max_vertex_faces",
+                               "vertex " + std::to_string(v) + " of the welded surface: its triangle count");
+}
 }  // namespace
 
 namespace {
@@ -190,6 +203,7 @@ Surface build_surface(const MeshView& mesh) {
         s.T.swap(T2);
     }
     if (s.T.empty()) bad_mesh("mesh has no non-degenerate triangles");
+    check_vertex_faces(s.T, s.P.size());
 
     const std::size_t n = s.P.size();
     s.used.assign(n, 0);

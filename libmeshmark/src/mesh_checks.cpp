@@ -1,0 +1,206 @@
+// Checks of OBJ, OFF and STL files before OpenMesh reads them (mesh_checks.hpp).
+#include "mesh_checks.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "input_guard.hpp"
+
+namespace meshmark {
+namespace io {
+
+namespace {
+
+// The lines of a text, one at a time, without copying it.
+class Lines {
+public:
+    explicit Lines(const std::string& text) : s_(text) {}
+    bool next(std::string& line) {
+        if (pos_ >= s_.size()) return false;
+        std::size_t end = s_.find('\n', pos_);
+        if (end == std::string::npos) end = s_.size();
+        line.assign(s_, pos_, end - pos_);
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        start_ = pos_;
+        pos_ = end + 1;
+        ++number_;
+        return true;
+    }
+    long number() const { return number_; }
+    std::size_t start() const { return start_; }  // offset of the current line
+
+private:
+    const std::string& s_;
+    std::size_t pos_ = 0, start_ = 0;
+    long number_ = 0;
+};
+
+std::vector<std::string> tokens(const std::string& line) {
+    std::vector<std::string> out;
+    std::size_t i = 0;
+    while (i < line.size()) {
+        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+        std::size_t j = i;
+        while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+        if (j > i) out.push_back(line.substr(i, j - i));
+        i = j;
+    }
+    return out;
+}
+
+// A whole token as an integer.
+bool to_long(const std::string& tok, long long& v) {
+    char* end = nullptr;
+    errno = 0;
+    v = std::strtoll(tok.c_str(), &end, 10);
+    return end != tok.c_str() && *end == '\0' && errno == 0;
+}
+
+// The leading number of a token (an OBJ index "12/4/7" reads 12).
+bool leading_long(const std::string& tok, long long& v) {
+    char* end = nullptr;
+    errno = 0;
+    v = std::strtoll(tok.c_str(), &end, 10);
+    return end != tok.c_str() && errno == 0 && (*end == '\0' || *end == '/');
+}
+
+}  // namespace
+
+std::string checked_obj(const std::string& path, const std::string& text, const Limits& limits) {
+    std::string out = text;
+    Lines lines(text);
+    std::string line;
+    std::uint64_t nv = 0, triangles = 0;
+    auto bad = [&](const std::string& what) {
+        throw Error(Status::invalid_mesh, path + ":" + std::to_string(lines.number()) + ": " + what);
+    };
+    while (lines.next(line)) {
+        if (line.size() < 2) continue;
+        if (line.compare(0, 6, "mtllib") == 0 && (line.size() == 6 || line[6] == ' ' || line[6] == '\t')) {
+            std::memset(&out[lines.start()], ' ', line.size());  // same lines, no material library
+            out[lines.start()] = '#';
+            continue;
+        }
+        const bool vertex = line[0] == 'v' && (line[1] == ' ' || line[1] == '\t');
+        const bool face = line[0] == 'f' && (line[1] == ' ' || line[1] == '\t');
+        if (vertex) {
+            const char* c = line.c_str() + 2;
+            for (int k = 0; k < 3; ++k) {
+                char* end = nullptr;
+                double d = std::strtod(c, &end);
+                if (end == c) bad("vertex " + std::to_string(nv) + " has fewer than 3 coordinates");
+                if (!std::isfinite(d)) bad("vertex " + std::to_string(nv) + " has a non-finite coordinate");
+                c = end;
+            }
+            ++nv;
+            guard::at_most(nv, limits.max_vertices, "max_vertices", path + ":" + std::to_string(lines.number()) + ": the vertex count");
+        } else if (face) {
+            std::vector<std::string> toks = tokens(line.substr(2));
+            guard::at_most(toks.size(), limits.max_polygon_vertices, "max_polygon_vertices",
+                           path + ":" + std::to_string(lines.number()) + ": the face's vertex count");
+            if (toks.size() < 3) bad("face has fewer than 3 vertices");
+            for (const std::string& tok : toks) {
+                long long idx = 0;
+                if (!leading_long(tok, idx)) bad("face has a non-numeric vertex index '" + guard::printable(tok.substr(0, 40)) + "'");
+                long long resolved = idx < 0 ? static_cast<long long>(nv) + idx : idx - 1;
+                if (idx == 0 || resolved < 0 || resolved >= static_cast<long long>(nv))
+                    bad("face refers to vertex " + std::to_string(idx) + " but only " + std::to_string(nv) + " vertices precede it");
+            }
+            triangles += toks.size() - 2;
+            guard::at_most(triangles, limits.max_faces, "max_faces", path + ":" + std::to_string(lines.number()) + ": the triangle count");
+        }
+    }
+    return out;
+}
+
+void check_off(const std::string& path, const std::string& text, const Limits& limits) {
+    Lines lines(text);
+    std::string line;
+    auto bad = [&](const std::string& what) {
+        throw Error(Status::invalid_mesh, path + ":" + std::to_string(lines.number()) + ": " + what);
+    };
+    // The next line holding something other than a comment, as tokens.
+    auto next_tokens = [&](std::vector<std::string>& toks) {
+        while (lines.next(line)) {
+            std::size_t hash = line.find('#');
+            if (hash != std::string::npos) line.erase(hash);
+            toks = tokens(line);
+            if (!toks.empty()) return true;
+        }
+        return false;
+    };
+    std::vector<std::string> toks;
+    if (!next_tokens(toks)) bad("OFF file has no header");
+    std::size_t first = 0;
+    const std::string& key = toks[0];
+    if (key.size() >= 3 && key.compare(key.size() - 3, 3, "OFF") == 0) {
+        const std::string prefix = key.substr(0, key.size() - 3);
+        for (const char* allowed : {"", "C", "N", "NC", "CN", "ST", "STC", "STN", "STNC", "STCN"}) {
+            if (prefix == allowed) { first = 1; break; }
+        }
+        if (first == 0) bad("OFF variant '" + guard::printable(key.substr(0, 40)) + "' is not supported (4D and nD OFF are not meshes of 3D points)");
+        if (toks.size() > 1 && toks[1] == "BINARY") bad("binary OFF is not supported");
+    }
+    std::vector<std::string> counts(toks.begin() + static_cast<std::ptrdiff_t>(first), toks.end());
+    if (counts.empty() && !next_tokens(counts)) bad("OFF header is incomplete (no vertex and face counts)");
+    long long nv = 0, nf = 0;
+    if (counts.size() < 2 || !to_long(counts[0], nv) || !to_long(counts[1], nf)) bad("OFF header has no vertex and face counts");
+    if (nv <= 0 || nf < 0) bad("OFF header has invalid counts");
+    guard::at_most(static_cast<std::uint64_t>(nv), limits.max_vertices, "max_vertices", path + ": the OFF header's vertex count");
+    guard::at_most(static_cast<std::uint64_t>(nf), limits.max_faces, "max_faces", path + ": the OFF header's face count");
+    for (long long v = 0; v < nv; ++v) {
+        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(v) + " of " + std::to_string(nv) + " vertices");
+        if (toks.size() < 3) bad("vertex " + std::to_string(v) + " has fewer than 3 coordinates");
+        for (int k = 0; k < 3; ++k) {
+            char* end = nullptr;
+            double d = std::strtod(toks[static_cast<std::size_t>(k)].c_str(), &end);
+            if (*end != '\0') bad("vertex " + std::to_string(v) + " has a coordinate that is not a number");
+            if (!std::isfinite(d)) bad("vertex " + std::to_string(v) + " has a non-finite coordinate");
+        }
+    }
+    std::uint64_t triangles = 0;
+    for (long long q = 0; q < nf; ++q) {
+        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(q) + " of " + std::to_string(nf) + " faces");
+        long long n = 0;
+        if (!to_long(toks[0], n) || n < 3) bad("face " + std::to_string(q) + " does not start with a corner count of 3 or more");
+        guard::at_most(static_cast<std::uint64_t>(n), limits.max_polygon_vertices, "max_polygon_vertices",
+                       path + ":" + std::to_string(lines.number()) + ": face " + std::to_string(q) + "'s vertex count");
+        if (toks.size() < static_cast<std::size_t>(n) + 1) bad("face " + std::to_string(q) + " has fewer indices than its count");
+        for (long long k = 1; k <= n; ++k) {
+            long long idx = 0;
+            if (!to_long(toks[static_cast<std::size_t>(k)], idx) || idx < 0 || idx >= nv)
+                bad("face " + std::to_string(q) + " refers to vertex '" + guard::printable(toks[static_cast<std::size_t>(k)].substr(0, 40)) +
+                    "' of " + std::to_string(nv));
+        }
+        triangles += static_cast<std::uint64_t>(n) - 2;
+        guard::at_most(triangles, limits.max_faces, "max_faces", path + ": the triangle count");
+    }
+}
+
+void check_stl(const std::string& path, const std::string& bytes, const Limits& limits) {
+    const bool ascii = bytes.compare(0, 5, "solid") == 0 && bytes.find("facet", 0) != std::string::npos &&
+                       bytes.size() >= 84 && bytes.find('\0', 0) == std::string::npos;
+    if (ascii) {
+        std::uint64_t facets = 0;
+        for (std::size_t at = bytes.find("facet"); at != std::string::npos; at = bytes.find("facet", at + 5))
+            if (bytes.compare(at >= 3 ? at - 3 : at, 3, "end") != 0) ++facets;
+        guard::at_most(facets, limits.max_faces, "max_faces", path + ": the STL's facet count");
+        return;
+    }
+    if (bytes.size() < 84) throw Error(Status::invalid_mesh, path + ": binary STL of " + std::to_string(bytes.size()) + " bytes is shorter than its 84-byte header");
+    std::uint32_t count = 0;
+    std::memcpy(&count, bytes.data() + 80, 4);
+    guard::at_most(count, limits.max_faces, "max_faces", path + ": the STL header's facet count");
+    const std::uint64_t need = 84 + 50ull * count;
+    if (bytes.size() < need)
+        throw Error(Status::invalid_mesh, path + ": file is truncated: its STL header declares " + std::to_string(count) +
+                                              " facets (" + std::to_string(need) + " bytes), the file has " +
+                                              std::to_string(bytes.size()));
+}
+
+}  // namespace io
+}  // namespace meshmark
