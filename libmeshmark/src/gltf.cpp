@@ -30,6 +30,7 @@
 #include "draco/core/encoder_buffer.h"
 #include "draco/mesh/mesh.h"
 
+#include "input_guard.hpp"
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
 #include "gltf_resource.hpp"
@@ -253,6 +254,8 @@ Format format_for(const std::string& path) {
 }
 
 bool is_asset_record(const std::string& text) {
+    // too deep to parse here: the record reader refuses it and says why
+    if (guard::json_too_deep(text, current_limits().max_json_depth) != std::string::npos) return false;
     json j = json::parse(text, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return false;
     auto it = j.find("kind");
@@ -390,7 +393,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             std::uint32_t clen, ctype;
             std::memcpy(&clen, bytes.data() + pos, 4);
             std::memcpy(&ctype, bytes.data() + pos + 4, 4);
-            if (pos + 8 + static_cast<std::size_t>(clen) > length)
+            if (static_cast<std::uint64_t>(pos) + 8 + clen > length)
                 bad("truncated .glb: chunk " + std::to_string(chunk) + " declares " + std::to_string(clen) +
                     " bytes, only " + std::to_string(length - pos - 8) + " remain");
             if (chunk == 0) {
@@ -406,6 +409,9 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
     } else {
         json_text = bytes;
     }
+    const Limits limits = current_limits();
+    guard::json_text(json_text, limits.max_file_bytes, "max_file_bytes", limits.max_json_depth, "glTF JSON",
+                     Status::invalid_mesh);
     doc = json::parse(json_text, nullptr, false);
     if (doc.is_discarded()) {
         // parse again with exceptions to get the position of the error
@@ -422,7 +428,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
         auto a = doc.find("asset");
         if (a == doc.end() || !a->is_object() || !a->contains("version")) bad("glTF JSON has no asset.version");
         std::string v = (*a)["version"].is_string() ? (*a)["version"].get<std::string>() : "";
-        if (v.empty() || v[0] != '2') bad("glTF asset.version '" + v + "' is not 2.x");
+        if (v.empty() || v[0] != '2') bad("glTF asset.version '" + guard::printable(v) + "' is not 2.x");
     }
     for (const char* ext : {"extensionsRequired"}) {
         auto it = doc.find(ext);
@@ -433,7 +439,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             if (n != "KHR_draco_mesh_compression" && n != "KHR_mesh_quantization" &&
                 n != "KHR_texture_transform" && n != "KHR_materials_unlit" && n.rfind("KHR_materials_", 0) != 0 &&
                 n != "KHR_texture_basisu" && n != "EXT_texture_webp")
-                bad("the asset requires extension " + n + ", which meshmark cannot read");
+                bad("the asset requires extension " + guard::printable(n) + ", which meshmark cannot read");
         }
     }
 
@@ -446,6 +452,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             const json& b = bs[i];
             if (!b.is_object()) bad(where + " is not an object");
             long long len = need_int(b, "byteLength", where);
+            guard::at_most(static_cast<std::uint64_t>(len), limits.max_file_bytes, "max_file_bytes", where + ": byteLength");
             std::string data;
             int kind;
             auto uri = b.find("uri");
@@ -501,8 +508,10 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             if (b >= static_cast<long long>(buffers.size()))
                 bad(where + ": buffer " + std::to_string(b) + " does not exist (the asset has " +
                     std::to_string(buffers.size()) + ")");
-            if (static_cast<std::size_t>(off + len) > buffers[static_cast<std::size_t>(b)].size())
-                bad(where + ": bytes " + std::to_string(off) + ".." + std::to_string(off + len) +
+            std::uint64_t end = 0;
+            if (!guard::add(static_cast<std::uint64_t>(off), static_cast<std::uint64_t>(len), end) ||
+                end > buffers[static_cast<std::size_t>(b)].size())
+                bad(where + ": bytes " + std::to_string(off) + " + " + std::to_string(len) +
                     " are out of range of buffer " + std::to_string(b) + " (" +
                     std::to_string(buffers[static_cast<std::size_t>(b)].size()) + " bytes)");
         }
@@ -518,9 +527,17 @@ Layout Asset::Impl::layout(long long acc, const std::string& where) const {
     if (!component_size(L.ct)) bad(aw + ": componentType " + std::to_string(L.ct) + " is not a glTF type");
     if (!a.contains("type") || !a["type"].is_string()) bad(aw + ": missing 'type'");
     L.comps = type_components(a["type"].get<std::string>());
-    if (!L.comps) bad(aw + ": type '" + a["type"].get<std::string>() + "' is not a glTF type");
+    if (!L.comps) bad(aw + ": type '" + guard::printable(a["type"].get<std::string>()) + "' is not a glTF type");
     L.normalized = a.contains("normalized") && a["normalized"].is_boolean() && a["normalized"].get<bool>();
-    L.count = static_cast<std::size_t>(need_int(a, "count", aw));
+    const long long count = need_int(a, "count", aw);
+    {
+        // the largest accessor a mesh within the limits needs: its triangles' indices
+        const Limits limits = current_limits();
+        std::uint64_t values = 0;
+        if (!guard::mul(static_cast<std::uint64_t>(count), static_cast<std::uint64_t>(L.comps), values)) values = ~0ull;
+        guard::at_most(values, 3 * limits.max_faces, "3 x max_faces", aw + ": count x components");
+    }
+    L.count = static_cast<std::size_t>(count);
     L.sparse = a.contains("sparse");
     std::size_t esize = static_cast<std::size_t>(component_size(L.ct) * L.comps);
     if (a.contains("bufferView")) {
@@ -536,7 +553,12 @@ Layout Asset::Impl::layout(long long acc, const std::string& where) const {
         if (L.stride == 0) L.stride = esize;
         if (L.stride < esize) bad(vw + ": byteStride " + std::to_string(L.stride) + " is smaller than the element (" +
                                   std::to_string(esize) + " bytes)");
-        std::size_t need = L.count == 0 ? 0 : aoff + L.stride * (L.count - 1) + esize;
+        std::uint64_t span = 0, need = 0;
+        const bool fits = L.count == 0 || (guard::mul(L.stride, L.count - 1, span) && guard::add(span, aoff, need) &&
+                                           guard::add(need, esize, need));
+        if (!fits) bad(aw + ": byteOffset " + std::to_string(aoff) + " + byteStride " + std::to_string(L.stride) +
+                       " x (count " + std::to_string(L.count) + " - 1) overflows");
+        if (L.count == 0) need = 0;
         if (need > vlen) {
             std::ostringstream os;
             os << aw << " out of range of bufferView " << bv << " (" << L.count << " elements need " << need
@@ -562,6 +584,7 @@ std::vector<double> Asset::Impl::read_accessor(long long acc, const std::string&
         std::string aw = where + ": accessor " + std::to_string(acc) + " sparse";
         const json& sp = doc["accessors"][static_cast<std::size_t>(acc)]["sparse"];
         std::size_t n = static_cast<std::size_t>(need_int(sp, "count", aw));
+        if (n > L.count) bad(aw + ": count " + std::to_string(n) + " is more than the accessor's " + std::to_string(L.count));
         if (!sp.contains("indices") || !sp.contains("values")) bad(aw + ": missing indices or values");
         const json& si = sp["indices"];
         const json& sv = sp["values"];
@@ -571,7 +594,9 @@ std::vector<double> Asset::Impl::read_accessor(long long acc, const std::string&
             std::size_t voff = static_cast<std::size_t>(get_int(v, "byteOffset", 0, aw));
             std::size_t vlen = static_cast<std::size_t>(need_int(v, "byteLength", aw));
             std::size_t poff = static_cast<std::size_t>(get_int(part, "byteOffset", 0, aw));
-            if (poff + elem * n > vlen) bad(aw + " " + what + " out of range of bufferView " + std::to_string(bv));
+            std::uint64_t bytes = 0, end = 0;
+            if (!guard::mul(elem, n, bytes) || !guard::add(bytes, poff, end) || end > vlen)
+                bad(aw + " " + what + " out of range of bufferView " + std::to_string(bv));
             off = voff + poff;
             return reinterpret_cast<const unsigned char*>(
                 buffers[static_cast<std::size_t>(need_int(v, "buffer", aw))].data());
@@ -686,7 +711,7 @@ void Asset::Impl::build() {
         MeshPart part;
         part.mesh_index = static_cast<int>(mi);
         if (m.is_object() && m.contains("name") && m["name"].is_string()) part.name = m["name"].get<std::string>();
-        std::string mw = "mesh " + std::to_string(mi) + (part.name.empty() ? "" : " '" + part.name + "'");
+        std::string mw = "mesh " + std::to_string(mi) + (part.name.empty() ? "" : " '" + guard::printable(part.name) + "'");
         if (!m.is_object() || !m.contains("primitives") || !m["primitives"].is_array())
             bad(mw + ": missing 'primitives'");
         MeshData md;
@@ -744,6 +769,11 @@ void Asset::Impl::build() {
                     const std::string& buf = buffers[static_cast<std::size_t>(need_int(v, "buffer", blob.where))];
                     decode_draco(blob, buf.substr(off, len));
                     if (blob.pos_att < 0) bad(blob.where + ": Draco data has no POSITION attribute");
+                    {
+                        const Limits limits = current_limits();
+                        guard::at_most(blob.mesh->num_points(), limits.max_vertices, "max_vertices", blob.where + ": the vertex count");
+                        guard::at_most(blob.mesh->num_faces(), limits.max_faces, "max_faces", blob.where + ": the face count");
+                    }
                     bi = static_cast<int>(blobs.size());
                     blobs.push_back(std::move(blob));
                     blob_of_view[bv] = bi;
@@ -783,7 +813,7 @@ void Asset::Impl::build() {
                         if (!da.contains(name)) return -1;
                         long long uid = get_int(da, name, 0, pw + " KHR_draco_mesh_compression");
                         int id = dm.GetAttributeIdByUniqueId(static_cast<std::uint32_t>(uid));
-                        if (id < 0) bad(pw + ": Draco attribute id " + std::to_string(uid) + " for " + name + " is not in the Draco data");
+                        if (id < 0) bad(pw + ": Draco attribute id " + std::to_string(uid) + " for " + guard::printable(name) + " is not in the Draco data");
                         return id;
                     };
                     prim.d_normal = att_id("NORMAL");
@@ -863,7 +893,7 @@ void Asset::Impl::build() {
                 const MeshPart& other = parts[static_cast<std::size_t>(src.owner_mesh)];
                 unusable.push_back("its positions (" + std::string(src.draco ? "Draco data" : "accessor " + std::to_string(src.accessor)) +
                                    ") are shared with mesh " + std::to_string(other.mesh_index) +
-                                   (other.name.empty() ? "" : " '" + other.name + "'"));
+                                   (other.name.empty() ? "" : " '" + guard::printable(other.name) + "'"));
             }
             if (std::find(md.sources.begin(), md.sources.end(), prim.source) == md.sources.end())
                 md.sources.push_back(prim.source);

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "input_guard.hpp"
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
 #include "internal.hpp"
@@ -28,7 +29,7 @@ const char* kRecordKind = "meshmark-asset-record";
 const int kRecordVersion = 1;
 
 std::string mesh_label(int index, const std::string& name) {
-    return "mesh " + std::to_string(index) + (name.empty() ? "" : " '" + name + "'");
+    return "mesh " + std::to_string(index) + (name.empty() ? "" : " '" + guard::printable(name) + "'");
 }
 
 std::size_t wanted_bits(const meshmark::EmbedOptions& e) {
@@ -36,6 +37,8 @@ std::size_t wanted_bits(const meshmark::EmbedOptions& e) {
 }
 
 json parse_json(const std::string& text, Status code, const std::string& what) {
+    const Limits limits = current_limits();
+    guard::json_text(text, limits.max_record_bytes, "max_record_bytes", limits.max_json_depth, what, code);
     json j = json::parse(text, nullptr, false);
     if (j.is_discarded()) throw Error(code, what + " is not valid JSON");
     return j;

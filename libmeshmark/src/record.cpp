@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "input_guard.hpp"
 #include "internal.hpp"
 
 namespace meshmark {
@@ -117,7 +118,26 @@ std::string Record::to_json() const {
     return j.dump(1) + "\n";
 }
 
+namespace {
+// The member key of j, which must be an object: a missing or mistyped
+// section names itself instead of surfacing as the JSON library's error.
+const json& section(const json& j, const char* key) {
+    auto it = j.find(key);
+    if (it == j.end()) bad_record(std::string("missing field '") + key + "'");
+    return *it;
+}
+
+const json& object_section(const json& j, const char* key) {
+    const json& s = section(j, key);
+    if (!s.is_object()) bad_record(std::string("'") + key + "' is not an object");
+    return s;
+}
+}  // namespace
+
 Record Record::from_json(const std::string& text) {
+    const Limits limits = current_limits();
+    guard::json_text(text, limits.max_record_bytes, "max_record_bytes", limits.max_json_depth, "record",
+                     Status::invalid_record);
     json j;
     try {
         j = json::parse(text);
@@ -145,8 +165,7 @@ Record Record::from_json(const std::string& text) {
 
     Record r;
     r.format_version = version;
-    const json& p = j.at("params");
-    if (!p.is_object()) bad_record("'params' is not an object");
+    const json& p = object_section(j, "params");
     r.params.sigma = get_num(p, "sigma", "params");
     r.params.growing_fraction = get_num(p, "growing_fraction", "params");
     r.params.min_patch = get_num(p, "min_patch", "params");
@@ -202,13 +221,13 @@ Record Record::from_json(const std::string& text) {
     }
     const std::string code = r.codeword();
 
-    const json& a = j.at("anchors");
+    const json& a = section(j, "anchors");
     if (!a.is_array() || a.size() != 3) bad_record("'anchors' must be an array of 3 indices");
     for (int k = 0; k < 3; ++k) {
         if (!a[k].is_number_integer()) bad_record("anchor index is not an integer");
         r.anchors[k] = a[k].get<int>();
     }
-    const json& ref = j.at("reference");
+    const json& ref = object_section(j, "reference");
     r.diag_over_sqrt_area = get_num(ref, "diag_over_sqrt_area", "reference");
     r.anchor_length = get_num(ref, "anchor_length", "reference");
     r.surface_area = get_num(ref, "surface_area", "reference");
@@ -216,15 +235,17 @@ Record Record::from_json(const std::string& text) {
     if (!(r.threshold >= 0)) bad_record("reference.threshold must not be negative");
     if (!(r.diag_over_sqrt_area > 0)) bad_record("reference.diag_over_sqrt_area must be positive");
     if (!(r.surface_area > 0)) bad_record("reference.surface_area must be positive");
-    const json& mesh = j.at("mesh");
+    const json& mesh = object_section(j, "mesh");
     r.vertex_count = get<std::size_t>(mesh, "vertices", "mesh");
     r.face_count = get<std::size_t>(mesh, "faces", "mesh");
     // Optional (records before 2026-12-15 lack it): the welded surface's
     // vertex count, which the vertex-order hints' indices refer to.
     if (mesh.contains("welded_vertices")) r.welded_vertex_count = get<std::size_t>(mesh, "welded_vertices", "mesh");
     r.psnr = get_num(j, "psnr", "the record");
-    const json& ps = j.at("patches");
+    const json& ps = section(j, "patches");
     if (!ps.is_array()) bad_record("'patches' is not an array");
+    guard::at_most(ps.size(), limits.max_record_patches, "max_record_patches", "record: its patch count",
+                   Status::invalid_record);
     if (ps.size() < r.bits.size())
         bad_record("has " + std::to_string(ps.size()) + " patches for " + std::to_string(r.bits.size()) + " bits");
     if (r.mask.size() != ps.size())
@@ -233,18 +254,19 @@ Record Record::from_json(const std::string& text) {
     for (std::size_t i = 0; i < ps.size(); ++i) {
         const json& q = ps[i];
         std::string where = "patch " + std::to_string(i);
+        if (!q.is_object()) bad_record(where + " is not an object");
         RecordPatch rp;
         rp.salient = get_num(q, "salient", where.c_str());
         rp.salient_marked = get_num(q, "salient_marked", where.c_str());
         rp.gain = get_num(q, "gain", where.c_str());
         rp.area = get_num(q, "area", where.c_str());
-        const json& d = q.at("dist");
+        const json& d = section(q, "dist");
         if (!d.is_array() || d.size() != 3) bad_record(where + ": 'dist' must hold 3 numbers");
         for (int k = 0; k < 3; ++k) {
             if (!d[k].is_number()) bad_record(where + ": 'dist' must hold 3 numbers");
             rp.dist[k] = dec(d[k].get<double>());
         }
-        const json& c = q.at("centre");
+        const json& c = section(q, "centre");
         if (!c.is_array() || c.size() != 3) bad_record(where + ": 'centre' must hold 3 numbers");
         for (int k = 0; k < 3; ++k) {
             if (!c[k].is_number() || !std::isfinite(c[k].get<double>())) bad_record(where + ": 'centre' must hold 3 finite numbers");
@@ -260,7 +282,7 @@ Record Record::from_json(const std::string& text) {
                 bad_record(where + ": boundary_clearance must be between 0 and 1");
         }
         if (q.contains("shape")) {  // optional: written since 2026-12-15
-            const json& sh = q.at("shape");
+            const json& sh = section(q, "shape");
             if (!sh.is_object()) bad_record(where + ": 'shape' must be an object");
             auto hops = sh.find("hops");
             auto count = sh.find("count");
