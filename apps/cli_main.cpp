@@ -10,6 +10,7 @@
 #include "cli_main.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +27,7 @@
 #include <vector>
 
 #include "meshmark/io.hpp"
+#include "meshmark/limits.hpp"
 #include "meshmark/meshmark.hpp"
 #include "meshmark/output.hpp"
 #ifdef MESHMARK_CLI_WITH_GLTF
@@ -66,6 +68,9 @@ const char* kHelp =
     "glTF input: --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
     "                                inside the asset's own folder)\n"
     "other options: --timings (print stage times to stderr)\n"
+    "               --limit NAME=N  raise or lower an input limit (repeatable; N = 0: its default):\n"
+    "                 file_bytes (512 MiB), vertices (10 000 000), faces (20 000 000), polygon_vertices (256),\n"
+    "                 vertex_faces (1 024), json_depth (64), record_bytes (16 MiB), record_patches (1 024)\n"
     "formats: .obj .ply .off .stl"
 #ifdef MESHMARK_CLI_WITH_GLTF
     " .glb .gltf"
@@ -77,6 +82,7 @@ struct Args {
     std::string command;
     std::vector<std::string> positional;
     std::map<std::string, std::string> opts;
+    std::vector<std::string> limits;  // the values of every --limit, in order
     bool has(const std::string& k) const { return opts.count(k) > 0; }
     std::string get(const std::string& k, const std::string& def = "") const {
         auto it = opts.find(k);
@@ -102,7 +108,13 @@ Args parse(int argc, char** argv) {
             bool flag = false, valued = false;
             for (const char* f : kFlags) flag |= key == f;
             for (const char* v : kValued) valued |= key == v;
-            if (flag) {
+            if (key == "--limit") {
+                if (eq == std::string::npos) {
+                    if (i + 1 >= argc) throw Usage("option --limit needs NAME=N");
+                    value = argv[++i];
+                }
+                a.limits.push_back(value);
+            } else if (flag) {
                 if (eq != std::string::npos) throw Usage("option " + key + " takes no value");
                 a.opts[key] = "1";
             } else if (valued) {
@@ -119,6 +131,34 @@ Args parse(int argc, char** argv) {
         }
     }
     return a;
+}
+
+// The process-wide input limits, with each --limit NAME=N applied.
+void apply_limits(const Args& a) {
+    Limits l;
+    for (const std::string& item : a.limits) {
+        const auto eq = item.find('=');
+        const std::string name = item.substr(0, eq);
+        const std::string value = eq == std::string::npos ? "" : item.substr(eq + 1);
+        char* end = nullptr;
+        errno = 0;
+        const unsigned long long n = std::strtoull(value.c_str(), &end, 10);
+        if (value.empty() || *end || errno || value[0] == '-') throw Usage("--limit " + name + " needs a non-negative integer");
+        auto fit32 = [&](std::uint32_t& field) {
+            if (n > 0xffffffffull) throw Usage("--limit " + name + " is at most 4294967295");
+            field = static_cast<std::uint32_t>(n);
+        };
+        if (name == "file_bytes") l.max_file_bytes = n;
+        else if (name == "vertices") l.max_vertices = n;
+        else if (name == "faces") l.max_faces = n;
+        else if (name == "polygon_vertices") fit32(l.max_polygon_vertices);
+        else if (name == "vertex_faces") fit32(l.max_vertex_faces);
+        else if (name == "json_depth") fit32(l.max_json_depth);
+        else if (name == "record_bytes") l.max_record_bytes = n;
+        else if (name == "record_patches") fit32(l.max_record_patches);
+        else throw Usage("unknown limit '" + name + "'");
+    }
+    set_limits(l);
 }
 
 double num(const Args& a, const std::string& key, double def) {
@@ -586,6 +626,21 @@ private:
     struct sigaction old_[kCount];
 };
 constexpr int SignalGuard::kSignals[SignalGuard::kCount];
+// A message as one printable line: control characters (a newline or an
+// escape sequence from a name in a file) are written as \xHH.
+std::string one_line(const std::string& message) {
+    std::string out;
+    for (unsigned char c : message) {
+        if (c >= 0x20 && c != 0x7f) {
+            out += static_cast<char>(c);
+        } else {
+            char hex[8];
+            std::snprintf(hex, sizeof hex, "\\x%02x", c);
+            out += hex;
+        }
+    }
+    return out;
+}
 
 int exit_code(Status s) {
     switch (s) {
@@ -610,6 +665,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
         }
         Args a = parse(argc, argv);
         SignalGuard signals;
+        apply_limits(a);
         if (a.command == "embed") return cmd_embed(a);
         if (a.command == "detect") return cmd_detect(a);
         if (a.command == "recover") return cmd_recover(a);
@@ -617,16 +673,16 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
         if (a.command == "compare") return cmd_compare(a);
         throw Usage("unknown command '" + a.command + "'");
     } catch (const Usage& e) {
-        std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", e.what());
+        std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", one_line(e.what()).c_str());
         return 2;
     } catch (const Error& e) {
-        std::fprintf(stderr, "meshmark: error: %s\n", e.what());
+        std::fprintf(stderr, "meshmark: error: %s\n", one_line(e.what()).c_str());
         return exit_code(e.code());
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "meshmark: error: out of memory\n");
         return 5;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "meshmark: error: internal: %s\n", e.what());
+        std::fprintf(stderr, "meshmark: error: internal: %s\n", one_line(e.what()).c_str());
         return 5;
     }
 }

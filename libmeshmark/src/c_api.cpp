@@ -8,6 +8,7 @@
 
 #include "meshmark/meshmark.hpp"
 #include "c_api_common.hpp"
+#include "meshmark/limits.hpp"
 
 struct meshmark_record {
     meshmark::Record record;
@@ -74,6 +75,29 @@ const char* meshmark_status_string(meshmark_status s) {
         case MESHMARK_OUT_OF_MEMORY: return "out of memory";
         default: return "unknown status";
     }
+}
+
+meshmark_status meshmark_set_limits(const meshmark_limits* l) {
+    return guard([&] {
+        meshmark::Limits limits;
+        if (l) {
+            if (l->size != 0 && l->size < sizeof(std::size_t))
+                return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_limits.size is too small");
+            auto take = [&](const auto& field, auto& dst) {
+                if (meshmark::capi::has_field(l, &field, sizeof field)) dst = field;
+            };
+            take(l->max_file_bytes, limits.max_file_bytes);
+            take(l->max_vertices, limits.max_vertices);
+            take(l->max_faces, limits.max_faces);
+            take(l->max_polygon_vertices, limits.max_polygon_vertices);
+            take(l->max_vertex_faces, limits.max_vertex_faces);
+            take(l->max_json_depth, limits.max_json_depth);
+            take(l->max_record_patches, limits.max_record_patches);
+            take(l->max_record_bytes, limits.max_record_bytes);
+        }
+        meshmark::set_limits(limits);
+        return MESHMARK_OK;
+    });
 }
 
 meshmark_status meshmark_record_from_json(const char* json, size_t length, meshmark_record** out) {

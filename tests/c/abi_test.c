@@ -130,6 +130,25 @@ int main(void) {
         CHECK(strstr(meshmark_last_error(), "checksum") != NULL, "message: %s", meshmark_last_error());
         free(damaged);
     }
+
+    /* Input limits: a record with more patches than the limit is refused
+     * naming the limit; NULL restores the defaults and it reads again. */
+    {
+        meshmark_limits lim;
+        meshmark_record* r4 = NULL;
+        const char* json = meshmark_record_json(rec);
+        memset(&lim, 0, sizeof lim);
+        lim.size = sizeof lim;
+        lim.max_record_patches = 2;
+        CHECK(meshmark_set_limits(&lim) == MESHMARK_OK, "set_limits: %s", meshmark_last_error());
+        st = meshmark_record_from_json(json, strlen(json), &r4);
+        CHECK(st == MESHMARK_INVALID_RECORD && r4 == NULL, "record over the patch limit: %d", (int)st);
+        CHECK(strstr(meshmark_last_error(), "max_record_patches") != NULL, "message: %s", meshmark_last_error());
+        CHECK(meshmark_set_limits(NULL) == MESHMARK_OK, "set_limits(NULL): %s", meshmark_last_error());
+        st = meshmark_record_from_json(json, strlen(json), &r4);
+        CHECK(st == MESHMARK_OK, "record after the defaults came back: %s", meshmark_last_error());
+        meshmark_record_destroy(r4);
+    }
     {
         meshmark_mesh_desc m3 = mesh;
         meshmark_record* none = NULL;

@@ -96,6 +96,25 @@ typedef struct meshmark_embed_options {
 typedef struct meshmark_record meshmark_record;
 typedef struct meshmark_report meshmark_report;
 
+/* What one input may cost, for the whole process: the readers (files, glTF
+ * bytes, records) refuse an input beyond a limit with MESHMARK_INVALID_MESH
+ * or MESHMARK_INVALID_RECORD and a message naming the limit. A field left 0
+ * keeps its default (in brackets); `size` is sizeof(meshmark_limits) or 0.
+ * meshmark_set_limits(NULL) restores every default. */
+typedef struct meshmark_limits {
+    size_t size;
+    uint64_t max_file_bytes;       /* a file or a glTF buffer [512 MiB] */
+    uint64_t max_vertices;         /* vertices of one mesh [10 000 000] */
+    uint64_t max_faces;            /* triangles of one mesh [20 000 000] */
+    uint32_t max_polygon_vertices; /* corners of one OBJ/OFF/PLY polygon [256] */
+    uint32_t max_vertex_faces;     /* triangles around one vertex [1 024] */
+    uint32_t max_json_depth;       /* nesting of glTF JSON and records [64] */
+    uint32_t max_record_patches;   /* patches of one record [1 024] */
+    uint64_t max_record_bytes;     /* one record's JSON [16 MiB] */
+} meshmark_limits;
+
+MESHMARK_API meshmark_status meshmark_set_limits(const meshmark_limits* limits);
+
 /* ---- records ------------------------------------------------------------ */
 MESHMARK_API meshmark_status meshmark_record_from_json(const char* json, size_t length,
                                                        meshmark_record** out);
