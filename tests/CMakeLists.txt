@@ -69,6 +69,11 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh)
   add_test(NAME cli_writes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
 endif()
+# Every hostile-input case (../shared/hostile or $MESHMARK_HOSTILE) through the CLI.
+if(MESHMARK_WITH_GLTF)
+  add_test(NAME hostile_inputs COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_hostile.py
+           ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
+endif()
 if(MESHMARK_WITH_GLTF AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.sh)
   # the Khronos validator (npm gltf-validator, installed by tests/gltf/setup.sh) on our outputs
   add_test(NAME gltf_validator COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.sh ${CMAKE_BINARY_DIR})

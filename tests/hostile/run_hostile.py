@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Every file in the hostile-input cases (../shared/hostile, or $MESHMARK_HOSTILE)
+through the meshmark CLI: each gives the exit code the table says, a refusal
+is one 'meshmark: error:' line naming the file, and no case takes more than
+10 s or 1 GB. Usage: run_hostile.py path/to/meshmark [wrapper...]
+
+A wrapper (e.g. a sanitizer build's environment) is prepended to every
+command; a sanitizer report on stderr fails the case."""
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+HOSTILE = os.environ.get("MESHMARK_HOSTILE") or os.path.join(HERE, "..", "..", "..", "shared", "hostile")
+CORPUS = os.environ.get("MESHMARK_CORPUS") or os.path.join(HERE, "..", "..", "..", "shared", "corpus")
+SECONDS = 10
+MAX_RSS_KB = 1 << 20  # 1 GB
+
+# (file under HOSTILE, command, extra arguments, wanted exit code, what the error must say)
+# Exit 3: refused; 0/1: read and answered (the valid files, the fan that reads as not detected).
+HORSE = os.path.join(CORPUS, "classic", "correspondence", "horse.obj")
+CASES = [
+    ("accessor_count_overflow.glb", "info", [], 3, "count x components"),
+    ("stride_overflow.glb", "info", [], 3, "overflows"),
+    ("sparse_count_overflow_read.glb", "info", [], 3, "sparse: count"),
+    ("bufferview_offset_signed_overflow.glb", "info", [], 3, "out of range of buffer"),
+    ("gltf_deep_nesting.gltf", "info", [], 3, "max_json_depth"),
+    ("record_deep_nesting.json", "detect-record", [], 3, "max_json_depth"),
+    ("record_missing_params_exit5.json", "detect-record", [], 3, "missing field 'params'"),
+    ("gltf_mesh_name_newline.glb", "info", [], 3, "evil\\nmeshmark"),
+    ("ply_ascii_list_count_4294967295.ply", "info", [], 3, "invalid list length 4294967295"),
+    ("ply_face_before_vertex.ply", "info", [], 3, "is not an integer"),
+    ("obj_mtllib_dev_zero.obj", "info", [], 0, None),
+    ("obj_5000gon_decimated-max.obj", "embed", [], 3, "max_polygon_vertices"),
+    ("coff_tet.off", "info", [], 0, None),
+    ("ply_250_comments.ply", "info", [], 0, None),
+    ("obj_5000gon_decimated-max.obj", "detect", ["obj_5000gon_decimated-max.rec.json"], 3, "max_polygon_vertices"),
+    ("gltf_fan_mode6/spot.gltf", "detect", ["gltf_fan_mode6/spot.rec.json"], 1, None),
+    ("record_4800_patches.json", "detect-record", [], 3, "max_record_patches"),
+    ("stl_spot_b.stl", "info", [], 0, None),
+]
+# Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
+# (claims), stl_spot_b.stl's write failure (the writers, issue 24).
+
+
+def command(mm, case, tmp):
+    name, cmd, extra, _, _ = case
+    path = os.path.join(HOSTILE, name)
+    if cmd == "info":
+        return [mm, "info", path]
+    if cmd == "embed":
+        return [mm, "embed", path, os.path.join(tmp, "out.obj"), "--record", os.path.join(tmp, "r.json"), "--force"]
+    if cmd == "detect":
+        return [mm, "detect", path, "--record", os.path.join(HOSTILE, extra[0])]
+    return [mm, "detect", HORSE, "--record", path]  # detect-record: the record is the hostile file
+
+
+def run(argv):
+    """(exit code or "timeout", stderr, seconds, peak resident KB of the command)."""
+    with tempfile.TemporaryFile() as err:
+        start = time.monotonic()
+        p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err)
+        while True:  # wait4 gives this child's own resource use
+            pid, status, usage = os.wait4(p.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.monotonic() - start > SECONDS:
+                p.kill()
+                pid, status, usage = os.wait4(p.pid, 0)
+                status = None
+                break
+            time.sleep(0.01)
+        seconds = time.monotonic() - start
+        p.returncode = 0  # reaped above; keep Popen from waiting again
+        err.seek(0)
+        text = err.read().decode("utf-8", "replace")
+    code = "timeout" if status is None else os.waitstatus_to_exitcode(status)
+    return code, text, seconds, usage.ru_maxrss
+
+
+def check(mm, wrapper, case, tmp):
+    name, cmd, _, want, says = case
+    code, err, seconds, rss = run(wrapper + command(mm, case, tmp))
+    problems = []
+    if code != want:
+        problems.append(f"exit {code}, wanted {want}")
+    if "Sanitizer" in err or "runtime error:" in err:
+        problems.append("sanitizer report: " + err[:400])
+    lines = err.splitlines()
+    if want == 3:
+        if len(lines) != 1 or not lines[0].startswith("meshmark: error: "):
+            problems.append(f"stderr is not one 'meshmark: error:' line: {err[:300]!r}")
+        elif os.path.basename(name) not in lines[0]:
+            problems.append(f"the error does not name the file: {lines[0][:300]!r}")
+        elif says and says not in lines[0]:
+            problems.append(f"the error does not say {says!r}: {lines[0][:300]!r}")
+    if seconds > SECONDS:
+        problems.append(f"{seconds:.1f} s")
+    if rss > MAX_RSS_KB:
+        problems.append(f"{rss} KB resident")
+    label = f"{cmd} {name}"
+    if problems:
+        print(f"FAIL: {label}: " + "; ".join(problems))
+        return False
+    print(f"ok: {label} (exit {code}, {seconds:.2f} s, {rss // 1024} MB)")
+    return True
+
+
+def main():
+    if len(sys.argv) < 2:
+        sys.exit("usage: run_hostile.py path/to/meshmark [wrapper...]")
+    mm, wrapper = sys.argv[1], sys.argv[2:]
+    if not os.path.isdir(HOSTILE) or not os.path.isfile(HORSE):
+        print(f"FAIL: hostile cases or corpus not found ({HOSTILE}, {HORSE}; set MESHMARK_HOSTILE, MESHMARK_CORPUS)")
+        return 1
+    with tempfile.TemporaryDirectory() as tmp:
+        results = [check(mm, wrapper, case, tmp) for case in CASES]
+    print(f"{sum(results)} passed, {len(results) - sum(results)} failed")
+    return 0 if all(results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
