@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 export MESHMARK_CORPUS ?= $(abspath ../shared/corpus)
 
-.PHONY: all deps build demo test test-cpp test-python test-wasm test-web bench renders clean
+.PHONY: all deps build demo test test-cpp test-sanitize test-python test-wasm test-web fuzz bench renders clean
 
 all: build
 
@@ -21,10 +21,20 @@ demo: build
 	@scripts/demo.sh $(BUILD)
 
 # Every suite; each prints its runner's summary line.
-test: test-cpp test-python test-wasm test-web
+test: test-cpp test-sanitize test-python test-wasm test-web
 
 test-cpp: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# The readers under ASan + UBSan (gcc) over the hostile cases and the fuzz regressions.
+test-sanitize: build
+	tests/fuzz/run-sanitized.sh $(BUILD)
+
+# Each reader's libFuzzer target for FUZZ_SECONDS (default 60) under ASan + UBSan.
+FUZZ_SECONDS ?= 60
+fuzz:
+	@scripts/setup-deps.sh --fuzz
+	FUZZ_SECONDS=$(FUZZ_SECONDS) tests/fuzz/run-fuzz.sh $(BUILD)
 
 test-python: build
 	@if [ -x tests/run-python.sh ]; then tests/run-python.sh $(BUILD); else echo "python suite: not present"; fi

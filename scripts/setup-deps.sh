@@ -5,17 +5,19 @@
 #   scripts/setup-deps.sh --python   also the Python venv (.venv) for the Python suites
 #   scripts/setup-deps.sh --wasm     also Emscripten (+ the WASM build's sources)
 #   scripts/setup-deps.sh --web      also Chromium + node packages for browser tests
+#   scripts/setup-deps.sh --fuzz     also clang-14 with libFuzzer (make fuzz)
 #   scripts/setup-deps.sh --all      everything
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 
-want_python=0; want_wasm=0; want_web=0
+want_python=0; want_wasm=0; want_web=0; want_fuzz=0
 for a in "$@"; do
   case "$a" in
     --python) want_python=1 ;;
     --wasm) want_wasm=1 ;;
     --web) want_web=1 ;;
-    --all) want_python=1; want_wasm=1; want_web=1 ;;
+    --fuzz) want_fuzz=1 ;;
+    --all) want_python=1; want_wasm=1; want_web=1; want_fuzz=1 ;;
     *) echo "setup-deps: unknown option $a" >&2; exit 2 ;;
   esac
 done
@@ -25,6 +27,7 @@ pkgs=(build-essential cmake ninja-build pkg-config libeigen3-dev libopenmesh-dev
 [ $want_python = 1 ] && pkgs+=(python3-venv)
 [ $want_wasm = 1 ] && pkgs+=(emscripten nodejs)
 [ $want_web = 1 ] && pkgs+=(chromium nodejs)
+[ $want_fuzz = 1 ] && pkgs+=(clang-14 libclang-rt-14-dev)
 
 missing=()
 for p in "${pkgs[@]}"; do
