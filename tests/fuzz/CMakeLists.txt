@@ -21,6 +21,9 @@ configure_file(${ROOT}/cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/me
 
 set(sanitize -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 add_compile_options(-O1 -g -ffp-contract=off ${sanitize})
+if(MESHMARK_FUZZ_ENGINE STREQUAL "libfuzzer")
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage of the readers, not only of the targets
+endif()
 add_link_options(${sanitize})
 
 # What the readers need and nothing else.

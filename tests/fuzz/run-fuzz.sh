@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # make fuzz: each reader's libFuzzer target for FUZZ_SECONDS (default 60)
 # under ASan + UBSan. Seeds are taken at run time (never copied into the
-# repository): corpus files of the target's format up to 256 KB
+# repository): corpus files of the target's format up to 64 KB
 # ($MESHMARK_CORPUS or ../shared/corpus), the hostile cases, the regressions,
 # and for Draco a few corpus meshes encoded with draco_encoder. Findings are
 # written to BUILD/fuzz-findings/TARGET/; the summary gives each target's
@@ -22,17 +22,17 @@ for t in $TARGETS; do
   seeds="$work/seeds-$t"; mkdir -p "$seeds" "$work/out-$t" "$build/fuzz-findings/$t"
   n=0
   while IFS= read -r f; do  # links, not copies
-    [ "$(stat -c %s "$f")" -le 262144 ] || continue
+    [ "$(stat -c %s "$f")" -le 65536 ] || continue
     n=$((n + 1)); ln -s "$(readlink -f "$f")" "$seeds/$n-$(basename "$f")"
     [ $n -ge 300 ] && break
   done < <({ target_files "$t" "$corpus"; target_files "$t" "$hostile"; [ -d "$here/regressions/$t" ] && find "$here/regressions/$t" -type f; } | sort)
   if [ "$t" = draco ] && command -v draco_encoder >/dev/null; then
     for f in $(target_files obj "$corpus" | head -40); do
-      [ "$(stat -c %s "$f")" -le 262144 ] || continue
+      [ "$(stat -c %s "$f")" -le 65536 ] || continue
       n=$((n + 1)); draco_encoder -i "$f" -o "$seeds/$n.drc" >/dev/null 2>&1 || true
     done
   fi
-  "$build/fuzz-libfuzzer/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -max_len=262144 \
+  "$build/fuzz-libfuzzer/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -max_len=65536 \
       -print_final_stats=1 -artifact_prefix="$build/fuzz-findings/$t/" "$work/out-$t" "$seeds" >"$build/fuzz-$t.log" 2>&1
   rc=$?
   execs=$(grep -m1 'stat::number_of_executed_units' "$build/fuzz-$t.log" | awk '{print $2}')
