@@ -168,3 +168,16 @@ def test_files(mm, tmp_path, marked_model, corpus):
     with pytest.raises(mm.FileError):
         mm.save(tmp_path / "no" / "such" / "dir" / "x.obj", m.marked, like=m.mesh)
     assert not any(p.name.startswith("x.obj") for p in tmp_path.rglob("*"))
+
+
+def test_input_limits_refuse_and_reset(mm, tmp_path):
+    # a pentagon: refused under a 4-corner polygon limit, read again with the defaults
+    path = tmp_path / "pentagon.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1.5 1 0\nv 0.5 1.6 0\nv -0.5 1 0\nf 1 2 3 4 5\n")
+    mm.set_limits(max_polygon_vertices=4)
+    try:
+        with pytest.raises(mm.InvalidInputError, match="max_polygon_vertices"):
+            mm.load(str(path))
+    finally:
+        mm.set_limits()
+    assert len(mm.load(str(path)).faces) == 3

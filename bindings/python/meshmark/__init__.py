@@ -24,6 +24,7 @@ from ._errors import (
     RecordError,
 )
 from . import _core
+from ._core import set_limits
 from ._api import (
     PARAM_NAMES,
     Analysis,
@@ -45,6 +46,7 @@ from .batch import embed_dir
 __version__ = _core.__version__
 
 __all__ = [
+    "set_limits",
     "embed",
     "detect",
     "recover",

@@ -21,6 +21,16 @@ HAVE_CLI: bool
 HAVE_GLTF: bool
 
 def status_name(code: int) -> str: ...
+def set_limits(
+    max_file_bytes: int = 0,
+    max_vertices: int = 0,
+    max_faces: int = 0,
+    max_polygon_vertices: int = 0,
+    max_vertex_faces: int = 0,
+    max_json_depth: int = 0,
+    max_record_bytes: int = 0,
+    max_record_patches: int = 0,
+) -> None: ...
 
 class Params:
     sigma: float

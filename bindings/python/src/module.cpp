@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "meshmark/io.hpp"
+#include "meshmark/limits.hpp"
 #include "meshmark/meshmark.hpp"
 #include "meshmark/version.h"
 
@@ -310,6 +311,27 @@ PYBIND11_MODULE(_core, m) {
         g_make_error = py::object(errors.attr("_from_status")).release().ptr();
         py::register_exception_translator(&translate_exceptions);
     }
+
+    // Input limits (meshmark/limits.hpp), process-wide: 0 keeps a default.
+    m.def("set_limits",
+          [](std::uint64_t max_file_bytes, std::uint64_t max_vertices, std::uint64_t max_faces,
+             std::uint32_t max_polygon_vertices, std::uint32_t max_vertex_faces, std::uint32_t max_json_depth,
+             std::uint64_t max_record_bytes, std::uint32_t max_record_patches) {
+              meshmark::Limits l;
+              l.max_file_bytes = max_file_bytes;
+              l.max_vertices = max_vertices;
+              l.max_faces = max_faces;
+              l.max_polygon_vertices = max_polygon_vertices;
+              l.max_vertex_faces = max_vertex_faces;
+              l.max_json_depth = max_json_depth;
+              l.max_record_bytes = max_record_bytes;
+              l.max_record_patches = max_record_patches;
+              meshmark::set_limits(l);
+          },
+          py::arg("max_file_bytes") = 0, py::arg("max_vertices") = 0, py::arg("max_faces") = 0,
+          py::arg("max_polygon_vertices") = 0, py::arg("max_vertex_faces") = 0, py::arg("max_json_depth") = 0,
+          py::arg("max_record_bytes") = 0, py::arg("max_record_patches") = 0,
+          "Sets the input limits every reader checks (0: the default; see docs/hostile-input.md).");
 
     m.def("status_name", [](int code) { return std::string(meshmark::status_name(static_cast<Status>(code))); },
           py::arg("code"));
