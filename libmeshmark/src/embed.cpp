@@ -278,6 +278,28 @@ std::vector<int> assign_payload(int n, int nb, const std::vector<std::vector<dou
     return pb;
 }
 
+// Deals the code bits out over a good mark's carriers so that a plane cut
+// leaves the fewest payload bits undecided (place_code_bits). Every carrier
+// embeds its keyed-pattern bit E whatever it carries, so this changes the
+// mask and the record's payload_bit only, never the marked mesh.
+void place_code_bits_of(Record& rec, const Analyzed& a, const Windows& win, const std::vector<int>& pid,
+                        const std::string& E) {
+    std::vector<Vec3> centre;
+    std::vector<double> radius;
+    for (int p : pid) {
+        centre.push_back(win.centre[p]);
+        radius.push_back(win.radius[p]);
+    }
+    const int nb = static_cast<int>(rec.bits.size());
+    const std::vector<int> code_of = place_code_bits(a.surface, a.metrics, centre, radius, nb, rec.parity);
+    const std::string cw = rec.codeword();
+    for (std::size_t i = 0; i < pid.size(); ++i) {
+        if (code_of[i] == rec.patches[i].payload_bit) continue;
+        rec.patches[i].payload_bit = code_of[i];
+        rec.mask[i] = static_cast<char>('0' + ((cw[static_cast<std::size_t>(code_of[i])] - '0') ^ (E[i] - '0')));
+    }
+}
+
 // Responses of clusters of windows whose systems touch, by the windows in
 // embedding order: kept across attempts, which mostly differ by one window.
 using ResponseCache = std::map<std::vector<int>, std::vector<Response>>;
@@ -400,7 +422,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     // carriers beyond kMaxChecks checks. The embedded levels are the keyed
     // pattern E either way, so the mark itself does not depend on the code;
     // assign_payload's spread copies still say which carriers the
-    // dominant-carrier rule may drop.
+    // dominant-carrier rule may drop. Once the mark is good, its code bits
+    // are dealt out over the carriers (place_code_bits_of), which, for the
+    // same reason, changes the record only.
     const std::vector<int> pb = assign_payload(m, nb, Go);
     rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
     rec.format_version = rec.parity.empty() ? 4 : 5;
@@ -584,6 +608,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         for (int i = 0; i < m; ++i) rec.patches[i].salient_marked = rep.per_patch[i].salient_found;
         if (good) {
             out.ok = true;
+            place_code_bits_of(out.rec, a, win, pid, E);
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
             out.patch_of = pid;
             out.spread = pb;

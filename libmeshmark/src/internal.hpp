@@ -278,6 +278,14 @@ constexpr int kMaxChecks = 16;     // carriers beyond bits + kMaxChecks repeat p
 // '1' at the payload bits check k adds up. Empty when r is 0 or nb >
 // kMaxCodedBits.
 std::vector<std::string> parity_rows(int nb, int r);
+// ---------------------------------------------------------------- placement.cpp
+// The code bit each carrier (window centre and radius, embedding order)
+// takes: a permutation of 0 .. nb + parity.size() - 1 chosen so that simulated
+// plane cuts leave the fewest payload bits undecided (docs/method.md §6,
+// "where the code bits go"); the identity where there are no checks or
+// carriers repeat bits.
+std::vector<int> place_code_bits(const Surface& s, const Metrics& m, const std::vector<Vec3>& centre,
+                                 const std::vector<double>& radius, int nb, const std::vector<std::string>& parity);
 // One carrier's evidence for the decoder: the code bit it carries (payload
 // bit, or bits.size() + k for check k), the bit it reads and its weight.
 struct CodeVote {

@@ -48,6 +48,10 @@ constexpr double kMaxExtraCarrierGain = 2.0;
 // Under a PSNR budget a carrier with more than this share of the displacement is left out (euclid/dragon.ply).
 constexpr double kDominantShare = 0.6;
 
+// ---- embedding: where the code bits go (docs/method.md §6)
+// Shares of the area the simulated plane cuts remove (development crops: bits left undecided, docs/tuning.md).
+constexpr double kPlacementCuts[] = {0.1, 0.2, 0.3};
+
 }  // namespace tuning
 }  // namespace detail
 }  // namespace meshmark

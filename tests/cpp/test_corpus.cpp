@@ -260,6 +260,43 @@ TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
     }
 }
 
+// Where the code bits go (docs/method.md §6): libigl/armadillo with the
+// evaluation's mark (16 carriers: 12 payload bits, 4 checks) cut by 20 % in
+// the evaluation's third direction loses 4 carriers. With the payload bits on
+// the first 12 carriers in geodesic order (the record as written before the
+// code bits were dealt out, rebuilt from this one: every carrier embeds the
+// same keyed bit either way, so the mark is the same) the 4 lost carriers
+// leave 3 payload bits undecided; dealt out over the carriers, none. The
+// decision and each carrier's reading are the same for both records.
+TEST(Corpus, CodeBitsDealtOutLeaveACropsPayloadDecided) {
+    Marked mk = mark("classic/libigl/armadillo.obj", 6194609712126442013ull);
+    const Record& now = mk.record;
+    ASSERT_EQ(now.patches.size(), 16u);
+    Record before = now;
+    const std::string cw = now.codeword();
+    for (std::size_t i = 0; i < before.patches.size(); ++i) {
+        before.patches[i].payload_bit = static_cast<int>(i);
+        before.mask[i] = static_cast<char>('0' + ((cw[i] - '0') ^ before.patches[i].embedded));
+    }
+    before = Record::from_json(before.to_json());  // a valid record, as the embedder wrote it
+    EXPECT_NE(before.to_json(), now.to_json()) << "the code bits should not sit in geodesic order here";
+    const double dir[3] = {0.71911068, 0.59315511, -0.36200394};
+    const Mesh cut = cropped(mk.marked, dir, 0.2);
+    const Report r_now = detect(cut, now), r_before = detect(cut, before);
+    EXPECT_EQ(r_now.carriers_read, 12) << r_now.to_json();
+    EXPECT_EQ(r_now.bits, now.bits) << r_now.to_json();
+    EXPECT_EQ(r_now.ber, 0.0);
+    EXPECT_EQ(std::count(r_before.bits.begin(), r_before.bits.end(), '?'), 3) << r_before.to_json();
+    EXPECT_EQ(r_before.detected, r_now.detected);
+    EXPECT_EQ(r_before.p_value, r_now.p_value);
+    EXPECT_EQ(r_before.carriers_correct, r_now.carriers_correct);
+    ASSERT_EQ(r_before.per_patch.size(), r_now.per_patch.size());
+    for (std::size_t i = 0; i < r_now.per_patch.size(); ++i) {
+        EXPECT_EQ(r_before.per_patch[i].located, r_now.per_patch[i].located);
+        EXPECT_EQ(r_before.per_patch[i].relative_change, r_now.per_patch[i].relative_change);
+    }
+}
+
 // Position quantization to `bits` per axis over the bounding box (the
 // evaluation's quantize attack): the vertex order is kept, and vertices that
 // land on one grid point merge in the suspect's weld.
@@ -293,7 +330,9 @@ TEST(Corpus, UnreadBitTakesItsRaisedCarrier) {
         Report rep = detect(quantized(mk.marked, 9), mk.record);
         EXPECT_TRUE(rep.detected) << c.model << ": " << rep.to_json();
         EXPECT_EQ(rep.bits, rep.expected_bits) << c.model << ": " << rep.to_json();
-        // The bit that no carrier gave.
+        // The bits whose own carrier gave none (one before the code bits were
+        // dealt out over the carriers, two since on rocker-arm: the second
+        // unread carrier now holds a payload bit instead of a check).
         int guessed = 0;
         for (std::size_t b = 0; b < rep.bits.size(); ++b) {
             bool any = false;
@@ -301,7 +340,7 @@ TEST(Corpus, UnreadBitTakesItsRaisedCarrier) {
                 if (p.payload_bit == static_cast<int>(b) && p.bit != '?') any = true;
             guessed += !any && rep.bits[b] != '?';
         }
-        EXPECT_EQ(guessed, 1) << c.model << ": " << rep.to_json();
+        EXPECT_GE(guessed, 1) << c.model << ": " << rep.to_json();
     }
 }
 

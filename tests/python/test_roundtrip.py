@@ -26,8 +26,9 @@ def test_roundtrip(mm, marked_model, rel):
     assert rec.vertex_count == len(v) and rec.face_count == len(f)
     # one or more carriers per payload bit (up to two by default)
     assert len(m.bits) <= len(rec.patches) <= 2 * len(m.bits)
-    # carrier i carries code bit i: the payload bits, then one parity check each (format 5)
-    assert [p["payload_bit"] for p in rec.patches] == list(range(len(rec.patches)))
+    # one carrier per code bit: the payload bits and one parity check each (format 5),
+    # dealt out over the carriers (docs/method.md §6, "where the code bits go")
+    assert sorted(p["payload_bit"] for p in rec.patches) == list(range(len(rec.patches)))
     assert len(rec.parity) == len(rec.patches) - len(m.bits)
     assert rec.format_version == (5 if rec.parity else 4)
     code = rec.codeword
