@@ -608,7 +608,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         for (int i = 0; i < m; ++i) rec.patches[i].salient_marked = rep.per_patch[i].salient_found;
         if (good) {
             out.ok = true;
+            const double tp = cpu_seconds();
             place_code_bits_of(out.rec, a, win, pid, E);
+            if (debug) std::fprintf(stderr, "time: code bits dealt out %.3f s\n", cpu_seconds() - tp);
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
             out.patch_of = pid;
             out.spread = pb;
