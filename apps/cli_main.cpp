@@ -364,6 +364,11 @@ int cmd_detect(const Args& a) {
         // rather than payload bits (docs/method.md §6).
         std::printf("  carriers %zu read of %zu, %zu agree; %zu carry parity checks\n", rep.carriers_read,
                     rec.patches.size(), rep.carriers_correct, rec.parity.size());
+        // Each layer's own reading and p-value (docs/method.md §8).
+        if (rep.global_layer)
+            std::printf("  local layer p-value %.3g; global layer %zu read of %zu, %zu agree, p-value %.3g\n",
+                        rep.local_p_value, rep.global_carriers_read, rep.global_carrier_bits.size(),
+                        rep.global_carriers_correct, rep.global_p_value);
         // A re-posed copy: windows read at the record's vertices, and those
         // the pose deformed, left unread (docs/method.md §5).
         if (rep.hinted > 0 || rep.reshaped > 0)

@@ -37,6 +37,16 @@ export interface PatchReport {
   [key: string]: unknown;
 }
 
+/** The global layer's reading in a detection report. */
+export interface GlobalLayerReport {
+  p_value: number;
+  /** Each global carrier's reading, '?' where it gives no sign. */
+  carrier_bits: string;
+  carriers: number;
+  carriers_read: number;
+  carriers_correct: number;
+}
+
 /** The CLI's `detect --json` report (meshmark::Report::to_json). */
 export interface DetectReport {
   detected: boolean;
@@ -45,7 +55,12 @@ export interface DetectReport {
   expected_bits: string;
   ber: number;
   ber_read?: number;
+  /** The decision's p-value: local_p_value, or with a global layer min(1, 2 min(local, global)). */
   p_value: number;
+  /** The local patches' own p-value. */
+  local_p_value?: number;
+  /** Present when the record has a global layer (docs/method.md §8): what it read. */
+  global?: GlobalLayerReport;
   /** Significant patches found on the suspect. */
   patches: number;
   matched?: number;

@@ -155,6 +155,11 @@ int meshmark_report_detected(const meshmark_report* r) { return r && r->report.d
 double meshmark_report_ber(const meshmark_report* r) { return r ? r->report.ber : 1.0; }
 double meshmark_report_p_value(const meshmark_report* r) { return r ? r->report.p_value : 1.0; }
 size_t meshmark_report_patches(const meshmark_report* r) { return r ? r->report.patches : 0; }
+double meshmark_report_local_p_value(const meshmark_report* r) { return r ? r->report.local_p_value : 1.0; }
+int meshmark_report_global_layer(const meshmark_report* r) { return r && r->report.global_layer ? 1 : 0; }
+double meshmark_report_global_p_value(const meshmark_report* r) { return r ? r->report.global_p_value : 1.0; }
+size_t meshmark_report_global_carriers_read(const meshmark_report* r) { return r ? r->report.global_carriers_read : 0; }
+size_t meshmark_report_global_carriers_correct(const meshmark_report* r) { return r ? r->report.global_carriers_correct : 0; }
 const char* meshmark_report_bits(const meshmark_report* r) { return r ? r->report.bits.c_str() : ""; }
 const char* meshmark_report_expected_bits(const meshmark_report* r) { return r ? r->report.expected_bits.c_str() : ""; }
 const char* meshmark_report_json(const meshmark_report* r) { return r ? r->json.c_str() : ""; }

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "global_layer.hpp"
 #include "internal.hpp"
 #include "similarity.hpp"
 #include "tuning.hpp"
@@ -759,7 +760,7 @@ struct RegistrationLock {
 };
 
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out,
-                       bool use_order_hints, RegistrationLock* lock) {
+                       bool use_order_hints, RegistrationLock* lock, const GlobalReading* global) {
     const int m = static_cast<int>(rec.patches.size());
     Match match = match_patches(rec, a.patches, a.G);
     const double D = std::log1p(rec.params.h);
@@ -997,6 +998,33 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         rep.carrier_bits[i] = pr.bit;
         rep.per_patch.push_back(pr);
     }
+    // The global layer's carriers vote for their code bits alongside the
+    // patches (docs/method.md §8), each layer's votes where its own reading
+    // is significant: a crop leaves the global layer reading noise, a
+    // resampling the patches; where neither is, both vote. The decision
+    // (the p-values) does not depend on this choice.
+    const double local_p = pattern_tail(m, read, read_ones, correct);
+    const bool global_votes = global && global->p_value <= rec.params.alpha_detect;
+    if (global_votes && local_p > rec.params.alpha_detect) {
+        votes.clear();
+        fallback.clear();
+        std::fill(vote.begin(), vote.end(), 0.0);
+        std::fill(voters.begin(), voters.end(), 0);
+        std::fill(above.begin(), above.end(), 0);
+    }
+    if (global && (global_votes || local_p > rec.params.alpha_detect)) {
+        for (std::size_t j = 0; j < global->bits.size(); ++j) {
+            if (global->bits[j] == '?') continue;
+            const int cb = rec.global.code_bit[j], bit = global->bits[j] - '0';
+            const double conf = global->confidence[j];
+            if (rec.parity.empty()) {
+                vote[cb] += bit ? conf : -conf;
+                ++voters[cb];
+            } else {
+                votes.push_back({cb, bit, vote_weight(conf)});
+            }
+        }
+    }
     rep.bits.assign(nb, '?');
     if (rec.parity.empty()) {
         for (int b = 0; b < nb; ++b) {
@@ -1023,7 +1051,9 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // uniformly among the nearly balanced ones (exact; with only exactly
     // balanced keys, a mesh marked with another key and read in full would
     // agree in all 12 of 12 with probability 1/924).
-    rep.p_value = pattern_tail(m, read, read_ones, correct);
+    rep.p_value = local_p;
+    rep.local_p_value = local_p;
+    if (global) combine_decision(rep, *global);
     rep.detected = rep.p_value <= rec.params.alpha_detect;
     if (match_out) *match_out = match;
     return rep;
@@ -1057,14 +1087,21 @@ Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints
     // 0.7 degrees without a lock, and 10 of 14 windows lost). Positions only,
     // never bits (docs/method.md §6).
     RegistrationLock lock;
-    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints, &lock);
+    // The global layer reads the whole surface once, whatever the patches do.
+    GlobalReading global_reading;
+    const GlobalReading* global = nullptr;
+    if (rec.global.present()) {
+        global_reading = read_global(a.surface, rec);
+        global = &global_reading;
+    }
+    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints, &lock, global);
     auto redo = [&](double ref, double* s_out) {
         Analyzed b;
         b.surface = a.surface;
         b.metrics = a.metrics;
         analyze_with_metrics(b, rec.params, ref);
         RegistrationLock next = lock;
-        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints, &next);
+        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints, &next, global);
         if (!lock.locked) lock = next;
         return r;
     };

@@ -21,6 +21,7 @@
 #include <map>
 
 #include "deform.hpp"
+#include "global_layer.hpp"
 #include "internal.hpp"
 #include "tuning.hpp"
 
@@ -704,10 +705,9 @@ EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, boo
 }
 
 }  // namespace
-}  // namespace detail
 
-EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
-    using namespace detail;
+// The local layer (the paper's patches) alone, on `mesh`.
+EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
     const Params& p = opt.params;
     validate_params(p);
     std::string bits = opt.bits;
@@ -880,6 +880,82 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& opt) {
     };
     if (!(opt.target_psnr > 0)) return mark_at(p);
     return strongest_within(p, opt.target_psnr, mark_at, debug);
+}
+
+namespace {
+
+// The global layer's share of the distortion (docs/method.md §8): by default
+// its own displacement is at kGlobalPsnr; with a --target-psnr budget each
+// layer marks at the target plus kLayerShareDb (half the squared error each).
+// A mark whose total falls below the floor (min_psnr, or the target) is made
+// again with the global layer kLayerShareDb weaker, at most twice, and
+// finally without it.
+constexpr double kGlobalPsnr = 74.0;
+constexpr double kLayerShareDb = 3.0;
+constexpr int kGlobalAttempts = 3;
+
+// The seed and payload both layers share.
+void draw_key(EmbedOptions& o) {
+    if (o.seed == 0) {
+        o.seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+                 static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+        if (o.seed == 0) o.seed = 1;
+    }
+    if (o.bits.empty() && o.nbits >= 3 && o.nbits <= 256) o.bits = make_bits(o.seed, o.nbits);
+}
+
+// Every global carrier reads its bit on the final mark.
+bool global_reads(const MeshView& mesh, const std::vector<double>& positions, const Record& rec) {
+    const MeshView marked(positions.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
+    const GlobalReading g = read_global(build_surface(marked), rec);
+    return g.correct == static_cast<int>(rec.global.carriers());
+}
+
+}  // namespace
+}  // namespace detail
+
+// Both layers: the global one on the original, then the patches on top of it
+// (the local closed loop measures its windows on the globally marked surface,
+// so the global displacement cannot disturb them), then a check that the
+// global carriers still read.
+EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
+    using namespace detail;
+    EmbedOptions opt = options;
+    draw_key(opt);
+    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const Surface s = build_surface(mesh);
+    const bool budget = opt.target_psnr > 0;
+    const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
+    EmbedOptions local = opt;
+    if (budget) local.target_psnr = opt.target_psnr + kLayerShareDb;
+    const std::vector<double> original(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
+    for (int attempt = 0; attempt < kGlobalAttempts; ++attempt) {
+        Record grec;
+        grec.seed = opt.seed;
+        grec.bits = opt.bits;
+        std::vector<double> pos = original;
+        const double share = (budget ? opt.target_psnr + kLayerShareDb : kGlobalPsnr) + kLayerShareDb * attempt;
+        if (opt.bits.empty() || !add_global_layer(mesh, s, share, pos, grec, debug)) break;
+        const MeshView marked(pos.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
+        EmbedResult res;
+        try {
+            res = embed_local(marked, local);
+        } catch (const Error& e) {
+            if (e.code() != Status::capacity) throw;
+            if (debug) std::fprintf(stderr, "global: the patches on the global mark: %s\n", e.what());
+            continue;
+        }
+        res.record.global = grec.global;
+        res.psnr = psnr(mesh, res.positions.data());
+        res.record.psnr = res.psnr;
+        const bool reads = global_reads(mesh, res.positions, res.record);
+        if (debug) std::fprintf(stderr, "global: attempt %d, total %.2f dB, global carriers %s\n", attempt, res.psnr,
+                                reads ? "all read" : "not all read");
+        if (res.psnr >= floor && reads) return res;
+    }
+    EmbedResult res = embed_local(mesh, local);
+    res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");
+    return res;
 }
 
 }  // namespace meshmark

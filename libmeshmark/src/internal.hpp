@@ -254,9 +254,13 @@ double shape_change(const Surface& s, long c, const RecordPatch& rp);
 // lock (detect.cpp): in, a registration locked on the original's vertices
 // at an earlier analysis of the same suspect, used as it is instead of
 // registering anew; out, the registration used and whether it is locked.
+// global: the suspect's global-layer reading (global_layer.hpp), whose
+// carriers join the payload's decoding and whose p-value the decision's.
 struct RegistrationLock;
+struct GlobalReading;
 Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
-                       double* scale_out = nullptr, bool use_order_hints = true, RegistrationLock* lock = nullptr);
+                       double* scale_out = nullptr, bool use_order_hints = true, RegistrationLock* lock = nullptr,
+                       const GlobalReading* global = nullptr);
 double reference_length_for(const Metrics& m, const Record& rec);
 // meshmark::detect, with the vertex-order hints of section 5 allowed or not
 // (off for a suspect whose order is known not to be the original's: Draco

@@ -58,6 +58,8 @@ std::string hex32(std::uint32_t v) {
     return buf;
 }
 
+json global_json(const GlobalLayer& g);
+
 json body_json(const Record& r) {
     json patches = json::array();
     for (auto& p : r.patches) {
@@ -97,7 +99,67 @@ json body_json(const Record& r) {
               {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
               {"patches", patches}};
     if (!r.parity.empty()) body["parity"] = r.parity;
+    if (r.global.present()) body["global"] = global_json(r.global);
     return body;
+}
+
+// The global layer (docs/record-format.md, "global"): written only when present.
+json global_json(const GlobalLayer& g) {
+    return json{{"edges", g.edges},
+                {"stats", g.stats},
+                {"amplitude", g.amplitude},
+                {"centre", json::array({g.centre[0], g.centre[1], g.centre[2]})},
+                {"radius", g.radius},
+                {"target", g.target},
+                {"mask", g.mask},
+                {"code_bits", g.code_bit}};
+}
+
+std::vector<double> get_numbers(const json& j, const char* key, std::size_t count, const char* where) {
+    auto it = j.find(key);
+    if (it == j.end() || !it->is_array() || it->size() != count)
+        bad_record(std::string("'") + key + "' in " + where + " must hold " + std::to_string(count) + " numbers");
+    std::vector<double> v;
+    for (const json& x : *it) {
+        if (!x.is_number() || !std::isfinite(x.get<double>()))
+            bad_record(std::string("'") + key + "' in " + where + " must hold finite numbers");
+        v.push_back(x.get<double>());
+    }
+    return v;
+}
+
+GlobalLayer parse_global(const json& g, std::size_t code_length) {
+    const char* where = "global";
+    if (!g.is_object()) bad_record("'global' is not an object");
+    GlobalLayer out;
+    const std::string mask = get<std::string>(g, "mask", where);
+    const std::size_t carriers = mask.size();
+    if (carriers < 1 || carriers > 1024) bad_record("global: 'mask' must have 1 to 1024 carriers");
+    for (char c : mask)
+        if (c != '0' && c != '1') bad_record("global: 'mask' must be a string of '0' and '1'");
+    out.mask = mask;
+    out.edges = get_numbers(g, "edges", 2 * carriers + 1, where);
+    out.stats = get_numbers(g, "stats", 2 * carriers, where);
+    out.amplitude = get_numbers(g, "amplitude", 2 * carriers, where);
+    for (std::size_t k = 0; k + 1 < out.edges.size(); ++k)
+        if (!(out.edges[k + 1] > out.edges[k]) || !(out.edges[k] >= 0)) bad_record("global: 'edges' must increase from 0 or more");
+    for (double a : out.amplitude)
+        if (!(std::fabs(a) < 0.5)) bad_record("global: 'amplitude' must be below 0.5 in magnitude");
+    const std::vector<double> c = get_numbers(g, "centre", 3, where);
+    for (int k = 0; k < 3; ++k) out.centre[k] = c[k];
+    out.radius = get_num(g, "radius", where);
+    out.target = get_num(g, "target", where);
+    if (!(out.radius > 0) || !(out.target > 0)) bad_record("global: 'radius' and 'target' must be positive");
+    auto cb = g.find("code_bits");
+    if (cb == g.end() || !cb->is_array() || cb->size() != carriers)
+        bad_record("global: 'code_bits' must hold one index per carrier");
+    for (const json& x : *cb) {
+        if (!x.is_number_integer() || x.get<long long>() < 0 || x.get<long long>() >= static_cast<long long>(code_length))
+            bad_record("global: 'code_bits' must index the payload and its parity checks (0 to " +
+                       std::to_string(code_length - 1) + ")");
+        out.code_bit.push_back(static_cast<int>(x.get<long long>()));
+    }
+    return out;
 }
 
 }  // namespace
@@ -325,6 +387,8 @@ Record Record::from_json(const std::string& text) {
     for (int k = 0; k < 3; ++k)
         if (r.anchors[k] < 0 || r.anchors[k] >= static_cast<int>(r.patches.size()))
             bad_record("anchor index out of range");
+    // Optional: records without the global layer read as before.
+    if (j.contains("global")) r.global = parse_global(j.at("global"), code.size());
     return r;
 }
 
@@ -349,7 +413,14 @@ std::string Report::to_json() const {
            {"registered", registered}, {"offset", offset},
            {"carrier_bits", carrier_bits}, {"carriers_read", carriers_read}, {"carriers_correct", carriers_correct},
            {"hinted", hinted},     {"reshaped", reshaped},
+           {"local_p_value", local_p_value},
            {"per_patch", pp}};
+    if (global_layer)
+        j["global"] = json{{"p_value", global_p_value},
+                           {"carrier_bits", global_carrier_bits},
+                           {"carriers", global_carrier_bits.size()},
+                           {"carriers_read", global_carriers_read},
+                           {"carriers_correct", global_carriers_correct}};
     return j.dump();
 }
 

@@ -15,6 +15,7 @@
 #include <cstdlib>
 
 #include "deform.hpp"
+#include "global_layer.hpp"
 #include "internal.hpp"
 
 namespace meshmark {
@@ -23,12 +24,20 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     using namespace detail;
     Analyzed a;
     a.surface = build_surface(mesh);
+    // The global layer was embedded first: it is read on the mesh as given,
+    // and undone last, from what the patches' recovery leaves.
+    GlobalReading global_reading;
+    const GlobalReading* global = nullptr;
+    if (rec.global.present()) {
+        global_reading = read_global(a.surface, rec);
+        global = &global_reading;
+    }
     a.metrics = compute_metrics(a.surface);
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
     analyze_surface(a, rec.params, reference_length_for(a.metrics, rec));
     Match match;
     RecoverResult res;
-    res.report = detect_analyzed(a, rec);
+    res.report = detect_analyzed(a, rec, nullptr, false, nullptr, true, nullptr, global);
     detect_analyzed(a, rec, &match, true);  // the windows at the original's vertices, for the operators
     // Recovery needs the mark located; a short payload can read perfectly and
     // still not reach the detection threshold, so a perfect read also counts.
@@ -131,6 +140,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
         if (rms < 1e-7 * diag) break;  // 140 dB: far below anything a file stores
     }
     res.positions = input_positions(a.surface, X);
+    if (global) displace(a.surface, res.positions, rec.global, true);  // exact up to rounding: a known map
     return res;
 }
 

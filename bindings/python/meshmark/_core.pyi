@@ -110,7 +110,23 @@ class Report:
         """wrong / read bits."""
     @property
     def p_value(self) -> float:
+        """The decision's p-value: local_p_value, or with a global layer min(1, 2 min(local, global))."""
+    @property
+    def local_p_value(self) -> float:
         """P(an unmarked mesh agrees with at least carriers_correct of carriers_read carriers)."""
+    @property
+    def global_layer(self) -> bool:
+        """The record has a global layer (docs/method.md §8); the global_* fields are its reading."""
+    @property
+    def global_p_value(self) -> float:
+        """P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)."""
+    @property
+    def global_carrier_bits(self) -> str:
+        """Each global carrier's reading, '?' where it gives no sign."""
+    @property
+    def global_carriers_read(self) -> int: ...
+    @property
+    def global_carriers_correct(self) -> int: ...
     @property
     def carrier_bits(self) -> str:
         """Each record patch's (carrier's) own reading, '?' where unread."""

@@ -195,6 +195,12 @@ py::dict report_dict(const meshmark::Report& r) {
     d["carriers_correct"] = r.carriers_correct;
     d["hinted"] = r.hinted;
     d["reshaped"] = r.reshaped;
+    d["local_p_value"] = r.local_p_value;
+    d["global_layer"] = r.global_layer;
+    d["global_p_value"] = r.global_p_value;
+    d["global_carrier_bits"] = r.global_carrier_bits;
+    d["global_carriers_read"] = r.global_carriers_read;
+    d["global_carriers_correct"] = r.global_carriers_correct;
     d["per_patch"] = report_per_patch(r);
     return d;
 }
@@ -436,6 +442,12 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("hinted", &meshmark::Report::hinted)
         .def_readonly("reshaped", &meshmark::Report::reshaped)
         .def_readonly("p_value", &meshmark::Report::p_value)
+        .def_readonly("local_p_value", &meshmark::Report::local_p_value)
+        .def_readonly("global_layer", &meshmark::Report::global_layer)
+        .def_readonly("global_p_value", &meshmark::Report::global_p_value)
+        .def_readonly("global_carrier_bits", &meshmark::Report::global_carrier_bits)
+        .def_readonly("global_carriers_read", &meshmark::Report::global_carriers_read)
+        .def_readonly("global_carriers_correct", &meshmark::Report::global_carriers_correct)
         .def_readonly("patches", &meshmark::Report::patches)
         .def_readonly("matched", &meshmark::Report::matched)
         .def_readonly("located", &meshmark::Report::located)

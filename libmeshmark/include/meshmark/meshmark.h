@@ -139,6 +139,14 @@ MESHMARK_API int meshmark_report_detected(const meshmark_report* report);
 MESHMARK_API double meshmark_report_ber(const meshmark_report* report);
 MESHMARK_API double meshmark_report_p_value(const meshmark_report* report);
 MESHMARK_API size_t meshmark_report_patches(const meshmark_report* report);
+/* Each layer's reading (docs/method.md §8): the local patches' p-value, and
+ * for a record with a global layer (meshmark_report_global_layer 1) its
+ * p-value and carriers; the decision's p-value combines both. */
+MESHMARK_API double meshmark_report_local_p_value(const meshmark_report* report);
+MESHMARK_API int meshmark_report_global_layer(const meshmark_report* report);
+MESHMARK_API double meshmark_report_global_p_value(const meshmark_report* report);
+MESHMARK_API size_t meshmark_report_global_carriers_read(const meshmark_report* report);
+MESHMARK_API size_t meshmark_report_global_carriers_correct(const meshmark_report* report);
 /* NUL-terminated strings owned by the report. */
 MESHMARK_API const char* meshmark_report_bits(const meshmark_report* report);
 MESHMARK_API const char* meshmark_report_expected_bits(const meshmark_report* report);

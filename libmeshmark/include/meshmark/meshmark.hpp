@@ -114,6 +114,22 @@ struct RecordPatch {
     int payload_bit = 0;
 };
 
+// The global layer (docs/method.md §8): keyed pairs of radial bins of the
+// surface's area-weighted distance distribution. Absent (edges empty) in
+// records written before it existed; such records read as they always did.
+struct GlobalLayer {
+    std::vector<double> edges;      // K + 1 bin edges in normalised radius (distance to the area centroid / RMS radius)
+    std::vector<double> stats;      // K: the original's area-weighted mean normalised radius in each bin
+    std::vector<double> amplitude;  // K: the relative radial displacement embedded in each bin (recovery inverts it)
+    double centre[3] = {0, 0, 0};   // the frame the displacement was applied in: the area centroid ...
+    double radius = 0;              // ... and the RMS radius of the mesh it was applied to
+    double target = 0;              // the pair difference (normalised radius) the embedder aimed each carrier at
+    std::string mask;               // per carrier (bins 2j, 2j+1): embedded sign = code bit xor mask
+    std::vector<int> code_bit;      // per carrier: the index into Record::codeword() it carries
+    bool present() const { return !edges.empty(); }
+    std::size_t carriers() const { return mask.size(); }
+};
+
 struct Record {
     int format_version = 4;
     Params params;
@@ -134,6 +150,7 @@ struct Record {
     std::size_t face_count = 0;
     double psnr = 0;             // watermarked PSNR measured at embedding
     std::vector<RecordPatch> patches;  // the carriers, in embedding order; each payload bit has one or more
+    GlobalLayer global;                // the second, resampling-invariant layer (optional)
 
     // The payload followed by the value of each parity check (just bits when there are none).
     std::string codeword() const;
@@ -218,7 +235,14 @@ struct Report {
     std::string expected_bits;
     double ber = 1;             // (wrong + unread) payload bits / payload bits
     double ber_read = 1;        // wrong / decoded payload bits (the paper's BER under cropping)
-    double p_value = 1;         // P(an unmarked mesh reads at least this well): binomial over the carriers read
+    double p_value = 1;         // P(an unmarked mesh reads at least this well): the local layer's, or with a
+                                // global layer Bonferroni's min(1, 2 min(local_p_value, global_p_value))
+    double local_p_value = 1;   // the patches' own p-value (pattern tail over the carriers read)
+    bool global_layer = false;  // the record has a global layer (the fields below are its reading)
+    double global_p_value = 1;  // P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)
+    std::string global_carrier_bits;   // each global carrier's reading ('?': no sign), in record order
+    std::size_t global_carriers_read = 0;
+    std::size_t global_carriers_correct = 0;
     std::string carrier_bits;   // each record patch's own reading ('?' unread), in record order
     std::size_t carriers_read = 0;     // record patches giving a bit
     std::size_t carriers_correct = 0;  // ... that agree with the record

@@ -1,0 +1,452 @@
+// The global layer (docs/method.md §8). The surface's distances to its area
+// centroid, normalised by their RMS over the area, are cut into kGlobalBins
+// bins of equal area; carrier j is the pair of neighbouring bins (2j, 2j+1)
+// and reads the sign of how much more the first bin's mean radius moved than
+// the second's, against the original's means kept in the record. A smooth,
+// zero-at-the-edges radial bump per bin writes it; because the two bins of a
+// pair are neighbours, what an attack does to a whole range of radii at once
+// (smoothing shrinks, noise inflates) cancels in the difference.
+#include "global_layer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace meshmark {
+namespace detail {
+
+namespace {
+
+using Triangles = std::vector<std::array<std::uint32_t, 3>>;
+
+constexpr int kMaxSplit = 8;            // a triangle is split into at most 8 x 8 quadrature cells
+constexpr double kCellPerBin = 0.25;    // a quadrature cell spans at most a quarter of the narrowest bin
+constexpr double kSoftEdge = 0.25;      // half-width of an edge's membership ramp, in bin widths
+constexpr double kRamp = 0.25;          // the bump rises over the first and last quarter of its bin
+constexpr int kLoopIterations = 6;      // closed-loop corrections of the carriers' amplitudes
+constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
+constexpr double kMinTarget = 2e-4;     // below this the layer is not worth its distortion (the noise floor, §8)
+constexpr double kMaxTarget = 2e-2;
+constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
+
+double triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) { return 0.5 * (b - a).cross(c - a).norm(); }
+
+// Calls visit(point, weight) for the centroids of the n x n cells a
+// triangle is split into, n chosen so that a cell's side is at most `cell`.
+template <class Visit>
+void quadrature(const Vec3& a, const Vec3& b, const Vec3& c, double area, double cell, Visit&& visit) {
+    const double longest = std::max((b - a).norm(), std::max((c - b).norm(), (a - c).norm()));
+    int n = cell > 0 ? static_cast<int>(std::ceil(longest / cell)) : 1;
+    n = std::max(1, std::min(kMaxSplit, n));
+    const double w = area / (n * n);
+    const Vec3 u = (b - a) * (1.0 / n), v = (c - a) * (1.0 / n);
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; i + j < n; ++j) {
+            visit(a + u * (i + 1.0 / 3) + v * (j + 1.0 / 3), w);
+            if (i + j < n - 1) visit(a + u * (i + 2.0 / 3) + v * (j + 2.0 / 3), w);
+        }
+}
+
+// The bump of a bin at relative position t in [0, 1]: 0 at the edges, 1 in
+// the middle half, smoothstep ramps between (continuous with its derivative).
+double bump(double t) {
+    if (t <= 0 || t >= 1) return 0;
+    const double x = std::min(1.0, std::min(t, 1 - t) / kRamp);
+    return x * x * (3 - 2 * x);
+}
+
+// The bin of normalised radius rho (-1 outside the edges).
+int bin_of(const std::vector<double>& edges, double rho) {
+    if (!(rho >= edges.front()) || rho >= edges.back()) return -1;
+    return static_cast<int>(std::upper_bound(edges.begin(), edges.end(), rho) - edges.begin()) - 1;
+}
+
+// The relative radial displacement at normalised radius rho.
+double radial_factor(const GlobalLayer& g, double rho) {
+    const int k = bin_of(g.edges, rho);
+    if (k < 0) return 0;
+    return g.amplitude[k] * bump((rho - g.edges[k]) / (g.edges[k + 1] - g.edges[k]));
+}
+
+// Carrier j's pair difference: how much more bin 2j's mean moved from the
+// record's than bin 2j+1's (NaN where a bin holds no area).
+std::vector<double> pair_differences(const std::vector<double>& means, const std::vector<double>& original) {
+    std::vector<double> d(means.size() / 2);
+    for (std::size_t j = 0; j < d.size(); ++j)
+        d[j] = (means[2 * j] - original[2 * j]) - (means[2 * j + 1] - original[2 * j + 1]);
+    return d;
+}
+
+// The keyed assignment: carrier j carries code bit code_bit[j] (every code
+// bit in turn, shuffled) and embeds its value xor mask[j] (iid keyed bits).
+void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer& g) {
+    std::uint64_t st = seed ^ kKeyStream;
+    g.code_bit.resize(carriers);
+    for (int j = 0; j < carriers; ++j) g.code_bit[j] = j % code_length;
+    for (int j = carriers - 1; j > 0; --j) {
+        const int r = static_cast<int>(splitmix64(st) % static_cast<std::uint64_t>(j + 1));
+        std::swap(g.code_bit[j], g.code_bit[r]);
+    }
+    g.mask.assign(carriers, '0');
+    for (int j = 0; j < carriers; ++j) g.mask[j] = (splitmix64(st) >> 63) ? '1' : '0';
+}
+
+}  // namespace
+
+std::vector<Vec3> surface_positions(const Surface& s, const std::vector<double>& positions) {
+    std::vector<Vec3> P = s.P;
+    for (std::size_t i = 0; i < s.welded_of_input.size(); ++i)
+        P[s.welded_of_input[i]] = Vec3(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
+    return P;
+}
+
+RadialFrame radial_frame(const std::vector<Vec3>& P, const Triangles& T) {
+    RadialFrame f;
+    double area = 0;
+    Vec3 sum;
+    for (const auto& t : T) {
+        const double a = triangle_area(P[t[0]], P[t[1]], P[t[2]]);
+        sum += (P[t[0]] + P[t[1]] + P[t[2]]) * (a / 3);
+        area += a;
+    }
+    if (!(area > 0)) return f;
+    f.centre = sum * (1 / area);
+    double second = 0;  // the integral of |x - centre|^2 over the area, exact per triangle
+    for (const auto& t : T) {
+        const Vec3 p = P[t[0]] - f.centre, q = P[t[1]] - f.centre, r = P[t[2]] - f.centre;
+        const double a = triangle_area(P[t[0]], P[t[1]], P[t[2]]);
+        second += a * (p.dot(p) + q.dot(q) + r.dot(r) + p.dot(q) + q.dot(r) + r.dot(p)) / 6;
+    }
+    f.radius = std::sqrt(second / area);
+    return f;
+}
+
+std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, const RadialFrame& f,
+                              const std::vector<double>& edges) {
+    const int K = static_cast<int>(edges.size()) - 1;
+    double narrowest = edges.back() - edges.front();
+    for (int k = 0; k < K; ++k) narrowest = std::min(narrowest, edges[k + 1] - edges[k]);
+    // Each edge is a linear ramp of membership kSoftEdge x the narrower of its
+    // bins to either side, so that the statistic moves continuously with the
+    // surface (a hard edge makes it jump as quadrature points cross it).
+    std::vector<double> half(K + 1);
+    for (int k = 0; k <= K; ++k) {
+        const double below = k > 0 ? edges[k] - edges[k - 1] : edges[1] - edges[0];
+        const double above = k < K ? edges[k + 1] - edges[k] : below;
+        half[k] = kSoftEdge * std::min(below, above);
+    }
+    auto inside = [&](int k, double rho) {  // membership above edge k, 0 to 1
+        return std::min(1.0, std::max(0.0, (rho - edges[k]) / (2 * half[k]) + 0.5));
+    };
+    const double cell = kCellPerBin * narrowest * f.radius;
+    std::vector<double> w(K, 0.0), wr(K, 0.0);
+    const double inv_r = 1 / f.radius;
+    for (const auto& t : T) {
+        const Vec3 &a = P[t[0]], &b = P[t[1]], &c = P[t[2]];
+        quadrature(a, b, c, triangle_area(a, b, c), cell, [&](const Vec3& x, double wt) {
+            const double rho = (x - f.centre).norm() * inv_r;
+            const int j = static_cast<int>(std::upper_bound(edges.begin(), edges.end(), rho) - edges.begin()) - 1;
+            for (int k = std::max(0, j - 1); k <= std::min(K - 1, j + 1); ++k) {
+                const double m = inside(k, rho) - inside(k + 1, rho);
+                if (!(m > 0)) continue;
+                w[k] += wt * m;
+                wr[k] += wt * m * rho;
+            }
+        });
+    }
+    std::vector<double> mean(K, std::nan(""));
+    for (int k = 0; k < K; ++k)
+        if (w[k] > 0) mean[k] = wr[k] / w[k];
+    return mean;
+}
+
+std::vector<double> radial_edges(const std::vector<Vec3>& P, const Triangles& T, const RadialFrame& f) {
+    // The area's distribution of rho in a fine histogram, then its quantiles.
+    constexpr int kCells = 8192;
+    double top = 0;
+    for (const Vec3& p : P) top = std::max(top, (p - f.centre).norm() / f.radius);
+    top *= 1.000001;
+    std::vector<double> hist(kCells, 0.0);
+    double total = 0;
+    for (const auto& t : T) {
+        const Vec3 &a = P[t[0]], &b = P[t[1]], &c = P[t[2]];
+        quadrature(a, b, c, triangle_area(a, b, c), 0.01 * f.radius, [&](const Vec3& x, double wt) {
+            const double rho = (x - f.centre).norm() / f.radius;
+            const int i = std::min(kCells - 1, static_cast<int>(rho / top * kCells));
+            hist[i] += wt;
+            total += wt;
+        });
+    }
+    std::vector<double> edges(kGlobalBins + 1);
+    double below = 0;
+    int i = 0;
+    for (int k = 0; k <= kGlobalBins; ++k) {
+        const double q = (kGlobalLowQuantile + (kGlobalHighQuantile - kGlobalLowQuantile) * k / kGlobalBins) * total;
+        while (i < kCells - 1 && below + hist[i] < q) below += hist[i++];
+        const double within = hist[i] > 0 ? (q - below) / hist[i] : 0.0;
+        edges[k] = (i + std::min(1.0, std::max(0.0, within))) * top / kCells;
+    }
+    return edges;
+}
+
+namespace {
+
+// Area-weighted unit normals of the surface at positions P (0 where undefined).
+std::vector<Vec3> vertex_normals(const Surface& s, const std::vector<Vec3>& P) {
+    std::vector<Vec3> n(P.size());
+    for (std::size_t f = 0; f < s.T.size(); ++f) {
+        if (!s.unoriented.empty() && s.unoriented[f]) continue;
+        const auto& t = s.T[f];
+        const Vec3 c = (P[t[1]] - P[t[0]]).cross(P[t[2]] - P[t[0]]);
+        for (int k = 0; k < 3; ++k) n[t[k]] += c;
+    }
+    for (Vec3& v : n) {
+        const double l = v.norm();
+        v = l > 0 ? v * (1 / l) : Vec3();
+    }
+    return n;
+}
+
+// The displacement of surface vertex position x with unit normal nv.
+Vec3 offset_at(const GlobalLayer& g, const Vec3& c, const Vec3& x, const Vec3& nv) {
+    const Vec3 d = x - c;
+    const double f = radial_factor(g, d.norm() / g.radius);
+    return f != 0 ? nv * (f * d.dot(nv)) : Vec3();
+}
+
+}  // namespace
+
+void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert) {
+    const Vec3 c(g.centre[0], g.centre[1], g.centre[2]);
+    const std::vector<Vec3> Y = surface_positions(s, positions);
+    std::vector<Vec3> X = Y;
+    // Forward: one step. Inverse: the fixed point X = Y - offset(X), the
+    // offsets being small against the edges, so a few rounds reach rounding.
+    const int rounds = invert ? 8 : 1;
+    for (int r = 0; r < rounds; ++r) {
+        const std::vector<Vec3> n = vertex_normals(s, X);
+        for (std::size_t v = 0; v < X.size(); ++v) {
+            const Vec3 o = offset_at(g, c, X[v], n[v]);
+            X[v] = invert ? Y[v] - o : Y[v] + o;
+        }
+    }
+    for (std::size_t i = 0; i < s.welded_of_input.size(); ++i) {
+        const Vec3& q = X[s.welded_of_input[i]];
+        positions[3 * i] = q.x;
+        positions[3 * i + 1] = q.y;
+        positions[3 * i + 2] = q.z;
+    }
+}
+
+GlobalReading read_global(const Surface& s, const Record& rec) {
+    const GlobalLayer& g = rec.global;
+    GlobalReading out;
+    const RadialFrame f = radial_frame(s.P, s.T);
+    const int C = static_cast<int>(g.carriers());
+    out.bits.assign(C, '?');
+    out.confidence.assign(C, 0.0);
+    if (!(f.radius > 0)) return out;
+    const std::vector<double> d = pair_differences(bin_means(s.P, s.T, f, g.edges), g.stats);
+    const std::string code = rec.codeword();
+    for (int j = 0; j < C; ++j) {
+        if (!(d[j] != 0) || !std::isfinite(d[j])) continue;  // no area in a bin, or exactly the original's
+        const int bit = (d[j] > 0 ? 1 : 0) ^ (g.mask[j] - '0');
+        out.bits[j] = static_cast<char>('0' + bit);
+        out.confidence[j] = std::min(0.5, std::fabs(d[j]) / (2 * g.target));
+        ++out.read;
+        if (out.bits[j] == code[g.code_bit[j]]) ++out.correct;
+    }
+    out.p_value = binomial_tail_half(out.read, out.correct);
+    return out;
+}
+
+void combine_decision(Report& rep, const GlobalReading& g) {
+    rep.global_layer = true;
+    rep.global_p_value = g.p_value;
+    rep.global_carrier_bits = g.bits;
+    rep.global_carriers_read = static_cast<std::size_t>(g.read);
+    rep.global_carriers_correct = static_cast<std::size_t>(g.correct);
+    rep.p_value = std::min(1.0, 2 * std::min(rep.local_p_value, g.p_value));
+}
+
+namespace {
+
+// Carrier j's pair differences on the positions displaced by g.
+std::vector<double> read_pairs(const Surface& marked, const std::vector<double>& positions, const GlobalLayer& g,
+                               std::vector<double>& out) {
+    out = positions;
+    displace(marked, out, g, false);
+    Surface probe = marked;
+    probe.P = surface_positions(marked, out);
+    const RadialFrame f = radial_frame(probe.P, probe.T);
+    return pair_differences(bin_means(probe.P, probe.T, f, g.edges), g.stats);
+}
+
+void set_amplitudes(const std::vector<int>& sign, const std::vector<double>& alpha, GlobalLayer& g) {
+    for (std::size_t j = 0; j < sign.size(); ++j) {
+        g.amplitude[2 * j] = sign[j] * alpha[j];
+        g.amplitude[2 * j + 1] = -sign[j] * alpha[j];
+    }
+}
+
+// The carriers' response to their amplitudes, linearised: J[j][o] (o = -1,
+// 0, 1) is how far carrier j's pair difference moves per unit amplitude of
+// carrier j + o (a carrier's bins touch only its neighbours'). Measured by
+// three probes, each moving every third carrier by `step`.
+std::vector<std::array<double, 3>> carrier_response(const Surface& marked, const std::vector<double>& positions,
+                                                    const std::vector<double>& base, const std::vector<int>& sign,
+                                                    double step, GlobalLayer& g) {
+    const int C = static_cast<int>(sign.size());
+    std::vector<std::array<double, 3>> J(C, std::array<double, 3>{0, 0, 0});
+    std::vector<double> out;
+    for (int phase = 0; phase < 3; ++phase) {
+        std::vector<double> alpha(C, 0.0);
+        for (int j = phase; j < C; j += 3) alpha[j] = step;
+        set_amplitudes(sign, alpha, g);
+        const std::vector<double> d = read_pairs(marked, positions, g, out);
+        for (int j = phase; j < C; j += 3)
+            for (int o = -1; o <= 1; ++o) {
+                const int i = j + o;  // carrier i answers to carrier j: J[i][-o]
+                if (i >= 0 && i < C) J[i][1 - o] = sign[i] * (d[i] - base[i]) / step;
+            }
+    }
+    return J;
+}
+
+// Solves the tridiagonal system sum_o J[j][o] alpha[j + o] = rhs[j] (Thomas).
+std::vector<double> solve_tridiagonal(const std::vector<std::array<double, 3>>& J, std::vector<double> rhs) {
+    const int C = static_cast<int>(rhs.size());
+    std::vector<double> diag(C), upper(C);
+    for (int j = 0; j < C; ++j) {
+        diag[j] = J[j][1];
+        upper[j] = j + 1 < C ? J[j][2] : 0;
+    }
+    for (int j = 1; j < C; ++j) {
+        const double m = diag[j - 1] != 0 ? J[j][0] / diag[j - 1] : 0.0;
+        diag[j] -= m * upper[j - 1];
+        rhs[j] -= m * rhs[j - 1];
+    }
+    std::vector<double> x(C, 0.0);
+    for (int j = C - 1; j >= 0; --j) {
+        const double r = rhs[j] - (j + 1 < C ? upper[j] * x[j + 1] : 0.0);
+        x[j] = diag[j] != 0 ? r / diag[j] : 0.0;
+    }
+    return x;
+}
+
+// One closed loop at pair target `target`: the amplitudes solved from the
+// linearised response, then corrected by what the detector's own statistic
+// reads until every pair difference is within [0.8, 1.25] x target on the
+// right side. Returns the displaced positions; g.amplitude receives the
+// amplitudes (in sign-carrying form).
+std::vector<double> embed_at(const Surface& marked, const std::vector<double>& positions, const std::vector<double>& base,
+                             const std::vector<std::array<double, 3>>& J, const std::vector<int>& sign, double target,
+                             GlobalLayer& g, bool debug) {
+    const int C = static_cast<int>(sign.size());
+    std::vector<double> want(C);
+    for (int j = 0; j < C; ++j) want[j] = target - sign[j] * base[j];
+    std::vector<double> alpha = solve_tridiagonal(J, want), out;
+    for (int it = 0; it < kLoopIterations; ++it) {
+        set_amplitudes(sign, alpha, g);
+        const std::vector<double> d = read_pairs(marked, positions, g, out);
+        double worst = 10;
+        std::vector<double> miss(C);
+        for (int j = 0; j < C; ++j) {
+            const double x = sign[j] * d[j] / target;
+            worst = std::min(worst, x > 1 ? 2 - x : x);
+            miss[j] = target - sign[j] * d[j];
+        }
+        if (debug) std::fprintf(stderr, "global: target %.3g, iteration %d, worst carrier at %.3f of it\n", target, it, worst);
+        if (worst >= 0.8 - 1e-12) break;
+        const std::vector<double> step = solve_tridiagonal(J, miss);
+        for (int j = 0; j < C; ++j) alpha[j] += step[j];
+    }
+    return out;
+}
+
+// The bounding-box diagonal of a position array (psnr()'s length).
+double bbox_diagonal(const std::vector<double>& x) {
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], x[i]);
+        hi[i % 3] = std::max(hi[i % 3], x[i]);
+    }
+    return std::sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) + (hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+// Squared distance of two position arrays.
+double squared_distance(const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+    return s;
+}
+
+}  // namespace
+
+bool add_global_layer(const MeshView& original, const Surface& os, double psnr_db, std::vector<double>& positions,
+                      Record& rec, bool debug) {
+    GlobalLayer g;
+    const RadialFrame f0 = radial_frame(os.P, os.T);
+    if (!(f0.radius > 0)) return false;
+    g.edges = radial_edges(os.P, os.T, f0);
+    for (int k = 0; k < kGlobalBins; ++k)
+        if (!(g.edges[k + 1] > g.edges[k])) return false;  // a degenerate distribution (too few triangles)
+    g.stats = bin_means(os.P, os.T, f0, g.edges);
+    for (double m : g.stats)
+        if (!std::isfinite(m)) return false;
+    const int C = kGlobalBins / 2;
+    // The global carriers carry payload bits (the parity checks depend on how
+    // many patches the local layer finds room for, decided after it).
+    key_carriers(rec.seed, C, static_cast<int>(rec.bits.size()), g);
+    std::vector<int> sign(C);
+    for (int j = 0; j < C; ++j) sign[j] = ((rec.bits[g.code_bit[j]] - '0') ^ (g.mask[j] - '0')) ? 1 : -1;
+
+    Surface marked = os;
+    marked.P = surface_positions(os, positions);
+    const RadialFrame f1 = radial_frame(marked.P, marked.T);
+    g.centre[0] = f1.centre.x;
+    g.centre[1] = f1.centre.y;
+    g.centre[2] = f1.centre.z;
+    g.radius = f1.radius;
+    g.amplitude.assign(kGlobalBins, 0.0);
+    std::vector<double> unused;
+    const std::vector<double> base = read_pairs(marked, positions, g, unused);  // what the mesh reads before the layer
+    const std::vector<std::array<double, 3>> J = carrier_response(marked, positions, base, sign, kProbeTarget, g);
+
+    // The budget: the squared error the total PSNR allows, against the
+    // original's bounding-box diagonal (psnr()'s definition).
+    const std::vector<double> orig(original.positions, original.positions + 3 * original.vertex_count);
+    const double local_psnr = psnr(original, positions.data());
+    const double n = static_cast<double>(original.vertex_count);
+    const double local_se = squared_distance(orig, positions);
+    const double budget = n * std::pow(bbox_diagonal(orig) / std::pow(10.0, psnr_db / 20), 2);
+    // The layer's displacement is (nearly) linear in the target: probed at one,
+    // the target that fills the budget solves |L + t G|^2 = budget.
+    std::vector<double> probe = embed_at(marked, positions, base, J, sign, kProbeTarget, g, debug);
+    double gg = 0, lg = 0;
+    for (std::size_t i = 0; i < probe.size(); ++i) {
+        const double gi = probe[i] - positions[i], li = positions[i] - orig[i];
+        gg += gi * gi;
+        lg += li * gi;
+    }
+    if (!(gg > 0) || !(budget > local_se)) return false;
+    const double t = (-lg + std::sqrt(lg * lg + gg * (budget - local_se))) / gg;
+    double target = std::min(kMaxTarget, t * kProbeTarget);
+    std::vector<double> out;
+    for (int round = 0; round < 3; ++round) {
+        if (target < kMinTarget) return false;
+        g.target = target;
+        out = embed_at(marked, positions, base, J, sign, target, g, debug);
+        const double total = psnr(original, out.data());
+        if (debug) std::fprintf(stderr, "global: target %.4g gives %.2f dB in total (local %.2f)\n", target, total, local_psnr);
+        if (total >= psnr_db - 0.01) break;
+        target *= 0.99 * std::pow(10.0, (total - psnr_db) / 20);
+        if (round == 2) return false;
+    }
+    positions = std::move(out);
+    rec.global = std::move(g);
+    return true;
+}
+
+}  // namespace detail
+}  // namespace meshmark

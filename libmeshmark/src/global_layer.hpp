@@ -1,0 +1,76 @@
+// The global layer (docs/method.md §8): a mark in the distribution of the
+// surface's distances to its area centroid, which resampling (simplification,
+// subdivision, remeshing) leaves nearly unchanged because every statistic is
+// an integral over the surface's area rather than a sum over its vertices.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "internal.hpp"
+
+namespace meshmark {
+namespace detail {
+
+// Radial bins and carriers of the layer (constants set on development models,
+// docs/method.md §8).
+constexpr int kGlobalBins = 48;             // two bins per carrier
+constexpr double kGlobalLowQuantile = 0.02;  // the bins cover the area between these quantiles of the radius
+constexpr double kGlobalHighQuantile = 0.98;
+
+// The similarity-invariant frame of a surface: its area centroid (each
+// triangle's centroid weighted by its area, exact for the surface) and its
+// RMS distance to it over the area (exact per triangle).
+struct RadialFrame {
+    Vec3 centre;
+    double radius = 0;
+};
+RadialFrame radial_frame(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T);
+
+// Per bin of `edges` (normalised radius): the area-weighted mean normalised
+// radius over the part of the surface in the bin (a triangle is split among
+// bins by a midpoint quadrature fine enough for the narrowest bin).
+std::vector<double> bin_means(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T,
+                              const RadialFrame& f, const std::vector<double>& edges);
+
+// kGlobalBins + 1 edges at equal-area quantiles of the normalised radius.
+std::vector<double> radial_edges(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T,
+                                 const RadialFrame& f);
+
+// The layer's displacement of the input positions (surface s's vertices):
+// each vertex moves along its normal n by f(rho) (x - c).n, the normal part of
+// the radial displacement f(rho) (x - c) (the tangential part would cost
+// distortion and change no area statistic), f = sum_k amplitude[k] bump_k,
+// the bumps smooth and zero at the bin edges. `invert` undoes it (same frame
+// and amplitudes) by a fixed point on the normals of the estimate.
+void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert);
+
+// The surface positions of input positions (every welded copy moved alike).
+std::vector<Vec3> surface_positions(const Surface& s, const std::vector<double>& positions);
+
+// What the suspect's global layer reads.
+struct GlobalReading {
+    std::string bits;               // per carrier: the code bit read, '?' where the pair gives no sign
+    std::vector<double> confidence; // per carrier, in [0, 1/2]: |pair difference| / (2 target), capped
+    int read = 0, correct = 0;
+    double p_value = 1;             // P(Bin(read, 1/2) >= correct): the reading does not depend on the key
+};
+GlobalReading read_global(const Surface& s, const Record& rec);
+
+// The decision over both layers: report's p_value (the local layer's on
+// entry) becomes Bonferroni's min(1, 2 min(local, global)), a valid p-value
+// whatever the dependence between the layers; the global fields are filled.
+void combine_decision(Report& rep, const GlobalReading& g);
+
+// Adds the global layer to `positions` (the input vertices of surface os,
+// the original's): the record's global fields are filled (its seed and bits
+// must be set) and the positions moved so that every carrier reads with
+// margin, spending the squared error of a PSNR `psnr_db` against
+// `original`. Returns false (and leaves both untouched) when that leaves too
+// little for the layer or the surface has no usable distribution.
+bool add_global_layer(const MeshView& original, const Surface& os, double psnr_db, std::vector<double>& positions,
+                      Record& rec, bool debug);
+
+}  // namespace detail
+}  // namespace meshmark
