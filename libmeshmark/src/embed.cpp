@@ -890,7 +890,7 @@ namespace {
 // A mark whose total falls below the floor (min_psnr, or the target) is made
 // again with the global layer kLayerShareDb weaker, at most twice, and
 // finally without it.
-constexpr double kGlobalPsnr = 74.0;
+constexpr double kGlobalPsnr = 72.0;
 constexpr double kLayerShareDb = 3.0;
 constexpr int kGlobalAttempts = 3;
 

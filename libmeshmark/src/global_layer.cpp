@@ -25,7 +25,7 @@ constexpr double kSoftEdge = 0.25;      // half-width of an edge's membership ra
 constexpr double kRamp = 0.25;          // the bump rises over the first and last quarter of its bin
 constexpr int kLoopIterations = 6;      // closed-loop corrections of the carriers' amplitudes
 constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
-constexpr double kMinTarget = 2e-4;     // below this the layer is not worth its distortion (the noise floor, §8)
+constexpr double kMinTarget = 1e-4;     // below this the layer is not worth its distortion (the noise floor, §8)
 constexpr double kMaxTarget = 2e-2;
 constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
 
@@ -77,8 +77,8 @@ std::vector<double> pair_differences(const std::vector<double>& means, const std
     return d;
 }
 
-// The keyed assignment: carrier j carries code bit code_bit[j] (every code
-// bit in turn, shuffled) and embeds its value xor mask[j] (iid keyed bits).
+}  // namespace
+
 void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer& g) {
     std::uint64_t st = seed ^ kKeyStream;
     g.code_bit.resize(carriers);
@@ -90,8 +90,6 @@ void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer
     g.mask.assign(carriers, '0');
     for (int j = 0; j < carriers; ++j) g.mask[j] = (splitmix64(st) >> 63) ? '1' : '0';
 }
-
-}  // namespace
 
 std::vector<Vec3> surface_positions(const Surface& s, const std::vector<double>& positions) {
     std::vector<Vec3> P = s.P;
@@ -420,9 +418,13 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     const double n = static_cast<double>(original.vertex_count);
     const double local_se = squared_distance(orig, positions);
     const double budget = n * std::pow(bbox_diagonal(orig) / std::pow(10.0, psnr_db / 20), 2);
-    // The layer's displacement is (nearly) linear in the target: probed at one,
-    // the target that fills the budget solves |L + t G|^2 = budget.
-    std::vector<double> probe = embed_at(marked, positions, base, J, sign, kProbeTarget, g, debug);
+    // The layer's displacement is linear in the amplitudes, and the
+    // linearised amplitudes in the target: at the probe's target, the
+    // target that fills the budget solves |L + t G|^2 = budget.
+    std::vector<double> want(C), probe = positions;
+    for (int j = 0; j < C; ++j) want[j] = kProbeTarget - sign[j] * base[j];
+    set_amplitudes(sign, solve_tridiagonal(J, want), g);
+    displace(marked, probe, g, false);
     double gg = 0, lg = 0;
     for (std::size_t i = 0; i < probe.size(); ++i) {
         const double gi = probe[i] - positions[i], li = positions[i] - orig[i];
@@ -432,6 +434,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     if (!(gg > 0) || !(budget > local_se)) return false;
     const double t = (-lg + std::sqrt(lg * lg + gg * (budget - local_se))) / gg;
     double target = std::min(kMaxTarget, t * kProbeTarget);
+    if (debug) std::fprintf(stderr, "global: the budget of %.2f dB allows a target of %.3g\n", psnr_db, target);
     std::vector<double> out;
     for (int round = 0; round < 3; ++round) {
         if (target < kMinTarget) return false;

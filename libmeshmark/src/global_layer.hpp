@@ -46,6 +46,12 @@ std::vector<double> radial_edges(const std::vector<Vec3>& P, const std::vector<s
 // and amplitudes) by a fixed point on the normals of the estimate.
 void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert);
 
+// The keyed assignment: carrier j carries code bit code_bit[j] (every one of
+// code_length in turn, shuffled) and embeds its value xor mask[j] (iid keyed
+// bits, so that a reading that does not depend on the key agrees with each
+// carrier with probability 1/2, independently).
+void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer& g);
+
 // The surface positions of input positions (every welded copy moved alike).
 std::vector<Vec3> surface_positions(const Surface& s, const std::vector<double>& positions);
 

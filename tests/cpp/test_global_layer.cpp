@@ -1,0 +1,198 @@
+// The global layer (docs/method.md §8): its statistic's invariances, the
+// mark through both layers, the decision under H0, old records.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "fixtures.hpp"
+#include "global_layer.hpp"
+#include "internal.hpp"
+#include "record_edit.hpp"
+
+using namespace meshmark;
+using namespace meshmark::detail;
+
+namespace {
+
+struct Stats {
+    std::vector<double> edges, means;
+};
+
+Stats stats_of(const Mesh& m, const std::vector<double>* edges = nullptr) {
+    const Surface s = build_surface(m);
+    const RadialFrame f = radial_frame(s.P, s.T);
+    Stats out;
+    out.edges = edges ? *edges : radial_edges(s.P, s.T, f);
+    out.means = bin_means(s.P, s.T, f, out.edges);
+    return out;
+}
+
+double max_difference(const std::vector<double>& a, const std::vector<double>& b) {
+    double d = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, std::fabs(a[i] - b[i]));
+    return d;
+}
+
+// Rotation about (1, 2, 2)/3 by 0.7 rad, scale 2.5, a translation, and the
+// vertices and faces in reverse order.
+Mesh similar_reordered(const Mesh& m) {
+    const double ax[3] = {1 / 3.0, 2 / 3.0, 2 / 3.0}, c = std::cos(0.7), s = std::sin(0.7);
+    double R[3][3];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) R[i][j] = (i == j ? c : 0) + (1 - c) * ax[i] * ax[j];
+    R[0][1] -= s * ax[2]; R[1][0] += s * ax[2];
+    R[0][2] += s * ax[1]; R[2][0] -= s * ax[1];
+    R[1][2] -= s * ax[0]; R[2][1] += s * ax[0];
+    const std::size_t n = m.vertex_count();
+    Mesh out;
+    out.positions.resize(3 * n);
+    for (std::size_t v = 0; v < n; ++v)
+        for (int i = 0; i < 3; ++i) {
+            double x = 0;
+            for (int j = 0; j < 3; ++j) x += R[i][j] * m.positions[3 * v + j];
+            out.positions[3 * (n - 1 - v) + i] = 2.5 * x + (i + 1) * 0.3;
+        }
+    for (std::size_t f = m.face_count(); f-- > 0;)
+        for (int k = 0; k < 3; ++k) out.faces.push_back(static_cast<std::uint32_t>(n - 1 - m.faces[3 * f + k]));
+    return out;
+}
+
+// One round of 1-to-4 midpoint subdivision: the same surface, four times the triangles.
+Mesh midpoint_subdivided(const Mesh& m) {
+    Mesh out = m;
+    out.faces.clear();
+    std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
+    auto at = [&](std::uint32_t a, std::uint32_t b) {
+        const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+        auto it = mid.find(key);
+        if (it != mid.end()) return it->second;
+        const std::uint32_t v = static_cast<std::uint32_t>(out.positions.size() / 3);
+        for (int k = 0; k < 3; ++k) out.positions.push_back(0.5 * (m.positions[3 * a + k] + m.positions[3 * b + k]));
+        mid[key] = v;
+        return v;
+    };
+    for (std::size_t f = 0; f < m.face_count(); ++f) {
+        const std::uint32_t a = m.faces[3 * f], b = m.faces[3 * f + 1], c = m.faces[3 * f + 2];
+        const std::uint32_t ab = at(a, b), bc = at(b, c), ca = at(c, a);
+        for (std::uint32_t t : {a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca}) out.faces.push_back(t);
+    }
+    return out;
+}
+
+EmbedResult marked(const Mesh& m, std::uint64_t seed) {
+    EmbedOptions o;
+    o.seed = seed;
+    o.bits = "101100111000";
+    return embed(m, o);
+}
+
+}  // namespace
+
+TEST(GlobalLayer, StatisticIgnoresSimilarityAndOrder) {
+    const Mesh m = fixtures::bumpy_sphere(4, 16);
+    const Stats a = stats_of(m);
+    const Stats b = stats_of(similar_reordered(m), &a.edges);
+    EXPECT_LT(max_difference(a.means, b.means), 1e-9);
+    const Stats c = stats_of(similar_reordered(m));
+    EXPECT_LT(max_difference(a.edges, c.edges), 1e-9);
+}
+
+TEST(GlobalLayer, StatisticIgnoresResampling) {
+    // Midpoint subdivision keeps the surface and redraws every sample: the
+    // area integrals move by their quadrature error only, far below the
+    // pair differences the embedder writes (targets of 2e-4 and more).
+    const Mesh m = fixtures::bumpy_sphere(4, 16);
+    const Stats a = stats_of(m);
+    const Stats b = stats_of(midpoint_subdivided(m), &a.edges);
+    double pair = 0;
+    for (std::size_t j = 0; 2 * j + 1 < a.means.size(); ++j)
+        pair = std::max(pair, std::fabs((b.means[2 * j] - a.means[2 * j]) - (b.means[2 * j + 1] - a.means[2 * j + 1])));
+    EXPECT_LT(pair, 2e-5);
+}
+
+TEST(GlobalLayer, BothLayersReadAndRecover) {
+    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const EmbedResult r = marked(m, 11);
+    ASSERT_TRUE(r.record.global.present());
+    EXPECT_GE(r.psnr, 70.0);
+    Mesh w = m;
+    w.positions = r.positions;
+    const Report rep = detect(w, r.record);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_TRUE(rep.global_layer);
+    EXPECT_EQ(rep.ber, 0.0);
+    EXPECT_EQ(rep.global_carriers_read, r.record.global.carriers());
+    EXPECT_EQ(rep.global_carriers_correct, r.record.global.carriers());
+    EXPECT_DOUBLE_EQ(rep.p_value, std::min(1.0, 2 * std::min(rep.local_p_value, rep.global_p_value)));
+    EXPECT_EQ(Record::from_json(r.record.to_json()).to_json(), r.record.to_json());
+    const RecoverResult back = recover(w, r.record);
+    EXPECT_GE(psnr(m, back.positions.data()), 90.0);
+}
+
+TEST(GlobalLayer, UnmarkedOriginalReadsNothing) {
+    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const EmbedResult r = marked(m, 11);
+    const Report rep = detect(m, r.record);
+    EXPECT_FALSE(rep.detected);
+    EXPECT_EQ(rep.global_carriers_read, 0u);  // every pair exactly the original's: no sign
+    EXPECT_EQ(rep.global_p_value, 1.0);
+}
+
+TEST(GlobalLayer, OtherKeysAgreeByChance) {
+    // The reading does not depend on the key; over keys, the agreements of
+    // a fixed reading are Bin(24, 1/2), so the p-value is exact.
+    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const EmbedResult r = marked(m, 11);
+    Mesh w = m;
+    w.positions = r.positions;
+    const Surface s = build_surface(w);
+    Record other = r.record;
+    const int trials = 4000;
+    int significant = 0;
+    double total = 0;
+    for (int k = 0; k < trials; ++k) {
+        key_carriers(1000 + k, static_cast<int>(other.global.carriers()), static_cast<int>(other.bits.size()), other.global);
+        const GlobalReading g = read_global(s, other);
+        ASSERT_EQ(g.read, 24);
+        total += g.correct;
+        significant += g.p_value <= 1e-2;
+    }
+    EXPECT_NEAR(total / trials, 12.0, 0.25);
+    // p <= 1e-2 means 19 or more of 24 (P(Bin(24, 1/2) >= 19) = 0.0033; >= 18 is 0.0113).
+    EXPECT_LE(significant, static_cast<int>(0.0033 * trials + 4 * std::sqrt(0.0033 * trials)));
+}
+
+TEST(GlobalLayer, RecordWithoutTheLayerReadsAsBefore) {
+    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const EmbedResult r = marked(m, 11);
+    nlohmann::json j = nlohmann::json::parse(r.record.to_json());
+    j.erase("global");
+    const Record old = Record::from_json(record_edit::rechecksum(j));
+    EXPECT_FALSE(old.global.present());
+    Mesh w = m;
+    w.positions = r.positions;
+    const Report rep = detect(w, old);
+    EXPECT_FALSE(rep.global_layer);
+    EXPECT_EQ(rep.p_value, rep.local_p_value);
+    EXPECT_EQ(nlohmann::json::parse(rep.to_json()).count("global"), 0u);
+}
+
+TEST(GlobalLayer, DamagedLayerIsRefused) {
+    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const EmbedResult r = marked(m, 11);
+    nlohmann::json j = nlohmann::json::parse(r.record.to_json());
+    nlohmann::json e = j;
+    e["global"]["edges"][3] = e["global"]["edges"][2];
+    record_edit::expect_refused(e, "global: 'edges'");
+    e = j;
+    e["global"]["code_bits"][0] = 99;
+    record_edit::expect_refused(e, "global: 'code_bits'");
+    e = j;
+    e["global"]["stats"].erase(0);
+    record_edit::expect_refused(e, "'stats' in global");
+}
