@@ -888,11 +888,20 @@ namespace {
 // its own displacement is at kGlobalPsnr; with a --target-psnr budget each
 // layer marks at the target plus kLayerShareDb (half the squared error each).
 // A mark whose total falls below the floor (min_psnr, or the target) is made
-// again with the global layer kLayerShareDb weaker, at most twice, and
-// finally without it.
+// again once with the global layer's share set from what the patches cost
+// on the first (total aimed kFloorMarginDb above the floor), and otherwise
+// without the global layer.
 constexpr double kGlobalPsnr = 72.0;
 constexpr double kLayerShareDb = 3.0;
+constexpr double kFloorMarginDb = 0.3;
 constexpr int kGlobalAttempts = 3;
+
+// The PSNR left to a second layer when the first costs `first` dB and the
+// two together must stay at `total` (+inf: nothing left).
+double psnr_left(double total, double first) {
+    const double left = std::pow(10.0, -total / 10) - std::pow(10.0, -first / 10);
+    return left > 0 ? -10 * std::log10(left) : std::numeric_limits<double>::infinity();
+}
 
 // The seed and payload both layers share.
 void draw_key(EmbedOptions& o) {
@@ -929,12 +938,12 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     EmbedOptions local = opt;
     if (budget) local.target_psnr = opt.target_psnr + kLayerShareDb;
     const std::vector<double> original(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
-    for (int attempt = 0; attempt < kGlobalAttempts; ++attempt) {
+    double share = budget ? opt.target_psnr + kLayerShareDb : kGlobalPsnr;
+    for (int attempt = 0; attempt < kGlobalAttempts && std::isfinite(share); ++attempt) {
         Record grec;
         grec.seed = opt.seed;
         grec.bits = opt.bits;
         std::vector<double> pos = original;
-        const double share = (budget ? opt.target_psnr + kLayerShareDb : kGlobalPsnr) + kLayerShareDb * attempt;
         if (opt.bits.empty() || !add_global_layer(mesh, s, share, pos, grec, debug)) break;
         const MeshView marked(pos.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
         EmbedResult res;
@@ -946,12 +955,26 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
             continue;
         }
         res.record.global = grec.global;
+        bool reads = global_reads(mesh, res.positions, res.record);
+        if (!reads) {
+            // The patches moved some global carrier off: a correction after
+            // them, and both layers checked again as a suspect is read.
+            std::vector<double> fixed = res.positions;
+            if (correct_global_layer(s, fixed, res.record.global, opt.bits, debug)) {
+                const MeshView m2(fixed.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
+                const Report check = detect_mesh(m2, res.record, false);
+                reads = check.carriers_correct == res.record.patches.size() &&
+                        check.global_carriers_correct == res.record.global.carriers();
+                if (debug) std::fprintf(stderr, "global: corrected after the patches: %s\n", reads ? "both read" : "not both");
+                if (reads) res.positions = std::move(fixed);
+            }
+        }
         res.psnr = psnr(mesh, res.positions.data());
         res.record.psnr = res.psnr;
-        const bool reads = global_reads(mesh, res.positions, res.record);
         if (debug) std::fprintf(stderr, "global: attempt %d, total %.2f dB, global carriers %s\n", attempt, res.psnr,
                                 reads ? "all read" : "not all read");
         if (res.psnr >= floor && reads) return res;
+        share = psnr_left(floor + kFloorMarginDb, psnr(marked, res.positions.data()));
     }
     EmbedResult res = embed_local(mesh, local);
     res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");

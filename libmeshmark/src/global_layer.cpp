@@ -23,9 +23,9 @@ constexpr int kMaxSplit = 8;            // a triangle is split into at most 8 x 
 constexpr double kCellPerBin = 0.25;    // a quadrature cell spans at most a quarter of the narrowest bin
 constexpr double kSoftEdge = 0.25;      // half-width of an edge's membership ramp, in bin widths
 constexpr double kRamp = 0.25;          // the bump rises over the first and last quarter of its bin
-constexpr int kLoopIterations = 6;      // closed-loop corrections of the carriers' amplitudes
+constexpr int kLoopIterations = 8;      // closed-loop corrections of the carriers' amplitudes
 constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
-constexpr double kMinTarget = 1e-4;     // below this the layer is not worth its distortion (the noise floor, §8)
+constexpr double kMinTarget = 5e-5;     // below this the layer is not worth its distortion (the noise floor, §8)
 constexpr double kMaxTarget = 2e-2;
 constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
 
@@ -243,7 +243,7 @@ GlobalReading read_global(const Surface& s, const Record& rec) {
     const int C = static_cast<int>(g.carriers());
     out.bits.assign(C, '?');
     out.confidence.assign(C, 0.0);
-    if (!(f.radius > 0)) return out;
+    if (!(f.radius > 0) || !g.present()) return out;
     const std::vector<double> d = pair_differences(bin_means(s.P, s.T, f, g.edges), g.stats);
     const std::string code = rec.codeword();
     for (int j = 0; j < C; ++j) {
@@ -287,79 +287,105 @@ void set_amplitudes(const std::vector<int>& sign, const std::vector<double>& alp
     }
 }
 
-// The carriers' response to their amplitudes, linearised: J[j][o] (o = -1,
-// 0, 1) is how far carrier j's pair difference moves per unit amplitude of
-// carrier j + o (a carrier's bins touch only its neighbours'). Measured by
-// three probes, each moving every third carrier by `step`.
-std::vector<std::array<double, 3>> carrier_response(const Surface& marked, const std::vector<double>& positions,
-                                                    const std::vector<double>& base, const std::vector<int>& sign,
-                                                    double step, GlobalLayer& g) {
+// The carriers' response to their amplitudes, linearised: J[i][j] is how
+// far carrier i's pair difference moves per unit amplitude of carrier j,
+// for |i - j| <= kBand (farther carriers share no triangle unless the
+// triangles are many bins wide). Measured by 2 kBand + 1 probes, each
+// moving every (2 kBand + 1)-th carrier by `step`.
+constexpr int kBand = 3;
+using Matrix = std::vector<std::vector<double>>;
+
+Matrix carrier_response(const Surface& marked, const std::vector<double>& positions, const std::vector<double>& base,
+                        const std::vector<int>& sign, double step, GlobalLayer& g) {
     const int C = static_cast<int>(sign.size());
-    std::vector<std::array<double, 3>> J(C, std::array<double, 3>{0, 0, 0});
+    Matrix J(C, std::vector<double>(C, 0.0));
     std::vector<double> out;
-    for (int phase = 0; phase < 3; ++phase) {
+    const int spacing = std::min(C, 2 * kBand + 1);
+    for (int phase = 0; phase < spacing; ++phase) {
         std::vector<double> alpha(C, 0.0);
-        for (int j = phase; j < C; j += 3) alpha[j] = step;
+        for (int j = phase; j < C; j += spacing) alpha[j] = step;
         set_amplitudes(sign, alpha, g);
         const std::vector<double> d = read_pairs(marked, positions, g, out);
-        for (int j = phase; j < C; j += 3)
-            for (int o = -1; o <= 1; ++o) {
-                const int i = j + o;  // carrier i answers to carrier j: J[i][-o]
-                if (i >= 0 && i < C) J[i][1 - o] = sign[i] * (d[i] - base[i]) / step;
-            }
+        for (int j = phase; j < C; j += spacing)
+            for (int i = std::max(0, j - kBand); i <= std::min(C - 1, j + kBand); ++i)
+                J[i][j] = sign[i] * (d[i] - base[i]) / step;
     }
     return J;
 }
 
-// Solves the tridiagonal system sum_o J[j][o] alpha[j + o] = rhs[j] (Thomas).
-std::vector<double> solve_tridiagonal(const std::vector<std::array<double, 3>>& J, std::vector<double> rhs) {
+// Solves J x = rhs by Gaussian elimination with partial pivoting (C is
+// small); a singular column gives 0.
+std::vector<double> solve_dense(Matrix J, std::vector<double> rhs) {
     const int C = static_cast<int>(rhs.size());
-    std::vector<double> diag(C), upper(C);
-    for (int j = 0; j < C; ++j) {
-        diag[j] = J[j][1];
-        upper[j] = j + 1 < C ? J[j][2] : 0;
-    }
-    for (int j = 1; j < C; ++j) {
-        const double m = diag[j - 1] != 0 ? J[j][0] / diag[j - 1] : 0.0;
-        diag[j] -= m * upper[j - 1];
-        rhs[j] -= m * rhs[j - 1];
+    for (int c = 0; c < C; ++c) {
+        int p = c;
+        for (int r = c + 1; r < C; ++r)
+            if (std::fabs(J[r][c]) > std::fabs(J[p][c])) p = r;
+        std::swap(J[c], J[p]);
+        std::swap(rhs[c], rhs[p]);
+        if (!(std::fabs(J[c][c]) > 1e-12)) continue;
+        for (int r = c + 1; r < C; ++r) {
+            const double m = J[r][c] / J[c][c];
+            if (m == 0) continue;
+            for (int k = c; k < C; ++k) J[r][k] -= m * J[c][k];
+            rhs[r] -= m * rhs[c];
+        }
     }
     std::vector<double> x(C, 0.0);
-    for (int j = C - 1; j >= 0; --j) {
-        const double r = rhs[j] - (j + 1 < C ? upper[j] * x[j + 1] : 0.0);
-        x[j] = diag[j] != 0 ? r / diag[j] : 0.0;
+    for (int r = C - 1; r >= 0; --r) {
+        double v = rhs[r];
+        for (int k = r + 1; k < C; ++k) v -= J[r][k] * x[k];
+        x[r] = std::fabs(J[r][r]) > 1e-12 ? v / J[r][r] : 0.0;
     }
     return x;
 }
 
+// How well the worst carrier reads, in units of the target: 1 on target,
+// falling off both below and above it (NaN readings count as -10).
+double worst_reading(const std::vector<double>& d, const std::vector<int>& sign, double target) {
+    double worst = 10;
+    for (std::size_t j = 0; j < sign.size(); ++j) {
+        const double x = sign[j] * d[j] / target;
+        worst = std::min(worst, std::isfinite(x) ? (x > 1 ? 2 - x : x) : -10.0);
+    }
+    return worst;
+}
+
 // One closed loop at pair target `target`: the amplitudes solved from the
 // linearised response, then corrected by what the detector's own statistic
-// reads until every pair difference is within [0.8, 1.25] x target on the
-// right side. Returns the displaced positions; g.amplitude receives the
-// amplitudes (in sign-carrying form).
+// reads (Newton steps on the measured response, halved when a step reads
+// worse) until every pair difference is within [0.8, 1.2] x target. Returns
+// the best displaced positions found; g.amplitude receives their amplitudes.
 std::vector<double> embed_at(const Surface& marked, const std::vector<double>& positions, const std::vector<double>& base,
-                             const std::vector<std::array<double, 3>>& J, const std::vector<int>& sign, double target,
-                             GlobalLayer& g, bool debug) {
+                             const Matrix& J, const std::vector<int>& sign, double target, GlobalLayer& g, bool debug) {
     const int C = static_cast<int>(sign.size());
     std::vector<double> want(C);
     for (int j = 0; j < C; ++j) want[j] = target - sign[j] * base[j];
-    std::vector<double> alpha = solve_tridiagonal(J, want), out;
+    std::vector<double> alpha = solve_dense(J, want), best_alpha = alpha, best_out, out, step(C, 0.0);
+    double best = -1e300, damping = 1;
     for (int it = 0; it < kLoopIterations; ++it) {
         set_amplitudes(sign, alpha, g);
         const std::vector<double> d = read_pairs(marked, positions, g, out);
-        double worst = 10;
-        std::vector<double> miss(C);
-        for (int j = 0; j < C; ++j) {
-            const double x = sign[j] * d[j] / target;
-            worst = std::min(worst, x > 1 ? 2 - x : x);
-            miss[j] = target - sign[j] * d[j];
-        }
+        const double worst = worst_reading(d, sign, target);
         if (debug) std::fprintf(stderr, "global: target %.3g, iteration %d, worst carrier at %.3f of it\n", target, it, worst);
+        if (worst > best) {
+            best = worst;
+            best_alpha = alpha;
+            best_out = out;
+        } else {
+            damping *= 0.5;  // back from the best, a shorter step
+            alpha = best_alpha;
+            for (int j = 0; j < C; ++j) alpha[j] += damping * step[j];
+            continue;
+        }
         if (worst >= 0.8 - 1e-12) break;
-        const std::vector<double> step = solve_tridiagonal(J, miss);
-        for (int j = 0; j < C; ++j) alpha[j] += step[j];
+        std::vector<double> miss(C);
+        for (int j = 0; j < C; ++j) miss[j] = target - sign[j] * d[j];
+        step = solve_dense(J, miss);
+        for (int j = 0; j < C; ++j) alpha[j] += damping * step[j];
     }
-    return out;
+    set_amplitudes(sign, best_alpha, g);
+    return best_out;
 }
 
 // The bounding-box diagonal of a position array (psnr()'s length).
@@ -409,7 +435,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     g.amplitude.assign(kGlobalBins, 0.0);
     std::vector<double> unused;
     const std::vector<double> base = read_pairs(marked, positions, g, unused);  // what the mesh reads before the layer
-    const std::vector<std::array<double, 3>> J = carrier_response(marked, positions, base, sign, kProbeTarget, g);
+    const Matrix J = carrier_response(marked, positions, base, sign, kProbeTarget, g);
 
     // The budget: the squared error the total PSNR allows, against the
     // original's bounding-box diagonal (psnr()'s definition).
@@ -423,7 +449,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     // target that fills the budget solves |L + t G|^2 = budget.
     std::vector<double> want(C), probe = positions;
     for (int j = 0; j < C; ++j) want[j] = kProbeTarget - sign[j] * base[j];
-    set_amplitudes(sign, solve_tridiagonal(J, want), g);
+    set_amplitudes(sign, solve_dense(J, want), g);
     displace(marked, probe, g, false);
     double gg = 0, lg = 0;
     for (std::size_t i = 0; i < probe.size(); ++i) {
@@ -442,12 +468,44 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
         out = embed_at(marked, positions, base, J, sign, target, g, debug);
         const double total = psnr(original, out.data());
         if (debug) std::fprintf(stderr, "global: target %.4g gives %.2f dB in total (local %.2f)\n", target, total, local_psnr);
+        if (!std::isfinite(total)) return false;
         if (total >= psnr_db - 0.01) break;
         target *= 0.99 * std::pow(10.0, (total - psnr_db) / 20);
         if (round == 2) return false;
     }
     positions = std::move(out);
     rec.global = std::move(g);
+    return true;
+}
+
+GlobalLayer correction_stage(const GlobalLayer& g) {
+    GlobalLayer c = g;
+    c.amplitude = g.correction.empty() ? std::vector<double>(g.amplitude.size(), 0.0) : g.correction;
+    c.correction.clear();
+    return c;
+}
+
+bool correct_global_layer(const Surface& os, std::vector<double>& positions, GlobalLayer& g, const std::string& bits,
+                          bool debug) {
+    const int C = static_cast<int>(g.carriers());
+    std::vector<int> sign(C);
+    for (int j = 0; j < C; ++j) sign[j] = ((bits[g.code_bit[j]] - '0') ^ (g.mask[j] - '0')) ? 1 : -1;
+    Surface marked = os;
+    marked.P = surface_positions(os, positions);
+    GlobalLayer c = g;
+    c.amplitude.assign(g.amplitude.size(), 0.0);
+    c.correction.clear();
+    std::vector<double> unused;
+    const std::vector<double> base = read_pairs(marked, positions, c, unused);
+    const Matrix J = carrier_response(marked, positions, base, sign, kProbeTarget, c);
+    std::vector<double> out = embed_at(marked, positions, base, J, sign, g.target, c, debug);  // c: the best amplitudes
+    if (out.empty()) return false;
+    Surface probe = marked;
+    probe.P = surface_positions(marked, out);
+    const RadialFrame f = radial_frame(probe.P, probe.T);
+    if (!(worst_reading(pair_differences(bin_means(probe.P, probe.T, f, g.edges), g.stats), sign, g.target) > 0)) return false;
+    g.correction = c.amplitude;
+    positions = std::move(out);
     return true;
 }
 

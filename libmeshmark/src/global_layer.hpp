@@ -78,5 +78,15 @@ void combine_decision(Report& rep, const GlobalReading& g);
 bool add_global_layer(const MeshView& original, const Surface& os, double psnr_db, std::vector<double>& positions,
                       Record& rec, bool debug);
 
+// After the patches: where the patches' displacement moved some carrier
+// off its target, a second displacement of the same kind (the record's
+// `correction`, in the same frame) brings every carrier back to it.
+// Returns false (positions untouched) when the loop cannot.
+bool correct_global_layer(const Surface& os, std::vector<double>& positions, GlobalLayer& g, const std::string& bits,
+                          bool debug);
+
+// The global layer's correction as a layer of its own (amplitude = correction).
+GlobalLayer correction_stage(const GlobalLayer& g);
+
 }  // namespace detail
 }  // namespace meshmark

@@ -105,7 +105,7 @@ json body_json(const Record& r) {
 
 // The global layer (docs/record-format.md, "global"): written only when present.
 json global_json(const GlobalLayer& g) {
-    return json{{"edges", g.edges},
+    json j{{"edges", g.edges},
                 {"stats", g.stats},
                 {"amplitude", g.amplitude},
                 {"centre", json::array({g.centre[0], g.centre[1], g.centre[2]})},
@@ -113,6 +113,8 @@ json global_json(const GlobalLayer& g) {
                 {"target", g.target},
                 {"mask", g.mask},
                 {"code_bits", g.code_bit}};
+    if (!g.correction.empty()) j["correction"] = g.correction;
+    return j;
 }
 
 std::vector<double> get_numbers(const json& j, const char* key, std::size_t count, const char* where) {
@@ -143,8 +145,10 @@ GlobalLayer parse_global(const json& g, std::size_t code_length) {
     out.amplitude = get_numbers(g, "amplitude", 2 * carriers, where);
     for (std::size_t k = 0; k + 1 < out.edges.size(); ++k)
         if (!(out.edges[k + 1] > out.edges[k]) || !(out.edges[k] >= 0)) bad_record("global: 'edges' must increase from 0 or more");
-    for (double a : out.amplitude)
-        if (!(std::fabs(a) < 0.5)) bad_record("global: 'amplitude' must be below 0.5 in magnitude");
+    if (g.contains("correction")) out.correction = get_numbers(g, "correction", 2 * carriers, where);
+    for (const std::vector<double>* v : {&out.amplitude, &out.correction})
+        for (double a : *v)
+            if (!(std::fabs(a) < 0.5)) bad_record("global: 'amplitude' and 'correction' must be below 0.5 in magnitude");
     const std::vector<double> c = get_numbers(g, "centre", 3, where);
     for (int k = 0; k < 3; ++k) out.centre[k] = c[k];
     out.radius = get_num(g, "radius", where);

@@ -26,11 +26,17 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     a.surface = build_surface(mesh);
     // The global layer was embedded first: it is read on the mesh as given,
     // and undone last, from what the patches' recovery leaves.
+    // Its correction, applied after the patches, is undone before them.
     GlobalReading global_reading;
     const GlobalReading* global = nullptr;
     if (rec.global.present()) {
         global_reading = read_global(a.surface, rec);
         global = &global_reading;
+        if (!rec.global.correction.empty()) {
+            std::vector<double> undone(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
+            displace(a.surface, undone, correction_stage(rec.global), true);
+            set_positions(a.surface, surface_positions(a.surface, undone));
+        }
     }
     a.metrics = compute_metrics(a.surface);
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");

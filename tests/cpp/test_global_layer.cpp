@@ -84,6 +84,17 @@ Mesh midpoint_subdivided(const Mesh& m) {
     return out;
 }
 
+// A bumpy ellipsoid: a sphere's distances to the centre are too alike for
+// radial bins (each bin narrower than a triangle), models' are not.
+Mesh ellipsoid() {
+    Mesh m = fixtures::bumpy_sphere(5, 16);
+    for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+        m.positions[3 * v] *= 1.6;
+        m.positions[3 * v + 2] *= 0.6;
+    }
+    return m;
+}
+
 EmbedResult marked(const Mesh& m, std::uint64_t seed) {
     EmbedOptions o;
     o.seed = seed;
@@ -94,7 +105,7 @@ EmbedResult marked(const Mesh& m, std::uint64_t seed) {
 }  // namespace
 
 TEST(GlobalLayer, StatisticIgnoresSimilarityAndOrder) {
-    const Mesh m = fixtures::bumpy_sphere(4, 16);
+    const Mesh m = ellipsoid();
     const Stats a = stats_of(m);
     const Stats b = stats_of(similar_reordered(m), &a.edges);
     EXPECT_LT(max_difference(a.means, b.means), 1e-9);
@@ -106,7 +117,7 @@ TEST(GlobalLayer, StatisticIgnoresResampling) {
     // Midpoint subdivision keeps the surface and redraws every sample: the
     // area integrals move by their quadrature error only, far below the
     // pair differences the embedder writes (targets of 2e-4 and more).
-    const Mesh m = fixtures::bumpy_sphere(4, 16);
+    const Mesh m = ellipsoid();
     const Stats a = stats_of(m);
     const Stats b = stats_of(midpoint_subdivided(m), &a.edges);
     double pair = 0;
@@ -116,7 +127,7 @@ TEST(GlobalLayer, StatisticIgnoresResampling) {
 }
 
 TEST(GlobalLayer, BothLayersReadAndRecover) {
-    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     ASSERT_TRUE(r.record.global.present());
     EXPECT_GE(r.psnr, 70.0);
@@ -131,11 +142,12 @@ TEST(GlobalLayer, BothLayersReadAndRecover) {
     EXPECT_DOUBLE_EQ(rep.p_value, std::min(1.0, 2 * std::min(rep.local_p_value, rep.global_p_value)));
     EXPECT_EQ(Record::from_json(r.record.to_json()).to_json(), r.record.to_json());
     const RecoverResult back = recover(w, r.record);
+    EXPECT_TRUE(back.report.global_layer);
     EXPECT_GE(psnr(m, back.positions.data()), 90.0);
 }
 
 TEST(GlobalLayer, UnmarkedOriginalReadsNothing) {
-    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     const Report rep = detect(m, r.record);
     EXPECT_FALSE(rep.detected);
@@ -146,21 +158,26 @@ TEST(GlobalLayer, UnmarkedOriginalReadsNothing) {
 TEST(GlobalLayer, OtherKeysAgreeByChance) {
     // The reading does not depend on the key; over keys, the agreements of
     // a fixed reading are Bin(24, 1/2), so the p-value is exact.
-    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     Mesh w = m;
     w.positions = r.positions;
-    const Surface s = build_surface(w);
-    Record other = r.record;
+    const GlobalReading read = read_global(build_surface(w), r.record);
+    ASSERT_EQ(read.read, 24);
+    // The signs the pairs read (what the reading is before any key).
+    std::string sign = read.bits;
+    for (std::size_t j = 0; j < sign.size(); ++j) sign[j] = static_cast<char>('0' + ((sign[j] - '0') ^ (r.record.global.mask[j] - '0')));
+    GlobalLayer other = r.record.global;
     const int trials = 4000;
     int significant = 0;
     double total = 0;
     for (int k = 0; k < trials; ++k) {
-        key_carriers(1000 + k, static_cast<int>(other.global.carriers()), static_cast<int>(other.bits.size()), other.global);
-        const GlobalReading g = read_global(s, other);
-        ASSERT_EQ(g.read, 24);
-        total += g.correct;
-        significant += g.p_value <= 1e-2;
+        key_carriers(1000 + k, static_cast<int>(other.carriers()), static_cast<int>(r.record.bits.size()), other);
+        int correct = 0;
+        for (std::size_t j = 0; j < sign.size(); ++j)
+            correct += ((sign[j] - '0') ^ (other.mask[j] - '0')) == r.record.bits[other.code_bit[j]] - '0';
+        total += correct;
+        significant += binomial_tail_half(24, correct) <= 1e-2;
     }
     EXPECT_NEAR(total / trials, 12.0, 0.25);
     // p <= 1e-2 means 19 or more of 24 (P(Bin(24, 1/2) >= 19) = 0.0033; >= 18 is 0.0113).
@@ -168,7 +185,7 @@ TEST(GlobalLayer, OtherKeysAgreeByChance) {
 }
 
 TEST(GlobalLayer, RecordWithoutTheLayerReadsAsBefore) {
-    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     nlohmann::json j = nlohmann::json::parse(r.record.to_json());
     j.erase("global");
@@ -183,7 +200,7 @@ TEST(GlobalLayer, RecordWithoutTheLayerReadsAsBefore) {
 }
 
 TEST(GlobalLayer, DamagedLayerIsRefused) {
-    const Mesh m = fixtures::bumpy_sphere(5, 16);
+    const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     nlohmann::json j = nlohmann::json::parse(r.record.to_json());
     nlohmann::json e = j;
@@ -193,6 +210,6 @@ TEST(GlobalLayer, DamagedLayerIsRefused) {
     e["global"]["code_bits"][0] = 99;
     record_edit::expect_refused(e, "global: 'code_bits'");
     e = j;
-    e["global"]["stats"].erase(0);
+    e["global"]["stats"].erase(std::size_t{0});
     record_edit::expect_refused(e, "'stats' in global");
 }

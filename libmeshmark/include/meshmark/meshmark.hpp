@@ -121,6 +121,7 @@ struct GlobalLayer {
     std::vector<double> edges;      // K + 1 bin edges in normalised radius (distance to the area centroid / RMS radius)
     std::vector<double> stats;      // K: the original's area-weighted mean normalised radius in each bin
     std::vector<double> amplitude;  // K: the relative radial displacement embedded in each bin (recovery inverts it)
+    std::vector<double> correction; // K or empty: a second displacement of the same kind, applied after the patches
     double centre[3] = {0, 0, 0};   // the frame the displacement was applied in: the area centroid ...
     double radius = 0;              // ... and the RMS radius of the mesh it was applied to
     double target = 0;              // the pair difference (normalised radius) the embedder aimed each carrier at
