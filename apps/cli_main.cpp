@@ -47,7 +47,7 @@ const char* kHelp =
     "\n"
     "commands:\n"
     "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--carriers N]\n"
-    "        [--target-psnr DB] [--force]\n"
+    "        [--target-psnr DB] [--no-global-layer] [--force]\n"
     "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
     "  detect IN --record REC.json [--json]\n"
     "        look for the record's watermark in IN (exit 0 detected, 1 not detected)\n"
@@ -64,7 +64,9 @@ const char* kHelp =
     "                          --min-psnr DB --alpha-detect P --max-iterations N\n"
     "embed: --carriers N  patches carrying the payload (default: up to twice the bits, as capacity allows)\n"
     "       --target-psnr DB  spend this distortion budget: the strongest mark (h up to 11 x --h) whose\n"
-    "                         PSNR is at least DB, or a weaker one if the --h mark is below it\n"
+    "                         PSNR is at least DB, or a weaker one if the --h mark is below it;\n"
+    "                         with the global layer, the patches get DB + 3 and the global layer the rest\n"
+    "       --no-global-layer  the patches alone (no resampling-invariant layer, docs/method.md §8)\n"
     "glTF input: --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
     "                                inside the asset's own folder)\n"
     "other options: --timings (print stage times to stderr)\n"
@@ -90,7 +92,7 @@ struct Args {
     }
 };
 
-const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco"};
+const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco", "--no-global-layer"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
                          "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
                          "--target-psnr", "--resource-dir"};
@@ -268,6 +270,7 @@ int cmd_embed(const Args& a) {
     eo.carriers = static_cast<int>(unsigned_num(a, "--carriers", 0));
     eo.target_psnr = num(a, "--target-psnr", 0.0);
     if (a.has("--target-psnr") && !(eo.target_psnr > 0)) throw Usage("--target-psnr needs a PSNR in dB, above 0");
+    eo.global_layer = !a.has("--no-global-layer");
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {

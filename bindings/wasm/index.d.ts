@@ -40,6 +40,8 @@ export interface PatchReport {
 /** The global layer's reading in a detection report. */
 export interface GlobalLayerReport {
   p_value: number;
+  /** The pairs moved as a mark moves them (decided without the key); if not, the decision is the local layer's. */
+  intact: boolean;
   /** Each global carrier's reading, '?' where it gives no sign. */
   carrier_bits: string;
   carriers: number;

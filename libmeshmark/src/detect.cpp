@@ -1004,7 +1004,7 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
     // resampling the patches; where neither is, both vote. The decision
     // (the p-values) does not depend on this choice.
     const double local_p = pattern_tail(m, read, read_ones, correct);
-    const bool global_votes = global && global->p_value <= rec.params.alpha_detect;
+    const bool global_votes = global && global->intact && global->p_value <= rec.params.alpha_detect;
     if (global_votes && local_p > rec.params.alpha_detect) {
         votes.clear();
         fallback.clear();

@@ -706,13 +706,12 @@ EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, boo
 
 }  // namespace
 
-// The local layer (the paper's patches) alone, on `mesh`.
-EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
+// Refuses bad options with an invalid_argument naming them.
+void validate_options(const EmbedOptions& opt) {
     const Params& p = opt.params;
     validate_params(p);
-    std::string bits = opt.bits;
-    int m = bits.empty() ? opt.nbits : static_cast<int>(bits.size());
-    for (char c : bits)
+    const int m = opt.bits.empty() ? opt.nbits : static_cast<int>(opt.bits.size());
+    for (char c : opt.bits)
         if (c != '0' && c != '1') throw Error(Status::invalid_argument, "bits must be a string of '0' and '1'");
     if (m < 3 || m > 256) throw Error(Status::invalid_argument, "the payload must have 3 to 256 bits");
     if (!(opt.target_psnr == 0 || (std::isfinite(opt.target_psnr) && opt.target_psnr >= p.min_psnr))) {
@@ -721,6 +720,14 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
                       p.min_psnr, opt.target_psnr);
         throw Error(Status::invalid_argument, msg);
     }
+}
+
+// The local layer (the paper's patches) alone, on `mesh`.
+EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
+    const Params& p = opt.params;
+    validate_options(opt);
+    std::string bits = opt.bits;
+    const int m = bits.empty() ? opt.nbits : static_cast<int>(bits.size());
     std::uint64_t seed = opt.seed;
     if (seed == 0) {
         seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
@@ -929,6 +936,8 @@ bool global_reads(const MeshView& mesh, const std::vector<double>& positions, co
 // global carriers still read.
 EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     using namespace detail;
+    if (!options.global_layer) return embed_local(mesh, options);
+    validate_options(options);
     EmbedOptions opt = options;
     draw_key(opt);
     const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 namespace meshmark {
 namespace detail {
@@ -255,6 +256,11 @@ GlobalReading read_global(const Surface& s, const Record& rec) {
         if (out.bits[j] == code[g.code_bit[j]]) ++out.correct;
     }
     out.p_value = binomial_tail_half(out.read, out.correct);
+    std::vector<double> size;
+    for (double x : d) size.push_back(std::isfinite(x) ? std::fabs(x) : std::numeric_limits<double>::infinity());
+    std::sort(size.begin(), size.end());
+    const double median = size.empty() ? 0.0 : 0.5 * (size[(size.size() - 1) / 2] + size[size.size() / 2]);
+    out.intact = median >= kIntactLow * g.target && median <= kIntactHigh * g.target;
     return out;
 }
 
@@ -264,7 +270,8 @@ void combine_decision(Report& rep, const GlobalReading& g) {
     rep.global_carrier_bits = g.bits;
     rep.global_carriers_read = static_cast<std::size_t>(g.read);
     rep.global_carriers_correct = static_cast<std::size_t>(g.correct);
-    rep.p_value = std::min(1.0, 2 * std::min(rep.local_p_value, g.p_value));
+    rep.global_intact = g.intact;
+    if (g.intact) rep.p_value = std::min(1.0, 2 * std::min(rep.local_p_value, g.p_value));
 }
 
 namespace {

@@ -18,6 +18,8 @@ namespace detail {
 constexpr int kGlobalBins = 48;             // two bins per carrier
 constexpr double kGlobalLowQuantile = 0.02;  // the bins cover the area between these quantiles of the radius
 constexpr double kGlobalHighQuantile = 0.98;
+constexpr double kIntactLow = 0.3;
+constexpr double kIntactHigh = 3.0;
 
 // The similarity-invariant frame of a surface: its area centroid (each
 // triangle's centroid weighted by its area, exact for the surface) and its
@@ -61,12 +63,18 @@ struct GlobalReading {
     std::vector<double> confidence; // per carrier, in [0, 1/2]: |pair difference| / (2 target), capped
     int read = 0, correct = 0;
     double p_value = 1;             // P(Bin(read, 1/2) >= correct): the reading does not depend on the key
+    // Whether the pairs moved as a mark moves them: the median |pair
+    // difference| within [kIntactLow, kIntactHigh] x the record's target. A
+    // crop (the centroid moves) or the unmarked original (no change) is not;
+    // it is decided without the key, so the decision may depend on it.
+    bool intact = false;
 };
 GlobalReading read_global(const Surface& s, const Record& rec);
 
 // The decision over both layers: report's p_value (the local layer's on
 // entry) becomes Bonferroni's min(1, 2 min(local, global)), a valid p-value
-// whatever the dependence between the layers; the global fields are filled.
+// whatever the dependence between the layers, where the global layer is
+// intact; elsewhere it stays the local layer's. The global fields are filled.
 void combine_decision(Report& rep, const GlobalReading& g);
 
 // Adds the global layer to `positions` (the input vertices of surface os,

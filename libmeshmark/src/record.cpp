@@ -421,6 +421,7 @@ std::string Report::to_json() const {
            {"per_patch", pp}};
     if (global_layer)
         j["global"] = json{{"p_value", global_p_value},
+                           {"intact", global_intact},
                            {"carrier_bits", global_carrier_bits},
                            {"carriers", global_carrier_bits.size()},
                            {"carriers_read", global_carriers_read},

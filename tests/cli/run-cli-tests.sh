@@ -78,9 +78,9 @@ expect_exit 0 "embed again" -- "$MM" embed "$DRAGON" "$T/m2.obj" --record "$T/r2
 cmp -s "$T/m.obj" "$T/m2.obj" && cmp -s "$T/r.json" "$T/r2.json" && ok || bad "embedding is not deterministic"
 
 # --- a PSNR budget -------------------------------------------------------------
-# the kitten's default mark (h 0.02) is at 76.2 dB: a budget of 73 dB buys a stronger
+# the kitten's patches alone (h 0.02) are at 76.2 dB: a budget of 73 dB buys a stronger
 # mark that keeps it, the record names the strength, and it reads back
-expect_exit 0 "embed with --target-psnr" -- "$MM" embed "$KITTEN" "$T/kt.obj" --record "$T/kt.json" --seed 9 --target-psnr 73
+expect_exit 0 "embed with --target-psnr" -- "$MM" embed "$KITTEN" "$T/kt.obj" --record "$T/kt.json" --seed 9 --target-psnr 73 --no-global-layer
 python3 - "$T/out" "$T/kt.json" <<'PY' && ok || bad "target-psnr embed: $(cat "$T/out")"
 import json, re, sys
 line = open(sys.argv[1]).read()
@@ -89,6 +89,17 @@ rec = json.load(open(sys.argv[2]))
 assert psnr >= 73 and h > 0.02 and abs(rec["params"]["h"] - h) <= 1e-4 * h, (psnr, h, rec["params"]["h"])
 PY
 expect_exit 0 "detect the budget's mark" -- "$MM" detect "$T/kt.obj" --record "$T/kt.json"
+# with the global layer (the default) the budget is shared: the total keeps it, and
+# detect names what each layer read
+expect_exit 0 "embed both layers with --target-psnr" -- "$MM" embed "$KITTEN" "$T/kg.obj" --record "$T/kg.json" --seed 9 --target-psnr 71
+python3 - "$T/out" "$T/kg.json" <<'PY' && ok || bad "two-layer budget: $(cat "$T/out")"
+import json, re, sys
+psnr = float(re.search(r"PSNR ([0-9.]+) dB", open(sys.argv[1]).read()).group(1))
+rec = json.load(open(sys.argv[2]))
+assert psnr >= 71 and len(rec["global"]["mask"]) == 24, psnr
+PY
+expect_exit 0 "detect both layers" -- "$MM" detect "$T/kg.obj" --record "$T/kg.json"
+grep -q "global layer 24 read of 24, 24 agree" "$T/out" && ok || bad "detect text without the global layer's line: $(cat "$T/out")"
 expect_exit 2 "--target-psnr below min-psnr" -- "$MM" embed "$KITTEN" "$T/kx.obj" --record "$T/kx.json" --target-psnr 65
 grep -q "target_psnr" "$T/err" && [ ! -e "$T/kx.obj" ] && [ ! -e "$T/kx.json" ] && ok || bad "target below the floor: $(cat "$T/err")"
 expect_exit 2 "--target-psnr not a number" -- "$MM" embed "$KITTEN" "$T/kx.obj" --record "$T/kx.json" --target-psnr loud

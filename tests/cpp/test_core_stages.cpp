@@ -312,12 +312,14 @@ TEST(Record, ShapeOfTheWindows) {
 // strength and one step above, made directly: the chosen one is the same
 // mark, the one above is refused or below the target. A budget above the
 // default mark's PSNR gives a weaker mark that keeps it; one below min_psnr
-// is an invalid argument.
+// is an invalid argument. The patches' own ladder: without the global layer
+// (test_global_layer.cpp checks the budget shared by both).
 TEST(EmbedDetect, TargetPsnrSpendsTheBudget) {
     const Mesh m = model();
     EmbedOptions eo;
     eo.bits = "101100111000";
     eo.seed = 21;
+    eo.global_layer = false;
     const EmbedResult plain = embed(m, eo);
     EmbedOptions to = eo;
     to.target_psnr = plain.psnr - 6;

@@ -213,3 +213,24 @@ TEST(GlobalLayer, DamagedLayerIsRefused) {
     e["global"]["stats"].erase(std::size_t{0});
     record_edit::expect_refused(e, "'stats' in global");
 }
+
+TEST(GlobalLayer, TargetPsnrIsSharedByBothLayers) {
+    // The patches mark at the target + 3 dB, the global layer takes the
+    // rest: the total keeps the target and both layers read.
+    const Mesh m = ellipsoid();
+    EmbedOptions o;
+    o.seed = 11;
+    o.bits = "101100111000";
+    o.target_psnr = 71;
+    const EmbedResult r = embed(m, o);
+    ASSERT_TRUE(r.record.global.present());
+    EXPECT_GE(r.psnr, 71.0);
+    Mesh w = m;
+    w.positions = r.positions;
+    const Report rep = detect(w, r.record);
+    EXPECT_TRUE(rep.detected);
+    EXPECT_EQ(rep.global_carriers_correct, r.record.global.carriers());
+    EXPECT_EQ(rep.carriers_correct, r.record.patches.size());
+    o.global_layer = false;
+    EXPECT_FALSE(embed(m, o).record.global.present());
+}

@@ -120,13 +120,15 @@ def test_avoid_centres_leaves_those_patches_out(mm, marked_model):
 
 def test_target_psnr_spends_the_budget(mm, marked_model):
     """A PSNR budget 4 dB below the default mark: a stronger mark within it,
-    the same as the mark made directly at the strength the record names."""
+    the same as the mark made directly at the strength the record names
+    (the patches' own ladder, without the global layer)."""
     m = marked_model(ROUNDTRIP_MODELS[0])
     v, f = m.mesh.vertices, m.mesh.faces
-    base = mm.psnr(v, m.marked, f)
-    marked, rec = mm.embed(v, f, m.bits, seed=m.seed, target_psnr=base - 4)
-    assert rec.psnr >= base - 4 and rec.params.h > m.record.params.h
-    direct, _ = mm.embed(v, f, m.bits, seed=m.seed, h=rec.params.h)
+    plain, plain_rec = mm.embed(v, f, m.bits, seed=m.seed, global_layer=False)
+    base = mm.psnr(v, plain, f)
+    marked, rec = mm.embed(v, f, m.bits, seed=m.seed, target_psnr=base - 4, global_layer=False)
+    assert rec.psnr >= base - 4 and rec.params.h > plain_rec.params.h
+    direct, _ = mm.embed(v, f, m.bits, seed=m.seed, h=rec.params.h, global_layer=False)
     assert np.array_equal(direct, marked)
     r = mm.detect(marked, f, rec)
     assert r.detected and r.bits == m.bits

@@ -110,6 +110,7 @@ def embed(
     carriers: Optional[int] = None,
     target_psnr: Optional[float] = None,
     avoid_centres: Any = None,
+    global_layer: bool = True,
     **params: Any,
 ) -> Tuple[Any, Record]:
     """Embeds a watermark; returns (marked, record).
@@ -131,6 +132,9 @@ def embed(
     the mesh as embed welds it, i.e. ``record.patches[i].centre_vertex`` of
     an earlier mark of the same mesh); patches whose window is centred at
     one of them carry no bit, e.g. the carriers an attack you expect broke.
+    global_layer: the second, resampling-invariant layer (docs/method.md
+    §8) under the patches; False: the patches alone, as before 2026-12-22
+    (with target_psnr, the patches get the target + 3 dB, the layer the rest).
     **params: meshmark Params fields (sigma, h, min_psnr, ...).
     """
     template = vertices
@@ -154,8 +158,10 @@ def embed(
             raise InvalidInputError(f"carriers must be an integer of at least the {n} payload bits, got {carriers!r}")
         c = int(carriers)
     avoid = [] if avoid_centres is None else vertex_indices(avoid_centres, len(v), "avoid_centres")
+    if not isinstance(global_layer, bool):
+        raise InvalidInputError(f"global_layer must be True or False, got {global_layer!r}")
     positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c,
-                                                               target_value(target_psnr), avoid)
+                                                               target_value(target_psnr), avoid, global_layer)
     _warn(warns)
     return like_input(template, positions), record
 

@@ -118,6 +118,9 @@ class Report:
     def global_layer(self) -> bool:
         """The record has a global layer (docs/method.md §8); the global_* fields are its reading."""
     @property
+    def global_intact(self) -> bool:
+        """Its pairs moved as a mark moves them (decided without the key); if not, p_value is local_p_value."""
+    @property
     def global_p_value(self) -> float:
         """P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)."""
     @property
@@ -194,7 +197,7 @@ class Analysis:
 
 def embed(
     positions: _Positions, faces: _Faces, bits: str, nbits: int, seed: int, params: Params, carriers: int = 0,
-    target_psnr: float = 0.0, avoid_centres: Sequence[int] = ...,
+    target_psnr: float = 0.0, avoid_centres: Sequence[int] = ..., global_layer: bool = True,
 ) -> Tuple[_Positions, Record, float, int, List[str]]: ...
 def detect(positions: _Positions, faces: _Faces, record: Record) -> Report: ...
 def recover(positions: _Positions, faces: _Faces, record: Record) -> Tuple[_Positions, Report]: ...

@@ -197,6 +197,7 @@ py::dict report_dict(const meshmark::Report& r) {
     d["reshaped"] = r.reshaped;
     d["local_p_value"] = r.local_p_value;
     d["global_layer"] = r.global_layer;
+    d["global_intact"] = r.global_intact;
     d["global_p_value"] = r.global_p_value;
     d["global_carrier_bits"] = r.global_carrier_bits;
     d["global_carriers_read"] = r.global_carriers_read;
@@ -229,7 +230,7 @@ void translate_exceptions(std::exception_ptr p) {
 
 py::tuple py_embed(const py::array& positions, const py::array& faces, const std::string& bits, int nbits,
                    std::uint64_t seed, const meshmark::Params& params, int carriers, double target_psnr,
-                   const std::vector<long>& avoid_centres) {
+                   const std::vector<long>& avoid_centres, bool global_layer) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::EmbedOptions options;
     options.avoid_centres = avoid_centres;
@@ -239,6 +240,7 @@ py::tuple py_embed(const py::array& positions, const py::array& faces, const std
     options.params = params;
     options.carriers = carriers;
     options.target_psnr = target_psnr;
+    options.global_layer = global_layer;
     meshmark::EmbedResult result;
     {
         py::gil_scoped_release nogil;
@@ -444,6 +446,7 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("p_value", &meshmark::Report::p_value)
         .def_readonly("local_p_value", &meshmark::Report::local_p_value)
         .def_readonly("global_layer", &meshmark::Report::global_layer)
+        .def_readonly("global_intact", &meshmark::Report::global_intact)
         .def_readonly("global_p_value", &meshmark::Report::global_p_value)
         .def_readonly("global_carrier_bits", &meshmark::Report::global_carrier_bits)
         .def_readonly("global_carriers_read", &meshmark::Report::global_carriers_read)
@@ -500,8 +503,9 @@ PYBIND11_MODULE(_core, m) {
     // ---------------------------------------------------------------- compute
     m.def("embed", &py_embed, py::arg("positions"), py::arg("faces"), py::arg("bits"), py::arg("nbits"),
           py::arg("seed"), py::arg("params"), py::arg("carriers") = 0, py::arg("target_psnr") = 0.0,
-          py::arg("avoid_centres") = std::vector<long>{},
-          "embed(positions, faces, bits, nbits, seed, params, carriers=0, target_psnr=0, avoid_centres=[]) -> "
+          py::arg("avoid_centres") = std::vector<long>{}, py::arg("global_layer") = true,
+          "embed(positions, faces, bits, nbits, seed, params, carriers=0, target_psnr=0, avoid_centres=[], "
+          "global_layer=True) -> "
           "(positions, Record, psnr, iterations, warnings)");
     m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"));
     m.def("recover", &py_recover, py::arg("positions"), py::arg("faces"), py::arg("record"),

@@ -204,6 +204,11 @@ struct EmbedOptions {
     // k = -1..-3 that is); the record keeps the h chosen. At least
     // params.min_psnr. Costs one closed loop per strength tried.
     double target_psnr = 0;
+    // The second, global layer (docs/method.md §8) under the patches; false:
+    // the patches alone, as every mark before 2026-12-22 was made. With a
+    // target_psnr the patches get the target + 3 dB and the global layer
+    // the rest.
+    bool global_layer = true;
 };
 
 struct EmbedResult {
@@ -237,9 +242,10 @@ struct Report {
     double ber = 1;             // (wrong + unread) payload bits / payload bits
     double ber_read = 1;        // wrong / decoded payload bits (the paper's BER under cropping)
     double p_value = 1;         // P(an unmarked mesh reads at least this well): the local layer's, or with a
-                                // global layer Bonferroni's min(1, 2 min(local_p_value, global_p_value))
+                                // global layer that reads intact Bonferroni's min(1, 2 min(local_p_value, global_p_value))
     double local_p_value = 1;   // the patches' own p-value (pattern tail over the carriers read)
     bool global_layer = false;  // the record has a global layer (the fields below are its reading)
+    bool global_intact = false; // its pairs moved as a mark moves them (key-blind); else the decision is the local layer's
     double global_p_value = 1;  // P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)
     std::string global_carrier_bits;   // each global carrier's reading ('?': no sign), in record order
     std::size_t global_carriers_read = 0;

@@ -1,0 +1,51 @@
+"""The global layer (docs/method.md §8): what resampling leaves readable.
+
+A development model (the correspondence kitten) marked with both layers,
+then Loop-subdivided (MeshLab) and QEM-simplified by half (fast-simplification):
+the patches alone read no mark on either copy, the global layer does, and the
+decision (Bonferroni over both layers) detects it with the payload exact.
+"""
+import os
+
+import numpy as np
+import pytest
+
+from meshmark.eval import attacks
+
+KITTEN = "classic/correspondence/kitten.obj"
+BITS = "101100111000"
+
+
+@pytest.fixture(scope="module")
+def kitten(mm, corpus):
+    m = mm.load(os.path.join(corpus, KITTEN))
+    marked, rec = mm.embed(m.vertices, m.faces, bits=BITS, seed=7)
+    return m, marked, rec
+
+
+@pytest.mark.parametrize("attack", ["loop", "qem50"])
+def test_resampled_copy_reads_through_the_global_layer(mm, kitten, attack):
+    m, marked, rec = kitten
+    if attack == "loop":
+        V, F = attacks.subdivide_loop(marked, m.faces, 1)
+    else:
+        V, F = attacks.simplify_qem(marked, m.faces, 0.5)
+    r = mm.detect(np.asarray(V), np.asarray(F), rec)
+    assert r.global_layer
+    assert r.local_p_value > rec.params.alpha_detect  # the patches alone do not find it
+    assert r.global_carriers_correct >= r.global_carriers_read - 1
+    assert r.detected and r.bits == BITS and r.ber == 0
+    assert r.p_value == pytest.approx(min(1.0, 2 * min(r.local_p_value, r.global_p_value)), rel=1e-12)
+
+
+def test_report_and_record_carry_the_layer(mm, kitten):
+    m, marked, rec = kitten
+    r = mm.detect(marked, m.faces, rec)
+    d = r.to_dict()
+    for key in ("local_p_value", "global_layer", "global_p_value", "global_carrier_bits",
+                "global_carriers_read", "global_carriers_correct"):
+        assert key in d
+    assert d["global_carriers_correct"] == len(d["global_carrier_bits"]) == 24
+    assert '"global"' in rec.to_json()
+    unmarked = mm.detect(m.vertices, m.faces, rec)
+    assert not unmarked.detected and unmarked.global_carriers_read == 0
