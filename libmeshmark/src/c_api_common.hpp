@@ -89,6 +89,7 @@ inline meshmark::EmbedOptions read_embed(const meshmark_embed_options* o) {
     if (has_field(o, &o->params, sizeof(o->params))) eo.params = read_params(o->params);
     if (has_field(o, &o->carriers, sizeof(o->carriers))) eo.carriers = static_cast<int>(o->carriers);
     if (has_field(o, &o->target_psnr, sizeof(o->target_psnr))) eo.target_psnr = o->target_psnr;
+    if (has_field(o, &o->patches_only, sizeof(o->patches_only))) eo.global_layer = o->patches_only == 0;
     return eo;
 }
 

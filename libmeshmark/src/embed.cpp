@@ -985,7 +985,7 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
         if (res.psnr >= floor && reads) return res;
         share = psnr_left(floor + kFloorMarginDb, psnr(marked, res.positions.data()));
     }
-    EmbedResult res = embed_local(mesh, local);
+    EmbedResult res = embed_local(mesh, options);
     res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");
     return res;
 }

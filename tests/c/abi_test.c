@@ -78,10 +78,12 @@ int main(void) {
         CHECK(st == MESHMARK_OK && db >= 90.0, "recovered PSNR %.2f dB", db);
     }
     /* A PSNR budget: 5 dB below the default mark buys a stronger one that
-     * keeps it; a caller built before the field (size without it) gets the
-     * default mark, whatever the memory past its struct holds. */
+     * keeps it (the patches' own ladder: patches_only); a caller built
+     * before the field (size without it) gets the default mark, whatever the
+     * memory past its struct holds. */
     {
         meshmark_embed_options eb = eo;
+        eb.patches_only = 1;
         meshmark_record* rb = NULL;
         double base = db, budget = 0;
         st = meshmark_psnr(&mesh, marked, &base);

@@ -59,7 +59,11 @@ struct Marked {
     double psnr = 0;
 };
 
-Marked mark(const std::string& rel, std::uint64_t seed, double target_psnr = 0) {
+// global_layer false: the patches alone, for the cases below that reproduce
+// a trial of the patches' evaluation (their carriers are drawn on the
+// original; over the global layer they are drawn on the globally marked
+// surface, and a seed's crop cuts other windows).
+Marked mark(const std::string& rel, std::uint64_t seed, double target_psnr = 0, bool global_layer = true) {
     std::string path = corpus() + "/" + rel;
     struct stat st;
     if (stat(path.c_str(), &st) != 0) throw std::runtime_error("corpus model missing: " + path);
@@ -68,6 +72,7 @@ Marked mark(const std::string& rel, std::uint64_t seed, double target_psnr = 0) 
     EmbedOptions eo;
     eo.seed = seed;
     eo.target_psnr = target_psnr;
+    eo.global_layer = global_layer;
     EmbedResult r = embed(mk.original, eo);
     mk.marked = mk.original;
     mk.marked.positions = r.positions;
@@ -105,9 +110,9 @@ INSTANTIATE_TEST_SUITE_P(Closed10k, CorpusModel,
 // 78.83 dB, which keeps a 78 dB budget at h 0.02 (without the rule the
 // search has to go below h 0.02), still reading in full and recovering.
 TEST(Corpus, DominantCarrierIsLeftOutWithABudget) {
-    Marked plain = mark("classic/libigl/armadillo.obj", 12345);
+    Marked plain = mark("classic/libigl/armadillo.obj", 12345, 0, false);
     EXPECT_EQ(plain.record.patches.size(), 16u) << "without a budget the carriers stay";
-    Marked mk = mark("classic/libigl/armadillo.obj", 12345, 78.0);
+    Marked mk = mark("classic/libigl/armadillo.obj", 12345, 78.0, false);
     EXPECT_GE(mk.psnr, 78.0);
     EXPECT_EQ(mk.record.params.h, 0.02);
     EXPECT_EQ(mk.record.patches.size(), 15u);
@@ -256,7 +261,7 @@ TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
         {"classic/alecjacobson/nefertiti.obj", 808136862880926193ull, {-0.47257487, -0.40767612, 0.78132783}, 0.3, false, 10}};
     for (const Case& c : cases) {
         SCOPED_TRACE(c.model);
-        expect_crop_reads(mark(c.model, c.seed), c.dir, c.fraction, c.detected, c.min_read);
+        expect_crop_reads(mark(c.model, c.seed, 0, false), c.dir, c.fraction, c.detected, c.min_read);
     }
 }
 

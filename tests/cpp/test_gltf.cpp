@@ -827,7 +827,9 @@ std::vector<double> on_grid(const std::vector<double>& p, int bits) {
 // does not (the check finds it: requantize_rounds 0 keeps it, not detected
 // there), and over seeds 7-16 a new mark replaces such a first mark at
 // least once, which a grid the test makes itself confirms; where none
-// passes, the first mark stays.
+// passes, the first mark stays. The patches alone: with the global layer
+// under them a 9-bit grid breaks none of these seeds' marks (the global
+// layer reads it), so no mark would need strengthening.
 TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
     std::string bust = corpus_file("classic/threedscans/tennyson_10k.glb");
     if (bust.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
@@ -835,6 +837,7 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
     auto embed_with = [&](int bits, int rounds, std::uint64_t seed = 7) {
         gltf::AssetEmbedOptions eo;
         eo.embed.seed = seed;
+        eo.embed.global_layer = false;
         eo.requantize_bits = bits;
         eo.requantize_rounds = rounds;
         return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);

@@ -52,6 +52,7 @@ gltf::AssetEmbedResult embed(const std::string& in, int nbits, std::uint64_t see
     eo.embed.nbits = nbits;
     eo.embed.seed = seed;
     eo.embed.carriers = nbits;  // one carrier per bit: p = 2^-nbits when read in full, as the tests below count
+    eo.embed.global_layer = false;  // the asset's correction over the patches' exact p-values (the global layer's are tested apart)
     return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
 }
 

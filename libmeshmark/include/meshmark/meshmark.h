@@ -90,7 +90,10 @@ typedef struct meshmark_embed_options {
     const meshmark_params* params; /* NULL: defaults */
     uint32_t carriers;    /* patches carrying the payload, at least one per bit; 0: up to twice the payload bits */
     double target_psnr;   /* 0: params->h is the strength; else the strongest mark (h up to 11.4 x params->h) whose
-                             PSNR is at least this many dB (since 0.1.0 of 2026-12-15; older callers' size omits it) */
+                             PSNR is at least this many dB (since 0.1.0 of 2026-12-15; older callers' size omits it);
+                             with the global layer the patches get this + 3 dB and the layer the rest */
+    int patches_only;     /* 0: with the global layer (docs/method.md §8); 1: the paper's patches alone
+                             (since 2026-12-22; older callers' size omits it and get the global layer) */
 } meshmark_embed_options;
 
 typedef struct meshmark_record meshmark_record;
