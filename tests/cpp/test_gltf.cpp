@@ -888,6 +888,7 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
         auto with_seed = [&](int rounds) {
             gltf::AssetEmbedOptions eo;
             eo.embed.seed = seed;
+            eo.embed.global_layer = false;
             eo.requantize_bits = 9;
             eo.requantize_rounds = rounds;
             return gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
