@@ -892,14 +892,12 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
 namespace {
 
 // The global layer's share of the distortion (docs/method.md §8): by default
-// its own displacement is at kGlobalPsnr; with a --target-psnr budget each
-// layer marks at the target plus kLayerShareDb (half the squared error each).
+// its own displacement is at tuning::kGlobalPsnr; with a --target-psnr budget
+// each layer marks at the target plus tuning::kLayerShareDb.
 // A mark whose total falls below the floor (min_psnr, or the target) is made
 // again once with the global layer's share set from what the patches cost
 // on the first (total aimed kFloorMarginDb above the floor), and otherwise
 // without the global layer.
-constexpr double kGlobalPsnr = 72.0;
-constexpr double kLayerShareDb = 3.0;
 constexpr double kFloorMarginDb = 0.3;
 constexpr int kGlobalAttempts = 3;
 
@@ -945,9 +943,9 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     const bool budget = opt.target_psnr > 0;
     const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
     EmbedOptions local = opt;
-    if (budget) local.target_psnr = opt.target_psnr + kLayerShareDb;
+    if (budget) local.target_psnr = opt.target_psnr + tuning::kLayerShareDb;
     const std::vector<double> original(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
-    double share = budget ? opt.target_psnr + kLayerShareDb : kGlobalPsnr;
+    double share = budget ? opt.target_psnr + tuning::kLayerShareDb : tuning::kGlobalPsnr;
     for (int attempt = 0; attempt < kGlobalAttempts && std::isfinite(share); ++attempt) {
         Record grec;
         grec.seed = opt.seed;

@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "tuning.hpp"
+
 namespace meshmark {
 namespace detail {
 
@@ -26,7 +28,6 @@ constexpr double kSoftEdge = 0.25;      // half-width of an edge's membership ra
 constexpr double kRamp = 0.25;          // the bump rises over the first and last quarter of its bin
 constexpr int kLoopIterations = 8;      // closed-loop corrections of the carriers' amplitudes
 constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
-constexpr double kMinTarget = 5e-5;     // below this the layer is not worth its distortion (the noise floor, §8)
 constexpr double kMaxTarget = 2e-2;
 constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
 
@@ -260,7 +261,7 @@ GlobalReading read_global(const Surface& s, const Record& rec) {
     for (double x : d) size.push_back(std::isfinite(x) ? std::fabs(x) : std::numeric_limits<double>::infinity());
     std::sort(size.begin(), size.end());
     const double median = size.empty() ? 0.0 : 0.5 * (size[(size.size() - 1) / 2] + size[size.size() / 2]);
-    out.intact = median >= kIntactLow * g.target && median <= kIntactHigh * g.target;
+    out.intact = median >= tuning::kGlobalIntactLow * g.target && median <= tuning::kGlobalIntactHigh * g.target;
     return out;
 }
 
@@ -470,7 +471,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     if (debug) std::fprintf(stderr, "global: the budget of %.2f dB allows a target of %.3g\n", psnr_db, target);
     std::vector<double> out;
     for (int round = 0; round < 3; ++round) {
-        if (target < kMinTarget) return false;
+        if (target < tuning::kGlobalMinTarget) return false;  // under the noise floor: not worth its distortion
         g.target = target;
         out = embed_at(marked, positions, base, J, sign, target, g, debug);
         const double total = psnr(original, out.data());

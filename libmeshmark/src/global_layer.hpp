@@ -18,8 +18,6 @@ namespace detail {
 constexpr int kGlobalBins = 48;             // two bins per carrier
 constexpr double kGlobalLowQuantile = 0.02;  // the bins cover the area between these quantiles of the radius
 constexpr double kGlobalHighQuantile = 0.98;
-constexpr double kIntactLow = 0.3;
-constexpr double kIntactHigh = 3.0;
 
 // The similarity-invariant frame of a surface: its area centroid (each
 // triangle's centroid weighted by its area, exact for the surface) and its
@@ -64,7 +62,7 @@ struct GlobalReading {
     int read = 0, correct = 0;
     double p_value = 1;             // P(Bin(read, 1/2) >= correct): the reading does not depend on the key
     // Whether the pairs moved as a mark moves them: the median |pair
-    // difference| within [kIntactLow, kIntactHigh] x the record's target. A
+    // difference| within [kGlobalIntactLow, kGlobalIntactHigh] (tuning.hpp) x the record's target. A
     // crop (the centroid moves) or the unmarked original (no change) is not;
     // it is decided without the key, so the decision may depend on it.
     bool intact = false;

@@ -52,6 +52,17 @@ constexpr double kDominantShare = 0.6;
 // Shares of the area the simulated plane cuts remove (development crops: bits left undecided, docs/tuning.md).
 constexpr double kPlacementCuts[] = {0.1, 0.2, 0.3};
 
+// ---- the global layer (docs/method.md §8)
+// Below this pair target the layer is left out (the noise floor of QEM 50 % and midpoint subdivision, kitten/armadillo).
+constexpr double kGlobalMinTarget = 5e-5;
+// The layer reads intact where the median |pair difference| lies within these multiples of the target (crops, unmarked).
+constexpr double kGlobalIntactLow = 0.3;
+constexpr double kGlobalIntactHigh = 3.0;
+// The default mark's global displacement alone, in dB PSNR (the patches' own mark at 73-87 dB on the goal models).
+constexpr double kGlobalPsnr = 72.0;
+// Under a --target-psnr budget each layer first marks at the target plus this (half the squared error each).
+constexpr double kLayerShareDb = 3.0;
+
 }  // namespace tuning
 }  // namespace detail
 }  // namespace meshmark
