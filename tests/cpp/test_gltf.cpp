@@ -875,6 +875,21 @@ TEST(GltfOps, RequantizationCheckStrengthensAMarkThatDoesNotSurvive) {
     }
     EXPECT_NE(weak_seed, 0u) << "no seed's mark is broken by the 9-bit grid";
 
+    // Both layers (the default): the 9-bit grid leaves the first mark
+    // readable, so the check keeps it as it is.
+    {
+        gltf::AssetEmbedOptions eo;
+        eo.embed.seed = 7;
+        eo.requantize_bits = 9;
+        eo.requantize_rounds = 2;
+        const gltf::AssetEmbedResult both = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
+        ASSERT_TRUE(both.meshes[0].marked);
+        EXPECT_NE(nlohmann::json::parse(both.record_json)["entries"][0]["record"].count("global"), 0u);
+        EXPECT_EQ(both.meshes[0].strengthened, 0) << both.summary_json;
+        EXPECT_LE(both.meshes[0].requantize_p_value, 1e-3) << both.summary_json;
+        EXPECT_TRUE(grid_detect(both, 9).detected);
+    }
+
     // The rounds: where the 9-bit grid breaks the first mark, a stronger one
     // (h raised by half per round) that reads there replaces it, or the first
     // stays; over a few seeds at least one is replaced (which seeds depends

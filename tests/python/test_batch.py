@@ -109,17 +109,21 @@ def test_embed_dir_marks_reports_and_resumes(mm, mixed_tree, tmp_path):
 
 def test_embed_dir_target_psnr(mm, corpus, tmp_path):
     """--target-psnr: each model's mark keeps the budget and is the mark made
-    alone with it; changing the budget marks again."""
+    alone with it; changing the budget marks again. Both layers make the
+    default mark at about min_psnr (70 dB: the global layer takes what the
+    patches leave), so the budget spent here lies above it: a weaker mark,
+    the patches' strength lowered to keep it."""
     src = tree(corpus, tmp_path / "src", {"a.obj": "corpus:" + MODEL})
     dst = tmp_path / "out"
     one = mm.load(src / "a.obj")
     plain, prec = mm.embed(one, bits=BITS, seed=11)
-    target = prec.psnr - 4  # spot with seed 11: 74.2 dB at h 0.02, 70.9 at h 0.03
+    target = prec.psnr + 1
     r = mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False)
     assert (r.marked, r.failed) == (1, 0)
     e = manifest_lines(dst / "manifest.jsonl")[0]
-    assert e["psnr"] >= target and e["h"] > prec.params.h and e["settings"]["target_psnr"] == target
+    assert e["psnr"] >= target and e["h"] < prec.params.h and e["settings"]["target_psnr"] == target
     marked, rec = mm.embed(one, bits=BITS, seed=11, target_psnr=target)
+    assert '"global"' in rec.to_json()  # the budget is spent across both layers
     assert rec.to_json() == (dst / "a.obj.record.json").read_text()
     assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False).skipped == 1
     assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, progress=False).marked == 1

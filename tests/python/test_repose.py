@@ -40,7 +40,9 @@ def test_windows_the_pose_reshaped_are_left_unread(mm, corpus):
     evaluation's mark, twisted by 30 degrees (its first trial): 6 of 23 windows
     are left unread and the payload reads in full; read, they made BER 0.42
     (measured before the rule, 2026-12-15). The marked mesh and a rigid copy
-    of it leave every window read."""
+    of it leave every window read. The rule is the patches': they mark alone
+    here (over the global layer the same seed draws other windows); the same
+    twist of a mark with both layers is the next test."""
     pytest.importorskip("igl")
     from meshmark.eval import attacks, run
 
@@ -48,7 +50,7 @@ def test_windows_the_pose_reshaped_are_left_unread(mm, corpus):
     if not os.path.isfile(path):
         pytest.skip(f"corpus model missing: {path}")
     V, F = run.load_mesh(path)
-    marked, record = mm.embed(V, F, nbits=12, seed=run.derive_seed(2026, "rocker-arm", "embed"))
+    marked, record = mm.embed(V, F, nbits=12, seed=run.derive_seed(2026, "rocker-arm", "embed"), global_layer=False)
     assert all(p["shape"]["count"] >= 2 for p in record.patches)
     for copy in (marked, attacks.similarity(marked, F, 2.0, 5)[0]):
         rep = mm.detect(copy, F, record)
@@ -59,3 +61,25 @@ def test_windows_the_pose_reshaped_are_left_unread(mm, corpus):
     assert rep.reshaped >= 3, rep.reshaped
     assert rep.carriers_read + rep.reshaped <= len(record.patches)
     assert rep.detected and rep.ber == 0, (rep.bits, rep.expected_bits, rep.reshaped)
+
+
+def test_twisted_copy_of_both_layers_is_detected(mm, corpus):
+    """The same twist of rocker-arm marked with both layers (the default):
+    the patches' shape rule still leaves the windows the pose reshaped
+    unread, and the decision (Bonferroni over both layers, the global layer
+    intact under a pose) detects the copy."""
+    pytest.importorskip("igl")
+    from meshmark.eval import attacks, run
+
+    path = os.path.join(corpus, "classic", "alecjacobson", "rocker-arm.obj")
+    if not os.path.isfile(path):
+        pytest.skip(f"corpus model missing: {path}")
+    V, F = run.load_mesh(path)
+    marked, record = mm.embed(V, F, nbits=12, seed=run.derive_seed(2026, "rocker-arm", "embed"))
+    assert '"global"' in record.to_json()
+    twisted, _ = attacks.arap_twist(marked, F, 30, run.derive_seed(2026, "rocker-arm", "arap_twist", 30, 0))
+    rep = mm.detect(twisted, F, record)
+    assert rep.hinted > 0 and rep.reshaped >= 3, (rep.hinted, rep.reshaped)
+    assert rep.global_layer and rep.global_intact
+    assert rep.detected, (rep.p_value, rep.local_p_value, rep.global_p_value)
+    assert rep.p_value == pytest.approx(min(1.0, 2 * min(rep.local_p_value, rep.global_p_value)), rel=1e-12)
