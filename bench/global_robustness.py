@@ -2,15 +2,20 @@
 docs/robustness/global-layer.md): marks each model with the native CLI
 (12 bits, seed 7), attacks it with meshmark.eval.attacks (trimesh,
 fast-simplification, pymeshlab, DracoPy: not meshmark's code), detects with
-the CLI and prints one line per attack with each layer's reading.
+the CLI and prints one line per attack with each layer's reading, then a
+table over the models (markdown): per attack, the trials reading BER 0, the
+trials detected, and each model's agreeing global carriers.
 
     python bench/global_robustness.py MODEL [MODEL ...]
     MESHMARK_CLI=path/to/meshmark   (default build/bin/meshmark)
     GLOBAL_RUN_DIR=dir              (default a temporary directory)
     GLOBAL_ATTACKS=name,name        (default every attack below)
+    GLOBAL_EMBED_FLAGS="--no-global-layer"  (extra embed flags: the patches alone)
 """
 import json
 import os
+import re
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -22,6 +27,7 @@ from meshmark.eval import attacks as A
 
 CLI = os.environ.get("MESHMARK_CLI", "build/bin/meshmark")
 BITS = "101100111000"
+EMBED_FLAGS = shlex.split(os.environ.get("GLOBAL_EMBED_FLAGS", ""))
 ATTACKS = [
     ("sim+reorder", lambda V, F: A.reorder(*A.similarity(V, F, 1.3, 1), 1, 2)),
     ("noise.05", lambda V, F: A.noise_gaussian(V, F, 0.0005, 1)),
@@ -60,21 +66,31 @@ def write_obj(path, V, F):
 
 
 def run(model, run_dir, attacks):
+    """Marks, attacks and reads one model; returns (name and PSNR, {attack:
+    report, None where the attack library refused the model})."""
     tag = os.path.splitext(os.path.basename(model))[0]
     d = os.path.join(run_dir, tag)
     os.makedirs(d, exist_ok=True)
     marked, record, suspect = (os.path.join(d, x) for x in ("m.obj", "r.json", "a.obj"))
-    r = subprocess.run([CLI, "embed", model, marked, "--record", record, "--seed", "7", "--bits", BITS, "--force"],
-                       capture_output=True, text=True)
+    if model.endswith((".glb", ".gltf")):  # the asset's meshes as one OBJ, so that every attack reads it
+        V, F = load(model)
+        model = os.path.join(d, "original.obj")
+        write_obj(model, V, F)
+    r = subprocess.run([CLI, "embed", model, marked, "--record", record, "--seed", "7", "--bits", BITS, "--force"]
+                       + EMBED_FLAGS, capture_output=True, text=True)
     print(tag, r.stdout.strip(), r.stderr.strip()[:200], flush=True)
+    psnr = re.search(r"PSNR ([0-9.]+) dB", r.stdout)
+    tag = "%s (%s dB)" % (tag, psnr.group(1) if psnr else "?")
+    reports = {}
     if r.returncode != 0:
-        return
+        return tag, reports
     V, F = load(marked)
     for name, attack in attacks:
         try:
             V2, F2 = attack(V, F)[:2]
         except Exception as e:  # an attack library refusing a model is reported, not fatal
             print("  %-11s attack failed: %s" % (name, e))
+            reports[name] = None
             continue
         write_obj(suspect, np.asarray(V2), np.asarray(F2))
         out = subprocess.run([CLI, "detect", suspect, "--record", record, "--json"], capture_output=True, text=True)
@@ -83,14 +99,33 @@ def run(model, run_dir, attacks):
         print("  %-11s det %d ber %.3f p %.2e local_p %.2e | local %d/%d | global %s/%s p %.2e" % (
             name, j["detected"], j["ber"], j["p_value"], j.get("local_p_value", j["p_value"]), j["carriers_correct"],
             j["carriers_read"], g.get("carriers_correct"), g.get("carriers_read"), g.get("p_value", 1)), flush=True)
+        reports[name] = j
+    return tag, reports
+
+
+def summary(results, attacks):
+    """The markdown table over the models: BER 0, detected, the patches' own
+    p-value at most 1e-3, each model's agreeing global carriers."""
+    n = len(results)
+    lines = ["| attack | BER 0 | detected | p_local <= 1e-3 | global carriers agreeing (per model) |",
+             "|---|---|---|---|---|"]
+    for name, _ in attacks:
+        got = [reports.get(name) for _, reports in results]
+        ber0 = sum(1 for j in got if j and j["ber"] == 0)
+        det = sum(1 for j in got if j and j["detected"])
+        local = sum(1 for j in got if j and j.get("local_p_value", j["p_value"]) <= 1e-3)
+        carriers = ", ".join(str(j["global"]["carriers_correct"]) if j and "global" in j else "-" for j in got)
+        lines.append("| %s | %d / %d | %d / %d | %d / %d | %s |" % (name, ber0, n, det, n, local, n, carriers))
+    return "\n".join(lines)
 
 
 def main():
     only = os.environ.get("GLOBAL_ATTACKS")
     attacks = [a for a in ATTACKS if not only or a[0] in only.split(",")]
     run_dir = os.environ.get("GLOBAL_RUN_DIR") or tempfile.mkdtemp(prefix="meshmark-global-")
-    for model in sys.argv[1:]:
-        run(model, run_dir, attacks)
+    results = [run(model, run_dir, attacks) for model in sys.argv[1:]]
+    print("models: " + ", ".join(tag for tag, _ in results))
+    print(summary(results, attacks))
 
 
 if __name__ == "__main__":
