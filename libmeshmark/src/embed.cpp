@@ -895,18 +895,11 @@ namespace {
 // its own displacement is at tuning::kGlobalPsnr; with a --target-psnr budget
 // each layer marks at the target plus tuning::kLayerShareDb.
 // A mark whose total falls below the floor (min_psnr, or the target) is made
-// again once with the global layer's share set from what the patches cost
-// on the first (total aimed kFloorMarginDb above the floor), and otherwise
-// without the global layer.
+// again with the global layer's share set from what the patches cost on the
+// previous attempt (total aimed kFloorMarginDb above the floor). Shares are
+// squared-error shares (squared_error_share), subtracted exactly.
 constexpr double kFloorMarginDb = 0.3;
 constexpr int kGlobalAttempts = 3;
-
-// The PSNR left to a second layer when the first costs `first` dB and the
-// two together must stay at `total` (+inf: nothing left).
-double psnr_left(double total, double first) {
-    const double left = std::pow(10.0, -total / 10) - std::pow(10.0, -first / 10);
-    return left > 0 ? -10 * std::log10(left) : std::numeric_limits<double>::infinity();
-}
 
 // The seed and payload both layers share.
 void draw_key(EmbedOptions& o) {
@@ -928,30 +921,27 @@ bool global_reads(const MeshView& mesh, const std::vector<double>& positions, co
 }  // namespace
 }  // namespace detail
 
-// Both layers: the global one on the original, then the patches on top of it
-// (the local closed loop measures its windows on the globally marked surface,
-// so the global displacement cannot disturb them), then a check that the
-// global carriers still read.
-EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
-    using namespace detail;
-    if (!options.global_layer) return embed_local(mesh, options);
-    validate_options(options);
-    EmbedOptions opt = options;
-    draw_key(opt);
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
-    const Surface s = build_surface(mesh);
-    const bool budget = opt.target_psnr > 0;
-    const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
-    EmbedOptions local = opt;
-    if (budget) local.target_psnr = opt.target_psnr + tuning::kLayerShareDb;
+namespace detail {
+namespace {
+
+// Up to kGlobalAttempts marks with both layers: the global one on the
+// original within `share` (a squared-error share), then the patches (options `local`) on top of it
+// (the local closed loop measures its windows on the globally marked
+// surface, so the global displacement cannot disturb them), then a check
+// that the global carriers still read. True with `out` set when a mark keeps
+// `floor` in total and both layers read; `fitted` says whether the global
+// layer alone ever fitted its share.
+bool mark_both_layers(const MeshView& mesh, const Surface& s, const EmbedOptions& opt, const EmbedOptions& local,
+                      double share, double floor, bool debug, EmbedResult& out, bool& fitted) {
     const std::vector<double> original(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
-    double share = budget ? opt.target_psnr + tuning::kLayerShareDb : tuning::kGlobalPsnr;
-    for (int attempt = 0; attempt < kGlobalAttempts && std::isfinite(share); ++attempt) {
+    fitted = false;
+    for (int attempt = 0; attempt < kGlobalAttempts && share > 0; ++attempt) {
         Record grec;
         grec.seed = opt.seed;
         grec.bits = opt.bits;
         std::vector<double> pos = original;
-        if (opt.bits.empty() || !add_global_layer(mesh, s, share, pos, grec, debug)) break;
+        if (opt.bits.empty() || !add_global_layer(mesh, s, share, pos, grec, debug)) return false;
+        fitted = true;
         const MeshView marked(pos.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
         EmbedResult res;
         try {
@@ -980,10 +970,46 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
         res.record.psnr = res.psnr;
         if (debug) std::fprintf(stderr, "global: attempt %d, total %.2f dB, global carriers %s\n", attempt, res.psnr,
                                 reads ? "all read" : "not all read");
-        if (res.psnr >= floor && reads) return res;
-        share = psnr_left(floor + kFloorMarginDb, psnr(marked, res.positions.data()));
+        if (res.psnr >= floor && reads) {
+            out = std::move(res);
+            return true;
+        }
+        share = squared_error_share_of_psnr(floor + kFloorMarginDb) - squared_error_share(marked, res.positions);
     }
-    EmbedResult res = embed_local(mesh, options);
+    return false;
+}
+
+}  // namespace
+}  // namespace detail
+
+// Both layers (docs/method.md §8, "order and budget"): by default the global
+// layer at its own share and the patches at their default strength; where
+// the patches' mark leaves the global layer too little of min_psnr, both
+// share it as under a budget of min_psnr (the patches made weaker); failing
+// both, the patches alone.
+EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
+    using namespace detail;
+    if (!options.global_layer) return embed_local(mesh, options);
+    validate_options(options);
+    EmbedOptions opt = options;
+    draw_key(opt);
+    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const Surface s = build_surface(mesh);
+    const bool budget = opt.target_psnr > 0;
+    const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
+    EmbedOptions local = opt;
+    if (budget) local.target_psnr = floor + tuning::kLayerShareDb;
+    EmbedResult res;
+    bool fitted = false;
+    const double share = squared_error_share_of_psnr(budget ? floor + tuning::kLayerShareDb : tuning::kGlobalPsnr);
+    if (mark_both_layers(mesh, s, opt, local, share, floor, debug, res, fitted)) return res;
+    if (!budget && fitted) {
+        if (debug) std::fprintf(stderr, "global: both layers share min_psnr, the patches weaker\n");
+        local.target_psnr = floor + tuning::kLayerShareDb;
+        const double half = squared_error_share_of_psnr(floor + tuning::kLayerShareDb);
+        if (mark_both_layers(mesh, s, opt, local, half, floor, debug, res, fitted)) return res;
+    }
+    res = embed_local(mesh, options);
     res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");
     return res;
 }

@@ -29,6 +29,7 @@ constexpr double kRamp = 0.25;          // the bump rises over the first and las
 constexpr int kLoopIterations = 8;      // closed-loop corrections of the carriers' amplitudes
 constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
 constexpr double kMaxTarget = 2e-2;
+constexpr double kShareSlack = 1.0023052380778996;  // 10^0.001: a share may be missed by 0.01 dB
 constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
 
 double triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) { return 0.5 * (b - a).cross(c - a).norm(); }
@@ -55,6 +56,17 @@ double bump(double t) {
     if (t <= 0 || t >= 1) return 0;
     const double x = std::min(1.0, std::min(t, 1 - t) / kRamp);
     return x * x * (3 - 2 * x);
+}
+
+// The last edge at or below rho (-1 below the first, K past the last), found
+// by walking from `from`: upper_bound's answer, cheaper for nearby points.
+int bin_below(const std::vector<double>& edges, double rho, int from) {
+    const int K = static_cast<int>(edges.size()) - 1;
+    if (std::isnan(rho)) return K;  // as upper_bound: no edge compares above NaN
+    int j = std::max(-1, std::min(K, from));
+    while (j < K && edges[j + 1] <= rho) ++j;
+    while (j >= 0 && edges[j] > rho) --j;
+    return j;
 }
 
 // The bin of normalised radius rho (-1 outside the edges).
@@ -141,17 +153,26 @@ std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, co
     const double cell = kCellPerBin * narrowest * f.radius;
     std::vector<double> w(K, 0.0), wr(K, 0.0);
     const double inv_r = 1 / f.radius;
+    auto add = [&](int k, double m, double wt, double rho) {
+        if (!(m > 0)) return;
+        w[k] += wt * m;
+        wr[k] += wt * m * rho;
+    };
+    int j = 0;  // the bin of the last point: the next one is near it
     for (const auto& t : T) {
         const Vec3 &a = P[t[0]], &b = P[t[1]], &c = P[t[2]];
         quadrature(a, b, c, triangle_area(a, b, c), cell, [&](const Vec3& x, double wt) {
             const double rho = (x - f.centre).norm() * inv_r;
-            const int j = static_cast<int>(std::upper_bound(edges.begin(), edges.end(), rho) - edges.begin()) - 1;
-            for (int k = std::max(0, j - 1); k <= std::min(K - 1, j + 1); ++k) {
-                const double m = inside(k, rho) - inside(k + 1, rho);
-                if (!(m > 0)) continue;
-                w[k] += wt * m;
-                wr[k] += wt * m * rho;
-            }
+            j = bin_below(edges, rho, j);
+            // A ramp spans at most a quarter of either bin beside its edge, so
+            // only edges j and j + 1 can be partial here: the membership above
+            // every edge below j is exactly 1, above every edge past j + 1
+            // exactly 0, and bins j - 1, j, j + 1 share the point.
+            const double above_j = j >= 0 ? inside(j, rho) : 0.0;
+            const double above_next = j + 1 <= K ? inside(j + 1, rho) : 0.0;
+            if (j >= 1) add(j - 1, 1.0 - above_j, wt, rho);
+            if (j >= 0 && j <= K - 1) add(j, above_j - above_next, wt, rho);
+            if (j + 1 <= K - 1) add(j + 1, above_next, wt, rho);
         });
     }
     std::vector<double> mean(K, std::nan(""));
@@ -415,7 +436,13 @@ double squared_distance(const std::vector<double>& a, const std::vector<double>&
 
 }  // namespace
 
-bool add_global_layer(const MeshView& original, const Surface& os, double psnr_db, std::vector<double>& positions,
+double squared_error_share(const MeshView& original, const std::vector<double>& positions) {
+    const std::vector<double> orig(original.positions, original.positions + 3 * original.vertex_count);
+    const double diag = bbox_diagonal(orig);
+    return squared_distance(orig, positions) / (static_cast<double>(original.vertex_count) * diag * diag);
+}
+
+bool add_global_layer(const MeshView& original, const Surface& os, double share, std::vector<double>& positions,
                       Record& rec, bool debug) {
     GlobalLayer g;
     const RadialFrame f0 = radial_frame(os.P, os.T);
@@ -445,13 +472,14 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     const std::vector<double> base = read_pairs(marked, positions, g, unused);  // what the mesh reads before the layer
     const Matrix J = carrier_response(marked, positions, base, sign, kProbeTarget, g);
 
-    // The budget: the squared error the total PSNR allows, against the
+    // The budget: the squared error the share allows, against the
     // original's bounding-box diagonal (psnr()'s definition).
     const std::vector<double> orig(original.positions, original.positions + 3 * original.vertex_count);
-    const double local_psnr = psnr(original, positions.data());
     const double n = static_cast<double>(original.vertex_count);
+    const double diag = bbox_diagonal(orig);
     const double local_se = squared_distance(orig, positions);
-    const double budget = n * std::pow(bbox_diagonal(orig) / std::pow(10.0, psnr_db / 20), 2);
+    const double budget = n * diag * diag * share;
+    auto db = [&](double se) { return -10 * std::log10(se / budget * share); };  // for the debug lines only
     // The layer's displacement is linear in the amplitudes, and the
     // linearised amplitudes in the target: at the probe's target, the
     // target that fills the budget solves |L + t G|^2 = budget.
@@ -468,21 +496,31 @@ bool add_global_layer(const MeshView& original, const Surface& os, double psnr_d
     if (!(gg > 0) || !(budget > local_se)) return false;
     const double t = (-lg + std::sqrt(lg * lg + gg * (budget - local_se))) / gg;
     double target = std::min(kMaxTarget, t * kProbeTarget);
-    if (debug) std::fprintf(stderr, "global: the budget of %.2f dB allows a target of %.3g\n", psnr_db, target);
-    std::vector<double> out;
+    if (debug) std::fprintf(stderr, "global: the budget of %.2f dB allows a target of %.3g\n", db(budget), target);
+    // Up to three rounds towards the share; where none reaches it (the
+    // closed loop's PSNR is not monotonic in the target), the round that
+    // came nearest is kept: the caller checks the total against its floor.
+    std::vector<double> best;
+    GlobalLayer best_g;
+    double best_se = std::numeric_limits<double>::infinity();
     for (int round = 0; round < 3; ++round) {
-        if (target < tuning::kGlobalMinTarget) return false;  // under the noise floor: not worth its distortion
+        if (target < tuning::kGlobalMinTarget) break;  // under the noise floor: not worth its distortion
         g.target = target;
-        out = embed_at(marked, positions, base, J, sign, target, g, debug);
-        const double total = psnr(original, out.data());
-        if (debug) std::fprintf(stderr, "global: target %.4g gives %.2f dB in total (local %.2f)\n", target, total, local_psnr);
-        if (!std::isfinite(total)) return false;
-        if (total >= psnr_db - 0.01) break;
-        target *= 0.99 * std::pow(10.0, (total - psnr_db) / 20);
-        if (round == 2) return false;
+        std::vector<double> out = embed_at(marked, positions, base, J, sign, target, g, debug);
+        const double se = squared_distance(orig, out);
+        if (debug) std::fprintf(stderr, "global: target %.4g gives %.2f dB in total (before it %.2f)\n", target, db(se), db(local_se));
+        if (!(se > 0)) return false;
+        if (se < best_se) {
+            best_se = se;
+            best = std::move(out);
+            best_g = g;
+        }
+        if (se <= budget * kShareSlack) break;
+        target *= 0.99 * std::sqrt(budget / se);  // the displacement is about linear in the target
     }
-    positions = std::move(out);
-    rec.global = std::move(g);
+    if (best.empty()) return false;
+    positions = std::move(best);
+    rec.global = std::move(best_g);
     return true;
 }
 

@@ -4,6 +4,7 @@
 // an integral over the surface's area rather than a sum over its vertices.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -75,13 +76,20 @@ GlobalReading read_global(const Surface& s, const Record& rec);
 // intact; elsewhere it stays the local layer's. The global fields are filled.
 void combine_decision(Report& rep, const GlobalReading& g);
 
+// A distortion as a share of the squared bounding-box diagonal per vertex
+// (psnr() = -10 log10 of it): the budgets are added and compared in this
+// form, by exact arithmetic, so that every build (native, WASM) spends them
+// alike; a PSNR is converted only where it is given (a constant, an option).
+double squared_error_share(const MeshView& original, const std::vector<double>& positions);
+inline double squared_error_share_of_psnr(double db) { return std::pow(10.0, -db / 10); }
+
 // Adds the global layer to `positions` (the input vertices of surface os,
 // the original's): the record's global fields are filled (its seed and bits
 // must be set) and the positions moved so that every carrier reads with
-// margin, spending the squared error of a PSNR `psnr_db` against
-// `original`. Returns false (and leaves both untouched) when that leaves too
-// little for the layer or the surface has no usable distribution.
-bool add_global_layer(const MeshView& original, const Surface& os, double psnr_db, std::vector<double>& positions,
+// margin, keeping the total distortion against `original` within `share`
+// (squared_error_share). Returns false (and leaves both untouched) when that
+// leaves too little for the layer or the surface has no usable distribution.
+bool add_global_layer(const MeshView& original, const Surface& os, double share, std::vector<double>& positions,
                       Record& rec, bool debug);
 
 // After the patches: where the patches' displacement moved some carrier
