@@ -126,8 +126,11 @@ export interface EmbedOptions extends FormatOption {
   /** 64-bit seed: a decimal string, a safe integer or a bigint; 0/omitted takes one from the clock (recorded). */
   seed?: string | number | bigint;
   params?: Params;
-  /** A PSNR budget in dB: the strongest mark (h up to 11.4 x params.h) whose PSNR is at least this; 0/omitted: params.h. */
+  /** A PSNR budget in dB: the strongest mark (h up to 11.4 x params.h) whose PSNR is at least this; 0/omitted: params.h.
+   *  With the global layer the budget is spent across both layers. */
   target_psnr?: number;
+  /** false: the paper's patches alone, without the resampling-invariant global layer (docs/method.md §8); default true. */
+  global_layer?: boolean;
 }
 
 export interface EmbedResult {

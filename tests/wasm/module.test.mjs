@@ -131,12 +131,15 @@ test('embed then detect in WASM reads the payload back; the original does not ca
 });
 
 test('a PSNR budget buys a stronger mark that keeps it, and reads back', () => {
-  // kitten's mark with these bits and seed is at 78.0 dB: a budget 4 dB lower buys h 0.03 or more
+  // the patches' strength search (global_layer false): kitten's mark with these bits and seed
+  // is at 78.0 dB, a budget 4 dB lower buys h 0.03 or more
   const bytes = readBytes(corpusFile('classic/correspondence/kitten.obj'));
   const bits = '101100111000';
-  const plain = mm.embed(bytes, { bits, seed: '7' });
+  const alone = { bits, seed: '7', global_layer: false };
+  const plain = mm.embed(bytes, alone);
+  assert.equal(JSON.parse(plain.record).global, undefined);
   const target = plain.summary.psnr - 4;
-  const out = mm.embed(bytes, { bits, seed: '7', target_psnr: target });
+  const out = mm.embed(bytes, { ...alone, target_psnr: target });
   const rec = JSON.parse(out.record);
   assert.ok(out.summary.psnr >= target && out.summary.psnr < plain.summary.psnr, `${out.summary.psnr} dB for ${target}`);
   assert.ok(rec.params.h > JSON.parse(plain.record).params.h, `h ${rec.params.h}`);
@@ -145,6 +148,24 @@ test('a PSNR budget buys a stronger mark that keeps it, and reads back', () => {
   assert.equal(hit.bits, bits);
   assert.throws(() => mm.embed(bytes, { bits, target_psnr: 'loud' }), (e) => e.code === 'invalid_argument' && /target_psnr/.test(e.message));
   assert.throws(() => mm.embed(bytes, { bits, target_psnr: 50 }), (e) => e.code === 'invalid_argument' && /min_psnr/.test(e.message));
+  assert.throws(() => mm.embed(bytes, { bits, global_layer: 'no' }), (e) => e.code === 'invalid_argument' && /global_layer/.test(e.message));
+});
+
+test('both layers (the default) spend one budget and read back', () => {
+  // the two layers' default mark sits near min_psnr: a budget 1 dB above it makes both weaker
+  const bytes = readBytes(corpusFile('classic/correspondence/kitten.obj'));
+  const bits = '101100111000';
+  const plain = mm.embed(bytes, { bits, seed: '7' });
+  assert.ok(JSON.parse(plain.record).global, 'the default mark has the global layer');
+  const target = plain.summary.psnr + 1;
+  const out = mm.embed(bytes, { bits, seed: '7', target_psnr: target });
+  const rec = JSON.parse(out.record);
+  assert.ok(out.summary.psnr >= target, `${out.summary.psnr} dB for ${target}`);
+  assert.ok(rec.global, 'the budget keeps the global layer');
+  const hit = mm.detect(out.bytes, out.record);
+  assert.equal(hit.detected, true);
+  assert.equal(hit.bits, bits);
+  assert.equal(hit.global.carriers_correct, hit.global.carriers);
 });
 
 test('the module is under 1 MB gzipped (wasm + JS glue + wrapper)', async () => {

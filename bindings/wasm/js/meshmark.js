@@ -102,7 +102,7 @@ export async function createMeshmark(options = {}) {
 
     /**
      * Marks the model. options: {bits?: '0101…', nbits?: 12, seed?: string|number,
-     * params?: {h, min_psnr, max_iterations, ...}, target_psnr?: dB, format?}.
+     * params?: {h, min_psnr, max_iterations, ...}, target_psnr?: dB, global_layer?: bool (default true), format?}.
      * Returns {bytes: Uint8Array (same format as the input), record: string, summary}.
      */
     embed(bytes, options = {}) {

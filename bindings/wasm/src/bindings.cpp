@@ -228,6 +228,10 @@ val embed(std::string bytes, std::string options_json, std::string format) {
             if (!o["target_psnr"].is_number()) throw Error(Status::invalid_argument, "options.target_psnr must be a number (dB)");
             eo.target_psnr = o["target_psnr"].get<double>();
         }
+        if (o.contains("global_layer") && !o["global_layer"].is_null()) {
+            if (!o["global_layer"].is_boolean()) throw Error(Status::invalid_argument, "options.global_layer must be a boolean");
+            eo.global_layer = o["global_layer"].get<bool>();
+        }
 
         if (is_gltf(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
