@@ -23,7 +23,7 @@ namespace {
 using Triangles = std::vector<std::array<std::uint32_t, 3>>;
 
 constexpr int kMaxSplit = 8;            // a triangle is split into at most 8 x 8 quadrature cells
-constexpr double kCellPerBin = 0.25;    // a quadrature cell spans at most a quarter of the narrowest bin
+constexpr double kCellPerBin = 0.25;    // a quadrature cell spans at most a quarter of the narrowest bin it touches
 constexpr double kSoftEdge = 0.25;      // half-width of an edge's membership ramp, in bin widths
 constexpr double kRamp = 0.25;          // the bump rises over the first and last quarter of its bin
 constexpr int kLoopIterations = 8;      // closed-loop corrections of the carriers' amplitudes
@@ -136,8 +136,6 @@ RadialFrame radial_frame(const std::vector<Vec3>& P, const Triangles& T) {
 std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, const RadialFrame& f,
                               const std::vector<double>& edges) {
     const int K = static_cast<int>(edges.size()) - 1;
-    double narrowest = edges.back() - edges.front();
-    for (int k = 0; k < K; ++k) narrowest = std::min(narrowest, edges[k + 1] - edges[k]);
     // Each edge is a linear ramp of membership kSoftEdge x the narrower of its
     // bins to either side, so that the statistic moves continuously with the
     // surface (a hard edge makes it jump as quadrature points cross it).
@@ -150,9 +148,21 @@ std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, co
     auto inside = [&](int k, double rho) {  // membership above edge k, 0 to 1
         return std::min(1.0, std::max(0.0, (rho - edges[k]) / (2 * half[k]) + 0.5));
     };
-    const double cell = kCellPerBin * narrowest * f.radius;
     std::vector<double> w(K, 0.0), wr(K, 0.0);
     const double inv_r = 1 / f.radius;
+    // Each triangle is split finely enough for the narrowest bin its
+    // corners' radii span: a cell at most kCellPerBin of that bin.
+    std::vector<double> corner(P.size());
+    for (std::size_t v = 0; v < P.size(); ++v) corner[v] = (P[v] - f.centre).norm() * inv_r;
+    auto cell_for = [&](const std::array<std::uint32_t, 3>& t) {
+        const double lo = std::min(corner[t[0]], std::min(corner[t[1]], corner[t[2]]));
+        const double hi = std::max(corner[t[0]], std::max(corner[t[1]], corner[t[2]]));
+        const int first = std::max(0, std::min(K - 1, bin_below(edges, lo, K / 2)));
+        const int last = std::max(0, std::min(K - 1, bin_below(edges, hi, first)));
+        double narrow = edges[first + 1] - edges[first];
+        for (int k = first + 1; k <= last; ++k) narrow = std::min(narrow, edges[k + 1] - edges[k]);
+        return kCellPerBin * narrow * f.radius;
+    };
     auto add = [&](int k, double m, double wt, double rho) {
         if (!(m > 0)) return;
         w[k] += wt * m;
@@ -161,7 +171,7 @@ std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, co
     int j = 0;  // the bin of the last point: the next one is near it
     for (const auto& t : T) {
         const Vec3 &a = P[t[0]], &b = P[t[1]], &c = P[t[2]];
-        quadrature(a, b, c, triangle_area(a, b, c), cell, [&](const Vec3& x, double wt) {
+        quadrature(a, b, c, triangle_area(a, b, c), cell_for(t), [&](const Vec3& x, double wt) {
             const double rho = (x - f.centre).norm() * inv_r;
             j = bin_below(edges, rho, j);
             // A ramp spans at most a quarter of either bin beside its edge, so

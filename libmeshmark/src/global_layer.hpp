@@ -31,7 +31,7 @@ RadialFrame radial_frame(const std::vector<Vec3>& P, const std::vector<std::arra
 
 // Per bin of `edges` (normalised radius): the area-weighted mean normalised
 // radius over the part of the surface in the bin (a triangle is split among
-// bins by a midpoint quadrature fine enough for the narrowest bin).
+// bins by a midpoint quadrature fine enough for the narrowest bin it spans).
 std::vector<double> bin_means(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T,
                               const RadialFrame& f, const std::vector<double>& edges);
 
