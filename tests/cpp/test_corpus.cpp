@@ -274,7 +274,7 @@ TEST(Corpus, CropLockIsSearchedForAndClippedWindowsUnread) {
 // leave 3 payload bits undecided; dealt out over the carriers, none. The
 // decision and each carrier's reading are the same for both records.
 TEST(Corpus, CodeBitsDealtOutLeaveACropsPayloadDecided) {
-    Marked mk = mark("classic/libigl/armadillo.obj", 6194609712126442013ull);
+    Marked mk = mark("classic/libigl/armadillo.obj", 6194609712126442013ull, 0, false);  // the patches' evaluation mark
     const Record& now = mk.record;
     ASSERT_EQ(now.patches.size(), 16u);
     Record before = now;
