@@ -118,6 +118,29 @@ Response response_at_unknowns(const LaplaceSystem& sys, const std::vector<Vec3>&
     return r;
 }
 
+// The sampling density of a surface: the square root of its area over its
+// mean edge length (about 0.95 times the square root of the vertex count on
+// an even triangulation).
+double edges_across(const Analyzed& a) {
+    const std::vector<double>& len = a.metrics.edge_length;
+    if (len.empty()) return 0.0;
+    double sum = 0;
+    for (double e : len) sum += e;
+    return std::sqrt(a.metrics.area) / (sum / static_cast<double>(len.size()));
+}
+
+// The closed loop's unit of gain: 1 up to tuning::kGainUnitEdges edges across
+// the surface, growing as the square of the density above. The deformation
+// trades the Laplacian term (fourth power of the edge length) against the
+// edge term (its square), so on a finer sampling of the same surface a gain
+// moves the windows less, toward the square of the edge length: the same rise
+// takes a gain about this many times larger. The gain bounds, the steps and
+// the probe's gain are in this unit (docs/scale.md).
+double gain_unit(const Analyzed& a) {
+    const double r = edges_across(a) / tuning::kGainUnitEdges;
+    return r > 1 ? r * r : 1.0;
+}
+
 struct Probe {
     std::vector<double> sens;  // d log S / d gain, signed toward the larger rise
     std::vector<double> cost;  // squared displacement per unit gain
@@ -169,7 +192,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
     std::iota(all.begin(), all.end(), 0);
     int groups = 0;
     const std::vector<int> group = probe_groups(a, all, sig_abs, &groups);
-    const double g0 = 0.2;
+    const double g0 = 0.2 * gain_unit(a);  // the same displacement at any sampling density
     // Each patch's response from a system of its own window and the rings
     // around it: the probe asks how a patch answers its own gain, and a
     // system of one window is a small fraction of the one over all windows
@@ -367,6 +390,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     const double D = std::log1p(p.h);
+    const double unit = gain_unit(a);
     Attempt out;
     // The m patches whose salient value moves most per unit of displacement
     // carry the bits (ties: larger patch, then index), in geodesic order from
@@ -383,13 +407,13 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     });
     // Beyond one carrier per payload bit, only patches that reach the rise
     // with a probe gain of at most kMaxExtraCarrierGain (h / 0.02 times that
-    // above the default h, so that stronger marks keep their carriers;
-    // docs/tuning.md).
+    // above the default h, so that stronger marks keep their carriers; in the
+    // density's unit of gain, gain_unit; docs/tuning.md).
     const int nb = static_cast<int>(bits.size());
     {
         std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
         for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
-            if (std::fabs(pr.sens[chosen[q]]) >= D / tuning::kMaxExtraCarrierGain * std::min(1.0, Params().h / p.h))
+            if (std::fabs(pr.sens[chosen[q]]) >= D / (tuning::kMaxExtraCarrierGain * unit) * std::min(1.0, Params().h / p.h))
                 c.push_back(chosen[q]);
         chosen = std::move(c);
         m = static_cast<int>(chosen.size());
@@ -485,7 +509,12 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     };
     if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);
     t0 = cpu_seconds();
-    const double gmin = -0.8, gmax = 3.0 * std::max(1.0, p.h / Params().h);  // above: stronger marks
+    // Bounds and the largest step of a gain, in the density's unit of gain
+    // (gain_unit); the upper bound grows with the strength above the default.
+    const double gmin = -0.8 * unit, gmax = 3.0 * unit * std::max(1.0, p.h / Params().h), gstep = 0.5 * unit;
+    if (debug)
+        std::fprintf(stderr, "gain unit %.4g (%.4g edges across): gains within [%.4g, %.4g]\n", unit, edges_across(a),
+                     gmin, gmax);
     auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
     // Gains are signed: where magnifying delta lowers the salient value
     // (measured on some concave and saddle-shaped patches), it is minified.
@@ -519,9 +548,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             double slope = pr.sens[pid[i]];
             if (it > 0 && std::fabs(gains[g] - last_gain[g]) > 1e-6) {
                 double sl = (r - last_ratio[g]) / (gains[g] - last_gain[g]);
-                if (std::fabs(sl) > 1e-3) slope = sl;
+                if (std::fabs(sl) * unit > 1e-3) slope = sl;
             }
-            next[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - r) / slope)));
+            next[g] = clampg(gains[g] + std::max(-gstep, std::min(gstep, (target - r) / slope)));
             // Held at a bound of the gain (the step asks for more) and far from
             // the target now and at the last iteration: the check below will
             // fail this attempt, whatever more iterations do to the others.
@@ -638,7 +667,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             if (!q.located) continue;
             double x = std::log1p(q.relative_change);  // aligned, as the detector reads it
             double target = E[gained[g]] == '1' ? D : 0.0;
-            gains[g] = clampg(gains[g] + std::max(-0.5, std::min(0.5, (target - x) / pr.sens[pid[gained[g]]])));
+            gains[g] = clampg(gains[g] + std::max(-gstep, std::min(gstep, (target - x) / pr.sens[pid[gained[g]]])));
         }
         ++out.iterations;
     }
@@ -767,7 +796,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
     for (int j = 0; j < k; ++j) {
         const bool avoided = std::find(opt.avoid_centres.begin(), opt.avoid_centres.end(), win.centre_vertex[j]) !=
                              opt.avoid_centres.end();
-        if (std::fabs(pr.sens[j]) < 1e-3 || !(win.s0[j] > 0) || avoided) excluded[j] = 1;
+        if (std::fabs(pr.sens[j]) * gain_unit(a) < 1e-3 || !(win.s0[j] > 0) || avoided) excluded[j] = 1;
         else ++usable;
     }
     // Carriers: every payload bit gets one patch, and as capacity allows a

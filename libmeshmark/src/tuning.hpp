@@ -45,6 +45,8 @@ constexpr double kLoopTolerance = 1e-4;
 constexpr double kProbeTolerance = 1e-5;
 // Carriers beyond one per bit must reach the rise with at most this probe gain (armadillo, nefertiti: 16-18 carriers).
 constexpr double kMaxExtraCarrierGain = 2.0;
+// The loop's gain bounds hold up to this many mean edges across the surface (sqrt of area / mean edge), and grow as the square above (rocker-arm's Loop subdivisions).
+constexpr double kGainUnitEdges = 220.0;
 // Under a PSNR budget a carrier with more than this share of the displacement is left out (euclid/dragon.ply).
 constexpr double kDominantShare = 0.6;
 
