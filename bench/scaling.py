@@ -6,11 +6,13 @@ Writes the model and its Loop subdivisions (MeshLab, every edge split, one
 round per level) as OBJ files into --out, then marks each with the CLI and
 detects the mark, timing both with /usr/bin/time. Prints one markdown row per
 resolution: vertices, embed CPU (user) and wall time, peak RSS, PSNR,
-carriers, detect CPU and the verdict. An evaluation for docs/scale.md, not a
-test.
+carriers, detect CPU and the verdict; with --stages, then one row per
+resolution of the embedder's own stage times (CPU seconds, from the
+MESHMARK_DEBUG lines of a second run), so that the stage whose cost grows
+fastest shows. An evaluation for docs/scale.md, not a test.
 
     python3 bench/scaling.py [--cli build/bin/meshmark] [--corpus DIR]
-        [--levels 0,1,2,3] [--bits 101100111000] [--seed 9] [--out DIR]
+        [--levels 0,1,2,3] [--bits 101100111000] [--seed 9] [--out DIR] [--stages]
         classic/alecjacobson/rocker-arm.obj
 
 Needs numpy, trimesh and pymeshlab (the evaluation's extras).
@@ -64,7 +66,7 @@ def measure(cli, path, bits, seed):
     """Marks path and detects the mark: one table row's fields."""
     marked = path[:-4] + ".marked.obj"
     record = path[:-4] + ".record.json"
-    rc, out, err, eu, ew, ekb = timed([cli, "embed", path, marked, "--record", record, "--bits", bits, "--seed", str(seed)])
+    rc, out, err, eu, ew, ekb = timed([cli, "embed", path, marked, "--record", record, "--bits", bits, "--seed", str(seed), "--force"])
     row = {"embed_user": eu, "embed_wall": ew, "embed_mb": ekb / 1024.0}
     if rc != 0:
         row["result"] = "refused: " + err.strip().splitlines()[0][:160]
@@ -84,6 +86,23 @@ def measure(cli, path, bits, seed):
     return row
 
 
+STAGES = ["filter factorised", "analysis", "windows", "probe", "system and responses", "phase 1", "code bits dealt out"]
+
+
+def stage_times(cli, path, bits, seed):
+    """The embedder's MESHMARK_DEBUG stage times of one run: {stage: CPU seconds}, summed over attempts."""
+    env = dict(os.environ, MESHMARK_DEBUG="1")
+    out = path[:-4] + ".stages.obj"
+    p = subprocess.run([cli, "embed", path, out, "--record", out[:-4] + ".json", "--bits", bits, "--seed", str(seed), "--force"],
+                       capture_output=True, text=True, env=env)
+    times = {}
+    for line in p.stderr.splitlines():
+        m = re.match(r"time: (.*?)(?:, \d+ iterations,)? ([\d.]+) s$", line)
+        if m and m.group(1) in STAGES:
+            times[m.group(1)] = times.get(m.group(1), 0.0) + float(m.group(2))
+    return times
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("model", help="corpus-relative path of the model")
@@ -93,12 +112,14 @@ def main():
     ap.add_argument("--bits", default="101100111000")
     ap.add_argument("--seed", type=int, default=9)
     ap.add_argument("--out", default="out/scaling")
+    ap.add_argument("--stages", action="store_true", help="also print the embedder's stage times per resolution")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     levels = [int(x) for x in a.levels.split(",")]
     print("| vertices | embed CPU (user) | embed wall | peak RSS | PSNR | carriers | detect CPU | detect RSS | result |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for level, path, n in resolutions(os.path.join(a.corpus, a.model), levels, a.out):
+    rows = resolutions(os.path.join(a.corpus, a.model), levels, a.out)
+    for level, path, n in rows:
         r = measure(a.cli, path, a.bits, a.seed)
         psnr = "%.2f dB" % r["psnr"] if "psnr" in r else "–"
         det = "%.2f s" % r["detect_user"] if "detect_user" in r else "–"
@@ -106,6 +127,14 @@ def main():
         print("| %d (Loop ×%d) | %.2f s | %.2f s | %.0f MB | %s | %s | %s | %s | %s |" % (
             n, level, r["embed_user"], r["embed_wall"], r["embed_mb"], psnr, r.get("carriers", "–"), det, dmb, r["result"]))
         sys.stdout.flush()
+    if a.stages:
+        print()
+        print("| vertices | " + " | ".join(STAGES) + " |")
+        print("|---" * (len(STAGES) + 1) + "|")
+        for level, path, n in rows:
+            t = stage_times(a.cli, path, a.bits, a.seed)
+            print("| %d | " % n + " | ".join("%.2f s" % t[k] if k in t else "–" for k in STAGES) + " |")
+            sys.stdout.flush()
 
 
 if __name__ == "__main__":
