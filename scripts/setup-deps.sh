@@ -22,7 +22,7 @@ for a in "$@"; do
   esac
 done
 
-pkgs=(build-essential cmake ninja-build pkg-config libeigen3-dev libopenmesh-dev libdraco-dev draco
+pkgs=(build-essential cmake ninja-build pkg-config libeigen3-dev libopenmesh-dev libdraco-dev draco libmeshoptimizer-dev
       libtinygltf-dev nlohmann-json3-dev libstb-dev libgtest-dev)
 [ $want_python = 1 ] && pkgs+=(python3-venv)
 [ $want_wasm = 1 ] && pkgs+=(emscripten nodejs)

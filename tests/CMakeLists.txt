@@ -9,7 +9,7 @@ target_link_libraries(meshmark_tests PRIVATE meshmark::meshmark GTest::gtest GTe
 target_compile_definitions(meshmark_tests PRIVATE MESHMARK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MESHMARK_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 if(MESHMARK_WITH_GLTF)
-  target_link_libraries(meshmark_tests PRIVATE draco::draco)
+  target_link_libraries(meshmark_tests PRIVATE draco::draco meshoptimizer::meshoptimizer)
 endif()
 include(GoogleTest)
 gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60

@@ -35,6 +35,8 @@
 #include "meshmark/io.hpp"
 #include "gltf_resource.hpp"
 
+#include "gltf_meshopt.hpp"
+
 namespace meshmark {
 namespace gltf {
 
@@ -168,6 +170,15 @@ const json& array_at(const json& doc, const char* name, long long index, const s
     const json& e = (*it)[static_cast<std::size_t>(index)];
     if (!e.is_object()) bad(where + ": " + name + " " + std::to_string(index) + " is not an object");
     return e;
+}
+
+// A buffer glTF-Transform and gltfpack leave without bytes: every view on it
+// is EXT_meshopt_compression data decoded from another buffer.
+bool is_meshopt_fallback(const json& buffer) {
+    auto e = buffer.find("extensions");
+    if (e == buffer.end() || !e->is_object()) return false;
+    auto m = e->find("EXT_meshopt_compression");
+    return m != e->end() && m->is_object() && m->value("fallback", false) == true;
 }
 
 int component_size(int ct) {
@@ -308,6 +319,11 @@ struct Prim {
     std::vector<std::uint32_t> tris;        // source-local vertex indices
 };
 
+struct MeshoptSlot {
+    meshopt::View view;
+    int decoded_buffer = -1;      // index in Impl::buffers of view.decoded
+};
+
 struct MeshData {
     std::vector<int> sources;                      // distinct sources, order of first use
     std::vector<std::vector<std::uint32_t>> weld;  // per source: source vertex -> welded vertex
@@ -319,7 +335,11 @@ struct MeshData {
 struct Asset::Impl {
     json doc;
     std::vector<std::string> buffers;
-    std::vector<int> buffer_kind;  // 0: GLB BIN chunk, 1: data URI, 2: external file
+    // 0: GLB BIN chunk, 1: data URI, 2: external file, 3: EXT_meshopt_compression
+    // fallback (no bytes), 4: a decoded meshopt view (ours, never written)
+    std::vector<int> buffer_kind;
+    std::map<long long, MeshoptSlot> meshopt_views;  // compressed bufferView -> its decoding
+    std::size_t file_buffers = 0;  // buffers of the document (the rest are decoded views)
     std::vector<Layout> layouts;   // per accessor, resolved lazily (-2 = unresolved)
     std::vector<DracoBlob> blobs;
     std::vector<Source> sources;
@@ -331,6 +351,12 @@ struct Asset::Impl {
     std::string allow_dir;                  // ReadOptions::allow_dir
 
     void load(const std::string& bytes, const std::string* base_dir);
+    void decode_meshopt_view(long long index, const json& view, const std::string& where);
+    void recompress_meshopt(json& out_doc, std::vector<std::string>& out_buffers) const;
+    void relayout_meshopt_buffer(std::size_t b, const std::map<long long, std::string>& fresh, json& out_doc,
+                                 std::string& buf) const;
+    bool is_fallback(std::size_t b) const { return b < buffer_kind.size() && buffer_kind[b] == 3; }
+    bool holds_meshopt_data(std::size_t b) const;
     Layout layout(long long accessor, const std::string& where) const;
     std::vector<double> read_accessor(long long accessor, const std::string& where) const;
     std::vector<std::uint32_t> read_indices(long long accessor, const std::string& where) const;
@@ -437,6 +463,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             if (!e.is_string()) continue;
             std::string n = e.get<std::string>();
             if (n != "KHR_draco_mesh_compression" && n != "KHR_mesh_quantization" &&
+                n != "EXT_meshopt_compression" && n != "EXT_mesh_gpu_instancing" &&
                 n != "KHR_texture_transform" && n != "KHR_materials_unlit" && n.rfind("KHR_materials_", 0) != 0 &&
                 n != "KHR_texture_basisu" && n != "EXT_texture_webp")
                 bad("the asset requires extension " + guard::printable(n) + ", which meshmark cannot read");
@@ -456,6 +483,12 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             std::string data;
             int kind;
             auto uri = b.find("uri");
+            if (uri == b.end() && is_meshopt_fallback(b)) {
+                // bytes only the compressed views describe: decoded below
+                buffers.emplace_back();
+                buffer_kind.push_back(3);
+                continue;
+            }
             if (uri == b.end()) {
                 if (!glb || i != 0) bad(where + " has no uri (only the first buffer of a .glb may use the BIN chunk)");
                 data = bin;
@@ -494,6 +527,7 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             buffer_kind.push_back(kind);
         }
     }
+    file_buffers = buffers.size();
     // buffer views
     if (doc.contains("bufferViews")) {
         const json& vs = doc["bufferViews"];
@@ -505,9 +539,17 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             long long b = need_int(v, "buffer", where);
             long long off = get_int(v, "byteOffset", 0, where);
             long long len = need_int(v, "byteLength", where);
-            if (b >= static_cast<long long>(buffers.size()))
+            if (b >= static_cast<long long>(file_buffers))
                 bad(where + ": buffer " + std::to_string(b) + " does not exist (the asset has " +
-                    std::to_string(buffers.size()) + ")");
+                    std::to_string(file_buffers) + ")");
+            if (v.contains("extensions") && v["extensions"].is_object() &&
+                v["extensions"].contains("EXT_meshopt_compression")) {
+                decode_meshopt_view(static_cast<long long>(i), v, where);
+                continue;
+            }
+            if (buffer_kind[static_cast<std::size_t>(b)] == 3)
+                bad(where + ": buffer " + std::to_string(b) + " is an EXT_meshopt_compression fallback (no data) "
+                    "but the view is not compressed");
             std::uint64_t end = 0;
             if (!guard::add(static_cast<std::uint64_t>(off), static_cast<std::uint64_t>(len), end) ||
                 end > buffers[static_cast<std::size_t>(b)].size())
@@ -517,6 +559,32 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
         }
     }
     build();
+}
+
+// Decodes a compressed view into a buffer of our own, which layout() reads
+// in place of the view's (fallback) bytes.
+void Asset::Impl::decode_meshopt_view(long long index, const json& view, const std::string& where) {
+    const json& ext = view["extensions"]["EXT_meshopt_compression"];
+    std::string ew = where + " EXT_meshopt_compression";
+    if (!ext.is_object()) bad(ew + " is not an object");
+    long long b = need_int(ext, "buffer", ew);
+    long long off = get_int(ext, "byteOffset", 0, ew);
+    long long len = need_int(ext, "byteLength", ew);
+    if (b >= static_cast<long long>(file_buffers) || buffer_kind[static_cast<std::size_t>(b)] == 3)
+        bad(ew + ": buffer " + std::to_string(b) + " does not exist or has no data");
+    const std::string& src = buffers[static_cast<std::size_t>(b)];
+    std::uint64_t end = 0;
+    if (off < 0 || len < 0 || !guard::add(static_cast<std::uint64_t>(off), static_cast<std::uint64_t>(len), end) ||
+        end > src.size())
+        bad(ew + ": bytes " + std::to_string(off) + " + " + std::to_string(len) + " are out of range of buffer " +
+            std::to_string(b) + " (" + std::to_string(src.size()) + " bytes)");
+    MeshoptSlot slot;
+    slot.view = meshopt::decode(ext, src.substr(static_cast<std::size_t>(off), static_cast<std::size_t>(len)),
+                                static_cast<std::size_t>(need_int(view, "byteLength", where)), where);
+    slot.decoded_buffer = static_cast<int>(buffers.size());
+    buffers.push_back(slot.view.decoded);
+    buffer_kind.push_back(4);
+    meshopt_views[index] = std::move(slot);
 }
 
 Layout Asset::Impl::layout(long long acc, const std::string& where) const {
@@ -548,6 +616,11 @@ Layout Asset::Impl::layout(long long acc, const std::string& where) const {
         L.buffer = static_cast<int>(need_int(v, "buffer", vw));
         std::size_t voff = static_cast<std::size_t>(get_int(v, "byteOffset", 0, vw));
         std::size_t vlen = static_cast<std::size_t>(need_int(v, "byteLength", vw));
+        auto mo = meshopt_views.find(bv);
+        if (mo != meshopt_views.end()) {  // read the decoded bytes
+            L.buffer = mo->second.decoded_buffer;
+            voff = 0;
+        }
         std::size_t aoff = static_cast<std::size_t>(get_int(a, "byteOffset", 0, aw));
         L.stride = static_cast<std::size_t>(get_int(v, "byteStride", 0, vw));
         if (L.stride == 0) L.stride = esize;
@@ -597,6 +670,11 @@ std::vector<double> Asset::Impl::read_accessor(long long acc, const std::string&
             std::uint64_t bytes = 0, end = 0;
             if (!guard::mul(elem, n, bytes) || !guard::add(bytes, poff, end) || end > vlen)
                 bad(aw + " " + what + " out of range of bufferView " + std::to_string(bv));
+            auto mo = meshopt_views.find(bv);
+            if (mo != meshopt_views.end()) {
+                off = poff;
+                return reinterpret_cast<const unsigned char*>(buffers[static_cast<std::size_t>(mo->second.decoded_buffer)].data());
+            }
             off = voff + poff;
             return reinterpret_cast<const unsigned char*>(
                 buffers[static_cast<std::size_t>(need_int(v, "buffer", aw))].data());
@@ -767,6 +845,8 @@ void Asset::Impl::build() {
                     std::size_t off = static_cast<std::size_t>(get_int(v, "byteOffset", 0, blob.where));
                     std::size_t len = static_cast<std::size_t>(need_int(v, "byteLength", blob.where));
                     const std::string& buf = buffers[static_cast<std::size_t>(need_int(v, "buffer", blob.where))];
+                    if (meshopt_views.count(bv))
+                        bad(blob.where + ": Draco data inside an EXT_meshopt_compression view is not supported");
                     decode_draco(blob, buf.substr(off, len));
                     if (blob.pos_att < 0) bad(blob.where + ": Draco data has no POSITION attribute");
                     {
@@ -1103,6 +1183,46 @@ std::string draco_encode(const draco::Mesh& mesh, const DracoBlob& blob, const W
     return bytes;
 }
 
+// A .glb has one BIN chunk, buffer 0: every buffer with bytes goes into it
+// (8-byte aligned) and the views (and meshopt extensions) pointing into them
+// are moved along; meshopt fallback buffers, which have no bytes, stay
+// buffers of their own after it. Returns the chunk's bytes.
+std::string merge_glb_buffers(json& doc, const std::vector<std::string>& buffers, const std::vector<char>& fallback) {
+    std::string bin;
+    std::vector<std::size_t> base(buffers.size(), 0), index(buffers.size(), 0);
+    json merged = json::array();
+    for (std::size_t b = 0; b < buffers.size(); ++b) {
+        if (fallback[b]) continue;
+        while (bin.size() % 8) bin.push_back('\0');
+        base[b] = bin.size();
+        bin += buffers[b];
+        if (merged.empty()) merged.push_back(doc["buffers"][b]);
+    }
+    if (!merged.empty()) {
+        merged[0].erase("uri");
+        merged[0]["byteLength"] = bin.size();
+    }
+    for (std::size_t b = 0; b < buffers.size(); ++b)
+        if (fallback[b]) {
+            index[b] = merged.size();
+            merged.push_back(doc["buffers"][b]);
+        }
+    auto move = [&](json& ref) {
+        std::size_t b = ref["buffer"].get<std::size_t>();
+        ref["buffer"] = index[b];
+        std::size_t off = ref.value("byteOffset", 0ull) + base[b];
+        if (off) ref["byteOffset"] = off;
+    };
+    if (doc.contains("bufferViews"))
+        for (auto& v : doc["bufferViews"]) {
+            move(v);
+            if (v.contains("extensions") && v["extensions"].contains("EXT_meshopt_compression"))
+                move(v["extensions"]["EXT_meshopt_compression"]);
+        }
+    if (!buffers.empty()) doc["buffers"] = merged;
+    return bin;
+}
+
 std::unique_ptr<draco::Mesh> draco_decode_bytes(const std::string& bytes, const std::string& where) {
     draco::DecoderBuffer db;
     db.Init(bytes.data(), bytes.size());
@@ -1133,6 +1253,66 @@ std::vector<float> point_values(const draco::PointAttribute* att, std::size_t nu
 }
 
 }  // namespace
+
+// Compresses again each meshopt view a write changed and lays out anew
+// each buffer holding such data (its regions in their order, 4-byte aligned);
+// a buffer whose regions overlap keeps its layout and gets the new data
+// appended. Then drops our decoded copies from the buffers to write.
+void Asset::Impl::recompress_meshopt(json& out_doc, std::vector<std::string>& out_buffers) const {
+    std::map<std::size_t, std::map<long long, std::string>> fresh;  // buffer -> view -> new compressed bytes
+    for (const auto& kv : meshopt_views) {
+        const MeshoptSlot& slot = kv.second;
+        const std::string& now = out_buffers[static_cast<std::size_t>(slot.decoded_buffer)];
+        if (now == slot.view.decoded) continue;
+        const json& ext = doc["bufferViews"][static_cast<std::size_t>(kv.first)]["extensions"]["EXT_meshopt_compression"];
+        fresh[ext["buffer"].get<std::size_t>()][kv.first] =
+            meshopt::encode(slot.view, now, "bufferView " + std::to_string(kv.first));
+    }
+    for (auto& bf : fresh) relayout_meshopt_buffer(bf.first, bf.second, out_doc, out_buffers[bf.first]);
+    out_buffers.resize(file_buffers);
+}
+
+void Asset::Impl::relayout_meshopt_buffer(std::size_t b, const std::map<long long, std::string>& fresh,
+                                         json& out_doc, std::string& buf) const {
+    struct Region {
+        json* ref;                  // the view, or its meshopt extension
+        std::size_t offset, length;
+        const std::string* bytes;   // new bytes, or null: the old ones
+    };
+    std::vector<Region> regions;
+    json& views = out_doc["bufferViews"];
+    for (std::size_t i = 0; i < views.size(); ++i) {
+        json& v = views[i];
+        auto mo = meshopt_views.find(static_cast<long long>(i));
+        json& ref = mo != meshopt_views.end() ? v["extensions"]["EXT_meshopt_compression"] : v;
+        if (ref["buffer"].get<std::size_t>() != b) continue;
+        auto f = fresh.find(static_cast<long long>(i));
+        regions.push_back({&ref, ref.value("byteOffset", 0ull), ref["byteLength"].get<std::size_t>(),
+                           f == fresh.end() ? nullptr : &f->second});
+    }
+    std::stable_sort(regions.begin(), regions.end(), [](const Region& x, const Region& y) { return x.offset < y.offset; });
+    bool overlap = false;
+    for (std::size_t k = 1; k < regions.size(); ++k)
+        if (regions[k].offset < regions[k - 1].offset + regions[k - 1].length) overlap = true;
+    std::string out = overlap ? buf : std::string();
+    for (Region& r : regions) {
+        if (overlap && !r.bytes) continue;
+        while (out.size() % 4) out.push_back('\0');
+        (*r.ref)["byteOffset"] = out.size();
+        if (r.bytes) (*r.ref)["byteLength"] = r.bytes->size();
+        out += r.bytes ? *r.bytes : buf.substr(r.offset, r.length);
+    }
+    buf = std::move(out);
+    out_doc["buffers"][b]["byteLength"] = buf.size();
+}
+
+bool Asset::Impl::holds_meshopt_data(std::size_t b) const {
+    for (const auto& kv : meshopt_views)
+        if (doc["bufferViews"][static_cast<std::size_t>(kv.first)]["extensions"]["EXT_meshopt_compression"]["buffer"]
+                .get<std::size_t>() == b)
+            return true;
+    return false;
+}
 
 std::string Asset::Impl::encode(const std::vector<std::vector<double>>& positions, Format format,
                                 const WriteOptions& opt, WriteStats* stats_out,
@@ -1477,6 +1657,8 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         }
     }
 
+    recompress_meshopt(w.doc, w.buffers);
+
     // ---- assemble buffers
     json& views = w.doc["bufferViews"];
     std::set<int> drop_views(decompress_views.begin(), decompress_views.end());
@@ -1497,6 +1679,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         // per buffer: views sorted by offset; compact if they do not overlap
         std::vector<std::string> out(nbuf);
         for (std::size_t b = 0; b < nbuf; ++b) {
+            if (is_fallback(b)) continue;  // no bytes of its own
             std::vector<int> vs;
             for (std::size_t i = 0; i < views.size(); ++i)
                 if (views[i]["buffer"].get<std::size_t>() == b && !drop_views.count(static_cast<int>(i))) vs.push_back(static_cast<int>(i));
@@ -1506,7 +1689,9 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                 if (nx != ny) return ny;  // new views last
                 return views[static_cast<std::size_t>(x)].value("byteOffset", 0ull) < views[static_cast<std::size_t>(y)].value("byteOffset", 0ull);
             });
-            bool overlap = false;
+            // compressed meshopt data is addressed by the views' extensions:
+            // it stays where it is
+            bool overlap = holds_meshopt_data(b);
             std::size_t end = 0;
             for (int i : vs) {
                 if (i >= static_cast<int>(doc["bufferViews"].size())) continue;
@@ -1563,35 +1748,15 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
     // ---- serialise
     json& jb = w.doc["buffers"];
     if (format == Format::glb) {
-        std::string bin;
-        if (w.buffers.size() > 1) {
-            // a .glb has one BIN chunk: merge the buffers
-            std::vector<std::size_t> base(w.buffers.size());
-            for (std::size_t b = 0; b < w.buffers.size(); ++b) {
-                while (bin.size() % 8) bin.push_back('\0');
-                base[b] = bin.size();
-                bin += w.buffers[b];
-            }
-            for (auto& v : views) {
-                std::size_t b = v["buffer"].get<std::size_t>();
-                std::size_t off = v.value("byteOffset", 0ull) + base[b];
-                v["buffer"] = 0;
-                if (off) v["byteOffset"] = off;
-            }
-            json b0 = jb[0];
-            b0.erase("uri");
-            b0["byteLength"] = bin.size();
-            jb = json::array({b0});
-        } else if (w.buffers.size() == 1) {
-            bin = w.buffers[0];
-            jb[0].erase("uri");
-            jb[0]["byteLength"] = bin.size();
-        }
+        std::vector<char> fallback(w.buffers.size());
+        for (std::size_t b = 0; b < w.buffers.size(); ++b) fallback[b] = is_fallback(b);
+        std::string bin = merge_glb_buffers(w.doc, w.buffers, fallback);
+        bool bin_chunk = std::count(fallback.begin(), fallback.end(), 0) > 0;
         std::string js = w.doc.dump();
         while (js.size() % 4) js.push_back(' ');
         std::string binp = bin;
         while (binp.size() % 4) binp.push_back('\0');
-        std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + (w.buffers.empty() ? 0 : 8 + binp.size()));
+        std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + (bin_chunk ? 8 + binp.size() : 0));
         std::string out;
         out.reserve(total);
         auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
@@ -1601,7 +1766,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         u32(static_cast<std::uint32_t>(js.size()));
         u32(0x4E4F534Au);
         out += js;
-        if (!w.buffers.empty()) {
+        if (bin_chunk) {
             u32(static_cast<std::uint32_t>(binp.size()));
             u32(0x004E4942u);
             out += binp;
@@ -1614,6 +1779,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         if (external_stem && b < buffer_kind.size() && buffer_kind[b] == 2) ++nexternal;
     std::size_t ext_i = 0;
     for (std::size_t b = 0; b < w.buffers.size(); ++b) {
+        if (is_fallback(b)) continue;  // stays without bytes or uri
         jb[b]["byteLength"] = w.buffers[b].size();
         if (external_stem && b < buffer_kind.size() && buffer_kind[b] == 2) {
             std::string name = *external_stem + (nexternal > 1 ? "_" + std::to_string(ext_i) : "") + ".bin";

@@ -1,5 +1,6 @@
 // meshmark glTF 2.0 asset path: .glb / .gltf (external .bin, data URIs),
-// KHR_draco_mesh_compression and KHR_mesh_quantization.
+// KHR_draco_mesh_compression, EXT_meshopt_compression, KHR_mesh_quantization
+// and EXT_mesh_gpu_instancing (docs/gltf.md lists what is read and refused).
 //
 // An asset is read into one welded surface per glTF mesh: all its triangle
 // primitives (strips and fans converted) together, vertices welded by exact
