@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the WebAssembly module's compiled dependencies with Debian's emcc:
-# OpenMesh Core and Draco, from their Debian source packages, so the WASM build
+# OpenMesh Core, Draco and meshoptimizer, from their Debian source packages, so the WASM build
 # runs the same pinned sources as the native one. Also copies the header-only
 # dependencies the core needs (nlohmann/json.hpp, tiny_gltf.h) into the prefix,
 # because under the Emscripten toolchain we never add -I/usr/include.
@@ -10,7 +10,7 @@
 #
 # The prefix lives outside the clone and survives between runs on one machine:
 #   ${MESHMARK_WASM_DEPS:-$HOME/.cache/meshmark-wasm-deps/<key>}
-# where <key> names the emscripten, OpenMesh and Draco versions. A second run
+# where <key> names the emscripten, OpenMesh, Draco and meshoptimizer versions. A second run
 # with everything present only checks a stamp file.
 set -euo pipefail
 
@@ -37,14 +37,16 @@ need_pkgs() {  # installs the Debian packages among "$@" that are missing
 
 # The versions come from the installed binary packages: the source we fetch is
 # the one Debian built them from, so native and WASM run the same code.
-need_pkgs emscripten python3 libstb-dev libopenmesh-dev libdraco-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev dpkg-dev cmake make
+need_pkgs emscripten python3 libstb-dev libopenmesh-dev libdraco-dev libmeshoptimizer-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev dpkg-dev cmake make
 em_ver=$(pkg_version emscripten)
 om_ver=$(pkg_version libopenmesh-dev)
 dr_ver=$(pkg_version libdraco-dev)
+mo_ver=$(pkg_version libmeshoptimizer-dev)
 om_ver=${om_ver%+b*}   # binNMU suffix: same source
 dr_ver=${dr_ver%+b*}
+mo_ver=${mo_ver%+b*}
 recipe=2   # bump when the way the dependencies are built changes
-key="em${em_ver}_openmesh${om_ver}_draco${dr_ver}_r${recipe}"
+key="em${em_ver}_openmesh${om_ver}_draco${dr_ver}_meshopt${mo_ver}_r${recipe}"
 key=${key//[^A-Za-z0-9._-]/_}
 prefix=${MESHMARK_WASM_DEPS:-$HOME/.cache/meshmark-wasm-deps/$key}
 
@@ -169,6 +171,22 @@ if [ ! -f "$prefix/.draco-done" ]; then
     >"$work/draco-build.log" 2>&1 \
     || { tail -n 30 "$work/draco-build.log" >&2; die "Draco build failed (log: $work/draco-build.log)"; }
   touch "$prefix/.draco-done"
+fi
+
+# ---- meshoptimizer (the static library: EXT_meshopt_compression's codec)
+if [ ! -f "$prefix/.meshoptimizer-done" ]; then
+  mo_src=$(fetch_source meshoptimizer "$mo_ver")
+  log "building meshoptimizer from $mo_src"
+  emcmake cmake -S "$mo_src" -B "$work/build-meshoptimizer" -G "Unix Makefiles" \
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$prefix" \
+    -DCMAKE_C_FLAGS="$flags" -DCMAKE_CXX_FLAGS="$flags" \
+    -DMESHOPT_BUILD_SHARED_LIBS=OFF -DMESHOPT_BUILD_DEMO=OFF -DMESHOPT_BUILD_GLTFPACK=OFF \
+    >"$work/meshoptimizer-configure.log" 2>&1 \
+    || { tail -n 30 "$work/meshoptimizer-configure.log" >&2; die "meshoptimizer configure failed (log: $work/meshoptimizer-configure.log)"; }
+  { cmake --build "$work/build-meshoptimizer" -j "$jobs" && cmake --install "$work/build-meshoptimizer"; } \
+    >"$work/meshoptimizer-build.log" 2>&1 \
+    || { tail -n 30 "$work/meshoptimizer-build.log" >&2; die "meshoptimizer build failed (log: $work/meshoptimizer-build.log)"; }
+  touch "$prefix/.meshoptimizer-done"
 fi
 
 printf '%s' "$stamp_text" >"$stamp"

@@ -98,6 +98,11 @@ log "marking ${asset#"$corpus"/} with $cli"
 # quantised to 16 bits: what a pipeline would do to a model after marking
 draco_transcoder -i "$fixtures/marked.glb" -o "$fixtures/marked-draco.glb" -qp 16 >/dev/null \
     || die "draco_transcoder failed on the marked asset"
+# the marked asset through gltfpack -cc (EXT_meshopt_compression, quantized
+# positions): what a web pipeline's one-shot optimisation does to it
+"$root/tests/pipeline/setup.sh" >&2
+"$root/tests/pipeline/node_modules/.bin/gltfpack" -i "$fixtures/marked.glb" -o "$fixtures/marked-meshopt.glb" -cc >/dev/null \
+    || die "gltfpack -cc failed on the marked asset"
 # a 50 k-vertex Draco-compressed scan, marked (the CLI keeps it Draco), and the
 # native detection time on this machine to compare the browser's with
 large="$corpus/draco/threedscans_Hundepaar.glb"

@@ -4,10 +4,11 @@
 // Environment (tests/run-web.sh sets it):
 //   MESHMARK_WEB_DIST        the built page with its module (web-demo/build.sh)
 //   MESHMARK_WEB_DIST_BARE   the same page built --without-module
-//   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, marked-draco.glb, original.glb,
+//   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, marked-draco.glb,
+//                            marked-meshopt.glb (gltfpack -cc), original.glb,
 //                            corrupt.glb, tampered.json, other.glb, stretched.glb and
 //                            stretched-native.json (made by run-web.sh with the native CLI,
-//                            draco_transcoder and stretch.js)
+//                            draco_transcoder, gltfpack and stretch.js)
 //   MESHMARK_CORPUS          the shared corpus (for a .gltf with a separate .bin)
 //   MESHMARK_WEB_ARTIFACTS   where screenshots go
 import { test, before, after } from 'node:test';
@@ -242,6 +243,21 @@ test('the marked asset, Draco-compressed after marking, still shows "detected"',
   assert.equal(shown.read, bits);
   assert.equal((await waitForView(page)).view, 'ready');
   await shot(page, 'detected-draco');
+  assertOnlyOwnRequests(page, servers.full);
+  assert.deepEqual(page.problems, []);
+  await page.close();
+});
+
+test('the marked asset after gltfpack -cc (EXT_meshopt_compression) still shows "detected"', { skip: noFixtures }, async () => {
+  const glb = fs.readFileSync(fix('marked-meshopt.glb'));
+  const jsonChunk = glb.subarray(20, 20 + glb.readUInt32LE(12)).toString('utf8');
+  assert.match(jsonChunk, /"extensionsRequired":\[[^\]]*"EXT_meshopt_compression"/, 'the fixture really is meshopt-compressed');
+  const page = await open(servers.full);
+  await pick(page, fix('marked-meshopt.glb'), fix('marked.json'));
+  assert.equal(await waitForState(page, ['detected', 'not-detected', 'error']), 'detected', await errorText(page));
+  const bits = recordBits(JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8')));
+  assert.equal((await bitsShown(page)).read, bits);
+  await shot(page, 'detected-meshopt');
   assertOnlyOwnRequests(page, servers.full);
   assert.deepEqual(page.problems, []);
   await page.close();
