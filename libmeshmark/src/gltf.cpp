@@ -1264,9 +1264,14 @@ void Asset::Impl::recompress_meshopt(json& out_doc, std::vector<std::string>& ou
         const MeshoptSlot& slot = kv.second;
         const std::string& now = out_buffers[static_cast<std::size_t>(slot.decoded_buffer)];
         if (now == slot.view.decoded) continue;
-        const json& ext = doc["bufferViews"][static_cast<std::size_t>(kv.first)]["extensions"]["EXT_meshopt_compression"];
+        const json& view = doc["bufferViews"][static_cast<std::size_t>(kv.first)];
+        const json& ext = view["extensions"]["EXT_meshopt_compression"];
         fresh[ext["buffer"].get<std::size_t>()][kv.first] =
             meshopt::encode(slot.view, now, "bufferView " + std::to_string(kv.first));
+        // a fallback with bytes (for readers without the extension) gets the same data
+        std::size_t vb = view["buffer"].get<std::size_t>();
+        if (!is_fallback(vb))
+            out_buffers[vb].replace(view.value("byteOffset", 0ull), view["byteLength"].get<std::size_t>(), now);
     }
     for (auto& bf : fresh) relayout_meshopt_buffer(bf.first, bf.second, out_doc, out_buffers[bf.first]);
     out_buffers.resize(file_buffers);
@@ -1283,11 +1288,13 @@ void Asset::Impl::relayout_meshopt_buffer(std::size_t b, const std::map<long lon
     json& views = out_doc["bufferViews"];
     for (std::size_t i = 0; i < views.size(); ++i) {
         json& v = views[i];
-        auto mo = meshopt_views.find(static_cast<long long>(i));
-        json& ref = mo != meshopt_views.end() ? v["extensions"]["EXT_meshopt_compression"] : v;
-        if (ref["buffer"].get<std::size_t>() != b) continue;
+        if (v["buffer"].get<std::size_t>() == b)  // the view's own bytes (a fallback with data, for meshopt views)
+            regions.push_back({&v, v.value("byteOffset", 0ull), v["byteLength"].get<std::size_t>(), nullptr});
+        if (!meshopt_views.count(static_cast<long long>(i))) continue;
+        json& ext = v["extensions"]["EXT_meshopt_compression"];
+        if (ext["buffer"].get<std::size_t>() != b) continue;
         auto f = fresh.find(static_cast<long long>(i));
-        regions.push_back({&ref, ref.value("byteOffset", 0ull), ref["byteLength"].get<std::size_t>(),
+        regions.push_back({&ext, ext.value("byteOffset", 0ull), ext["byteLength"].get<std::size_t>(),
                            f == fresh.end() ? nullptr : &f->second});
     }
     std::stable_sort(regions.begin(), regions.end(), [](const Region& x, const Region& y) { return x.offset < y.offset; });
