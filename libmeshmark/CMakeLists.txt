@@ -22,6 +22,18 @@ target_compile_definitions(meshmark PRIVATE MESHMARK_BUILDING _USE_MATH_DEFINES 
   $<$<BOOL:${MESHMARK_WITH_GLTF}>:MESHMARK_WITH_GLTF=1>)
 if(NOT BUILD_SHARED_LIBS)
   target_compile_definitions(meshmark PUBLIC MESHMARK_STATIC)
+  # A static libmeshmark needs the C++ runtime wherever it is linked. A C
+  # program is linked by the C compiler, which does not bring it: the
+  # package names it for C links (the C++ compiler's own libraries less the
+  # C compiler's, e.g. stdc++ and m).
+  set(MESHMARK_CXX_RUNTIME ${CMAKE_CXX_IMPLICIT_LINK_LIBRARIES})
+  if(CMAKE_C_IMPLICIT_LINK_LIBRARIES)
+    list(REMOVE_ITEM MESHMARK_CXX_RUNTIME ${CMAKE_C_IMPLICIT_LINK_LIBRARIES})
+  endif()
+  list(REMOVE_DUPLICATES MESHMARK_CXX_RUNTIME)
+  foreach(lib ${MESHMARK_CXX_RUNTIME})
+    target_link_libraries(meshmark INTERFACE "$<$<LINK_LANGUAGE:C>:${lib}>")
+  endforeach()
 endif()
 target_link_libraries(meshmark PRIVATE Eigen3::Eigen OpenMeshCore)
 if(MESHMARK_WITH_GLTF)
@@ -50,6 +62,27 @@ if(NOT EMSCRIPTEN)
     INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/meshmark)
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/meshmarkConfigVersion.cmake
     COMPATIBILITY SameMajorVersion)
+  # pkg-config: the library's own link, and for a static library what
+  # linking it statically needs (pkg-config --static) in Libs.private.
+  set(MESHMARK_PC_CFLAGS "")
+  set(MESHMARK_PC_LIBS_PRIVATE "")
+  if(NOT BUILD_SHARED_LIBS)
+    set(MESHMARK_PC_CFLAGS " -DMESHMARK_STATIC")
+    set(_mm_private OpenMeshCore)
+    if(MESHMARK_WITH_GLTF)
+      list(APPEND _mm_private draco::draco meshoptimizer::meshoptimizer)
+    endif()
+    foreach(t ${_mm_private})
+      string(APPEND MESHMARK_PC_LIBS_PRIVATE " $<TARGET_LINKER_FILE:${t}>")
+    endforeach()
+    foreach(lib ${MESHMARK_CXX_RUNTIME})
+      string(APPEND MESHMARK_PC_LIBS_PRIVATE " -l${lib}")
+    endforeach()
+  endif()
+  file(RELATIVE_PATH MESHMARK_PC_TO_PREFIX "/p/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/p")
+  configure_file(${PROJECT_SOURCE_DIR}/cmake/meshmark.pc.in ${CMAKE_CURRENT_BINARY_DIR}/meshmark.pc.in @ONLY)
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/meshmark.pc INPUT ${CMAKE_CURRENT_BINARY_DIR}/meshmark.pc.in)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/meshmark.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/meshmarkConfig.cmake
                 ${CMAKE_CURRENT_BINARY_DIR}/meshmarkConfigVersion.cmake
           DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/meshmark)

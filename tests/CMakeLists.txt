@@ -80,4 +80,7 @@ if(MESHMARK_WITH_GLTF AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gltf/validate-unit.
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/consumer/CMakeLists.txt)
   add_test(NAME cmake_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+  # the library built shared, and a C++ consumer of it (a build of its own: minutes)
+  add_test(NAME cmake_consumer_shared COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run-shared.sh ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cmake_consumer_shared PROPERTIES TIMEOUT 1200)
 endif()

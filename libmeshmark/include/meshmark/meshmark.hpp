@@ -15,6 +15,20 @@
 
 #include "meshmark/version.h"
 
+// The C++ API's symbols, exported from a shared libmeshmark like the C ABI's
+// (everything else in the library is hidden).
+#if defined(_WIN32) && !defined(MESHMARK_STATIC)
+#  if defined(MESHMARK_BUILDING)
+#    define MESHMARK_CXX_API __declspec(dllexport)
+#  else
+#    define MESHMARK_CXX_API __declspec(dllimport)
+#  endif
+#elif defined(__GNUC__) || defined(__clang__)
+#  define MESHMARK_CXX_API __attribute__((visibility("default")))
+#else
+#  define MESHMARK_CXX_API
+#endif
+
 namespace meshmark {
 
 // ---------------------------------------------------------------- errors
@@ -29,9 +43,9 @@ enum class Status : int {
     internal = 7,
 };
 
-const char* status_name(Status s) noexcept;
+MESHMARK_CXX_API const char* status_name(Status s) noexcept;
 
-class Error : public std::runtime_error {
+class MESHMARK_CXX_API Error : public std::runtime_error {
 public:
     Error(Status code, const std::string& message) : std::runtime_error(message), code_(code) {}
     Status code() const noexcept { return code_; }
@@ -131,7 +145,7 @@ struct GlobalLayer {
     std::size_t carriers() const { return mask.size(); }
 };
 
-struct Record {
+struct MESHMARK_CXX_API Record {
     int format_version = 4;
     Params params;
     std::string bits;        // the payload, '0'/'1' characters
@@ -183,7 +197,7 @@ struct Analysis {
     std::vector<std::string> warnings;
 };
 
-Analysis analyze(const MeshView& mesh, const Params& params = Params());
+MESHMARK_CXX_API Analysis analyze(const MeshView& mesh, const Params& params = Params());
 
 // ---------------------------------------------------------------- embed / detect / recover
 struct EmbedOptions {
@@ -219,7 +233,7 @@ struct EmbedResult {
     std::vector<std::string> warnings;
 };
 
-EmbedResult embed(const MeshView& mesh, const EmbedOptions& options);
+MESHMARK_CXX_API EmbedResult embed(const MeshView& mesh, const EmbedOptions& options);
 
 struct PatchReport {
     int record_index = 0;       // position in the record
@@ -235,7 +249,7 @@ struct PatchReport {
     double shape_change = -1;   // on a copy taken for re-posed: how much the window's shape changed (docs/method.md §5); -1: not measured
 };
 
-struct Report {
+struct MESHMARK_CXX_API Report {
     bool detected = false;
     std::string bits;           // payload bits decoded from the carriers' soft votes, '?' where undecided
     std::string expected_bits;
@@ -264,16 +278,16 @@ struct Report {
     std::string to_json() const;
 };
 
-Report detect(const MeshView& mesh, const Record& record);
+MESHMARK_CXX_API Report detect(const MeshView& mesh, const Record& record);
 
 struct RecoverResult {
     std::vector<double> positions;
     Report report;              // the detection the recovery was based on
 };
 
-RecoverResult recover(const MeshView& mesh, const Record& record);
+MESHMARK_CXX_API RecoverResult recover(const MeshView& mesh, const Record& record);
 
 // PSNR of b against a (paper §4.4): 20 log10(diag(a) / RMSE); +inf when equal.
-double psnr(const MeshView& original, const double* other_positions);
+MESHMARK_CXX_API double psnr(const MeshView& original, const double* other_positions);
 
 }  // namespace meshmark
