@@ -43,6 +43,45 @@ meshmark_status check_bytes(const void* data, std::size_t size) {
     return MESHMARK_OK;
 }
 
+meshmark_status check_path(const char* path, const char* what) {
+    if (!path) return fail(MESHMARK_INVALID_ARGUMENT, std::string(what) + " is NULL");
+    if (!*path) return fail(MESHMARK_INVALID_ARGUMENT, std::string(what) + " is empty");
+    return MESHMARK_OK;
+}
+
+// The embed options a meshmark_gltf_options gives (the format field is the
+// memory call's; the file call takes it from the output's extension).
+meshmark::gltf::AssetEmbedOptions read_gltf_options(const meshmark_gltf_options* options,
+                                                    meshmark::gltf::Format* format) {
+    meshmark::gltf::AssetEmbedOptions eo;
+    if (!options) return eo;
+    if (options->size != 0 && options->size < sizeof(size_t))
+        throw meshmark::Error(meshmark::Status::invalid_argument, "meshmark_gltf_options.size is too small");
+    if (has_field(options, &options->embed, sizeof(options->embed))) eo.embed = read_embed(options->embed);
+    if (has_field(options, &options->draco_qp, sizeof(options->draco_qp))) eo.write.draco_qp = options->draco_qp;
+    if (has_field(options, &options->no_draco, sizeof(options->no_draco))) eo.write.no_draco = options->no_draco != 0;
+    if (has_field(options, &options->no_verify, sizeof(options->no_verify))) eo.verify = options->no_verify == 0;
+    if (format && has_field(options, &options->format, sizeof(options->format))) *format = read_format(options->format);
+    return eo;
+}
+
+meshmark_gltf_result* embed_result(meshmark::gltf::AssetEmbedResult& r) {
+    auto* res = new meshmark_gltf_result;
+    res->data = std::move(r.output);
+    res->json = std::move(r.record_json);
+    res->summary = std::move(r.summary_json);
+    for (const auto& m : r.meshes) res->detected += m.marked ? 1 : 0;
+    return res;
+}
+
+meshmark_gltf_result* report_result(const meshmark::gltf::AssetReport& r) {
+    auto* res = new meshmark_gltf_result;
+    res->json = r.to_json();
+    res->summary = res->json;
+    res->detected = r.detected ? 1 : 0;
+    return res;
+}
+
 meshmark_status read_text(const char* text, std::size_t length, std::string& out) {
     if (!text) return fail(MESHMARK_INVALID_ARGUMENT, "record_json is NULL");
     out.assign(text, length ? length : std::strlen(text));
@@ -58,24 +97,10 @@ meshmark_status meshmark_gltf_embed(const void* data, size_t size, const meshmar
     return guard(out, [&] {
         meshmark_status st = check_bytes(data, size);
         if (st != MESHMARK_OK) return st;
-        meshmark::gltf::AssetEmbedOptions eo;
         meshmark::gltf::Format fmt = meshmark::gltf::Format::glb;
-        if (options) {
-            if (options->size != 0 && options->size < sizeof(size_t))
-                return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_gltf_options.size is too small");
-            if (has_field(options, &options->embed, sizeof(options->embed))) eo.embed = read_embed(options->embed);
-            if (has_field(options, &options->draco_qp, sizeof(options->draco_qp))) eo.write.draco_qp = options->draco_qp;
-            if (has_field(options, &options->no_draco, sizeof(options->no_draco))) eo.write.no_draco = options->no_draco != 0;
-            if (has_field(options, &options->no_verify, sizeof(options->no_verify))) eo.verify = options->no_verify == 0;
-            if (has_field(options, &options->format, sizeof(options->format))) fmt = read_format(options->format);
-        }
+        meshmark::gltf::AssetEmbedOptions eo = read_gltf_options(options, &fmt);
         meshmark::gltf::AssetEmbedResult r = meshmark::gltf::embed_memory(data, size, eo, fmt);
-        auto* res = new meshmark_gltf_result;
-        res->data = std::move(r.output);
-        res->json = std::move(r.record_json);
-        res->summary = std::move(r.summary_json);
-        for (const auto& m : r.meshes) res->detected += m.marked ? 1 : 0;
-        *out = res;
+        *out = embed_result(r);
         return MESHMARK_OK;
     });
 }
@@ -88,12 +113,33 @@ meshmark_status meshmark_gltf_detect(const void* data, size_t size, const char* 
         std::string rec;
         st = read_text(record_json, record_length, rec);
         if (st != MESHMARK_OK) return st;
-        meshmark::gltf::AssetReport r = meshmark::gltf::detect_memory(data, size, rec);
-        auto* res = new meshmark_gltf_result;
-        res->json = r.to_json();
-        res->summary = res->json;
-        res->detected = r.detected ? 1 : 0;
-        *out = res;
+        *out = report_result(meshmark::gltf::detect_memory(data, size, rec));
+        return MESHMARK_OK;
+    });
+}
+
+meshmark_status meshmark_gltf_embed_file(const char* in_path, const char* out_path,
+                                         const meshmark_gltf_options* options, meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_path(in_path, "in_path");
+        if (st == MESHMARK_OK) st = check_path(out_path, "out_path");
+        if (st != MESHMARK_OK) return st;
+        meshmark::gltf::AssetEmbedResult r =
+            meshmark::gltf::embed_file(in_path, out_path, read_gltf_options(options, nullptr));
+        *out = embed_result(r);
+        return MESHMARK_OK;
+    });
+}
+
+meshmark_status meshmark_gltf_detect_file(const char* path, const char* record_json, size_t record_length,
+                                          meshmark_gltf_result** out) {
+    return guard(out, [&] {
+        meshmark_status st = check_path(path, "path");
+        if (st != MESHMARK_OK) return st;
+        std::string rec;
+        st = read_text(record_json, record_length, rec);
+        if (st != MESHMARK_OK) return st;
+        *out = report_result(meshmark::gltf::detect_file(path, rec));
         return MESHMARK_OK;
     });
 }

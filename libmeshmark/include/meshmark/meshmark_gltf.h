@@ -65,6 +65,18 @@ MESHMARK_API meshmark_status meshmark_gltf_info(const void* data, size_t size,
                                                 const meshmark_params* params,
                                                 meshmark_gltf_result** out);
 
+/* The same from files: in_path/path is a .glb or .gltf whose external
+ * buffers are read from its folder (as the command-line program reads them);
+ * embed writes out_path (format by its extension; a .gltf's external buffers
+ * become <stem>.bin next to it) atomically, nothing on failure. The result
+ * has the record / report JSON and no output bytes. */
+MESHMARK_API meshmark_status meshmark_gltf_embed_file(const char* in_path, const char* out_path,
+                                                      const meshmark_gltf_options* options,
+                                                      meshmark_gltf_result** out);
+MESHMARK_API meshmark_status meshmark_gltf_detect_file(const char* path,
+                                                       const char* record_json, size_t record_length,
+                                                       meshmark_gltf_result** out);
+
 /* Output bytes of embed/recover (NULL and 0 for detect/info); owned by the result. */
 MESHMARK_API const uint8_t* meshmark_gltf_result_data(const meshmark_gltf_result* result,
                                                       size_t* out_size);
