@@ -335,9 +335,12 @@ int cmd_detect(const Args& a) {
     const std::string in = a.positional[0];
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
-    if (is_gltf(in)) {
-        std::string rec_text = read_record_text(a.get("--record"));
-        gltf::AssetReport rep = gltf::detect_file(in, rec_text, read_options(a));
+    std::string asset_rec_text = is_gltf(in) ? "" : read_record_text(a.get("--record"));
+    if (is_gltf(in) || gltf::is_asset_record(asset_rec_text)) {
+        // a glTF asset, or a single-mesh export of one read with its asset record
+        std::string rec_text = is_gltf(in) ? read_record_text(a.get("--record")) : asset_rec_text;
+        gltf::AssetReport rep = is_gltf(in) ? gltf::detect_file(in, rec_text, read_options(a))
+                                            : gltf::detect_surface(io::Document::read(in).mesh(), rec_text);
         t.lap("detect (asset)");
         if (a.has("--json")) {
             std::printf("%s\n", rep.to_json().c_str());

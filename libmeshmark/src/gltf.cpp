@@ -340,6 +340,7 @@ struct Asset::Impl {
     std::vector<int> buffer_kind;
     std::map<long long, MeshoptSlot> meshopt_views;  // compressed bufferView -> its decoding
     std::size_t file_buffers = 0;  // buffers of the document (the rest are decoded views)
+    bool surface_only = false;     // made by of_surface: no document to write into
     std::vector<Layout> layouts;   // per accessor, resolved lazily (-2 = unresolved)
     std::vector<DracoBlob> blobs;
     std::vector<Source> sources;
@@ -388,6 +389,17 @@ Asset Asset::read_file(const std::string& path, const ReadOptions& options) {
         if (e.code() == Status::invalid_mesh) throw Error(e.code(), path + ": " + e.what());
         throw;
     }
+    return a;
+}
+
+Asset Asset::of_surface(const Mesh& surface) {
+    Asset a;
+    MeshPart part;
+    part.surface = surface;
+    part.stored_vertices = part.primitive_vertices = surface.vertex_count();
+    a.impl_->parts.push_back(std::move(part));
+    a.impl_->mesh_data.emplace_back();
+    a.impl_->surface_only = true;
     return a;
 }
 
@@ -1325,6 +1337,7 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                                 const WriteOptions& opt, WriteStats* stats_out,
                                 const std::string* external_stem,
                                 std::vector<std::pair<std::string, std::string>>* side_files) const {
+    if (surface_only) throw Error(Status::invalid_argument, "an asset made of a surface read from another format cannot be written as glTF");
     if (opt.draco_qp < 0 || opt.draco_qp > 30)
         throw Error(Status::invalid_argument, "draco_qp " + std::to_string(opt.draco_qp) + " is outside 1..30");
     if (positions.size() > parts.size())

@@ -917,6 +917,11 @@ AssetReport detect_memory(const void* data, std::size_t size, const std::string&
     return detect_asset(a, entries);
 }
 
+AssetReport detect_surface(const Mesh& surface, const std::string& record_json) {
+    std::vector<Entry> entries = parse_record(record_json);
+    return detect_asset(Asset::of_surface(surface), entries);
+}
+
 AssetReport detect_file(const std::string& path, const std::string& record_json, const ReadOptions& read) {
     std::vector<Entry> entries = parse_record(record_json);
     Asset a = Asset::read_file(path, read);

@@ -104,6 +104,10 @@ public:
     // Reads .glb or .gltf bytes. External (non data:) buffer URIs cannot be
     // resolved without a filesystem and are reported as invalid_mesh.
     static Asset read_memory(const void* data, std::size_t size);
+    // An asset whose one mesh is a surface read from another format (an OBJ,
+    // PLY or STL export of an asset), for detection with an asset record; it
+    // cannot be encoded (Error(invalid_argument)).
+    static Asset of_surface(const Mesh& surface);
 
     const std::vector<MeshPart>& meshes() const;
     bool had_draco() const;
@@ -249,6 +253,9 @@ struct AssetReport {
 AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
 AssetReport detect_file(const std::string& path, const std::string& record_json,
                         const ReadOptions& read = ReadOptions());
+// The same on a single-mesh export of the asset: the surface is the one
+// candidate for every entry of the asset record.
+AssetReport detect_surface(const Mesh& surface, const std::string& record_json);
 
 struct AssetRecoverResult {
     AssetReport report;
