@@ -11,7 +11,7 @@ cmake -S "$src" -B "$t/lib" -G Ninja -DBUILD_SHARED_LIBS=ON -DCMAKE_BUILD_TYPE= 
   -DMESHMARK_BUILD_TESTS=OFF -DMESHMARK_BUILD_CLI=OFF -DMESHMARK_BUILD_BENCH=OFF >/dev/null
 cmake --build "$t/lib" -j "${MESHMARK_JOBS:-2}" --target meshmark >/dev/null
 cmake --install "$t/lib" --prefix "$t/prefix" >/dev/null
-ls "$t/prefix"/lib*/libmeshmark.so* "$t/prefix"/lib/*/libmeshmark.so* 2>/dev/null | head -n 1 | grep -q . \
+[ -n "$(find "$t/prefix" -name 'libmeshmark.so*' -print -quit)" ] \
   || { echo "no shared libmeshmark installed" >&2; exit 1; }
 cmake -S "$src/tests/consumer" -B "$t/b" -G Ninja -DCMAKE_PREFIX_PATH="$t/prefix" >/dev/null
 cmake --build "$t/b" >/dev/null
