@@ -1301,12 +1301,12 @@ void Asset::Impl::relayout_meshopt_buffer(std::size_t b, const std::map<long lon
     for (std::size_t i = 0; i < views.size(); ++i) {
         json& v = views[i];
         if (v["buffer"].get<std::size_t>() == b)  // the view's own bytes (a fallback with data, for meshopt views)
-            regions.push_back({&v, v.value("byteOffset", 0ull), v["byteLength"].get<std::size_t>(), nullptr});
+            regions.push_back({&v, static_cast<std::size_t>(v.value("byteOffset", 0ull)), v["byteLength"].get<std::size_t>(), nullptr});
         if (!meshopt_views.count(static_cast<long long>(i))) continue;
         json& ext = v["extensions"]["EXT_meshopt_compression"];
         if (ext["buffer"].get<std::size_t>() != b) continue;
         auto f = fresh.find(static_cast<long long>(i));
-        regions.push_back({&ext, ext.value("byteOffset", 0ull), ext["byteLength"].get<std::size_t>(),
+        regions.push_back({&ext, static_cast<std::size_t>(ext.value("byteOffset", 0ull)), ext["byteLength"].get<std::size_t>(),
                            f == fresh.end() ? nullptr : &f->second});
     }
     std::stable_sort(regions.begin(), regions.end(), [](const Region& x, const Region& y) { return x.offset < y.offset; });
