@@ -15,6 +15,7 @@ if(NOT draco_DIR AND CMAKE_LIBRARY_ARCHITECTURE AND EXISTS "/usr/lib/${CMAKE_LIB
 endif()
 find_package(OpenMesh REQUIRED)
 find_package(draco REQUIRED)
+find_package(meshoptimizer REQUIRED)
 
 set(PROJECT_VERSION_MAJOR 0)
 configure_file(${ROOT}/cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/meshmark/version.h @ONLY)
@@ -30,11 +31,12 @@ add_link_options(${sanitize})
 add_library(meshmark_readers STATIC
   ${ROOT}/libmeshmark/src/io.cpp ${ROOT}/libmeshmark/src/mesh_checks.cpp ${ROOT}/libmeshmark/src/ply_strips.cpp
   ${ROOT}/libmeshmark/src/limits.cpp ${ROOT}/libmeshmark/src/gltf.cpp ${ROOT}/libmeshmark/src/record.cpp
-  ${ROOT}/libmeshmark/src/util.cpp ${ROOT}/libmeshmark/src/gltf_resource.cpp ${ROOT}/libmeshmark/src/output.cpp)
+  ${ROOT}/libmeshmark/src/util.cpp ${ROOT}/libmeshmark/src/gltf_resource.cpp ${ROOT}/libmeshmark/src/output.cpp
+  ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp)
 target_include_directories(meshmark_readers PUBLIC ${ROOT}/libmeshmark/include ${CMAKE_CURRENT_BINARY_DIR}/include
   PRIVATE ${ROOT}/libmeshmark/src)
 target_compile_definitions(meshmark_readers PUBLIC MESHMARK_STATIC PRIVATE MESHMARK_BUILDING MESHMARK_WITH_GLTF=1)
-target_link_libraries(meshmark_readers PUBLIC OpenMeshCore draco::draco)
+target_link_libraries(meshmark_readers PUBLIC OpenMeshCore draco::draco meshoptimizer::meshoptimizer)
 
 foreach(target obj ply off stl gltf draco record)
   if(MESHMARK_FUZZ_ENGINE STREQUAL "libfuzzer")
