@@ -67,7 +67,9 @@ const char* kHelp =
     "                         PSNR is at least DB, or a weaker one if the --h mark is below it;\n"
     "                         with the global layer, the patches get DB + 3 and the global layer the rest\n"
     "       --no-global-layer  the patches alone (no resampling-invariant layer, docs/method.md §8)\n"
-    "glTF input: --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
+    "glTF input: --whole-asset  one mark over all the asset's meshes (by default only where no mesh alone\n"
+    "                           holds the payload)\n"
+    "            --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
     "                                inside the asset's own folder)\n"
     "other options: --timings (print stage times to stderr)\n"
     "               --limit NAME=N  raise or lower an input limit (repeatable; N = 0: its default):\n"
@@ -92,7 +94,7 @@ struct Args {
     }
 };
 
-const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco", "--no-global-layer"};
+const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco", "--no-global-layer", "--whole-asset"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
                          "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
                          "--target-psnr", "--resource-dir"};
@@ -279,12 +281,20 @@ int cmd_embed(const Args& a) {
         ao.embed = eo;
         if (a.has("--draco-qp")) throw Usage("--draco-qp is not supported yet: Draco input keeps its quantization");
         ao.write.no_draco = a.has("--no-draco");
+        ao.whole_asset = a.has("--whole-asset");
         ao.write.overwrite = a.has("--force");
         ao.read = read_options(a);
         ao.record_path = rec_path;  // published with the output, before it
         gltf::AssetEmbedResult r = gltf::embed_file(in, out, ao);
         t.lap("embed (asset)");
+        if (r.whole_asset) {
+            std::size_t in_mark = 0;
+            for (const auto& mo : r.meshes) in_mark += mo.marked ? 1 : 0;
+            std::printf("whole asset: %zu meshes marked as one surface, "
+                        "capacity %zu bits, PSNR %.2f dB\n", in_mark, r.capacity, r.psnr);
+        }
         for (const auto& mo : r.meshes) {
+            if (r.whole_asset && mo.marked) continue;
             if (mo.marked)
                 std::printf("mesh %d '%s': marked, %zu vertices, PSNR %.2f dB, read back from the output with BER %.3f\n",
                             mo.mesh, mo.name.c_str(), mo.welded_vertices, mo.psnr, mo.verify_ber);
@@ -346,11 +356,13 @@ int cmd_detect(const Args& a) {
             std::printf("%s\n", rep.to_json().c_str());
         } else {
             std::printf("%s: %s\n", in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found");
-            for (const auto& md : rep.meshes)
-                std::printf("  mesh %d '%s': %s, bits %s (expected %s), BER %.3f, p-value %.3g (corrected for the record's entries %.3g)\n",
-                            md.matched_mesh, md.matched_name.c_str(), md.detected ? "detected" : "not detected",
-                            md.report.bits.c_str(), md.report.expected_bits.c_str(), md.report.ber, md.report.p_value,
-                            md.p_value_corrected);
+            for (const auto& md : rep.meshes) {
+                const std::string which = md.whole_asset ? md.matched_name
+                                                         : "mesh " + std::to_string(md.matched_mesh) + " '" + md.matched_name + "'";
+                std::printf("  %s: %s, bits %s (expected %s), BER %.3f, p-value %.3g (corrected for the record's entries %.3g)\n",
+                            which.c_str(), md.detected ? "detected" : "not detected", md.report.bits.c_str(),
+                            md.report.expected_bits.c_str(), md.report.ber, md.report.p_value, md.p_value_corrected);
+            }
         }
         return rep.detected ? 0 : 1;
     }

@@ -36,6 +36,7 @@
 #include "gltf_resource.hpp"
 
 #include "gltf_meshopt.hpp"
+#include "gltf_scene.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -1028,6 +1029,22 @@ void Asset::Impl::build() {
         for (std::size_t k = 0; k < unusable.size(); ++k) part.unusable += (k ? "; " : "") + unusable[k];
         parts.push_back(std::move(part));
         mesh_data.push_back(std::move(md));
+    }
+    auto inverse_bind = [&](std::size_t skin) {
+        std::array<double, 16> m{{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}};
+        const json& s = doc["skins"][skin];
+        if (!s.contains("inverseBindMatrices")) return m;
+        const std::string where = "skin " + std::to_string(skin) + " inverseBindMatrices";
+        const std::vector<double> v = read_accessor(need_int(s, "inverseBindMatrices", where), where);
+        if (v.size() < 16) bad(where + ": fewer than 16 numbers");
+        std::copy(v.begin(), v.begin() + 16, m.begin());
+        return m;
+    };
+    const std::vector<Placement> placed = mesh_placements(doc, parts.size(), inverse_bind);
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+        parts[k].scene_linear = placed[k].linear;
+        parts[k].scene_offset = placed[k].offset;
+        parts[k].instances = placed[k].instances;
     }
 }
 

@@ -61,6 +61,7 @@ meshmark::gltf::AssetEmbedOptions read_gltf_options(const meshmark_gltf_options*
     if (has_field(options, &options->draco_qp, sizeof(options->draco_qp))) eo.write.draco_qp = options->draco_qp;
     if (has_field(options, &options->no_draco, sizeof(options->no_draco))) eo.write.no_draco = options->no_draco != 0;
     if (has_field(options, &options->no_verify, sizeof(options->no_verify))) eo.verify = options->no_verify == 0;
+    if (has_field(options, &options->whole_asset, sizeof(options->whole_asset))) eo.whole_asset = options->whole_asset != 0;
     if (format && has_field(options, &options->format, sizeof(options->format))) *format = read_format(options->format);
     return eo;
 }

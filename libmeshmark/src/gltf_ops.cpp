@@ -17,6 +17,7 @@
 #include "meshmark/gltf.hpp"
 #include "meshmark/io.hpp"
 #include "internal.hpp"
+#include "gltf_scene.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -310,12 +311,135 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     return changed;
 }
 
+// The record entry of a whole-asset mark: the meshes it spans and the core
+// record of their scene surface.
+json whole_asset_entry(const std::vector<MeshPart>& parts, const SceneSurface& scene, const Record& record) {
+    json e = json::object();
+    e["whole_asset"] = true;
+    e["mesh"] = -1;
+    e["name"] = "";
+    json ms = json::array();
+    for (int k : scene.meshes) {
+        const MeshPart& p = parts[static_cast<std::size_t>(k)];
+        ms.push_back(json{{"mesh", k}, {"name", p.name}, {"welded_vertices", p.surface.vertex_count()},
+                          {"faces", p.surface.face_count()}});
+    }
+    e["meshes"] = ms;
+    e["welded_vertices"] = scene.surface.vertex_count();
+    e["faces"] = scene.surface.face_count();
+    e["record"] = json::parse(record.to_json());
+    return e;
+}
+
+bool uses_order_hints(const std::vector<MeshPart>& parts) {
+    return std::none_of(parts.begin(), parts.end(), [](const MeshPart& p) { return p.draco_edgebreaker; });
+}
+
+// The asset's meshes marked together as one surface in the scene's frame
+// (docs/gltf.md, "One payload per asset"): what a game asset of many small
+// meshes needs, where no mesh alone holds the payload. `res` comes with the
+// per-mesh outcomes of the attempt mesh by mesh (or none).
+template <class Encode>
+AssetEmbedResult embed_whole_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode,
+                                   AssetEmbedResult res) {
+    const auto& parts = asset.meshes();
+    const SceneSurface scene = scene_surface(parts);
+    std::string left_out;
+    for (const auto& why : scene.left_out) left_out += "; " + why;
+    if (scene.surface.face_count() == 0) throw Error(Status::capacity, "no mesh of the asset can be marked" + left_out);
+    const std::size_t need = wanted_bits(opt.embed);
+    const Analysis an = analyze(scene.surface, opt.embed.params);
+    if (an.capacity < need) {
+        std::ostringstream os;
+        os << "capacity: the asset's " << scene.meshes.size() << " meshes together hold " << an.capacity << " bits ("
+           << an.patches.size() << " significant patches), fewer than the " << need << " requested";
+        throw Error(Status::capacity, os.str() + left_out);
+    }
+    EmbedResult er = meshmark::embed(scene.surface, opt.embed);
+    std::vector<std::vector<double>> positions = local_positions(parts, scene, er.positions);
+    std::string bytes = encode(positions, &res.stats);
+    double verify_ber = -1, verify_p = 1;
+    if (opt.verify) {
+        Asset back = Asset::read_memory(bytes.data(), bytes.size());
+        const Report r = detail::detect_mesh(scene_surface(back.meshes()).surface, er.record, uses_order_hints(parts));
+        verify_ber = r.ber;
+        verify_p = r.p_value;
+        if (!r.detected || r.ber > 0) {
+            std::ostringstream os;
+            os << "the whole-asset mark did not read back from the encoded output (BER " << r.ber << ", p "
+               << r.p_value << ")";
+            throw Error(Status::capacity, os.str());
+        }
+    }
+    res.whole_asset = true;
+    res.psnr = er.psnr;
+    res.capacity = an.capacity;
+    res.output = std::move(bytes);
+    res.meshes.clear();
+    for (const MeshPart& part : parts) {
+        MeshOutcome o;
+        o.mesh = part.mesh_index;
+        o.name = part.name;
+        o.stored_vertices = part.stored_vertices;
+        o.welded_vertices = part.surface.vertex_count();
+        o.faces = part.surface.face_count();
+        o.marked = !positions[static_cast<std::size_t>(part.mesh_index)].empty();
+        if (o.marked) {
+            o.psnr = er.psnr;
+            o.h = er.record.params.h;
+            o.verify_ber = verify_ber;
+            o.verify_p_value = verify_p;
+        } else {
+            o.reason = part.unusable.empty() ? "not in the scene surface (a singular node transform)" : part.unusable;
+        }
+        res.meshes.push_back(o);
+    }
+
+    json rec = json::object();
+    rec["kind"] = kRecordKind;
+    rec["format_version"] = kRecordVersion;
+    rec["meshes"] = parts.size();
+    rec["entries"] = json::array({whole_asset_entry(parts, scene, er.record)});
+    json skipped = json::array();
+    for (const auto& o : res.meshes)
+        if (!o.marked) skipped.push_back(json{{"mesh", o.mesh}, {"name", o.name}, {"reason", o.reason}});
+    rec["skipped"] = skipped;
+    res.record_json = rec.dump(1);
+
+    json sum = json::object();
+    sum["whole_asset"] = json{{"meshes", scene.meshes.size()}, {"vertices", scene.surface.vertex_count()},
+                              {"faces", scene.surface.face_count()}, {"capacity", an.capacity},
+                              {"psnr", er.psnr}, {"h", er.record.params.h}};
+    if (opt.verify) {
+        sum["whole_asset"]["verify_ber"] = verify_ber;
+        sum["whole_asset"]["verify_p_value"] = verify_p;
+    }
+    json ms = json::array();
+    for (const auto& o : res.meshes) {
+        json m{{"mesh", o.mesh}, {"name", o.name}, {"stored_vertices", o.stored_vertices},
+               {"welded_vertices", o.welded_vertices}, {"faces", o.faces}, {"marked", o.marked}};
+        if (!o.marked) m["reason"] = o.reason;
+        ms.push_back(m);
+    }
+    sum["meshes"] = ms;
+    sum["marked"] = 1;
+    sum["positions_written"] = res.stats.positions_written;
+    sum["normals_updated"] = res.stats.normals_updated;
+    sum["tangents_updated"] = res.stats.tangents_updated;
+    sum["draco_reencoded"] = res.stats.draco_reencoded;
+    sum["draco_decompressed"] = res.stats.draco_decompressed;
+    sum["verified"] = opt.verify;
+    res.summary_json = sum.dump();
+    return res;
+}
+
 // Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
-// positions into the output bytes; `reread` reads such bytes back.
+// positions into the output bytes.
 template <class Encode>
 AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
     const auto& parts = asset.meshes();
     AssetEmbedResult res;
+    if (opt.whole_asset) return embed_whole_asset(asset, opt, encode, std::move(res));
     // The core's options for a mesh (the re-quantization check sets its own h).
     auto mesh_options = [&](const MeshPart& part) {
         meshmark::EmbedOptions eo = opt.embed;
@@ -366,8 +490,18 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
             msg += "; " + mesh_label(o.mesh, o.name) + ": " + (o.reason.empty() ? "marked" : o.reason);
         throw Error(Status::capacity, msg);
     };
-    if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
-        fail_all("no mesh of the asset could be marked");
+    if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; })) {
+        const auto usable = std::count_if(parts.begin(), parts.end(), [](const MeshPart& p) {
+            return p.unusable.empty() && p.surface.face_count() > 0;
+        });
+        if (usable < 2) fail_all("no mesh of the asset could be marked");
+        try {
+            return embed_whole_asset(asset, opt, encode, res);
+        } catch (const Error& e) {
+            if (e.code() != Status::capacity) throw;
+            fail_all(std::string("no mesh of the asset could be marked alone, nor the asset as a whole (") + e.what() + ")");
+        }
+    }
 
     std::string bytes = encode(positions, &res.stats);
     if (opt.verify) {
@@ -498,6 +632,7 @@ struct Entry {
     int mesh = -1;  // -1: unknown (a single-mesh core record)
     std::string name;
     std::size_t vertices = 0, faces = 0;  // of the marked surface (asset record; else the core record's)
+    bool whole_asset = false;             // the record is of the asset's scene surface
     Record record;
 };
 
@@ -537,6 +672,7 @@ std::vector<Entry> parse_record(const std::string& text) {
         if (e.contains("welded_vertices") && e["welded_vertices"].is_number_unsigned())
             en.vertices = e["welded_vertices"].get<std::size_t>();
         if (e.contains("faces") && e["faces"].is_number_unsigned()) en.faces = e["faces"].get<std::size_t>();
+        en.whole_asset = e.contains("whole_asset") && e["whole_asset"].is_boolean() && e["whole_asset"].get<bool>();
         out.push_back(std::move(en));
     }
     if (out.empty()) throw Error(Status::invalid_record, "the asset record has no entries");
@@ -630,6 +766,48 @@ double count_distance(std::size_t n, std::size_t recorded) {
     return std::fabs(std::log(a / b));
 }
 
+// A whole-asset entry tested on the suspect's meshes together, placed in its
+// scene: as read, or (where that merges anything) welded within 1e-3 of the
+// diagonal, whichever has counts closer to the record's (one test).
+MeshDetection detect_whole_asset(const Asset& asset, const Entry& e, std::size_t entry) {
+    MeshDetection d;
+    d.entry = static_cast<int>(entry);
+    d.record_mesh = -1;
+    d.whole_asset = true;
+    d.record_name = e.name;
+    const SceneSurface scene = scene_surface(asset.meshes());
+    d.meshes_considered = scene.meshes.size();
+    const Mesh& exact = scene.surface;
+    Mesh tolerant = exact.face_count() > 0 ? weld_tolerant(exact, tolerant_eps(exact)) : Mesh();
+    const std::size_t nv = e.vertices ? e.vertices : e.record.vertex_count;
+    const std::size_t nf = e.faces ? e.faces : e.record.face_count;
+    auto distance = [&](const Mesh& m) {
+        return std::max(count_distance(m.vertex_count(), nv), count_distance(m.face_count(), nf));
+    };
+    const bool has_weld = tolerant.face_count() > 0 && tolerant.vertex_count() != exact.vertex_count();
+    d.welds_considered = has_weld ? 1 : 0;
+    d.tolerant_weld = has_weld && distance(tolerant) < distance(exact);
+    d.chosen_by = "whole asset";
+    const Mesh& tested = d.tolerant_weld ? tolerant : exact;
+    if (tested.face_count() > 0) {
+        try {
+            d.report = detail::detect_mesh(tested, e.record, uses_order_hints(asset.meshes()));
+            d.tests = 1;
+        } catch (const Error& err) {
+            if (err.code() != Status::invalid_mesh) throw;
+        }
+    }
+    if (d.tests == 0) {
+        d.report = Report();
+        d.report.expected_bits = e.record.bits;
+        d.report.bits = std::string(e.record.bits.size(), '?');
+    }
+    d.by_index = false;
+    d.matched_name = "the whole asset (" + std::to_string(scene.meshes.size()) +
+                     (scene.meshes.size() == 1 ? " mesh)" : " meshes)");
+    return d;
+}
+
 AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
     const auto& parts = asset.meshes();
     AssetReport rep;
@@ -659,6 +837,11 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
 
     for (std::size_t i = 0; i < entries.size(); ++i) {
         const Entry& e = entries[i];
+        if (e.whole_asset) {
+            rep.meshes.push_back(detect_whole_asset(asset, e, i));
+            rep.tests += rep.meshes.back().tests;
+            continue;
+        }
         MeshDetection d;
         d.entry = static_cast<int>(i);
         d.record_mesh = e.mesh;
@@ -801,6 +984,13 @@ AssetRecoverResult recover_asset(const Asset& asset, const std::vector<Entry>& e
     bool any = false;
     for (std::size_t i = 0; i < entries.size(); ++i) {
         const MeshDetection& d = res.report.meshes[i];
+        if (d.detected && d.whole_asset && !d.tolerant_weld) {
+            const SceneSurface scene = scene_surface(asset.meshes());
+            RecoverResult r = meshmark::recover(scene.surface, entries[i].record);
+            positions = local_positions(asset.meshes(), scene, r.positions);
+            any = true;
+            break;  // an asset record has one whole-asset entry and nothing else
+        }
         if (!d.detected || d.matched_mesh < 0) continue;  // the asset-level decision, not the mesh's alone
         std::size_t k = static_cast<std::size_t>(d.matched_mesh);
         if (!positions[k].empty() || !asset.meshes()[k].unusable.empty()) continue;
@@ -843,6 +1033,7 @@ std::string AssetReport::to_json() const {
         json m = json::object();
         m["entry"] = d.entry;
         m["record_mesh"] = d.record_mesh;
+        m["whole_asset"] = d.whole_asset;
         m["record_name"] = d.record_name;
         m["matched_mesh"] = d.matched_mesh;
         m["matched_name"] = d.matched_name;

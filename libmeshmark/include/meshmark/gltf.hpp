@@ -17,6 +17,7 @@
 // asset record, Error(invalid_argument) for bad options.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -67,6 +68,12 @@ struct MeshPart {
     // Draco point) -> surface vertex; empty for primitives not in the surface
     std::vector<std::vector<std::uint32_t>> surface_vertex;
     std::string unusable;              // non-empty: why this mesh cannot be marked
+    // Where the default scene draws the mesh: its first node's transform
+    // (x -> A x + t, A row-major; identity if no node draws it) and how many
+    // nodes draw it.
+    std::array<double, 9> scene_linear{{1, 0, 0, 0, 1, 0, 0, 0, 1}};
+    std::array<double, 3> scene_offset{{0, 0, 0}};
+    int instances = 0;
 };
 
 struct WriteOptions {
@@ -168,6 +175,11 @@ struct AssetEmbedOptions {
     // (its reason says so) when another mesh of the asset has a mark that
     // passes it. false: every mark that reads back is written.
     bool drop_fragile = true;
+    // Mark the asset's meshes as one surface in the scene's frame even where a
+    // mesh alone holds the payload (without it: only where none does; see
+    // docs/gltf.md, "One payload per asset"). The re-quantization check is
+    // per mesh and does not apply to a whole-asset mark.
+    bool whole_asset = false;
 };
 
 struct MeshOutcome {
@@ -191,6 +203,9 @@ struct AssetEmbedResult {
     std::string record_json;       // the asset record (kind meshmark-asset-record)
     std::string summary_json;      // per-mesh outcome, write statistics
     std::vector<MeshOutcome> meshes;
+    bool whole_asset = false;      // one mark over the asset's meshes (their psnr is the asset's)
+    double psnr = 0;               // whole asset: PSNR of its scene surface as embedded
+    std::size_t capacity = 0;      // whole asset: bits its scene surface holds
     WriteStats stats;
     std::string output;            // encoded bytes (memory functions only)
 };
@@ -208,7 +223,10 @@ AssetEmbedResult embed_file(const std::string& in, const std::string& out,
 // its false-positive bound (docs/method.md section 6, docs/gltf.md).
 struct MeshDetection {
     int entry = 0;                 // index in the record's entries
-    int record_mesh = 0;           // mesh index the record names (-1: a single-mesh core record)
+    int record_mesh = 0;           // mesh index the record names (-1: a single-mesh core record
+                                   // or a whole-asset entry)
+    bool whole_asset = false;      // the entry marks the asset's meshes as one surface: tested on
+                                   // the suspect's meshes together (matched_mesh -1)
     std::string record_name;
     int matched_mesh = -1;         // asset mesh the report is about (-1: none usable)
     std::string matched_name;

@@ -36,6 +36,8 @@ typedef struct meshmark_gltf_options {
     int32_t no_draco;                    /* non-zero: write Draco primitives uncompressed */
     int32_t no_verify;                   /* non-zero: do not re-read and check the encoded output */
     meshmark_gltf_format format;         /* output container (default .glb) */
+    int32_t whole_asset;                 /* non-zero: one mark over all meshes even where a mesh alone
+                                            holds the payload (docs/gltf.md, "One payload per asset") */
 } meshmark_gltf_options;
 
 /* The result of a glTF call: output bytes (embed, recover) and JSON texts. */
