@@ -131,6 +131,12 @@ export interface EmbedOptions extends FormatOption {
   target_psnr?: number;
   /** false: the paper's patches alone, without the resampling-invariant global layer (docs/method.md §8); default true. */
   global_layer?: boolean;
+  /** glTF: Draco position quantization bits of the output (0: the input's). */
+  draco_qp?: number;
+  /** glTF: write Draco primitives plain. */
+  no_draco?: boolean;
+  /** glTF: one mark over all the asset's meshes, even where a mesh alone holds the payload. */
+  whole_asset?: boolean;
 }
 
 export interface EmbedResult {

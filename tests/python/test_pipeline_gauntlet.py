@@ -117,3 +117,43 @@ def test_trimesh_obj_round_trip(mm, marked, native_cli):
     suspect = mm.load(str(out))
     r = mm.detect(suspect.vertices, suspect.faces, json.dumps(entry))
     assert r.detected and r.ber == 0.0, f"OBJ export (Python, mesh record): BER {r.ber}, p {r.p_value}"
+
+
+# A game asset of many small meshes (19 meshes, skinned; none holds 12 bits
+# alone), marked as one surface (docs/gltf.md, "One payload per asset").
+MULTI_ASSET = "game/RobotExpressive.glb"
+MULTI_TRANSFORMS = dict(TRANSFORMS, **{"gltf-transform join": ("gltf-transform", ["join", "{i}", "{o}"])})
+
+
+@pytest.fixture(scope="module")
+def marked_multi(mm, corpus, tmp_path_factory):
+    d = tmp_path_factory.mktemp("gauntlet-multi")
+    out, rec = d / "marked.glb", d / "marked.record.json"
+    r = mm.gltf.embed_file(os.path.join(corpus, MULTI_ASSET), out, seed=SEED, record=rec)
+    assert r["whole_asset"] and r["psnr"] >= 70.0, r["summary_json"]
+    entries = json.loads(rec.read_text())["entries"]
+    assert len(entries) == 1 and entries[0]["whole_asset"] and len(entries[0]["meshes"]) == 19
+    return d, out, rec
+
+
+@pytest.mark.parametrize("name", list(MULTI_TRANSFORMS))
+def test_multi_mesh_asset_through_the_tools(mm, tools, marked_multi, native_cli, name):
+    d, src, rec = marked_multi
+    tool, args = MULTI_TRANSFORMS[name]
+    out = d / (name.replace(" ", "_").replace(".", "") + ".glb")
+    run([os.path.join(tools, tool)] + [a.format(i=src, o=out) for a in args])
+    assert_detected(mm.gltf.detect_file(out, rec), f"{name} (Python)")
+    cli = subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--json"], capture_output=True, text=True)
+    assert cli.returncode == 0, f"{name} (CLI): exit {cli.returncode}: {cli.stderr or cli.stdout[-500:]}"
+    assert json.loads(cli.stdout)["meshes"][0]["whole_asset"] is True
+
+
+def test_multi_mesh_asset_as_one_obj(mm, marked_multi, native_cli):
+    """trimesh's OBJ export of the whole scene (its meshes placed and merged)."""
+    trimesh = pytest.importorskip("trimesh")
+    d, src, rec = marked_multi
+    out = d / "scene.obj"
+    trimesh.load(str(src)).to_geometry().export(str(out))
+    cli = subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--json"], capture_output=True, text=True)
+    assert cli.returncode == 0, f"OBJ export of the scene: exit {cli.returncode}: {cli.stderr or cli.stdout[-500:]}"
+    assert json.loads(cli.stdout)["overall"]["ber"] == 0.0

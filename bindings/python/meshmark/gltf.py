@@ -97,15 +97,20 @@ def embed_file(
     no_draco: bool = False,
     verify: bool = True,
     target_psnr: Optional[float] = None,
+    whole_asset: bool = False,
+    overwrite: bool = False,
     **params: Any,
 ) -> Dict[str, Any]:
     """Marks every usable mesh of the asset src into dst (format by extension).
 
     Returns a dict: record_json (the asset record), summary_json, meshes
-    (per-mesh outcome: marked, reason, psnr, verify_ber, ...), stats. With
-    ``record=PATH`` the asset record is also written there, published with
-    the output and before it (the marked asset never exists without it).
-    Existing outputs are replaced; the input's own files never are.
+    (per-mesh outcome: marked, reason, psnr, verify_ber, ...), stats, and
+    whole_asset / psnr / capacity. With ``record=PATH`` the asset record is
+    also written there, published with the output and before it (the marked
+    asset never exists without it). An existing output or record is an error
+    unless ``overwrite=True`` (as the CLI's --force); the input's own files
+    are never replaced. Where no mesh alone holds the payload the meshes are
+    marked together as one surface (``whole_asset=True`` always does).
     target_psnr: each mesh's distortion budget in dB, as for meshmark.embed
     (the re-quantization check of Draco output may strengthen a mark beyond it).
     No output is written on failure."""
@@ -114,6 +119,7 @@ def embed_file(
     return _core.gltf_embed_file(
         fspath(src), fspath(dst), b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco),
         bool(verify), target_value(target_psnr), fspath(record) if record is not None else "",
+        bool(overwrite), bool(whole_asset),
     )
 
 
@@ -128,6 +134,7 @@ def embed_bytes(
     no_draco: bool = False,
     verify: bool = True,
     target_psnr: Optional[float] = None,
+    whole_asset: bool = False,
     **params: Any,
 ) -> Dict[str, Any]:
     """embed_file on bytes: the result dict has 'output' (the marked asset's bytes)."""
@@ -135,7 +142,7 @@ def embed_bytes(
     b, n = _payload(bits, nbits)
     return _core.gltf_embed_memory(
         data, format, b, n, seed_value(seed), make_params(**params), int(draco_qp), bool(no_draco), bool(verify),
-        target_value(target_psnr),
+        target_value(target_psnr), bool(whole_asset),
     )
 
 

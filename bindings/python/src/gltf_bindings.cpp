@@ -126,6 +126,9 @@ py::dict embed_result_dict(const gltf::AssetEmbedResult& r, bool with_output) {
         meshes.append(e);
     }
     d["meshes"] = meshes;
+    d["whole_asset"] = r.whole_asset;
+    d["psnr"] = r.psnr;
+    d["capacity"] = r.capacity;
     d["stats"] = stats_dict(r.stats);
     if (with_output) d["output"] = py::bytes(r.output);
     return d;
@@ -133,8 +136,9 @@ py::dict embed_result_dict(const gltf::AssetEmbedResult& r, bool with_output) {
 
 gltf::AssetEmbedOptions embed_options(const std::string& bits, int nbits, std::uint64_t seed,
                                       const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
-                                      double target_psnr) {
+                                      double target_psnr, bool whole_asset) {
     gltf::AssetEmbedOptions o;
+    o.whole_asset = whole_asset;
     o.embed.bits = bits;
     o.embed.nbits = nbits;
     o.embed.seed = seed;
@@ -238,6 +242,7 @@ void bind_gltf(py::module_& m) {
                                        py::dict e;
                                        e["entry"] = d.entry;
                                        e["record_mesh"] = d.record_mesh;
+                                       e["whole_asset"] = d.whole_asset;
                                        e["record_name"] = d.record_name;
                                        e["matched_mesh"] = d.matched_mesh;
                                        e["matched_name"] = d.matched_name;
@@ -267,8 +272,8 @@ void bind_gltf(py::module_& m) {
         "gltf_embed_file",
         [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& bits, int nbits,
            std::uint64_t seed, const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
-           double target_psnr, const std::string& record_path, bool overwrite) {
-            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr);
+           double target_psnr, const std::string& record_path, bool overwrite, bool whole_asset) {
+            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr, whole_asset);
             o.record_path = record_path;
             o.write.overwrite = overwrite;
             gltf::AssetEmbedResult r;
@@ -280,13 +285,14 @@ void bind_gltf(py::module_& m) {
         },
         py::arg("input"), py::arg("output"), py::arg("bits"), py::arg("nbits"), py::arg("seed"), py::arg("params"),
         py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0,
-        py::arg("record_path") = "", py::arg("overwrite") = true);
+        py::arg("record_path") = "", py::arg("overwrite") = true, py::arg("whole_asset") = false);
     m.def(
         "gltf_embed_memory",
         [](const py::object& data, const std::string& format, const std::string& bits, int nbits, std::uint64_t seed,
-           const meshmark::Params& params, int draco_qp, bool no_draco, bool verify, double target_psnr) {
+           const meshmark::Params& params, int draco_qp, bool no_draco, bool verify, double target_psnr,
+           bool whole_asset) {
             std::string bytes = bytes_of(data);
-            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr);
+            auto o = embed_options(bits, nbits, seed, params, draco_qp, no_draco, verify, target_psnr, whole_asset);
             gltf::Format f = format_of(format);
             gltf::AssetEmbedResult r;
             {
@@ -296,7 +302,8 @@ void bind_gltf(py::module_& m) {
             return embed_result_dict(r, true);
         },
         py::arg("data"), py::arg("format"), py::arg("bits"), py::arg("nbits"), py::arg("seed"), py::arg("params"),
-        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0);
+        py::arg("draco_qp") = 0, py::arg("no_draco") = false, py::arg("verify") = true, py::arg("target_psnr") = 0.0,
+        py::arg("whole_asset") = false);
 
     m.def(
         "gltf_detect_file",

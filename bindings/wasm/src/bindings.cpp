@@ -245,6 +245,10 @@ val embed(std::string bytes, std::string options_json, std::string format) {
                 if (!o["no_draco"].is_boolean()) throw Error(Status::invalid_argument, "options.no_draco must be a boolean");
                 ao.write.no_draco = o["no_draco"].get<bool>();
             }
+            if (o.contains("whole_asset")) {
+                if (!o["whole_asset"].is_boolean()) throw Error(Status::invalid_argument, "options.whole_asset must be a boolean");
+                ao.whole_asset = o["whole_asset"].get<bool>();
+            }
             gltf::AssetEmbedResult ar = gltf::embed_memory(bytes.data(), bytes.size(), ao,
                                                            f == "gltf" ? gltf::Format::gltf : gltf::Format::glb);
             val r = val::object();
