@@ -208,3 +208,56 @@ def test_resume_after_kill(mm, corpus, tmp_path):
     for path in models:
         assert mm.detect(mm.load(dst / path), mm.Record.load(dst / (path + ".record.json"))).detected
     assert f"{len(models) - len(done_before)} marked" in p.stdout
+
+
+def test_first_ctrl_c_stops_at_once_and_resume_completes(mm, corpus, tmp_path):
+    """One SIGINT to the batch's process group (a terminal's Ctrl-C) while two
+    large models (armadillo: seconds each) are being marked: the batch ends at once, not after them; no
+    output exists without its record, no temporary file is left; a rerun
+    completes without redoing what the manifest has."""
+    models = {f"a{i}/model{i}.obj": "corpus:" + MODEL for i in range(2)}
+    models.update({f"b{i}/armadillo.obj": "corpus:classic/libigl/armadillo.obj" for i in range(2)})
+    src = tree(corpus, tmp_path / "src", models)
+    dst = tmp_path / "out"
+    manifest = dst / "manifest.jsonl"
+    cmd = [sys.executable, "-m", "meshmark", "embed-dir", str(src), str(dst), "--jobs", "2", "--bits", BITS,
+           "--seed", "9", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 300
+    try:
+        while time.time() < deadline:  # the small models done: the large ones are being marked
+            if manifest.exists() and sum(1 for e in manifest_lines(manifest) if e["status"] == "marked") >= 2:
+                break
+            if proc.poll() is not None:
+                pytest.fail("the batch ended before it could be interrupted")
+            time.sleep(0.01)
+        time.sleep(0.5)
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.time()
+        proc.wait(timeout=120)
+        stopped_after = time.time() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    err = proc.stderr.read().decode()
+    print(f"stopped {stopped_after:.2f} s after SIGINT")
+    assert proc.returncode == 130, err
+    assert "interrupted" in err
+    assert stopped_after < 2.0, f"the batch took {stopped_after:.1f} s to stop"
+    outputs = [p for p in dst.rglob("*.obj")]
+    assert len(outputs) < len(models), "the interrupt did not land mid-way"
+    for out in outputs:
+        assert out.with_name(out.name + ".record.json").exists(), f"{out} has no record"
+    assert not [p for p in dst.rglob("*") if ".tmp-meshmark-" in p.name]
+    marked_before = {e["path"] for e in manifest_lines(manifest) if e["status"] == "marked"}
+    assert marked_before and marked_before <= {p.relative_to(dst).as_posix() for p in outputs}
+
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    by = {e["path"]: e for e in manifest_lines(manifest)}
+    assert sorted(by) == sorted(models)
+    for path in marked_before:
+        assert by[path]["status"] == "skipped", path
+    for path in models:
+        assert mm.detect(mm.load(dst / path), mm.Record.load(dst / (path + ".record.json"))).detected

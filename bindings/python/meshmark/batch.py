@@ -31,6 +31,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import signal
 import sys
 import time
 import warnings
@@ -209,7 +210,7 @@ def _mark_asset(task: Dict[str, Any]) -> Dict[str, Any]:
 
     r = gltf.embed_file(
         task["src"], task["out"], bits=task["bits"], seed=task["seed"], nbits=task["nbits"],
-        record=task["record_path"], target_psnr=task.get("target_psnr"), **task["params"],
+        record=task["record_path"], target_psnr=task.get("target_psnr"), overwrite=True, **task["params"],
     )
     marked = [m for m in r["meshes"] if m["marked"]]
     rec = json.loads(r["record_json"])
@@ -252,29 +253,57 @@ def _crashed(task: Dict[str, Any]) -> Dict[str, Any]:
     }
 
 
+def _worker_signals() -> None:
+    """Worker initializer: Ctrl-C goes to the parent, which ends the workers
+    with SIGTERM; that removes a worker's files in flight first."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from . import _core
+
+    _core.remove_outputs_on_sigterm()
+
+
+def _stop_workers(ex: cf.ProcessPoolExecutor) -> None:
+    """Ends every worker at once. A worker's write publishes the record before
+    the output (meshmark's output writer), so a worker ended mid-model leaves
+    neither, or the record alone, never an output without its record."""
+    processes = list(getattr(ex, "_processes", {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        if p.is_alive():
+            p.terminate()
+    for p in processes:
+        p.join(timeout=5)
+
+
 def _run(tasks: List[Dict[str, Any]], jobs: int, on_done: Callable[[Dict[str, Any]], None]) -> None:
     """Runs the tasks in worker processes. If a worker dies (a crash in native
     code takes its whole pool down), the unfinished tasks are retried one per
-    fresh process, so only the model that kills its process is failed."""
+    fresh process, so only the model that kills its process is failed. On
+    Ctrl-C (or any other exception) the models already finished are reported
+    and the workers are ended at once."""
     ctx = multiprocessing.get_context("spawn")
     broken: List[Dict[str, Any]] = []
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as ex:
-        futures = {ex.submit(_mark_one, t): t for t in tasks}
-        try:
-            for fut in cf.as_completed(futures):
-                t = futures[fut]
-                try:
-                    on_done(fut.result())
-                except BrokenProcessPool:
-                    broken.append(t)
-        except BaseException:
-            for f in futures:
-                f.cancel()
-            raise
-    for t in broken:
-        with cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx) as ex:
+    ex = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_signals)
+    futures = {ex.submit(_mark_one, t): t for t in tasks}
+    reported = set()
+    try:
+        for fut in cf.as_completed(futures):
+            reported.add(fut)
             try:
-                on_done(ex.submit(_mark_one, t).result())
+                on_done(fut.result())
+            except BrokenProcessPool:
+                broken.append(futures[fut])
+    except BaseException:
+        for fut in futures:  # finished while we were interrupted: still in the manifest
+            if fut not in reported and fut.done() and not fut.cancelled() and fut.exception() is None:
+                on_done(fut.result())
+        _stop_workers(ex)
+        raise
+    ex.shutdown(wait=True)
+    for t in broken:
+        with cf.ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_signals) as one:
+            try:
+                on_done(one.submit(_mark_one, t).result())
             except BrokenProcessPool:
                 on_done(_crashed(t))
 

@@ -15,6 +15,9 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <signal.h>
+
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -25,6 +28,7 @@
 #include <vector>
 
 #include "meshmark/io.hpp"
+#include "meshmark/output.hpp"
 #include "meshmark/limits.hpp"
 #include "meshmark/meshmark.hpp"
 #include "meshmark/version.h"
@@ -46,6 +50,22 @@ using meshmark_py::positions_array;
 using meshmark_py::vector_array;
 
 namespace {
+
+// SIGTERM in a worker: the core's in-flight output files removed, then the
+// default action (the handler runs even while the core holds the thread).
+void remove_outputs_and_end(int sig) {
+    meshmark::io::remove_pending_outputs();
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+}
+
+void remove_outputs_on_sigterm() {
+    struct sigaction sa;
+    std::memset(&sa, 0, sizeof sa);
+    sigemptyset(&sa.sa_mask);
+    sa.sa_handler = remove_outputs_and_end;
+    sigaction(SIGTERM, &sa, nullptr);
+}
 
 // ------------------------------------------------------------ array checks
 
@@ -586,6 +606,9 @@ PYBIND11_MODULE(_core, m) {
         py::arg("files"), py::arg("overwrite") = true, py::arg("protect") = std::vector<std::filesystem::path>(),
         "Writes (path, bytes) pairs through the core's output writer: all published together, in this order, "
         "never over a protected file.");
+    m.def("remove_outputs_on_sigterm", &remove_outputs_on_sigterm,
+          "In a worker process: SIGTERM first removes the outputs being written (temporary and staged files), "
+          "then ends the process, even while the core is running.");
 
 #if defined(MESHMARK_PY_HAVE_GLTF)
     bind_gltf(m);
