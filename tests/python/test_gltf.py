@@ -78,3 +78,17 @@ def test_load_one_mesh_of_an_asset(mm, gl, corpus, tmp_path):
         mm.load(src, mesh=3)
     with pytest.raises(mm.InvalidInputError, match="glTF is written by patching"):
         mm.save(tmp_path / "x.glb", marked, m.faces)
+
+
+def test_embed_file_refuses_an_existing_output_unless_told(mm, gl, corpus, tmp_path):
+    """As the CLI without --force: the output and record already there are
+    left as they were; overwrite=True replaces them."""
+    src = os.path.join(corpus, ASSET)
+    out, rec = tmp_path / "m.glb", tmp_path / "m.record.json"
+    out.write_bytes(b"keep me")
+    with pytest.raises(mm.Error) as e:
+        gl.embed_file(src, out, bits=BITS, seed=SEED, record=rec)
+    assert "m.glb" in str(e.value)
+    assert out.read_bytes() == b"keep me" and not rec.exists()
+    gl.embed_file(src, out, bits=BITS, seed=SEED, record=rec, overwrite=True)
+    assert gl.detect_file(out, rec).detected
