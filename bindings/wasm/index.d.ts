@@ -72,7 +72,8 @@ export interface DetectReport {
   /** ... and windows left unread because the pose changed their shape. */
   reshaped?: number;
   per_patch?: PatchReport[];
-  /** For glTF assets: one report per marked mesh of the record. */
+  /** For glTF assets: one report per entry of the asset record (the fields above are the asset's,
+   *  as in the CLI's --json and Python's AssetReport; `overall` has the combination's details). */
   meshes?: Array<DetectReport & { index?: number; name?: string; [key: string]: unknown }>;
   [key: string]: unknown;
 }

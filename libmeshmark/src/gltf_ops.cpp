@@ -1009,6 +1009,15 @@ std::string AssetReport::to_json() const {
     json j = json::object();
     j["kind"] = "meshmark-asset-report";
     j["detected"] = detected;
+    // the asset's reading at the top, named as in a mesh's report, so that
+    // code reading report.ber or report.p_value reads either kind
+    j["bits"] = overall.bits;
+    j["expected_bits"] = overall.expected_bits;
+    j["ber"] = overall.ber;
+    j["ber_read"] = overall.ber_read;
+    j["p_value"] = overall.p_value;
+    j["patches"] = overall.patches;
+    j["alpha"] = alpha;
     json ov = json::object();
     ov["detected"] = overall.detected;
     ov["bits"] = overall.bits;

@@ -92,3 +92,34 @@ def test_embed_file_refuses_an_existing_output_unless_told(mm, gl, corpus, tmp_p
     assert out.read_bytes() == b"keep me" and not rec.exists()
     gl.embed_file(src, out, bits=BITS, seed=SEED, record=rec, overwrite=True)
     assert gl.detect_file(out, rec).detected
+
+
+def test_a_trimesh_scene_and_an_asset_record_in_the_mesh_functions(mm, gl, asset_marked):
+    """trimesh.load of a .glb gives a Scene: the mesh functions take it (its
+    meshes placed and merged); an asset record where a mesh record belongs
+    is refused with the function to use instead."""
+    trimesh = pytest.importorskip("trimesh")
+    src, out, rec, result, d = asset_marked
+    scene = trimesh.load(str(out))
+    assert type(scene).__name__ == "Scene"
+    report = gl.detect_mesh(scene, rec)
+    assert report.detected and report.overall.ber == 0
+    entry = json.dumps(json.loads(rec.read_text())["entries"][0]["record"])
+    assert mm.detect(scene, entry).detected
+    assert mm.info(scene).capacity >= 12
+    with pytest.raises(mm.RecordError) as e:
+        mm.detect(scene, rec)
+    assert "meshmark.gltf.detect_mesh" in str(e.value)
+
+
+def test_asset_and_mesh_reports_share_their_top_fields(gl, asset_marked, native_cli):
+    """report.ber / p_value / bits read the same on an asset report as on a
+    mesh report, in Python and in the CLI's JSON."""
+    src, out, rec, result, d = asset_marked
+    report = gl.detect_file(out, rec)
+    assert (report.ber, report.p_value, report.bits) == (report.overall.ber, report.overall.p_value, report.overall.bits)
+    cli = json.loads(subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--json"],
+                                    capture_output=True, text=True).stdout)
+    for key in ("detected", "bits", "expected_bits", "ber", "p_value"):
+        assert cli[key] == cli["overall"][key], key
+    assert cli["p_value"] == pytest.approx(report.p_value)

@@ -27,6 +27,8 @@ const assets = [
   { rel: 'classic/alecjacobson/spot.obj', bits: '110001011010', seed: '3' },
   { rel: 'classic/threedscans/tennyson_10k.glb', bits: '100110101100', seed: '5', gltf: true },
   { rel: 'draco/threedscans_einstein.glb', bits: '010111001011', seed: '9', gltf: true },
+  // 19 meshes, none holding 12 bits: one whole-asset mark (docs/gltf.md)
+  { rel: 'game/RobotExpressive.glb', bits: '101100111000', seed: '7', gltf: true },
 ];
 
 // Deep comparison: same keys, same strings/booleans, numbers within tol.

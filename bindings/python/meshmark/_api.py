@@ -18,7 +18,7 @@ from ._convert import (
     seed_value,
     vertices_array,
 )
-from ._errors import InvalidInputError, MeshmarkWarning
+from ._errors import InvalidInputError, MeshmarkWarning, RecordError
 
 Record = _core.Record
 Report = _core.Report
@@ -68,17 +68,35 @@ def as_record(record: Any) -> Record:
     """A Record from a Record, its JSON text (str or bytes) or a path to a record file."""
     if isinstance(record, Record):
         return record
-    if isinstance(record, bytes):
-        return Record.from_json(record.decode("utf-8", errors="replace"))
-    if isinstance(record, str) and record.lstrip().startswith("{"):
-        return Record.from_json(record)
-    if isinstance(record, (str, os.PathLike)):
-        return Record.load(record)
     if record is None:
         raise InvalidInputError("record is missing")
-    raise InvalidInputError(
-        f"record must be a meshmark.Record, its JSON text or a path, got {type(record).__name__}"
-    )
+    if not isinstance(record, (str, bytes, os.PathLike)):
+        raise InvalidInputError(
+            f"record must be a meshmark.Record, its JSON text or a path, got {type(record).__name__}"
+        )
+    text = record.decode("utf-8", errors="replace") if isinstance(record, bytes) else record
+    try:
+        if isinstance(text, str) and text.lstrip().startswith("{"):
+            return Record.from_json(text)
+        return Record.load(text)
+    except RecordError:
+        _refuse_asset_record(text)
+        raise
+
+
+def _refuse_asset_record(record: Any) -> None:
+    """Points an asset record given where a mesh record belongs to meshmark.gltf."""
+    if not getattr(_core, "HAVE_GLTF", False):
+        return
+    if isinstance(record, str) and record.lstrip().startswith("{"):
+        text = record
+    else:
+        text = _core.read_file(os.fspath(record)).decode("utf-8", errors="replace")
+    if _core.gltf_is_asset_record(text):
+        raise RecordError(
+            "this is an asset record (the marks of a glTF asset): read a mesh with "
+            "meshmark.gltf.detect_mesh(mesh, record), an asset with meshmark.gltf.detect_file(path, record)"
+        )
 
 
 def _is_array_like(obj: Any) -> bool:

@@ -19,8 +19,9 @@ _UINT32_MAX = np.iinfo(np.uint32).max
 
 
 def is_meshlike(obj: Any) -> bool:
-    """True for objects with .vertices and .faces (trimesh.Trimesh, meshmark.Mesh)."""
-    return (
+    """True for objects with .vertices and .faces (trimesh.Trimesh, meshmark.Mesh)
+    and for a trimesh.Scene (marked as its meshes placed and merged)."""
+    return is_trimesh_scene(obj) or (
         not isinstance(obj, (np.ndarray, list, tuple))
         and hasattr(obj, "vertices")
         and hasattr(obj, "faces")
@@ -32,6 +33,24 @@ def is_trimesh(obj: Any) -> bool:
     return any(
         c.__name__ == "Trimesh" and c.__module__.startswith("trimesh") for c in type(obj).__mro__
     )
+
+
+def is_trimesh_scene(obj: Any) -> bool:
+    """A trimesh.Scene (what trimesh.load returns for a .glb), recognised without importing trimesh."""
+    return any(c.__name__ == "Scene" and c.__module__.startswith("trimesh") for c in type(obj).__mro__)
+
+
+def scene_mesh(scene: Any) -> Any:
+    """A trimesh.Scene as one Trimesh: its meshes placed by their nodes and
+    concatenated, the surface a whole-asset glTF mark reads (docs/gltf.md)."""
+    merge = getattr(scene, "to_geometry", None) or (lambda: scene.dump(concatenate=True))
+    mesh = merge()
+    if not hasattr(mesh, "faces") or len(getattr(mesh, "faces", [])) == 0:
+        raise InvalidInputError(
+            "the trimesh.Scene has no triangle meshes; for a glTF asset, meshmark.gltf.embed_file / detect_file "
+            "keep its meshes, materials and animations"
+        )
+    return mesh
 
 
 def _array(obj: Any, what: str) -> np.ndarray:
@@ -105,7 +124,10 @@ def vertex_indices(obj: Any, vertex_count: int, what: str) -> List[int]:
 
 
 def mesh_arrays(vertices: Any, faces: Any = None) -> Tuple[np.ndarray, np.ndarray]:
-    """(vertices, faces) or a mesh-like object -> checked (float64, uint32) arrays."""
+    """(vertices, faces), a mesh-like object or a trimesh.Scene (its meshes
+    placed and merged) -> checked (float64, uint32) arrays."""
+    if faces is None and is_trimesh_scene(vertices):
+        vertices = scene_mesh(vertices)
     if faces is None and is_meshlike(vertices):
         vertices, faces = vertices.vertices, vertices.faces
     elif faces is None:
@@ -130,7 +152,10 @@ def _looks_like_faces(obj: Any) -> bool:
 
 def like_input(template: Any, positions: np.ndarray) -> Any:
     """The result positions in the caller's form: a new trimesh.Trimesh or
-    meshmark.Mesh when one was passed, else the array itself."""
+    meshmark.Mesh when one was passed (for a trimesh.Scene, the merged Trimesh),
+    else the array itself."""
+    if is_trimesh_scene(template):
+        template = scene_mesh(template)
     if is_trimesh(template):
         out = template.copy()
         out.vertices = positions

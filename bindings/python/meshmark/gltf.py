@@ -15,9 +15,11 @@ import json
 import os
 from typing import Any, Dict, Optional, Tuple
 
+import numpy as np
+
 from . import _core
 from ._api import DEFAULT_NBITS, make_params, target_value
-from ._convert import bits_string, fspath, seed_value
+from ._convert import bits_string, fspath, mesh_arrays, seed_value
 from ._errors import InvalidInputError
 
 __all__ = [
@@ -27,6 +29,7 @@ __all__ = [
     "embed_bytes",
     "detect_file",
     "detect_bytes",
+    "detect_mesh",
     "recover_file",
     "recover_bytes",
     "info_file",
@@ -155,6 +158,18 @@ def detect_file(path: Any, record: Any) -> Any:
 def detect_bytes(data: Any, record: Any) -> Any:
     _need()
     return _core.gltf_detect_memory(data, _record_text(record))
+
+
+def detect_mesh(vertices: Any, faces: Any = None, record: Any = None) -> Any:
+    """AssetReport of an asset record read on one mesh: (vertices, faces), a
+    trimesh.Trimesh, a meshmark.Mesh or a trimesh.Scene (its meshes placed and
+    merged), e.g. an OBJ export of the asset. ``detect_mesh(mesh, record)``
+    works too."""
+    _need()
+    if record is None and faces is not None and not isinstance(faces, (np.ndarray, list, tuple)):
+        faces, record = None, faces
+    v, f = mesh_arrays(vertices, faces)
+    return _core.gltf_detect_surface(v, f, _record_text(record))
 
 
 def recover_file(src: Any, dst: Any, record: Any) -> Any:

@@ -232,6 +232,12 @@ void bind_gltf(py::module_& m) {
     py::class_<gltf::AssetReport>(m, "AssetReport")
         .def_readonly("detected", &gltf::AssetReport::detected)
         .def_readonly("overall", &gltf::AssetReport::overall)
+        // the asset's reading, named as in a mesh's Report
+        .def_property_readonly("bits", [](const gltf::AssetReport& r) { return r.overall.bits; })
+        .def_property_readonly("expected_bits", [](const gltf::AssetReport& r) { return r.overall.expected_bits; })
+        .def_property_readonly("ber", [](const gltf::AssetReport& r) { return r.overall.ber; })
+        .def_property_readonly("ber_read", [](const gltf::AssetReport& r) { return r.overall.ber_read; })
+        .def_property_readonly("p_value", [](const gltf::AssetReport& r) { return r.overall.p_value; })
         .def_readonly("tests", &gltf::AssetReport::tests)
         .def_readonly("alpha", &gltf::AssetReport::alpha)
         .def_readonly("independent", &gltf::AssetReport::independent)
@@ -320,6 +326,18 @@ void bind_gltf(py::module_& m) {
             return gltf::detect_memory(bytes.data(), bytes.size(), record_json);
         },
         py::arg("data"), py::arg("record_json"));
+
+    m.def(
+        "gltf_detect_surface",
+        [](const py::array_t<double, py::array::c_style>& positions,
+           const py::array_t<std::uint32_t, py::array::c_style>& faces, const std::string& record_json) {
+            meshmark::Mesh mesh;
+            mesh.positions.assign(positions.data(), positions.data() + positions.size());
+            mesh.faces.assign(faces.data(), faces.data() + faces.size());
+            py::gil_scoped_release nogil;
+            return gltf::detect_surface(mesh, record_json);
+        },
+        py::arg("positions"), py::arg("faces"), py::arg("record_json"));
 
     m.def(
         "gltf_recover_file",
