@@ -311,6 +311,15 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
     return changed;
 }
 
+// What the write changed, in an embed summary.
+void add_write_stats(json& sum, const WriteStats& st) {
+    sum["positions_written"] = st.positions_written;
+    sum["normals_updated"] = st.normals_updated;
+    sum["tangents_updated"] = st.tangents_updated;
+    sum["draco_reencoded"] = st.draco_reencoded;
+    sum["draco_decompressed"] = st.draco_decompressed;
+}
+
 // The record entry of a whole-asset mark: the meshes it spans and the core
 // record of their scene surface.
 json whole_asset_entry(const std::vector<MeshPart>& parts, const SceneSurface& scene, const Record& record) {
@@ -423,11 +432,7 @@ AssetEmbedResult embed_whole_asset(const Asset& asset, const AssetEmbedOptions& 
     }
     sum["meshes"] = ms;
     sum["marked"] = 1;
-    sum["positions_written"] = res.stats.positions_written;
-    sum["normals_updated"] = res.stats.normals_updated;
-    sum["tangents_updated"] = res.stats.tangents_updated;
-    sum["draco_reencoded"] = res.stats.draco_reencoded;
-    sum["draco_decompressed"] = res.stats.draco_decompressed;
+    add_write_stats(sum, res.stats);
     sum["verified"] = opt.verify;
     res.summary_json = sum.dump();
     return res;
@@ -618,11 +623,7 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
     }
     sum["meshes"] = ms;
     sum["marked"] = entries.size();
-    sum["positions_written"] = res.stats.positions_written;
-    sum["normals_updated"] = res.stats.normals_updated;
-    sum["tangents_updated"] = res.stats.tangents_updated;
-    sum["draco_reencoded"] = res.stats.draco_reencoded;
-    sum["draco_decompressed"] = res.stats.draco_decompressed;
+    add_write_stats(sum, res.stats);
     sum["verified"] = opt.verify;
     res.summary_json = sum.dump();
     return res;
