@@ -17,7 +17,7 @@ sit on the surface:
   the carriers lose what the surface loses).
 
 `--json FILE` keeps every trial's erasures and the records' carriers for
-offline study. Development models by default (bindings/python/meshmark/eval/
+offline study. Development models by default (tools/meshmark_eval/
 splits.py): tune on these only.
 
     python bench/crop_spread.py [--split development|validation] [--model REL ...]
@@ -31,9 +31,9 @@ import sys
 
 import numpy as np
 
-from meshmark.eval import attacks as A
-from meshmark.eval import run as R
-from meshmark.eval import splits as S
+from meshmark_eval import attacks as A
+from meshmark_eval import run as R
+from meshmark_eval import splits as S
 
 CROPS = (0.10, 0.20)
 REPS = 4

@@ -1,5 +1,5 @@
 """False positives of the whole decision (both layers, docs/method.md §8) on
-the validation models (bindings/python/meshmark/eval/splits.py): each model
+the validation models (tools/meshmark_eval/splits.py): each model
 is marked once (seed 7) and K more times with other keys (seeds 101...; the
 records only), then every record is read on
 
@@ -21,7 +21,7 @@ import numpy as np
 import trimesh
 
 import meshmark as mm
-from meshmark.eval.splits import VALIDATION_MODELS
+from meshmark_eval.splits import VALIDATION_MODELS
 
 BITS = "101100111000"
 

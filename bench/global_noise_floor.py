@@ -6,7 +6,7 @@ over vertices weighted by a third of their triangles' areas.
 A numpy re-statement of libmeshmark/src/global_layer.cpp's statistic
 (48 equal-area bins of the normalised distance to the area centroid between
 the 2 % and 98 % quantiles, soft edges of a quarter bin), for measuring only.
-Attacks from meshmark.eval.attacks. Development models only (the constants
+Attacks from meshmark_eval.attacks. Development models only (the constants
 were set on these figures):
 
     python bench/global_noise_floor.py [corpus dir]
@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import trimesh
 
-from meshmark.eval import attacks as A
+from meshmark_eval import attacks as A
 
 BINS = 48
 MODELS = ["classic/correspondence/kitten.obj", "classic/correspondence/horse.obj", "classic/libigl/armadillo.obj"]

@@ -1,6 +1,6 @@
 """Both layers' readings under the issue-18 attacks (docs/method.md §8,
 docs/robustness/global-layer.md): marks each model with the native CLI
-(12 bits, seed 7), attacks it with meshmark.eval.attacks (trimesh,
+(12 bits, seed 7), attacks it with meshmark_eval.attacks (trimesh,
 fast-simplification, pymeshlab, DracoPy: not meshmark's code), detects with
 the CLI and prints one line per attack with each layer's reading, then a
 table over the models (markdown): per attack, the trials reading BER 0, the
@@ -23,7 +23,7 @@ import tempfile
 import numpy as np
 import trimesh
 
-from meshmark.eval import attacks as A
+from meshmark_eval import attacks as A
 
 CLI = os.environ.get("MESHMARK_CLI", "build/bin/meshmark")
 BITS = "101100111000"

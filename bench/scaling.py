@@ -36,7 +36,7 @@ def write_obj(path, V, F):
 def resolutions(src, levels, out):
     """The model subdivided `level` times, for each level: (level, path, vertices)."""
     import trimesh
-    from meshmark.eval.attacks import subdivide_loop
+    from meshmark_eval.attacks import subdivide_loop
 
     mesh = trimesh.load(src, force="mesh", process=False)
     V0, F0 = np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int64)

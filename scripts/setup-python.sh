@@ -17,3 +17,7 @@ if [ ! -f "$stamp" ]; then
   "$venv/bin/python" -m pip install -q -r "$req" -r "$req_eval"
   rm -f "$venv"/.req-*; touch "$stamp"
 fi
+# The evaluation (tools/meshmark_eval) is a tool of the repository, not part of
+# the wheel: the venv finds it through a path file.
+site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+echo "$here/tools" > "$site/meshmark-tools.pth"

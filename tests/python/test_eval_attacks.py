@@ -1,10 +1,7 @@
 """The evaluation's attacks and metrics do what they say (issue 4).
 
 These need only numpy and the evaluation's libraries (scripts/requirements-eval.txt),
-not the built meshmark: when the package's extension is missing, meshmark/eval is
-loaded on its own."""
-import importlib
-import importlib.util
+not the built meshmark (tools/meshmark_eval imports meshmark only to run trials)."""
 import os
 import shutil
 import sys
@@ -14,31 +11,13 @@ import pytest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.abspath(os.path.join(HERE, "..", ".."))
-EVAL_DIR = os.path.join(ROOT, "bindings", "python", "meshmark", "eval")
-
-
-def _load_eval():
-    """meshmark.eval if meshmark imports, else the same files as package 'meshmark_eval_standalone'."""
-    try:
-        return importlib.import_module("meshmark.eval")
-    except ImportError:
-        pass
-    name = "meshmark_eval_standalone"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, os.path.join(EVAL_DIR, "__init__.py"),
-                                                      submodule_search_locations=[EVAL_DIR])
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
+sys.path.insert(0, os.path.join(ROOT, "tools"))
 
 for _lib in ("scipy", "trimesh", "pymeshlab", "igl", "fast_simplification", "pygltflib"):
     pytest.importorskip(_lib, reason=f"{_lib} is needed by the evaluation (scripts/requirements-eval.txt)")
 
-EV = _load_eval()
-A = importlib.import_module(EV.__name__ + ".attacks")
-M = importlib.import_module(EV.__name__ + ".metrics")
+from meshmark_eval import attacks as A  # noqa: E402
+from meshmark_eval import metrics as M  # noqa: E402
 
 
 def corpus():
@@ -415,7 +394,7 @@ def test_mrms_and_hausdorff_of_a_scaled_sphere():
 
 # --------------------------------------------------------------- the runner's command line
 def test_runner_rejects_bad_arguments_with_a_message(tmp_path, capsys):
-    R = importlib.import_module(EV.__name__ + ".run")
+    from meshmark_eval import run as R
     with pytest.raises(SystemExit) as e:
         R.main(["--quick"])                                   # --out is required
     assert e.value.code == 2 and "--out" in capsys.readouterr().err
@@ -445,7 +424,7 @@ def test_runner_rejects_bad_arguments_with_a_message(tmp_path, capsys):
 
 
 def test_derived_seeds_are_stable_and_distinct():
-    R = importlib.import_module(EV.__name__ + ".run")
+    from meshmark_eval import run as R
     a = R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 0)
     assert a == R.derive_seed(2026, "dragon", "noise_gaussian", 0.0002, 0) and 0 < a < 2 ** 63
     others = {R.derive_seed(2026, "dragon", "noise_gaussian", 0.0004, 0), R.derive_seed(2027, "dragon", "noise_gaussian", 0.0002, 0),
@@ -459,7 +438,7 @@ def test_bit_accounting_counts_windows_read_without_a_matched_patch():
     the unlocated + unread + wrong ones, BER x bits (they were counted by found_patch before)."""
     from types import SimpleNamespace as NS
 
-    R = importlib.import_module(EV.__name__ + ".run")
+    from meshmark_eval import run as R
     h = 0.02
     record = NS(params=NS(h=h), patches=[{"salient": 10.0, "salient_marked": 10.0 * (1 + h * b)} for b in (1, 0, 1, 0, 1)])
     per = [  # record index, found patch, located, bit read, expected, relative change
@@ -491,7 +470,7 @@ def test_strain_measures_how_far_an_attack_is_from_an_isometry():
     and NaN where the faces changed."""
     from types import SimpleNamespace as NS
 
-    R = importlib.import_module(EV.__name__ + ".run")
+    from meshmark_eval import run as R
     n = 21
     x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
     V = np.c_[x.ravel(), y.ravel(), np.zeros(n * n)]

@@ -12,7 +12,7 @@ pytest.importorskip("meshmark._core", reason="the meshmark extension is not buil
 for _lib in ("scipy", "trimesh", "pymeshlab", "igl", "fast_simplification", "pygltflib", "DracoPy"):
     pytest.importorskip(_lib, reason=f"{_lib} is needed by the evaluation (scripts/requirements-eval.txt)")
 
-from meshmark.eval import run  # noqa: E402
+from meshmark_eval import run  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from meshmark.eval import run, sidebyside, splits
+from meshmark_eval import run, sidebyside, splits
 
 CORPUS = os.environ.get("MESHMARK_CORPUS", os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "corpus"))
 

@@ -13,7 +13,7 @@ import pytest
 for _lib in ("trimesh", "pymeshlab", "fast_simplification"):
     pytest.importorskip(_lib, reason=f"{_lib} is needed by the attacks (scripts/requirements-eval.txt)")
 
-from meshmark.eval import attacks  # noqa: E402
+from meshmark_eval import attacks  # noqa: E402
 
 KITTEN = "classic/correspondence/kitten.obj"
 BITS = "101100111000"

@@ -4,7 +4,7 @@ detected, natively (the CLI) and in Python.
 
 The tools are the real ones, pinned in tests/pipeline/package-lock.json and
 installed by tests/pipeline/setup.sh. The asset is tennyson_10k, a development
-model (bindings/python/meshmark/eval/splits.py), marked once with a fixed seed.
+model (tools/meshmark_eval/splits.py), marked once with a fixed seed.
 """
 import json
 import os

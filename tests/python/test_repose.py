@@ -15,7 +15,7 @@ pytest.importorskip("pygltflib")
 
 
 def test_reposed_character_reads_in_full(mm, corpus):
-    from meshmark.eval import attacks
+    from meshmark_eval import attacks
 
     path = os.path.join(corpus, "skinned", "mannequiny_gdquest.glb")
     if not os.path.isfile(path):
@@ -44,7 +44,7 @@ def test_windows_the_pose_reshaped_are_left_unread(mm, corpus):
     here (over the global layer the same seed draws other windows); the same
     twist of a mark with both layers is the next test."""
     pytest.importorskip("igl")
-    from meshmark.eval import attacks, run
+    from meshmark_eval import attacks, run
 
     path = os.path.join(corpus, "classic", "alecjacobson", "rocker-arm.obj")
     if not os.path.isfile(path):
@@ -69,7 +69,7 @@ def test_twisted_copy_of_both_layers_is_detected(mm, corpus):
     unread, and the decision (Bonferroni over both layers, the global layer
     intact under a pose) detects the copy."""
     pytest.importorskip("igl")
-    from meshmark.eval import attacks, run
+    from meshmark_eval import attacks, run
 
     path = os.path.join(corpus, "classic", "alecjacobson", "rocker-arm.obj")
     if not os.path.isfile(path):

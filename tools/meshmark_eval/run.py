@@ -1,7 +1,7 @@
 """The robustness evaluation: mark, attack, detect, report (issue 4).
 
-    python -m meshmark.eval --quick --out DIR     # a few minutes, part of the tests
-    python -m meshmark.eval --full  --out DIR     # the benchmark (docs/robustness/)
+    python tools/meshmark_eval --quick --out DIR     # a few minutes, part of the tests
+    python tools/meshmark_eval --full  --out DIR     # the benchmark (docs/robustness/)
 
 Writes into DIR: report.md, robustness.csv (rows attack + strength, columns
 models, cells BER or N), imperceptibility.csv, poses.csv, strain.csv, crops.csv,
@@ -189,7 +189,7 @@ def corpus_root(explicit: Optional[str] = None) -> str:
             return os.path.abspath(given)
     here = os.path.dirname(os.path.realpath(__file__))
     cands = [explicit, os.environ.get("MESHMARK_CORPUS"),
-             os.path.join(here, *[".."] * 5, "shared", "corpus"),      # source tree: repo/../shared/corpus
+             os.path.join(here, *[".."] * 3, "shared", "corpus"),      # source tree: repo/../shared/corpus
              os.path.join(os.getcwd(), "..", "shared", "corpus")]
     for c in cands:
         if c and os.path.isfile(os.path.join(c, "manifest.json")):
@@ -646,7 +646,7 @@ def source_state() -> str:
     """Where the meshmark under test comes from: $MESHMARK_SOURCE if set (e.g. the commit a
     clean export was built from), else the git state of the package's folder, else unknown;
     and the git state of the evaluation code."""
-    ev = _git_state(os.path.realpath(__file__), ("bindings/python/meshmark/eval",))
+    ev = _git_state(os.path.realpath(__file__), ("tools/meshmark_eval",))
     pkg = os.environ.get("MESHMARK_SOURCE")
     if not pkg:
         try:
@@ -923,7 +923,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     md += ["## Goals (issue 4)", "", md_table(["goal", "met", "numbers"],
                                              [[g["goal"], "yes" if g["pass"] else "**NO**", g["detail"]] for g in goals]), ""]
     split = settings.get("split", "development")
-    md += [(f"Models of the {split} set (meshmark/eval/splits.py); "
+    md += [(f"Models of the {split} set (tools/meshmark_eval/splits.py); "
             + ("the goals are judged on every one of them: " if split == "validation" else
                "goal models are the closed ones of 10 k vertices or more: ")
             + (", ".join(goal_names) or "none") + "."), ""]
@@ -1150,7 +1150,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
         fp_results = [fp_chunk(j) for j in fp_jobs]
     failed = [r for r in results if r["error"]]
     for r in failed:
-        print(f"meshmark.eval: {r['rel']}: {r['error']}", file=sys.stderr)
+        print(f"meshmark_eval: {r['rel']}: {r['error']}", file=sys.stderr)
 
     fp_rows = [row for r in fp_results for row in r["fp"]]
     records: Dict[str, List[str]] = {}
@@ -1174,7 +1174,7 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
                 "jobs": jobs, "nbits": nbits, "target_psnr": target_psnr, "corpus": root, "seed": seed, "fp_seeds": fp_seeds, "cross_records": cross_records,
                 "big_fp_seeds": big_fp_seeds, "max_reps": max_reps, "versions": library_versions(), "note": note,
                 "source": source_state(),
-                "command": command or f"python -m meshmark.eval --{mode} --split {split} --out {out_dir}"}
+                "command": command or f"python tools/meshmark_eval --{mode} --split {split} --out {out_dir}"}
     out = Output(out_dir)
     summary = build_report(results, fp_rows, settings, out)
     settings["seconds"] = time.perf_counter() - t0
@@ -1186,14 +1186,14 @@ def run(mode: str, out_dir: str, corpus: Optional[str] = None, seed: int = 2026,
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m meshmark.eval",
+    p = argparse.ArgumentParser(prog="python tools/meshmark_eval",
                                 description="meshmark robustness evaluation: mark, attack, detect, report.")
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--quick", action="store_true", help="a fixed small subset, a few minutes on 2 cores")
     g.add_argument("--full", action="store_true", help="every model and strength (a benchmark)")
     p.add_argument("--out", required=True, help="output directory (created)")
     p.add_argument("--split", choices=("development", "validation"), default="development",
-                   help="which corpus models (meshmark/eval/splits.py): development, the models constants were "
+                   help="which corpus models (tools/meshmark_eval/splits.py): development, the models constants were "
                         "set on (default), or validation, the models that only report")
     p.add_argument("--corpus", help="corpus folder (default: $MESHMARK_CORPUS or ../shared/corpus)")
     p.add_argument("--seed", type=int, default=2026, help="master seed (default 2026)")
@@ -1267,9 +1267,9 @@ def main(argv: Optional[List[str]] = None) -> int:
                       models=[] if a.characters_only else a.model,
                       max_reps=a.max_reps, pairs=pairs, skinned=a.skinned, plan=plan, target_psnr=a.target_psnr,
                       split=a.split,
-                      command="python -m meshmark.eval " + " ".join(argv if argv is not None else sys.argv[1:]))
+                      command="python tools/meshmark_eval " + " ".join(argv if argv is not None else sys.argv[1:]))
     except (FileNotFoundError, ValueError, ImportError) as e:
-        print(f"meshmark.eval: error: {e}", file=sys.stderr)
+        print(f"meshmark_eval: error: {e}", file=sys.stderr)
         return 2
     for gl in summary["goals"]:
         print(f"{'PASS' if gl['pass'] else 'FAIL'}  {gl['goal']}: {gl['detail']}")

@@ -1,8 +1,8 @@
 """The development and validation reports side by side.
 
-    python -m meshmark.eval.sidebyside --development DIR --validation DIR --out FILE.md
+    python tools/meshmark_eval.sidebyside --development DIR --validation DIR --out FILE.md
 
-Each DIR is an output folder of ``python -m meshmark.eval`` run with that
+Each DIR is an output folder of ``python tools/meshmark_eval`` run with that
 ``--split`` (its trials.csv, imperceptibility.csv, false_positives.csv and
 settings.json); either option may be repeated to join runs of one set (the
 models in one run, the characters in another). Per attack and
@@ -89,7 +89,7 @@ def compare(dev: SplitReport, val: SplitReport) -> str:
     joined = " ".join([f"--development {f}" for f in dev.folders] + [f"--validation {f}" for f in val.folders])
     md = ["# Development and validation sets side by side", "",
           f"Development: {dev.commands()}.", "", f"Validation: {val.commands()}.", "",
-          f"Side by side: `python -m meshmark.eval.sidebyside {joined} --out FILE`.", "",
+          f"Side by side: `python tools/meshmark_eval.sidebyside {joined} --out FILE`.", "",
           "Each cell: trials reading BER 0 (crops: no wrong bit among those read) / detected / trials, over the "
           "set's reported models (development: the closed goal models of 10 k vertices or more; validation: every "
           "model) and, on the pose rows, its pose pairs and characters.", ""]
@@ -127,22 +127,22 @@ def _read_json(path: str) -> dict:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m meshmark.eval.sidebyside",
+    p = argparse.ArgumentParser(prog="python tools/meshmark_eval.sidebyside",
                                 description="the development and validation evaluation reports side by side")
     p.add_argument("--development", action="append", required=True, metavar="DIR",
-                   help="output folder of python -m meshmark.eval --split development (repeatable)")
+                   help="output folder of python tools/meshmark_eval --split development (repeatable)")
     p.add_argument("--validation", action="append", required=True, metavar="DIR",
-                   help="output folder of python -m meshmark.eval --split validation (repeatable)")
+                   help="output folder of python tools/meshmark_eval --split validation (repeatable)")
     p.add_argument("--out", required=True, help="the markdown file to write")
     a = p.parse_args(argv)
     try:
         dev, val = SplitReport(a.development), SplitReport(a.validation)
     except (OSError, ValueError, KeyError) as e:
-        print(f"meshmark.eval.sidebyside: error: {e}", file=sys.stderr)
+        print(f"meshmark_eval.sidebyside: error: {e}", file=sys.stderr)
         return 2
     for rep, want in ((dev, "development"), (val, "validation")):
         if rep.split != want:
-            print(f"meshmark.eval.sidebyside: error: {', '.join(rep.folders)}: a report of the {rep.split} set, "
+            print(f"meshmark_eval.sidebyside: error: {', '.join(rep.folders)}: a report of the {rep.split} set, "
                   f"expected {want}", file=sys.stderr)
             return 2
     tmp = a.out + ".tmp"

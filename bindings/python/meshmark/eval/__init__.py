@@ -1,6 +1,0 @@
-"""meshmark.eval: the robustness evaluation (attacks, metrics, the report).
-
-``python -m meshmark.eval --quick|--full --out DIR``. The attacks and metrics
-depend only on numpy and the evaluation's libraries
-(scripts/requirements-eval.txt); only the runner needs the built meshmark.
-"""
