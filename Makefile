@@ -17,7 +17,9 @@ $(BUILD)/build.ninja: CMakeLists.txt | deps
 build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
-demo: build
+# Builds only what the demo runs: the command-line program and the fixture maker.
+demo: deps $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS) --target meshmark_cli meshmark_fixture
 	@scripts/demo.sh $(BUILD)
 
 # Every suite; each prints its runner's summary line.
