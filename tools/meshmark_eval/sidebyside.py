@@ -1,6 +1,6 @@
 """The development and validation reports side by side.
 
-    python tools/meshmark_eval.sidebyside --development DIR --validation DIR --out FILE.md
+    python -m meshmark_eval.sidebyside --development DIR --validation DIR --out FILE.md
 
 Each DIR is an output folder of ``python tools/meshmark_eval`` run with that
 ``--split`` (its trials.csv, imperceptibility.csv, false_positives.csv and
@@ -89,7 +89,7 @@ def compare(dev: SplitReport, val: SplitReport) -> str:
     joined = " ".join([f"--development {f}" for f in dev.folders] + [f"--validation {f}" for f in val.folders])
     md = ["# Development and validation sets side by side", "",
           f"Development: {dev.commands()}.", "", f"Validation: {val.commands()}.", "",
-          f"Side by side: `python tools/meshmark_eval.sidebyside {joined} --out FILE`.", "",
+          f"Side by side: `python -m meshmark_eval.sidebyside {joined} --out FILE`.", "",
           "Each cell: trials reading BER 0 (crops: no wrong bit among those read) / detected / trials, over the "
           "set's reported models (development: the closed goal models of 10 k vertices or more; validation: every "
           "model) and, on the pose rows, its pose pairs and characters.", ""]
@@ -127,7 +127,7 @@ def _read_json(path: str) -> dict:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog="python tools/meshmark_eval.sidebyside",
+    p = argparse.ArgumentParser(prog="python -m meshmark_eval.sidebyside",
                                 description="the development and validation evaluation reports side by side")
     p.add_argument("--development", action="append", required=True, metavar="DIR",
                    help="output folder of python tools/meshmark_eval --split development (repeatable)")
