@@ -25,16 +25,28 @@ export interface FormatOption {
 }
 
 /** One record patch as read on the suspect (the core's PatchReport). */
+// The report's fields: libmeshmark/schema/report.schema.json is the one list
+// (tests/python/test_schema.py checks these declarations against it).
+
+/** One record patch (carrier) in a detection report. */
 export interface PatchReport {
+  /** Position in the record. */
   index: number;
+  /** The matched significant patch of the suspect, -1 if none. */
   found_patch: number;
   salient_record: number;
   salient_found: number;
   relative_change: number;
   match_cost: number;
+  /** The window of this patch was found on the suspect. */
+  located: boolean;
+  /** The code bit this carrier carries. */
+  payload_bit: number;
+  /** The bit read: '0', '1' or '?'. */
   bit: string;
   expected: string;
-  [key: string]: unknown;
+  /** On a copy taken for re-posed: how much the window's shape changed; -1 not measured. */
+  shape_change: number;
 }
 
 /** The global layer's reading in a detection report. */
@@ -49,33 +61,81 @@ export interface GlobalLayerReport {
   carriers_correct: number;
 }
 
-/** The CLI's `detect --json` report (meshmark::Report::to_json). */
+/** The report of one mesh (meshmark::Report::to_json, the CLI's `detect --json`). */
 export interface DetectReport {
   detected: boolean;
   /** Payload bits read, '?' where none could be read. */
   bits: string;
   expected_bits: string;
   ber: number;
-  ber_read?: number;
+  /** Wrong / decoded payload bits (the paper's BER under cropping). */
+  ber_read: number;
   /** The decision's p-value: local_p_value, or with a global layer min(1, 2 min(local, global)). */
   p_value: number;
   /** The local patches' own p-value. */
-  local_p_value?: number;
-  /** Present when the record has a global layer (docs/method.md §8): what it read. */
-  global?: GlobalLayerReport;
+  local_p_value: number;
   /** Significant patches found on the suspect. */
   patches: number;
-  matched?: number;
-  offset?: number;
+  matched: number;
+  located: number;
+  /** The record's centres were mapped by one similarity transform. */
+  registered: boolean;
+  offset: number;
+  /** Each record patch's own reading, in record order. */
+  carrier_bits: string;
+  carriers_read: number;
+  carriers_correct: number;
   /** Re-posed copy that kept the vertex order: windows read at the record's vertices. */
-  hinted?: number;
+  hinted: number;
   /** ... and windows left unread because the pose changed their shape. */
-  reshaped?: number;
-  per_patch?: PatchReport[];
-  /** For glTF assets: one report per entry of the asset record (the fields above are the asset's,
-   *  as in the CLI's --json and Python's AssetReport; `overall` has the combination's details). */
-  meshes?: Array<DetectReport & { index?: number; name?: string; [key: string]: unknown }>;
-  [key: string]: unknown;
+  reshaped: number;
+  per_patch: PatchReport[];
+  /** Present when the record has a global layer (docs/method.md §8): what it read. */
+  global?: GlobalLayerReport;
+}
+
+/** One entry of an asset record, read on the suspect asset. */
+export interface AssetEntryReport {
+  entry: number;
+  record_mesh: number;
+  whole_asset: boolean;
+  record_name: string;
+  matched_mesh: number;
+  matched_name: string;
+  by_index: boolean;
+  tolerant_weld: boolean;
+  chosen_by: string;
+  meshes_considered: number;
+  welds_considered: number;
+  tests: number;
+  detected: boolean;
+  mesh_detected: boolean;
+  bits: string;
+  ber: number;
+  p_value: number;
+  p_value_corrected: number;
+  report: DetectReport;
+}
+
+/** The report of a glTF asset: the asset's reading at the top, named as in a mesh's report. */
+export interface AssetReport {
+  kind: "meshmark-asset-report";
+  detected: boolean;
+  bits: string;
+  expected_bits: string;
+  ber: number;
+  ber_read: number;
+  p_value: number;
+  patches: number;
+  alpha: number;
+  /** How the entries' readings were combined. */
+  overall: {
+    detected: boolean; bits: string; expected_bits: string; ber: number; ber_read: number; p_value: number;
+    patches: number; matched: number; located: number; carriers_read: number; carriers_correct: number;
+    hinted: number; reshaped: number; entries: number; tests: number; alpha: number;
+    correction: "simes-hochberg" | "bonferroni";
+  };
+  meshes: AssetEntryReport[];
 }
 
 export interface PatchInfo {
@@ -171,7 +231,7 @@ export interface Meshmark {
   readonly version: string;
   readonly hasGltf: boolean;
   sniff(bytes: Uint8Array | ArrayBuffer): MeshFormat | '';
-  detect(bytes: Uint8Array | ArrayBuffer, record: string | object, options?: FormatOption): DetectReport;
+  detect(bytes: Uint8Array | ArrayBuffer, record: string | object, options?: FormatOption): DetectReport | AssetReport;
   info(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): InfoResult;
   embed(bytes: Uint8Array | ArrayBuffer, options?: EmbedOptions): EmbedResult;
   analyze(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): AnalyzeResult;
