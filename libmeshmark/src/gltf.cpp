@@ -37,6 +37,7 @@
 
 #include "gltf_meshopt.hpp"
 #include "gltf_scene.hpp"
+#include "weld.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -330,6 +331,29 @@ struct MeshData {
     std::vector<std::vector<std::uint32_t>> weld;  // per source: source vertex -> welded vertex
     std::vector<int> prims;                        // indices into Impl::prims (used ones)
 };
+
+// The mesh's surface vertices: every stored vertex of its sources welded by
+// exact position (weld.hpp), a stored -0 taken as 0.
+void weld_sources(const std::vector<Source>& sources, MeshData& md, MeshPart& part) {
+    std::vector<double> stored;
+    for (int si : md.sources) {
+        const Source& s = sources[static_cast<std::size_t>(si)];
+        part.stored_vertices += s.count;
+        stored.insert(stored.end(), s.pos.begin(), s.pos.end());
+    }
+    detail::unsign_zeros(stored);
+    const detail::Weld weld = detail::weld_exact(stored.data(), stored.size() / 3);
+    std::vector<double>& welded = part.surface.positions;
+    for (std::uint32_t r : weld.first_of) welded.insert(welded.end(), &stored[3 * r], &stored[3 * r] + 3);
+    md.weld.resize(md.sources.size());
+    std::size_t at = 0;
+    for (std::size_t si = 0; si < md.sources.size(); ++si) {
+        const std::size_t count = sources[static_cast<std::size_t>(md.sources[si])].count;
+        md.weld[si].assign(weld.welded_of.begin() + static_cast<std::ptrdiff_t>(at),
+                           weld.welded_of.begin() + static_cast<std::ptrdiff_t>(at + count));
+        at += count;
+    }
+}
 
 }  // namespace
 
@@ -994,22 +1018,7 @@ void Asset::Impl::build() {
             prims.push_back(std::move(prim));
             part.primitives.push_back(info);
         }
-        // weld by exact position over every vertex of the mesh's sources
-        std::unordered_map<std::string, std::uint32_t> weld;
-        md.weld.resize(md.sources.size());
-        for (std::size_t si = 0; si < md.sources.size(); ++si) {
-            const Source& s = sources[static_cast<std::size_t>(md.sources[si])];
-            part.stored_vertices += s.count;
-            md.weld[si].resize(s.count);
-            for (std::size_t i = 0; i < s.count; ++i) {
-                double key[3];
-                for (int c = 0; c < 3; ++c) key[c] = s.pos[3 * i + c] == 0 ? 0.0 : s.pos[3 * i + c];
-                std::string k(reinterpret_cast<const char*>(key), sizeof key);
-                auto ins = weld.emplace(k, static_cast<std::uint32_t>(part.surface.positions.size() / 3));
-                if (ins.second) part.surface.positions.insert(part.surface.positions.end(), key, key + 3);
-                md.weld[si][i] = ins.first->second;
-            }
-        }
+        weld_sources(sources, md, part);
         part.surface_vertex.assign(part.primitives.size(), std::vector<std::uint32_t>());
         for (int pi : md.prims) {
             const Prim& p = prims[static_cast<std::size_t>(pi)];

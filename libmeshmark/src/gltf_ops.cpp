@@ -18,6 +18,7 @@
 #include "meshmark/io.hpp"
 #include "internal.hpp"
 #include "gltf_scene.hpp"
+#include "weld.hpp"
 
 namespace meshmark {
 namespace gltf {
@@ -64,19 +65,14 @@ double count_distance(std::size_t n, std::size_t recorded);
 // Vertices at exactly the same position merged (the reader's weld), in the
 // order of their first copy; faces renumbered.
 Mesh weld_exact(const Mesh& m) {
-    std::unordered_map<std::string, std::uint32_t> at;
-    std::vector<std::uint32_t> rep(m.vertex_count());
+    std::vector<double> stored = m.positions;
+    detail::unsign_zeros(stored);  // as the reader welds
+    const detail::Weld weld = detail::weld_exact(stored.data(), m.vertex_count());
     Mesh out;
-    for (std::size_t i = 0; i < m.vertex_count(); ++i) {
-        double key[3];
-        for (int c = 0; c < 3; ++c) key[c] = m.positions[3 * i + static_cast<std::size_t>(c)] == 0 ? 0.0 : m.positions[3 * i + static_cast<std::size_t>(c)];
-        auto ins = at.emplace(std::string(reinterpret_cast<const char*>(key), sizeof key),
-                              static_cast<std::uint32_t>(out.positions.size() / 3));
-        if (ins.second) out.positions.insert(out.positions.end(), key, key + 3);
-        rep[i] = ins.first->second;
-    }
+    out.positions.reserve(3 * weld.first_of.size());
+    for (std::uint32_t r : weld.first_of) out.positions.insert(out.positions.end(), &stored[3 * r], &stored[3 * r] + 3);
     out.faces.reserve(m.faces.size());
-    for (std::uint32_t v : m.faces) out.faces.push_back(rep[v]);
+    for (std::uint32_t v : m.faces) out.faces.push_back(weld.welded_of[v]);
     return out;
 }
 

@@ -6,6 +6,7 @@
 
 #include "input_guard.hpp"
 #include "internal.hpp"
+#include "weld.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -73,39 +74,12 @@ Surface build_surface(const MeshView& mesh) {
         }
     }
 
-    // Weld by exact position: sort by (x, y, z, index), merge equal runs.
-    std::vector<std::uint32_t> order(nv);
-    std::iota(order.begin(), order.end(), 0u);
+    // Vertices at one position become one, numbered in input order.
     const double* p = mesh.positions;
-    std::sort(order.begin(), order.end(), [p](std::uint32_t a, std::uint32_t b) {
-        for (int k = 0; k < 3; ++k) {
-            if (p[3 * a + k] < p[3 * b + k]) return true;
-            if (p[3 * a + k] > p[3 * b + k]) return false;
-        }
-        return a < b;
-    });
-    // Welded vertices are numbered by their first input index, to keep the
-    // input order (stable and independent of the sort).
-    std::vector<std::uint32_t> rep(nv);
-    for (std::size_t i = 0; i < nv;) {
-        std::size_t j = i + 1;
-        while (j < nv && p[3 * order[j]] == p[3 * order[i]] && p[3 * order[j] + 1] == p[3 * order[i] + 1] &&
-               p[3 * order[j] + 2] == p[3 * order[i] + 2])
-            ++j;
-        std::uint32_t first = order[i];  // smallest index of the run (sort tie-break)
-        for (std::size_t k = i; k < j; ++k) rep[order[k]] = first;
-        i = j;
-    }
-    std::vector<std::uint32_t> id(nv, 0xffffffffu);
-    s.welded_of_input.resize(nv);
-    for (std::size_t i = 0; i < nv; ++i) {
-        std::uint32_t r = rep[i];
-        if (id[r] == 0xffffffffu) {
-            id[r] = static_cast<std::uint32_t>(s.P.size());
-            s.P.emplace_back(p[3 * r], p[3 * r + 1], p[3 * r + 2]);
-        }
-        s.welded_of_input[i] = id[r];
-    }
+    Weld weld = weld_exact(p, nv);
+    s.welded_of_input = std::move(weld.welded_of);
+    s.P.reserve(weld.first_of.size());
+    for (std::uint32_t r : weld.first_of) s.P.emplace_back(p[3 * r], p[3 * r + 1], p[3 * r + 2]);
 
     // Faces: drop degenerate (repeated welded index) and duplicate ones.
     std::vector<std::array<std::uint32_t, 3>> keys;

@@ -32,7 +32,7 @@ add_library(meshmark_readers STATIC
   ${ROOT}/libmeshmark/src/io.cpp ${ROOT}/libmeshmark/src/mesh_checks.cpp ${ROOT}/libmeshmark/src/ply_strips.cpp
   ${ROOT}/libmeshmark/src/limits.cpp ${ROOT}/libmeshmark/src/gltf.cpp ${ROOT}/libmeshmark/src/record.cpp
   ${ROOT}/libmeshmark/src/util.cpp ${ROOT}/libmeshmark/src/gltf_resource.cpp ${ROOT}/libmeshmark/src/output.cpp
-  ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp)
+  ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp ${ROOT}/libmeshmark/src/weld.cpp)
 target_include_directories(meshmark_readers PUBLIC ${ROOT}/libmeshmark/include ${CMAKE_CURRENT_BINARY_DIR}/include
   PRIVATE ${ROOT}/libmeshmark/src)
 target_compile_definitions(meshmark_readers PUBLIC MESHMARK_STATIC PRIVATE MESHMARK_BUILDING MESHMARK_WITH_GLTF=1)
