@@ -12,7 +12,7 @@ endif()
 
 set(MESHMARK_WASM_PKG_DIR ${CMAKE_CURRENT_BINARY_DIR}/pkg)
 
-add_executable(meshmark_wasm src/bindings.cpp src/mesh_bytes.cpp)
+add_executable(meshmark_wasm src/bindings.cpp)
 set_target_properties(meshmark_wasm PROPERTIES
   OUTPUT_NAME meshmark_core
   RUNTIME_OUTPUT_DIRECTORY ${MESHMARK_WASM_PKG_DIR})

@@ -1,8 +1,10 @@
-// File I/O through OpenMesh (OBJ, PLY, OFF, STL). Positions are read into
-// double precision; what else the file had and OpenMesh reads (vertex
-// normals, colours, texture coordinates) is kept and written back unchanged.
-// PLY files whose faces are triangle strips, which OpenMesh does not read, go
-// through ply_strips.cpp instead.
+// The document layer (io.hpp): OBJ, PLY, OFF, STL from bytes, whether they
+// came from a file or from memory. Positions are read into double precision;
+// what else the file had and OpenMesh reads (vertex normals, colours, texture
+// coordinates) is kept and written back unchanged. OBJ, PLY and STL go through
+// OpenMesh after our checks (mesh_checks.cpp); PLY files whose faces are
+// triangle strips, which OpenMesh does not read, go through ply_strips.cpp;
+// OFF files are read by mesh_checks.cpp into OpenMesh's importer.
 #include "meshmark/io.hpp"
 
 #include "input_guard.hpp"
@@ -10,6 +12,7 @@
 #include "ply_strips.hpp"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/IO/importer/ImporterT.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
@@ -50,8 +53,10 @@ struct Document::Impl {
     OMesh om;
     OpenMesh::IO::Options opt;
     Mesh mesh;
-    std::string ext;
-    std::string source_path;
+    std::string ext;          // the format's name
+    std::string name;         // the file, or what stands for it in messages
+    std::string source_path;  // empty for bytes from memory
+    std::string obj_text;     // an OBJ's lines, rewritten with new positions on encode
     std::unique_ptr<ply::StripFile> strips;  // set for a PLY read by our own reader (om is then empty)
 };
 
@@ -62,8 +67,9 @@ namespace {
 // writer re-indexes texture coordinates, and its output with face texture
 // coordinates does not always read back). Vertices OpenMesh appended for
 // non-manifold faces are copies of file vertices and are not written.
-std::string rewrite_obj(const std::string& source, const double* positions, std::size_t vertex_count) {
-    std::string in = read_file(source), out;
+std::string rewrite_obj(const std::string& in, const std::string& source, const double* positions,
+                        std::size_t vertex_count) {
+    std::string out;
     out.reserve(in.size() + in.size() / 8);
     std::size_t pos = 0, v = 0;
     char buf[128];
@@ -93,14 +99,101 @@ std::string rewrite_obj(const std::string& source, const double* positions, std:
 }
 }  // namespace
 
+namespace {
+const Format kMeshFormats[] = {Format::obj, Format::ply, Format::off, Format::stl};
+const Format kAllFormats[] = {Format::obj, Format::ply, Format::off, Format::stl, Format::glb, Format::gltf};
+
+bool starts_with_ci(const std::string& s, std::size_t at, const char* word) {
+    std::size_t n = std::strlen(word);
+    if (s.size() < at + n) return false;
+    for (std::size_t i = 0; i < n; ++i)
+        if (std::tolower(static_cast<unsigned char>(s[at + i])) != word[i]) return false;
+    return true;
+}
+
+// Where the text starts: after a UTF-8 byte order mark and white space.
+std::size_t text_start(const std::string& s) {
+    std::size_t i = 0;
+    if (s.size() >= 3 && static_cast<unsigned char>(s[0]) == 0xEF && static_cast<unsigned char>(s[1]) == 0xBB &&
+        static_cast<unsigned char>(s[2]) == 0xBF)
+        i = 3;
+    while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+    return i;
+}
+
+// A binary STL: an 80-byte header, a facet count, 50 bytes per facet (the
+// test OpenMesh's reader makes of a file).
+bool is_binary_stl(const std::string& s) {
+    if (s.size() < 84) return false;
+    std::uint32_t n = 0;
+    std::memcpy(&n, s.data() + 80, 4);
+    return s.size() == 84 + std::uint64_t(n) * 50;
+}
+
+// An OFF header: [ST][C][N][4][n]OFF.
+bool has_off_header(const std::string& s, std::size_t at) {
+    std::size_t j = at;
+    while (j < s.size() && j < at + 6 && std::strchr("STCN4n", s[j])) ++j;
+    return starts_with_ci(s, j, "off");
+}
+
+// An OBJ: a line starting "v " within the first MiB (after comments, groups, mtllib...).
+bool has_obj_vertex_line(const std::string& s, std::size_t at) {
+    for (std::size_t line = at; line < s.size() && line < (std::size_t(1) << 20);) {
+        if (s.compare(line, 2, "v ") == 0 || s.compare(line, 2, "v\t") == 0) return true;
+        std::size_t nl = s.find('\n', line);
+        if (nl == std::string::npos) break;
+        line = nl + 1;
+    }
+    return false;
+}
+}  // namespace
+
+std::string format_name(Format format) {
+    switch (format) {
+        case Format::obj: return "obj";
+        case Format::ply: return "ply";
+        case Format::off: return "off";
+        case Format::stl: return "stl";
+        case Format::glb: return "glb";
+        case Format::gltf: return "gltf";
+        case Format::unknown: break;
+    }
+    return "";
+}
+
+Format format_named(const std::string& name) {
+    std::string n = name.size() > 0 && name[0] == '.' ? name.substr(1) : name;
+    std::transform(n.begin(), n.end(), n.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    for (Format f : kAllFormats)
+        if (n == format_name(f)) return f;
+    return Format::unknown;
+}
+
+Format format_of_path(const std::string& path) { return format_named(lower_ext(path)); }
+
+Format sniff_format(const std::string& b) {
+    if (b.size() >= 4 && std::memcmp(b.data(), "glTF", 4) == 0) return Format::glb;
+    if (is_binary_stl(b)) return Format::stl;
+    const std::size_t i = text_start(b);
+    if (i < b.size() && b[i] == '{') return Format::gltf;
+    if (starts_with_ci(b, i, "ply")) return Format::ply;
+    if (starts_with_ci(b, i, "solid")) return Format::stl;
+    if (has_off_header(b, i)) return Format::off;
+    if (has_obj_vertex_line(b, i)) return Format::obj;
+    return Format::unknown;
+}
+
+bool is_asset_format(Format format) { return format == Format::glb || format == Format::gltf; }
+
 Document::Document() : impl_(new Impl) {}
 Document::~Document() = default;
 Document::Document(Document&&) noexcept = default;
 Document& Document::operator=(Document&&) noexcept = default;
 
 bool Document::handles(const std::string& path) {
-    std::string e = lower_ext(path);
-    return e == "obj" || e == "ply" || e == "off" || e == "stl";
+    const Format f = format_of_path(path);
+    return std::find(std::begin(kMeshFormats), std::end(kMeshFormats), f) != std::end(kMeshFormats);
 }
 
 std::string read_file(const std::string& path) {
@@ -134,8 +227,107 @@ void quiet_openmesh() {
 }
 }  // namespace
 
+namespace {
+// OpenMesh's reader on bytes, its complaints (on std::cerr) kept out of our output.
+bool openmesh_read(OMesh& om, const std::string& bytes, const std::string& ext, OpenMesh::IO::Options& opt) {
+    std::istringstream in(bytes, std::ios::in | std::ios::binary);
+    std::streambuf* old = std::cerr.rdbuf();
+    std::ostringstream sink;
+    std::cerr.rdbuf(sink.rdbuf());
+    bool ok = OpenMesh::IO::read_mesh(om, in, "." + ext, opt);
+    std::cerr.rdbuf(old);
+    return ok;
+}
+
+// An OFF read by read_off into OpenMesh's importer, which makes the same mesh
+// of the vertices and polygons as OpenMesh's own reader (polygons as fans, a
+// face that cannot join the mesh on copies of its vertices).
+void import_off(OMesh& om, const OffFile& off, OpenMesh::IO::Options& opt) {
+    OpenMesh::IO::ImporterT<OMesh> importer(om);
+    const std::size_t nv = off.positions.size() / 3;
+    importer.reserve(static_cast<unsigned>(nv), static_cast<unsigned>(3 * nv), static_cast<unsigned>(off.sizes.size()));
+    const float* p = off.positions.data();
+    for (std::size_t v = 0; v < nv; ++v) {
+        OpenMesh::VertexHandle h = importer.add_vertex(OpenMesh::Vec3f(p[3 * v], p[3 * v + 1], p[3 * v + 2]));
+        if (!off.normals.empty())
+            importer.set_normal(h, OpenMesh::Vec3f(off.normals[3 * v], off.normals[3 * v + 1], off.normals[3 * v + 2]));
+    }
+    OpenMesh::IO::BaseImporter::VHandles corners;
+    std::size_t at = 0;
+    for (std::uint32_t n : off.sizes) {
+        corners.clear();
+        for (std::uint32_t k = 0; k < n; ++k) corners.push_back(OpenMesh::VertexHandle(static_cast<int>(off.corners[at + k])));
+        importer.add_face(corners);
+        at += n;
+    }
+    opt = off.normals.empty() ? OpenMesh::IO::Options() : OpenMesh::IO::Options(OpenMesh::IO::Options::VertexNormal);
+}
+
+// The properties OpenMesh is asked to read (kept for writing back).
+OpenMesh::IO::Options request_properties(OMesh& om) {
+    om.request_vertex_normals();
+    om.request_vertex_colors();
+    om.request_vertex_texcoords2D();
+    om.request_halfedge_texcoords2D();
+    om.request_face_texture_index();
+    return OpenMesh::IO::Options::VertexNormal | OpenMesh::IO::Options::VertexColor |
+           OpenMesh::IO::Options::VertexTexCoord | OpenMesh::IO::Options::FaceTexCoord;
+}
+
+// After a read: the properties the file did not have released, and the
+// options cut to what the mesh holds (the writers dereference properties the
+// options name).
+void keep_read_properties(OMesh& om, OpenMesh::IO::Options& opt, const std::string& ext) {
+    using O = OpenMesh::IO::Options;
+    // The STL reader reports back the properties asked for, though STL holds
+    // positions only: keep just whether the file was binary.
+    if (ext == "stl") opt = opt.check(O::Binary) ? O(O::Binary) : O();
+    if (!opt.check(O::VertexNormal)) om.release_vertex_normals();
+    if (!opt.check(O::VertexColor)) om.release_vertex_colors();
+    if (!opt.check(O::VertexTexCoord)) om.release_vertex_texcoords2D();
+    if (!opt.check(O::FaceTexCoord)) {
+        om.release_halfedge_texcoords2D();
+        om.release_face_texture_index();
+    }
+    if (!om.has_vertex_normals()) opt -= O::VertexNormal;
+    if (!om.has_vertex_colors()) opt -= O::VertexColor;
+    if (!om.has_vertex_texcoords2D()) opt -= O::VertexTexCoord;
+    if (!om.has_halfedge_texcoords2D()) opt -= O::FaceTexCoord;
+    opt -= O::FaceColor;
+    opt -= O::FaceNormal;
+}
+
+// The mesh OpenMesh read, as positions and triangles, checked against the limits.
+Mesh mesh_of(const OMesh& om, const std::string& name, const Limits& limits) {
+    if (om.n_vertices() == 0) throw Error(Status::invalid_mesh, name + ": no vertices");
+    if (om.n_faces() == 0) throw Error(Status::invalid_mesh, name + ": no faces");
+    guard::at_most(om.n_vertices(), limits.max_vertices, "max_vertices", name + ": the vertex count");
+    guard::at_most(om.n_faces(), limits.max_faces, "max_faces", name + ": the face count");
+    Mesh mesh;
+    mesh.positions.resize(om.n_vertices() * 3);
+    for (auto v : om.vertices()) {
+        const auto& p = om.point(v);
+        for (int k = 0; k < 3; ++k) mesh.positions[3 * v.idx() + k] = p[k];
+    }
+    mesh.faces.reserve(om.n_faces() * 3);
+    for (auto f : om.faces()) {
+        int c = 0;
+        for (auto v : om.fv_range(f)) {
+            mesh.faces.push_back(static_cast<std::uint32_t>(v.idx()));
+            ++c;
+        }
+        if (c != 3) throw Error(Status::invalid_mesh, name + ": face " + std::to_string(f.idx()) + " is not a triangle");
+    }
+    return mesh;
+}
+
+// The name bytes from memory go by in messages.
+std::string memory_name(const std::string& name, Format format) {
+    return name.empty() ? "<" + format_name(format) + " bytes>" : name;
+}
+}  // namespace
+
 Document Document::read(const std::string& path) {
-    quiet_openmesh();
     if (!handles(path))
         throw Error(Status::invalid_argument, path + ": unsupported file type (use .obj, .ply, .off, .stl" +
 #ifdef MESHMARK_WITH_GLTF
@@ -144,81 +336,54 @@ Document Document::read(const std::string& path) {
                                                   std::string(")")
 #endif
         );
+    Document d = read_memory(read_file(path), format_of_path(path), path);
+    d.impl_->source_path = path;
+    return d;
+}
+
+Document Document::read_memory(std::string bytes, Format format, const std::string& name) {
+    quiet_openmesh();
+    if (format == Format::unknown) format = sniff_format(bytes);
+    const std::string where = memory_name(name, format);
+    if (format == Format::unknown)
+        throw Error(Status::invalid_mesh, where + ": not a mesh of a known format (obj, ply, off, stl, glb, gltf)");
+    if (is_asset_format(format))
+        throw Error(Status::invalid_argument, where + ": a glTF asset is read as a gltf::Asset, not a mesh document");
+    const Limits limits = current_limits();
+    guard::at_most(bytes.size(), limits.max_file_bytes, "max_file_bytes", where + ": the file's size in bytes");
+    if (bytes.empty()) throw Error(Status::invalid_mesh, where + ": file is empty");
     Document d;
     Impl& I = *d.impl_;
-    I.ext = lower_ext(path);
-    I.source_path = path;
-    const Limits limits = current_limits();
-    std::string bytes = read_file(path);
-    if (bytes.empty()) throw Error(Status::invalid_mesh, path + ": file is empty");
-    std::istringstream checked;  // the bytes OpenMesh reads (OBJ: without its material library)
-    if (I.ext == "obj") checked.str(checked_obj(path, bytes, limits));
-    if (I.ext == "off") check_off(path, bytes, limits);
-    if (I.ext == "stl") check_stl(path, bytes, limits);
-    if (I.ext == "ply") {
+    I.ext = format_name(format);
+    I.name = where;
+    if (format == Format::ply) {
         // Our reader checks every PLY; OpenMesh reads the ones it can (it
         // keeps normals, colours and texture coordinates for other formats).
-        ply::StripFile parsed = ply::read(path, std::move(bytes), limits);
+        ply::StripFile parsed = ply::read(where, std::move(bytes), limits);
         if (parsed.has_tristrips || parsed.faces_first) {
             I.strips.reset(new ply::StripFile(std::move(parsed)));
             I.mesh.positions = I.strips->positions;
             I.mesh.faces = I.strips->triangles;
             return d;
         }
+        bytes = std::move(parsed.bytes);
     }
-    I.om.request_vertex_normals();
-    I.om.request_vertex_colors();
-    I.om.request_vertex_texcoords2D();
-    I.om.request_halfedge_texcoords2D();
-    I.om.request_face_texture_index();
-    I.opt = OpenMesh::IO::Options::VertexNormal | OpenMesh::IO::Options::VertexColor |
-            OpenMesh::IO::Options::VertexTexCoord | OpenMesh::IO::Options::FaceTexCoord;
-    // OpenMesh prints its complaints to std::cerr; keep them out of our output.
-    std::streambuf* old = std::cerr.rdbuf();
-    std::ostringstream sink;
-    std::cerr.rdbuf(sink.rdbuf());
-    bool ok = I.ext == "obj" ? OpenMesh::IO::read_mesh(I.om, checked, ".obj", I.opt)
-                             : OpenMesh::IO::read_mesh(I.om, path, I.opt);
-    std::cerr.rdbuf(old);
-    if (!ok) throw Error(Status::invalid_mesh, path + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
-    // The STL reader reports back the properties asked for, though STL holds
-    // positions only: keep just whether the file was binary.
-    if (I.ext == "stl") I.opt = I.opt.check(OpenMesh::IO::Options::Binary) ? OpenMesh::IO::Options(OpenMesh::IO::Options::Binary)
-                                                                          : OpenMesh::IO::Options();
-    if (I.om.n_vertices() == 0) throw Error(Status::invalid_mesh, path + ": no vertices");
-    if (I.om.n_faces() == 0) throw Error(Status::invalid_mesh, path + ": no faces");
-    guard::at_most(I.om.n_vertices(), limits.max_vertices, "max_vertices", path + ": the vertex count");
-    guard::at_most(I.om.n_faces(), limits.max_faces, "max_faces", path + ": the face count");
-    if (!I.opt.check(OpenMesh::IO::Options::VertexNormal)) I.om.release_vertex_normals();
-    if (!I.opt.check(OpenMesh::IO::Options::VertexColor)) I.om.release_vertex_colors();
-    if (!I.opt.check(OpenMesh::IO::Options::VertexTexCoord)) I.om.release_vertex_texcoords2D();
-    if (!I.opt.check(OpenMesh::IO::Options::FaceTexCoord)) {
-        I.om.release_halfedge_texcoords2D();
-        I.om.release_face_texture_index();
+    I.opt = request_properties(I.om);
+    bool ok = true;
+    if (format == Format::off) {
+        import_off(I.om, read_off(where, bytes, limits), I.opt);
+    } else if (format == Format::obj) {
+        I.obj_text = std::move(bytes);
+        ok = openmesh_read(I.om, checked_obj(where, I.obj_text, limits), "obj", I.opt);  // without its material library
+    } else {
+        if (format == Format::stl) check_stl(where, bytes, limits);
+        // OpenMesh's STL reader, given a stream, is told whether it is binary
+        if (format == Format::stl && is_binary_stl(bytes)) I.opt += OpenMesh::IO::Options::Binary;
+        ok = openmesh_read(I.om, bytes, I.ext, I.opt);
     }
-    // Write back only what the mesh really holds (the writers dereference
-    // properties the options name).
-    using O = OpenMesh::IO::Options;
-    if (!I.om.has_vertex_normals()) I.opt -= O::VertexNormal;
-    if (!I.om.has_vertex_colors()) I.opt -= O::VertexColor;
-    if (!I.om.has_vertex_texcoords2D()) I.opt -= O::VertexTexCoord;
-    if (!I.om.has_halfedge_texcoords2D()) I.opt -= O::FaceTexCoord;
-    I.opt -= O::FaceColor;
-    I.opt -= O::FaceNormal;
-    I.mesh.positions.resize(I.om.n_vertices() * 3);
-    for (auto v : I.om.vertices()) {
-        const auto& p = I.om.point(v);
-        for (int k = 0; k < 3; ++k) I.mesh.positions[3 * v.idx() + k] = p[k];
-    }
-    I.mesh.faces.reserve(I.om.n_faces() * 3);
-    for (auto f : I.om.faces()) {
-        int c = 0;
-        for (auto v : I.om.fv_range(f)) {
-            I.mesh.faces.push_back(static_cast<std::uint32_t>(v.idx()));
-            ++c;
-        }
-        if (c != 3) throw Error(Status::invalid_mesh, path + ": face " + std::to_string(f.idx()) + " is not a triangle");
-    }
+    if (!ok) throw Error(Status::invalid_mesh, where + ": not a readable " + I.ext + " mesh (parse error or truncated file)");
+    keep_read_properties(I.om, I.opt, I.ext);
+    I.mesh = mesh_of(I.om, where, limits);
     return d;
 }
 
@@ -229,6 +394,8 @@ void Document::write(const std::string& path, const double* positions) const {
 }
 
 const std::string& Document::source_path() const { return impl_->source_path; }
+
+Format Document::format() const { return format_named(impl_->ext); }
 
 namespace {
 // An OpenMesh mesh for writing: the document's, or for triangle strips the
@@ -275,10 +442,21 @@ OpenMesh::IO::Options write_options(OpenMesh::IO::Options read, const std::strin
 }  // namespace
 
 std::string Document::encode(const std::string& path, const double* positions) const {
-    const Impl& I = *impl_;
-    std::string ext = lower_ext(path);
     if (!handles(path)) throw Error(Status::invalid_argument, path + ": unsupported output file type");
-    if (ext == "obj" && I.ext == "obj") return rewrite_obj(I.source_path, positions, I.om.n_vertices());
+    try {
+        return encode(format_of_path(path), positions);
+    } catch (const Error& e) {
+        if (e.code() != Status::io_error) throw;
+        throw Error(Status::io_error, path + ": " + e.what());
+    }
+}
+
+std::string Document::encode(Format format, const double* positions) const {
+    const Impl& I = *impl_;
+    const std::string ext = format_name(format);
+    if (std::find(std::begin(kMeshFormats), std::end(kMeshFormats), format) == std::end(kMeshFormats))
+        throw Error(Status::invalid_argument, "a mesh document cannot be written as '" + ext + "'");
+    if (ext == "obj" && I.ext == "obj") return rewrite_obj(I.obj_text, I.name, positions, I.om.n_vertices());
     // the input's bytes, header and strips included, with new x, y, z
     if (I.strips && ext == "ply") return ply::rewrite(*I.strips, positions);
     OMesh om = mesh_for_writing(I.om, I.mesh, I.strips != nullptr, positions);
@@ -296,7 +474,7 @@ std::string Document::encode(const std::string& path, const double* positions) c
     std::cerr.rdbuf(sink.rdbuf());
     bool ok = OpenMesh::IO::write_mesh(om, bytes, "." + ext, wopt, 17);
     std::cerr.rdbuf(old);
-    if (!ok || !bytes) throw Error(Status::io_error, path + ": cannot encode the mesh as a ." + ext + " file");
+    if (!ok || !bytes) throw Error(Status::io_error, "cannot encode the mesh as a ." + ext + " file");
     return bytes.str();
 }
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #include "input_guard.hpp"
@@ -117,7 +118,58 @@ std::string checked_obj(const std::string& path, const std::string& text, const 
     return out;
 }
 
-void check_off(const std::string& path, const std::string& text, const Limits& limits) {
+namespace {
+// The vertices of an OFF file (with normals for the N variants).
+void read_off_vertices(long long nv, bool with_normals, OffFile& off,
+                       const std::function<bool(std::vector<std::string>&)>& next_tokens,
+                       const std::function<void(const std::string&)>& bad) {
+    std::vector<std::string> toks;
+    const std::size_t needed = with_normals ? 6 : 3;
+    off.positions.reserve(3 * static_cast<std::size_t>(nv));
+    for (long long v = 0; v < nv; ++v) {
+        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(v) + " of " + std::to_string(nv) + " vertices");
+        if (toks.size() < 3) bad("vertex " + std::to_string(v) + " has fewer than 3 coordinates");
+        if (toks.size() < needed) bad("vertex " + std::to_string(v) + " has no normal (the header says NOFF)");
+        for (std::size_t k = 0; k < needed; ++k) {
+            char* end = nullptr;
+            const char* tok = toks[k].c_str();
+            double d = std::strtod(tok, &end);
+            if (*end != '\0') bad("vertex " + std::to_string(v) + " has a coordinate that is not a number");
+            if (!std::isfinite(d)) bad("vertex " + std::to_string(v) + " has a non-finite coordinate");
+            // single precision, as OpenMesh reads OFF
+            (k < 3 ? off.positions : off.normals).push_back(std::strtof(tok, nullptr));
+        }
+    }
+}
+
+// The faces of an OFF file: each a count, then that many vertex indices.
+void read_off_faces(long long nv, long long nf, const std::string& path, const Limits& limits, OffFile& off,
+                    const std::function<bool(std::vector<std::string>&)>& next_tokens,
+                    const std::function<void(const std::string&)>& bad, const std::function<long()>& line_number) {
+    std::vector<std::string> toks;
+    std::uint64_t triangles = 0;
+    for (long long q = 0; q < nf; ++q) {
+        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(q) + " of " + std::to_string(nf) + " faces");
+        long long n = 0;
+        if (!to_long(toks[0], n) || n < 3) bad("face " + std::to_string(q) + " does not start with a corner count of 3 or more");
+        guard::at_most(static_cast<std::uint64_t>(n), limits.max_polygon_vertices, "max_polygon_vertices",
+                       path + ":" + std::to_string(line_number()) + ": face " + std::to_string(q) + "'s vertex count");
+        if (toks.size() < static_cast<std::size_t>(n) + 1) bad("face " + std::to_string(q) + " has fewer indices than its count");
+        for (long long k = 1; k <= n; ++k) {
+            long long idx = 0;
+            if (!to_long(toks[static_cast<std::size_t>(k)], idx) || idx < 0 || idx >= nv)
+                bad("face " + std::to_string(q) + " refers to vertex '" + guard::printable(toks[static_cast<std::size_t>(k)].substr(0, 40)) +
+                    "' of " + std::to_string(nv));
+            off.corners.push_back(static_cast<std::uint32_t>(idx));
+        }
+        off.sizes.push_back(static_cast<std::uint32_t>(n));
+        triangles += static_cast<std::uint64_t>(n) - 2;
+        guard::at_most(triangles, limits.max_faces, "max_faces", path + ": the triangle count");
+    }
+}
+}  // namespace
+
+OffFile read_off(const std::string& path, const std::string& text, const Limits& limits) {
     Lines lines(text);
     std::string line;
     auto bad = [&](const std::string& what) {
@@ -136,6 +188,7 @@ void check_off(const std::string& path, const std::string& text, const Limits& l
     std::vector<std::string> toks;
     if (!next_tokens(toks)) bad("OFF file has no header");
     std::size_t first = 0;
+    bool with_normals = false;
     const std::string& key = toks[0];
     if (key.size() >= 3 && key.compare(key.size() - 3, 3, "OFF") == 0) {
         const std::string prefix = key.substr(0, key.size() - 3);
@@ -144,6 +197,7 @@ void check_off(const std::string& path, const std::string& text, const Limits& l
         }
         if (first == 0) bad("OFF variant '" + guard::printable(key.substr(0, 40)) + "' is not supported (4D and nD OFF are not meshes of 3D points)");
         if (toks.size() > 1 && toks[1] == "BINARY") bad("binary OFF is not supported");
+        with_normals = prefix.find('N') != std::string::npos;
     }
     std::vector<std::string> counts(toks.begin() + static_cast<std::ptrdiff_t>(first), toks.end());
     if (counts.empty() && !next_tokens(counts)) bad("OFF header is incomplete (no vertex and face counts)");
@@ -152,34 +206,47 @@ void check_off(const std::string& path, const std::string& text, const Limits& l
     if (nv <= 0 || nf < 0) bad("OFF header has invalid counts");
     guard::at_most(static_cast<std::uint64_t>(nv), limits.max_vertices, "max_vertices", path + ": the OFF header's vertex count");
     guard::at_most(static_cast<std::uint64_t>(nf), limits.max_faces, "max_faces", path + ": the OFF header's face count");
-    for (long long v = 0; v < nv; ++v) {
-        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(v) + " of " + std::to_string(nv) + " vertices");
-        if (toks.size() < 3) bad("vertex " + std::to_string(v) + " has fewer than 3 coordinates");
+    OffFile off;
+    read_off_vertices(nv, with_normals, off, next_tokens, bad);
+    read_off_faces(nv, nf, path, limits, off, next_tokens, bad, [&] { return lines.number(); });
+    return off;
+}
+
+namespace {
+// Every "vertex x y z" line of an ASCII STL holds three finite numbers
+// (OpenMesh's reader would take a "nan" as 0 and go on).
+void check_ascii_stl_vertices(const std::string& path, const std::string& text) {
+    Lines lines(text);
+    std::string line;
+    while (lines.next(line)) {
+        std::size_t at = line.find_first_not_of(" \t");
+        if (at == std::string::npos || line.compare(at, 6, "vertex") != 0) continue;
+        const char* c = line.c_str() + at + 6;
         for (int k = 0; k < 3; ++k) {
             char* end = nullptr;
-            double d = std::strtod(toks[static_cast<std::size_t>(k)].c_str(), &end);
-            if (*end != '\0') bad("vertex " + std::to_string(v) + " has a coordinate that is not a number");
-            if (!std::isfinite(d)) bad("vertex " + std::to_string(v) + " has a non-finite coordinate");
+            double d = std::strtod(c, &end);
+            if (end == c || !std::isfinite(d))
+                throw Error(Status::invalid_mesh, path + ":" + std::to_string(lines.number()) +
+                                                      ": a vertex has a non-finite or missing coordinate");
+            c = end;
         }
-    }
-    std::uint64_t triangles = 0;
-    for (long long q = 0; q < nf; ++q) {
-        if (!next_tokens(toks)) bad("file is truncated: " + std::to_string(q) + " of " + std::to_string(nf) + " faces");
-        long long n = 0;
-        if (!to_long(toks[0], n) || n < 3) bad("face " + std::to_string(q) + " does not start with a corner count of 3 or more");
-        guard::at_most(static_cast<std::uint64_t>(n), limits.max_polygon_vertices, "max_polygon_vertices",
-                       path + ":" + std::to_string(lines.number()) + ": face " + std::to_string(q) + "'s vertex count");
-        if (toks.size() < static_cast<std::size_t>(n) + 1) bad("face " + std::to_string(q) + " has fewer indices than its count");
-        for (long long k = 1; k <= n; ++k) {
-            long long idx = 0;
-            if (!to_long(toks[static_cast<std::size_t>(k)], idx) || idx < 0 || idx >= nv)
-                bad("face " + std::to_string(q) + " refers to vertex '" + guard::printable(toks[static_cast<std::size_t>(k)].substr(0, 40)) +
-                    "' of " + std::to_string(nv));
-        }
-        triangles += static_cast<std::uint64_t>(n) - 2;
-        guard::at_most(triangles, limits.max_faces, "max_faces", path + ": the triangle count");
     }
 }
+
+// Every coordinate of a binary STL's facets is finite (OpenMesh's reader
+// merges a NaN vertex with an arbitrary other one).
+void check_binary_stl_vertices(const std::string& path, const std::string& bytes, std::uint32_t count) {
+    for (std::uint32_t f = 0; f < count; ++f) {
+        for (int k = 0; k < 9; ++k) {
+            float x = 0;
+            std::memcpy(&x, bytes.data() + 84 + 50ull * f + 12 + 4 * k, 4);
+            if (!std::isfinite(x))
+                throw Error(Status::invalid_mesh, path + ": facet " + std::to_string(f) + " vertex " +
+                                                      std::to_string(k / 3) + " has a non-finite coordinate");
+        }
+    }
+}
+}  // namespace
 
 void check_stl(const std::string& path, const std::string& bytes, const Limits& limits) {
     const bool ascii = bytes.compare(0, 5, "solid") == 0 && bytes.find("facet", 0) != std::string::npos &&
@@ -189,6 +256,7 @@ void check_stl(const std::string& path, const std::string& bytes, const Limits& 
         for (std::size_t at = bytes.find("facet"); at != std::string::npos; at = bytes.find("facet", at + 5))
             if (bytes.compare(at >= 3 ? at - 3 : at, 3, "end") != 0) ++facets;
         guard::at_most(facets, limits.max_faces, "max_faces", path + ": the STL's facet count");
+        check_ascii_stl_vertices(path, bytes);
         return;
     }
     if (bytes.size() < 84) throw Error(Status::invalid_mesh, path + ": binary STL of " + std::to_string(bytes.size()) + " bytes is shorter than its 84-byte header");
@@ -200,6 +268,7 @@ void check_stl(const std::string& path, const std::string& bytes, const Limits& 
         throw Error(Status::invalid_mesh, path + ": file is truncated: its STL header declares " + std::to_string(count) +
                                               " facets (" + std::to_string(need) + " bytes), the file has " +
                                               std::to_string(bytes.size()));
+    if (bytes.size() == need) check_binary_stl_vertices(path, bytes, count);
 }
 
 }  // namespace io

@@ -13,7 +13,6 @@ glTF support (``meshmark.io.FORMATS`` lists what this build handles).
 from __future__ import annotations
 
 import os
-import tempfile
 from typing import Any, Optional
 
 import numpy as np
@@ -137,25 +136,25 @@ def load(path: Any, mesh: Optional[int] = None) -> Mesh:
     return Mesh(q["vertices"], q["faces"], p, _GltfDocument(asset, mesh))
 
 
+def _obj_text(vertices: np.ndarray, faces: np.ndarray) -> bytes:
+    """The arrays as the lines of an OBJ file (positions at full precision)."""
+    lines = ["# meshmark: connectivity for a writer\n"]
+    lines.extend("v %.17g %.17g %.17g\n" % (x, y, z) for x, y, z in vertices.tolist())
+    lines.extend("f %d %d %d\n" % (a, b, c) for a, b, c in (faces.astype(np.int64) + 1).tolist())
+    return "".join(lines).encode("ascii")
+
+
 def _document_for(path: str, vertices: np.ndarray, faces: np.ndarray) -> Any:
     """A core document holding this connectivity, for arrays that came from
     no file: the core's writers start from a document, so the mesh is handed
-    to the core's OBJ reader once (positions at full precision, though the
+    to the core's OBJ reader as bytes (positions at full precision, though the
     written file takes its positions from `vertices` directly)."""
     if _is_gltf(path):
         raise InvalidInputError(
             f"{path}: glTF is written by patching an asset that was read: load the asset with "
             "meshmark.load and save with like=that mesh (or use meshmark.gltf)"
         )
-    fd, tmp = tempfile.mkstemp(suffix=".obj", prefix="meshmark-")
-    try:
-        with os.fdopen(fd, "w", encoding="ascii") as fh:
-            fh.write("# meshmark: connectivity for a writer\n")
-            np.savetxt(fh, vertices, fmt="v %.17g %.17g %.17g")
-            np.savetxt(fh, faces.astype(np.int64) + 1, fmt="f %d %d %d")
-        doc = _core.Document.read(tmp)
-    finally:
-        os.unlink(tmp)
+    doc = _core.Document.read_memory(_obj_text(vertices, faces), "obj", "the mesh's arrays")
     if doc.vertex_count != len(vertices) or not np.array_equal(doc.faces, faces):
         raise InvalidInputError(
             "cannot write this mesh: the core's mesh structure does not keep its faces as given "
@@ -211,7 +210,7 @@ def _encoded(p: str, mesh: Any, faces: Any, like: Optional[Mesh]) -> tuple:
         doc = _document_for(p, v, f)
     if _is_gltf_document(doc):
         return doc.encode_files(p, v), doc.sources()
-    return [(p, doc.encode(p, v))], [doc.source_path]
+    return [(p, doc.encode(p, v))], [doc.source_path] if doc.source_path else []
 
 
 def _is_gltf(path: str) -> bool:

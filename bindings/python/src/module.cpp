@@ -543,6 +543,18 @@ PYBIND11_MODULE(_core, m) {
             },
             py::arg("path"))
         .def_static(
+            "read_memory",
+            [](const py::bytes& data, const std::string& format, const std::string& name) {
+                std::string bytes = data;
+                const meshmark::io::Format f = meshmark::io::format_named(format);
+                if (f == meshmark::io::Format::unknown && !format.empty())
+                    bad_argument("unknown format '" + format + "' (obj, ply, off, stl)");
+                py::gil_scoped_release nogil;
+                return meshmark::io::Document::read_memory(std::move(bytes), f, name);
+            },
+            py::arg("data"), py::arg("format") = "", py::arg("name") = "",
+            "A document from a file's bytes (format by name, or sniffed from the bytes when empty).")
+        .def_static(
             "handles", [](const std::filesystem::path& path) { return meshmark::io::Document::handles(path.string()); },
             py::arg("path"))
         .def_property_readonly("vertices",
@@ -576,7 +588,9 @@ PYBIND11_MODULE(_core, m) {
                 return py::bytes(bytes);
             },
             py::arg("path"), py::arg("positions"), "The bytes write() would write to path.")
-        .def_property_readonly("source_path", &meshmark::io::Document::source_path);
+        .def_property_readonly("source_path", &meshmark::io::Document::source_path)
+        .def_property_readonly("format",
+                               [](const meshmark::io::Document& d) { return meshmark::io::format_name(d.format()); });
 
     m.def("read_file", [](const std::filesystem::path& path) {
         std::string bytes;

@@ -17,8 +17,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "meshmark/io.hpp"
 #include "meshmark/meshmark.hpp"
-#include "mesh_bytes.hpp"
 
 #if defined(MESHMARK_WASM_WITH_GLTF)
 #include "meshmark/gltf.hpp"
@@ -83,23 +83,26 @@ val typed_copy(const char* ctor, const T* data, std::size_t n) {
     return val::global(ctor).new_(emscripten::typed_memory_view(n, data));
 }
 
-std::string resolve_format(const std::string& bytes, const std::string& hint) {
-    std::string f = hint;
-    for (auto& c : f) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    if (!f.empty() && f[0] == '.') f.erase(0, 1);
-    if (f.empty()) {
-        f = sniff_format(bytes);
-        if (f.empty())
+// The format the caller names, or else the one the bytes hold.
+io::Format resolve_format(const std::string& bytes, const std::string& hint) {
+    if (hint.empty()) {
+        io::Format f = io::sniff_format(bytes);
+        if (f == io::Format::unknown)
             throw Error(Status::invalid_mesh,
                         "unrecognised input: not glTF/GLB, OBJ, PLY, OFF or STL (" +
                             std::to_string(bytes.size()) + " bytes)");
+        return f;
     }
-    if (f != "glb" && f != "gltf" && f != "obj" && f != "ply" && f != "off" && f != "stl")
+    io::Format f = io::format_named(hint);
+    if (f == io::Format::unknown)
         throw Error(Status::invalid_argument, "unknown format '" + hint + "' (glb, gltf, obj, ply, off, stl)");
     return f;
 }
 
-bool is_gltf(const std::string& f) { return f == "glb" || f == "gltf"; }
+// A mesh file's bytes through the library's document layer (the native readers).
+io::Document read_document(std::string bytes, io::Format format) {
+    return io::Document::read_memory(std::move(bytes), format);
+}
 
 [[noreturn]] void no_gltf() {
     throw Error(Status::invalid_argument, "this build of the module was made without glTF support");
@@ -159,45 +162,45 @@ json analysis_summary(const Analysis& a) {
 
 val version() { return val(std::string(MESHMARK_VERSION_STRING)); }
 
-val sniff(std::string bytes) { return val(sniff_format(bytes)); }
+val sniff(std::string bytes) { return val(io::format_name(io::sniff_format(bytes))); }
 
 val detect(std::string bytes, std::string record_json, std::string format) {
     return guarded("detect", [&]() -> val {
-        std::string f = resolve_format(bytes, format);
-        if (is_gltf(f)) {
+        io::Format f = resolve_format(bytes, format);
+        if (io::is_asset_format(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
             return from_json_text(gltf::detect_memory(bytes.data(), bytes.size(), record_json).to_json());
 #else
             no_gltf();
 #endif
         }
-        MeshBytes m = read_mesh_bytes(bytes, f);
+        io::Document doc = read_document(std::move(bytes), f);
         Record rec = Record::from_json(record_json);
-        Report rep = meshmark::detect(m.mesh, rec);
+        Report rep = meshmark::detect(doc.mesh(), rec);
         return from_json_text(rep.to_json());
     });
 }
 
 val info(std::string bytes, std::string format) {
     return guarded("info", [&]() -> val {
-        std::string f = resolve_format(bytes, format);
-        if (is_gltf(f)) {
+        io::Format f = resolve_format(bytes, format);
+        if (io::is_asset_format(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
             return from_json_text(gltf::info_memory(bytes.data(), bytes.size()).to_json());
 #else
             no_gltf();
 #endif
         }
-        MeshBytes m = read_mesh_bytes(bytes, f);
-        json j = analysis_summary(analyze(m.mesh));
-        j["format"] = f;
+        io::Document doc = read_document(std::move(bytes), f);
+        json j = analysis_summary(analyze(doc.mesh()));
+        j["format"] = io::format_name(f);
         return from_json_text(j.dump());
     });
 }
 
 val embed(std::string bytes, std::string options_json, std::string format) {
     return guarded("embed", [&]() -> val {
-        std::string f = resolve_format(bytes, format);
+        io::Format f = resolve_format(bytes, format);
         json o = options_json.empty() ? json::object() : json::parse(options_json);
         if (!o.is_object()) throw Error(Status::invalid_argument, "embed options must be an object");
         EmbedOptions eo;
@@ -233,7 +236,7 @@ val embed(std::string bytes, std::string options_json, std::string format) {
             eo.global_layer = o["global_layer"].get<bool>();
         }
 
-        if (is_gltf(f)) {
+        if (io::is_asset_format(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
             gltf::AssetEmbedOptions ao;
             ao.embed = eo;
@@ -250,7 +253,7 @@ val embed(std::string bytes, std::string options_json, std::string format) {
                 ao.whole_asset = o["whole_asset"].get<bool>();
             }
             gltf::AssetEmbedResult ar = gltf::embed_memory(bytes.data(), bytes.size(), ao,
-                                                           f == "gltf" ? gltf::Format::gltf : gltf::Format::glb);
+                                                           f == io::Format::gltf ? gltf::Format::gltf : gltf::Format::glb);
             val r = val::object();
             r.set("bytes", typed_copy("Uint8Array", reinterpret_cast<const std::uint8_t*>(ar.output.data()), ar.output.size()));
             r.set("record", ar.record_json);
@@ -260,11 +263,11 @@ val embed(std::string bytes, std::string options_json, std::string format) {
             no_gltf();
 #endif
         }
-        MeshBytes m = read_mesh_bytes(bytes, f);
-        EmbedResult er = meshmark::embed(m.mesh, eo);
-        std::string out_bytes = write_mesh_bytes(m, er.positions.data());
+        io::Document doc = read_document(std::move(bytes), f);
+        EmbedResult er = meshmark::embed(doc.mesh(), eo);
+        std::string out_bytes = doc.encode(f, er.positions.data());
         json summary;
-        summary["format"] = f;
+        summary["format"] = io::format_name(f);
         summary["psnr"] = er.psnr;
         summary["iterations"] = er.iterations;
         summary["bits"] = er.record.bits;
@@ -295,9 +298,9 @@ val analyze_mesh_value(const Mesh& mesh, const std::string& name, int index, con
 
 val analyze_bytes(std::string bytes, std::string format) {
     return guarded("analyze", [&]() -> val {
-        std::string f = resolve_format(bytes, format);
+        io::Format f = resolve_format(bytes, format);
         val meshes = val::array();
-        if (is_gltf(f)) {
+        if (io::is_asset_format(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
             gltf::Asset asset = gltf::Asset::read_memory(bytes.data(), bytes.size());
             for (const gltf::MeshPart& part : asset.meshes()) {
@@ -323,11 +326,11 @@ val analyze_bytes(std::string bytes, std::string format) {
             no_gltf();
 #endif
         } else {
-            MeshBytes m = read_mesh_bytes(bytes, f);
-            meshes.call<void>("push", analyze_mesh_value(m.mesh, "", 0, Params()));
+            io::Document doc = read_document(std::move(bytes), f);
+            meshes.call<void>("push", analyze_mesh_value(doc.mesh(), "", 0, Params()));
         }
         val r = val::object();
-        r.set("format", f);
+        r.set("format", io::format_name(f));
         r.set("meshes", meshes);
         return r;
     });
