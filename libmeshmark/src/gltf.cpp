@@ -46,6 +46,14 @@ using json = nlohmann::ordered_json;
 
 namespace {
 
+// glTF's numbers: accessor component types, buffer view targets, the GLB
+// container's magic, version and chunk types.
+constexpr int kByte = 5120, kUnsignedByte = 5121, kShort = 5122, kUnsignedShort = 5123, kUnsignedInt = 5125,
+              kFloat = 5126;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+constexpr const char* kGlbMagic = "glTF";
+constexpr std::uint32_t kGlbVersion = 2, kChunkJson = 0x4E4F534Au, kChunkBin = 0x004E4942u;
+
 [[noreturn]] void bad(const std::string& what) { throw Error(Status::invalid_mesh, what); }
 
 std::string lower(std::string s) {
@@ -185,9 +193,9 @@ bool is_meshopt_fallback(const json& buffer) {
 
 int component_size(int ct) {
     switch (ct) {
-        case 5120: case 5121: return 1;
-        case 5122: case 5123: return 2;
-        case 5125: case 5126: return 4;
+        case kByte: case kUnsignedByte: return 1;
+        case kShort: case kUnsignedShort: return 2;
+        case kUnsignedInt: case kFloat: return 4;
         default: return 0;
     }
 }
@@ -205,12 +213,12 @@ int type_components(const std::string& t) {
 
 double read_component(const unsigned char* p, int ct, bool normalized) {
     switch (ct) {
-        case 5126: { float f; std::memcpy(&f, p, 4); return f; }
-        case 5120: { std::int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
-        case 5121: { std::uint8_t v = *p; return normalized ? v / 255.0 : v; }
-        case 5122: { std::int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
-        case 5123: { std::uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
-        case 5125: { std::uint32_t v; std::memcpy(&v, p, 4); return normalized ? v / 4294967295.0 : v; }
+        case kFloat: { float f; std::memcpy(&f, p, 4); return f; }
+        case kByte: { std::int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
+        case kUnsignedByte: { std::uint8_t v = *p; return normalized ? v / 255.0 : v; }
+        case kShort: { std::int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
+        case kUnsignedShort: { std::uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
+        case kUnsignedInt: { std::uint32_t v; std::memcpy(&v, p, 4); return normalized ? v / 4294967295.0 : v; }
         default: return 0;
     }
 }
@@ -223,12 +231,12 @@ void encode_component(unsigned char* p, int ct, bool normalized, double v) {
         return std::min(hi, std::max(lo, x));
     };
     switch (ct) {
-        case 5126: { float f = static_cast<float>(v); std::memcpy(p, &f, 4); break; }
-        case 5120: { std::int8_t x = static_cast<std::int8_t>(q(-128, 127, 127)); std::memcpy(p, &x, 1); break; }
-        case 5121: { std::uint8_t x = static_cast<std::uint8_t>(q(0, 255, 255)); *p = x; break; }
-        case 5122: { std::int16_t x = static_cast<std::int16_t>(q(-32768, 32767, 32767)); std::memcpy(p, &x, 2); break; }
-        case 5123: { std::uint16_t x = static_cast<std::uint16_t>(q(0, 65535, 65535)); std::memcpy(p, &x, 2); break; }
-        case 5125: { std::uint32_t x = static_cast<std::uint32_t>(q(0, 4294967295.0, 4294967295.0)); std::memcpy(p, &x, 4); break; }
+        case kFloat: { float f = static_cast<float>(v); std::memcpy(p, &f, 4); break; }
+        case kByte: { std::int8_t x = static_cast<std::int8_t>(q(-128, 127, 127)); std::memcpy(p, &x, 1); break; }
+        case kUnsignedByte: { std::uint8_t x = static_cast<std::uint8_t>(q(0, 255, 255)); *p = x; break; }
+        case kShort: { std::int16_t x = static_cast<std::int16_t>(q(-32768, 32767, 32767)); std::memcpy(p, &x, 2); break; }
+        case kUnsignedShort: { std::uint16_t x = static_cast<std::uint16_t>(q(0, 65535, 65535)); std::memcpy(p, &x, 2); break; }
+        case kUnsignedInt: { std::uint32_t x = static_cast<std::uint32_t>(q(0, 4294967295.0, 4294967295.0)); std::memcpy(p, &x, 4); break; }
         default: break;
     }
 }
@@ -332,6 +340,21 @@ struct MeshData {
     std::vector<int> prims;                        // indices into Impl::prims (used ones)
 };
 
+// What a write builds up: the document and buffers being written, new
+// buffer views, and per source the new stored positions and which of its
+// vertices moved.
+struct Work {
+    json doc;
+    std::vector<std::string> buffers;
+    std::map<int, std::string> view_replace;   // bufferView -> new bytes
+    std::vector<std::pair<int, std::string>> new_views;  // (json index, bytes), appended to buffer 0
+    std::map<int, int> new_view_target;                  // json index -> bufferView target
+    std::vector<std::vector<double>> newpos;  // per source: new stored positions (empty: unchanged)
+    std::vector<std::vector<char>> moved;     // per source: which stored vertices moved
+    std::vector<int> decompress_views;        // Draco views written as plain accessors
+    WriteStats stats;
+};
+
 // The mesh's surface vertices: every stored vertex of its sources welded by
 // exact position (weld.hpp), a stored -0 taken as 0.
 void weld_sources(const std::vector<Source>& sources, MeshData& md, MeshPart& part) {
@@ -391,6 +414,28 @@ struct Asset::Impl {
                        const WriteOptions& options, WriteStats* stats,
                        const std::string* external_stem,
                        std::vector<std::pair<std::string, std::string>>* side_files) const;
+
+    // encode's stages
+    void check_write(const std::vector<std::vector<double>>& positions, const WriteOptions& opt) const;
+    void map_to_stored(const std::vector<std::vector<double>>& positions, Work& w) const;
+    void write_plain_positions(Work& w) const;
+    std::vector<const std::vector<std::uint32_t>*> source_triangles(int s) const;
+    std::size_t rotate_plain_accessor(Work& w, int acc, std::size_t s, const std::vector<V3>& n_old,
+                                      const std::vector<V3>& n_new) const;
+    void rotate_plain_normals(Work& w) const;
+    int source_of_blob(std::size_t b) const;
+    void move_draco_positions(const DracoBlob& blob, int s, draco::Mesh& mesh, const WriteOptions& opt, Work& w) const;
+    void rotate_draco_normals(int s, draco::Mesh& mesh, Work& w) const;
+    void write_plain_attribute(const draco::Mesh& mesh, int att_id, long long acc, bool is_position, Work& w) const;
+    void write_plain_indices(const draco::Mesh& mesh, long long acc, Work& w) const;
+    void decompress_draco(const DracoBlob& blob, int s, const draco::Mesh& mesh, Work& w) const;
+    void reencode_draco(const DracoBlob& blob, int s, const draco::Mesh& mesh, const WriteOptions& opt, Work& w) const;
+    void write_draco(const WriteOptions& opt, Work& w) const;
+    std::string lay_out_buffer(std::size_t b, const std::set<int>& drop_views, Work& w) const;
+    void lay_out_buffers(Work& w) const;
+    std::string serialise_glb(Work& w) const;
+    std::string serialise_gltf(Work& w, const std::string* external_stem,
+                               std::vector<std::pair<std::string, std::string>>* side_files) const;
 };
 
 Asset::Asset() : impl_(new Impl) {}
@@ -439,13 +484,13 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
     std::string json_text;
     std::string bin;
     bool glb = false;
-    if (bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0) {
+    if (bytes.size() >= 4 && bytes.compare(0, 4, kGlbMagic) == 0) {
         glb = true;
         if (bytes.size() < 12) bad("truncated .glb: " + std::to_string(bytes.size()) + " bytes, the header needs 12");
         std::uint32_t version, length;
         std::memcpy(&version, bytes.data() + 4, 4);
         std::memcpy(&length, bytes.data() + 8, 4);
-        if (version != 2) bad(".glb container version " + std::to_string(version) + " (only 2 is supported)");
+        if (version != kGlbVersion) bad(".glb container version " + std::to_string(version) + " (only 2 is supported)");
         if (length > bytes.size())
             bad("truncated .glb: header says " + std::to_string(length) + " bytes, the data has " +
                 std::to_string(bytes.size()));
@@ -460,9 +505,9 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
                 bad("truncated .glb: chunk " + std::to_string(chunk) + " declares " + std::to_string(clen) +
                     " bytes, only " + std::to_string(length - pos - 8) + " remain");
             if (chunk == 0) {
-                if (ctype != 0x4E4F534Au) bad(".glb: the first chunk is not JSON");
+                if (ctype != kChunkJson) bad(".glb: the first chunk is not JSON");
                 json_text = bytes.substr(pos + 8, clen);
-            } else if (chunk == 1 && ctype == 0x004E4942u) {
+            } else if (chunk == 1 && ctype == kChunkBin) {
                 bin = bytes.substr(pos + 8, clen);
             }
             pos += 8 + clen;
@@ -717,7 +762,7 @@ std::vector<double> Asset::Impl::read_accessor(long long acc, const std::string&
                 buffers[static_cast<std::size_t>(need_int(v, "buffer", aw))].data());
         };
         int ict = static_cast<int>(need_int(si, "componentType", aw));
-        if (ict != 5121 && ict != 5123 && ict != 5125) bad(aw + ": bad index componentType");
+        if (ict != kUnsignedByte && ict != kUnsignedShort && ict != kUnsignedInt) bad(aw + ": bad index componentType");
         std::size_t ioff = 0, voff = 0;
         const unsigned char* ib = view_bytes(si, "indices", static_cast<std::size_t>(component_size(ict)), ioff);
         const unsigned char* vb = view_bytes(sv, "values", static_cast<std::size_t>(cs * L.comps), voff);
@@ -735,7 +780,7 @@ std::vector<std::uint32_t> Asset::Impl::read_indices(long long acc, const std::s
     Layout L = layout(acc, where);
     std::string aw = where + ": indices accessor " + std::to_string(acc);
     if (L.comps != 1) bad(aw + " is not SCALAR");
-    if (L.ct != 5121 && L.ct != 5123 && L.ct != 5125) bad(aw + " componentType " + std::to_string(L.ct) + " is not an unsigned integer");
+    if (L.ct != kUnsignedByte && L.ct != kUnsignedShort && L.ct != kUnsignedInt) bad(aw + " componentType " + std::to_string(L.ct) + " is not an unsigned integer");
     if (L.normalized) bad(aw + " is normalized");
     std::vector<double> v = read_accessor(acc, where);
     std::vector<std::uint32_t> out(v.size());
@@ -952,7 +997,7 @@ void Asset::Impl::build() {
                 auto it = source_of_accessor.find(pos_acc);
                 Layout L = layout(pos_acc, pw + " POSITION");
                 if (L.comps != 3) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " is not VEC3");
-                if (L.ct != 5126) part.quantized = true;
+                if (L.ct != kFloat) part.quantized = true;
                 if (it == source_of_accessor.end()) {
                     Source s;
                     s.accessor = static_cast<int>(pos_acc);
@@ -1060,13 +1105,6 @@ void Asset::Impl::build() {
 // ---------------------------------------------------------------- writing
 namespace {
 
-struct Work {
-    json doc;
-    std::vector<std::string> buffers;
-    std::map<int, std::string> view_replace;   // bufferView -> new bytes
-    std::vector<std::pair<int, std::string>> new_views;  // (json index, bytes), appended to buffer 0
-    std::map<int, int> new_view_target;                  // json index -> bufferView target
-};
 
 // Per-vertex angle-weighted normals of a source at positions P (3 per vertex).
 void vertex_normals(const std::vector<const std::vector<std::uint32_t>*>& tri_lists, const std::vector<double>& P,
@@ -1119,7 +1157,7 @@ void update_bounds(json& a, const Layout& L, const std::vector<std::string>& now
             hi[static_cast<std::size_t>(c)] = std::max(hi[static_cast<std::size_t>(c)], raw);
         }
     bool norm_domain = false;
-    if (L.ct != 5126 && L.normalized && a.contains("min") && a["min"].is_array() && !a["min"].empty() &&
+    if (L.ct != kFloat && L.normalized && a.contains("min") && a["min"].is_array() && !a["min"].empty() &&
         a["min"][0].is_number()) {
         const auto* ob = reinterpret_cast<const unsigned char*>(before[static_cast<std::size_t>(L.buffer)].data());
         double raw0 = std::numeric_limits<double>::infinity();
@@ -1128,7 +1166,7 @@ void update_bounds(json& a, const Layout& L, const std::vector<std::string>& now
     }
     json mn = json::array(), mx = json::array();
     for (std::size_t c = 0; c < lo.size(); ++c) {
-        if (L.ct == 5126) {
+        if (L.ct == kFloat) {
             mn.push_back(lo[c]);
             mx.push_back(hi[c]);
         } else if (norm_domain) {
@@ -1359,24 +1397,15 @@ bool Asset::Impl::holds_meshopt_data(std::size_t b) const {
     return false;
 }
 
-std::string Asset::Impl::encode(const std::vector<std::vector<double>>& positions, Format format,
-                                const WriteOptions& opt, WriteStats* stats_out,
-                                const std::string* external_stem,
-                                std::vector<std::pair<std::string, std::string>>* side_files) const {
+// ---- writing: the stages of Impl::encode, in their order
+
+void Asset::Impl::check_write(const std::vector<std::vector<double>>& positions, const WriteOptions& opt) const {
     if (surface_only) throw Error(Status::invalid_argument, "an asset made of a surface read from another format cannot be written as glTF");
     if (opt.draco_qp < 0 || opt.draco_qp > 30)
         throw Error(Status::invalid_argument, "draco_qp " + std::to_string(opt.draco_qp) + " is outside 1..30");
     if (positions.size() > parts.size())
         throw Error(Status::invalid_argument, "positions given for " + std::to_string(positions.size()) +
                                                   " meshes, the asset has " + std::to_string(parts.size()));
-    WriteStats stats;
-    Work w;
-    w.doc = doc;
-    w.buffers = buffers;
-
-    // new stored positions per source
-    std::vector<std::vector<double>> newpos(sources.size());
-    std::vector<std::vector<char>> moved(sources.size());
     for (std::size_t k = 0; k < positions.size(); ++k) {
         if (positions[k].empty()) continue;
         const MeshPart& part = parts[k];
@@ -1388,53 +1417,106 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                                                       std::to_string(part.surface.positions.size()));
         for (double v : positions[k])
             if (!std::isfinite(v)) throw Error(Status::invalid_argument, "mesh " + std::to_string(k) + ": non-finite position");
+    }
+}
+
+// Every stored copy of a welded vertex gets its new position.
+void Asset::Impl::map_to_stored(const std::vector<std::vector<double>>& positions, Work& w) const {
+    w.newpos.assign(sources.size(), {});
+    w.moved.assign(sources.size(), {});
+    for (std::size_t k = 0; k < positions.size(); ++k) {
+        if (positions[k].empty()) continue;
         const MeshData& md = mesh_data[k];
         for (std::size_t si = 0; si < md.sources.size(); ++si) {
             int s = md.sources[si];
             const Source& src = sources[static_cast<std::size_t>(s)];
-            std::vector<double>& np = newpos[static_cast<std::size_t>(s)];
+            std::vector<double>& np = w.newpos[static_cast<std::size_t>(s)];
             np.resize(3 * src.count);
             for (std::size_t i = 0; i < src.count; ++i)
                 for (int c = 0; c < 3; ++c) np[3 * i + c] = positions[k][3 * md.weld[si][i] + c];
         }
     }
+}
 
-    // plain sources: write in place, collect moved vertices (as stored)
+// Plain POSITION accessors written in place; the moved vertices noted, and
+// their new positions taken as stored (what a reader will see).
+void Asset::Impl::write_plain_positions(Work& w) const {
     for (std::size_t s = 0; s < sources.size(); ++s) {
         const Source& src = sources[s];
-        if (newpos[s].empty() || src.draco) continue;
+        if (w.newpos[s].empty() || src.draco) continue;
         Layout L = layout(src.accessor, "POSITION");
         int cs = component_size(L.ct);
         auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
-        moved[s].assign(src.count, 0);
+        w.moved[s].assign(src.count, 0);
         std::vector<double> stored(3 * src.count);
         for (std::size_t i = 0; i < src.count; ++i) {
             for (int c = 0; c < 3; ++c) {
                 unsigned char* p = base + L.offset + i * L.stride + c * cs;
                 unsigned char tmp[4];
-                encode_component(tmp, L.ct, L.normalized, newpos[s][3 * i + c]);
+                encode_component(tmp, L.ct, L.normalized, w.newpos[s][3 * i + c]);
                 if (std::memcmp(tmp, p, static_cast<std::size_t>(cs)) != 0) {
                     std::memcpy(p, tmp, static_cast<std::size_t>(cs));
-                    moved[s][i] = 1;
+                    w.moved[s][i] = 1;
                 }
                 stored[3 * i + c] = read_component(p, L.ct, L.normalized);
             }
-            if (moved[s][i]) ++stats.positions_written;
+            if (w.moved[s][i]) ++w.stats.positions_written;
         }
-        newpos[s] = stored;  // what a reader will see
+        w.newpos[s] = stored;
         update_bounds(w.doc["accessors"][static_cast<std::size_t>(src.accessor)], L, w.buffers, buffers, src.count);
     }
+}
 
-    // normals / tangents of moved plain vertices: rotate with the surface
+// The triangle lists of the used primitives drawn from source s.
+std::vector<const std::vector<std::uint32_t>*> Asset::Impl::source_triangles(int s) const {
+    std::vector<const std::vector<std::uint32_t>*> lists;
+    for (const Prim& p : prims)
+        if (p.used && p.source == s) lists.push_back(&p.tris);
+    return lists;
+}
+
+// Normals or tangents of a plain accessor rotated, at the moved vertices of
+// source s, as their surface turned (n_old to n_new), their length kept.
+// Returns how many vertices' values changed.
+std::size_t Asset::Impl::rotate_plain_accessor(Work& w, int acc, std::size_t s, const std::vector<V3>& n_old,
+                                               const std::vector<V3>& n_new) const {
+    Layout L = layout(acc, "NORMAL/TANGENT");
+    int cs = component_size(L.ct);
+    auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
+    std::size_t changed_count = 0;
+    for (std::size_t i = 0; i < sources[s].count && i < L.count; ++i) {
+        if (!w.moved[s][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
+        unsigned char* e = base + L.offset + i * L.stride;
+        V3 v{read_component(e, L.ct, L.normalized), read_component(e + cs, L.ct, L.normalized),
+             read_component(e + 2 * cs, L.ct, L.normalized)};
+        V3 r = rotate(n_old[i], n_new[i], v);
+        double l = norm(r), l0 = norm(v);
+        if (l > 0 && l0 > 0)
+            for (int c = 0; c < 3; ++c) r[c] *= l0 / l;  // keep the stored length (unit for glTF)
+        bool changed = false;
+        for (int c = 0; c < 3; ++c) {
+            unsigned char tmp[4];
+            encode_component(tmp, L.ct, L.normalized, r[c]);
+            if (std::memcmp(tmp, e + c * cs, static_cast<std::size_t>(cs)) != 0) {
+                std::memcpy(e + c * cs, tmp, static_cast<std::size_t>(cs));
+                changed = true;
+            }
+        }
+        if (changed) ++changed_count;
+    }
+    update_bounds(w.doc["accessors"][static_cast<std::size_t>(acc)], L, w.buffers, buffers, L.count);
+    return changed_count;
+}
+
+// Normals and tangents of moved plain vertices turn with their surface.
+void Asset::Impl::rotate_plain_normals(Work& w) const {
     for (std::size_t s = 0; s < sources.size(); ++s) {
         const Source& src = sources[s];
-        if (src.draco || moved[s].empty()) continue;
-        std::vector<const std::vector<std::uint32_t>*> lists;
-        for (const Prim& p : prims)
-            if (p.used && p.source == static_cast<int>(s)) lists.push_back(&p.tris);
+        if (src.draco || w.moved[s].empty()) continue;
+        const auto lists = source_triangles(static_cast<int>(s));
         std::vector<V3> n_old, n_new;
-        vertex_normals(lists, src.pos, src.count, moved[s], n_old);
-        vertex_normals(lists, newpos[s], src.count, moved[s], n_new);
+        vertex_normals(lists, src.pos, src.count, w.moved[s], n_old);
+        vertex_normals(lists, w.newpos[s], src.count, w.moved[s], n_new);
         std::set<int> done;
         for (const Prim& p : prims) {
             if (!p.used || p.source != static_cast<int>(s)) continue;
@@ -1442,272 +1524,373 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
                 int acc = which == 0 ? p.normal : p.tangent;
                 if (acc < 0 || done.count(acc)) continue;
                 done.insert(acc);
-                Layout L = layout(acc, "NORMAL/TANGENT");
-                int cs = component_size(L.ct);
-                auto* base = reinterpret_cast<unsigned char*>(&w.buffers[static_cast<std::size_t>(L.buffer)][0]);
-                for (std::size_t i = 0; i < src.count && i < L.count; ++i) {
-                    if (!moved[s][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
-                    unsigned char* e = base + L.offset + i * L.stride;
-                    V3 v{read_component(e, L.ct, L.normalized), read_component(e + cs, L.ct, L.normalized),
-                         read_component(e + 2 * cs, L.ct, L.normalized)};
-                    V3 r = rotate(n_old[i], n_new[i], v);
-                    double l = norm(r), l0 = norm(v);
-                    if (l > 0 && l0 > 0)
-                        for (int c = 0; c < 3; ++c) r[c] *= l0 / l;  // keep the stored length (unit for glTF)
-                    bool changed = false;
-                    for (int c = 0; c < 3; ++c) {
-                        unsigned char tmp[4];
-                        encode_component(tmp, L.ct, L.normalized, r[c]);
-                        if (std::memcmp(tmp, e + c * cs, static_cast<std::size_t>(cs)) != 0) {
-                            std::memcpy(e + c * cs, tmp, static_cast<std::size_t>(cs));
-                            changed = true;
-                        }
-                    }
-                    if (changed) ++(which == 0 ? stats.normals_updated : stats.tangents_updated);
-                }
-                update_bounds(w.doc["accessors"][static_cast<std::size_t>(acc)], L, w.buffers, buffers, L.count);
+                const std::size_t n = rotate_plain_accessor(w, acc, s, n_old, n_new);
+                (which == 0 ? w.stats.normals_updated : w.stats.tangents_updated) += n;
             }
         }
     }
+}
 
-    // Draco blobs
-    std::map<int, std::size_t> blob_points;  // bufferView -> decoded points of the new data
-    std::vector<int> decompress_views;
+int Asset::Impl::source_of_blob(std::size_t b) const {
+    int s = -1;
+    for (std::size_t k = 0; k < sources.size(); ++k)
+        if (sources[k].draco && sources[k].blob == static_cast<int>(b)) s = static_cast<int>(k);
+    return s;
+}
+
+namespace {
+// A position snapped onto a Draco grid as Draco's quantizer and dequantizer
+// do, after clamping into its box, so that "moved" means moved in the output.
+float onto_draco_grid(float x, const DracoAttQuant& Q, int c) {
+    float lo = Q.origin[static_cast<std::size_t>(c)], hi = Q.origin[static_cast<std::size_t>(c)] + Q.range;
+    x = std::min(hi, std::max(lo, x));
+    float maxq = static_cast<float>((1u << Q.bits) - 1);
+    float inv_delta = maxq / Q.range, delta = Q.range / maxq;
+    float v = (x - lo) * inv_delta;
+    std::int32_t q = static_cast<std::int32_t>(std::floor(v + 0.5f));
+    return static_cast<float>(q) * delta + lo;
+}
+}  // namespace
+
+// The new positions of Draco source s set on its decoded mesh. The input's
+// quantization box is kept: positions the mark pushed outside it are clamped
+// onto it, so that the whole mesh stays on the input's grid (a new box would
+// move every vertex).
+void Asset::Impl::move_draco_positions(const DracoBlob& blob, int s, draco::Mesh& mesh, const WriteOptions& opt,
+                                       Work& w) const {
+    const Source& src = sources[static_cast<std::size_t>(s)];
+    std::vector<double>& P = w.newpos[static_cast<std::size_t>(s)];
+    std::vector<char>& moved = w.moved[static_cast<std::size_t>(s)];
+    const std::size_t np = mesh.num_points();
+    std::vector<float> pv(3 * np);
+    moved.assign(np, 0);
+    const DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(blob.pos_att)];
+    bool clamp = opt.draco_qp == 0 && !opt.no_draco && Q.bits > 0 && Q.origin.size() == 3;
+    for (std::size_t i = 0; i < np; ++i) {
+        for (int c = 0; c < 3; ++c) {
+            pv[3 * i + c] = static_cast<float>(P[3 * i + c]);
+            if (clamp) pv[3 * i + c] = onto_draco_grid(pv[3 * i + c], Q, c);
+            if (pv[3 * i + c] != static_cast<float>(src.pos[3 * i + c])) moved[i] = 1;
+            P[3 * i + c] = pv[3 * i + c];
+        }
+        if (moved[i]) ++w.stats.positions_written;
+    }
+    set_point_values(mesh.attribute(blob.pos_att), np, pv);
+}
+
+// Normals and tangents of the moved points of Draco source s turn with
+// their surface, their length kept.
+void Asset::Impl::rotate_draco_normals(int s, draco::Mesh& mesh, Work& w) const {
+    const Source& src = sources[static_cast<std::size_t>(s)];
+    const std::vector<char>& moved = w.moved[static_cast<std::size_t>(s)];
+    const std::size_t np = mesh.num_points();
+    std::set<int> natts, tatts;
+    for (const Prim& p : prims)
+        if (p.used && p.source == s) {
+            if (p.d_normal >= 0) natts.insert(p.d_normal);
+            if (p.d_tangent >= 0) tatts.insert(p.d_tangent);
+        }
+    const auto lists = source_triangles(s);
+    std::vector<V3> n_old, n_new;
+    vertex_normals(lists, src.pos, np, moved, n_old);
+    vertex_normals(lists, w.newpos[static_cast<std::size_t>(s)], np, moved, n_new);
+    for (int which = 0; which < 2; ++which) {
+        for (int att_id : which == 0 ? natts : tatts) {
+            draco::PointAttribute* att = mesh.attribute(att_id);
+            if (att->num_components() < 3) continue;
+            std::vector<float> vals = point_values(att, np);
+            int nc = att->num_components();
+            bool any = false;
+            for (std::size_t i = 0; i < np; ++i) {
+                if (!moved[i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
+                V3 v{vals[i * nc], vals[i * nc + 1], vals[i * nc + 2]};
+                V3 r = rotate(n_old[i], n_new[i], v);
+                double l = norm(r), l0 = norm(v);
+                if (l > 0 && l0 > 0)
+                    for (int c = 0; c < 3; ++c) r[c] *= l0 / l;
+                for (int c = 0; c < 3; ++c) vals[i * nc + c] = static_cast<float>(r[c]);
+                ++(which == 0 ? w.stats.normals_updated : w.stats.tangents_updated);
+                any = true;
+            }
+            if (any) set_point_values(att, np, vals);
+        }
+    }
+}
+
+namespace {
+// An accessor's min/max from the bytes written for it (POSITION needs them;
+// the others keep theirs only if they had them).
+void set_written_bounds(json& ja, const std::string& bytes, std::size_t np, int comps, int ct) {
+    int cs = component_size(ct);
+    std::vector<double> lo(static_cast<std::size_t>(comps), std::numeric_limits<double>::infinity());
+    std::vector<double> hi(static_cast<std::size_t>(comps), -std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < np; ++i)
+        for (int c = 0; c < comps; ++c) {
+            double v = read_component(reinterpret_cast<const unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false);
+            lo[static_cast<std::size_t>(c)] = std::min(lo[static_cast<std::size_t>(c)], v);
+            hi[static_cast<std::size_t>(c)] = std::max(hi[static_cast<std::size_t>(c)], v);
+        }
+    json mn = json::array(), mx = json::array();
+    for (int c = 0; c < comps && np > 0; ++c) {
+        if (ct == kFloat) {
+            mn.push_back(lo[static_cast<std::size_t>(c)]);
+            mx.push_back(hi[static_cast<std::size_t>(c)]);
+        } else {
+            mn.push_back(static_cast<long long>(lo[static_cast<std::size_t>(c)]));
+            mx.push_back(static_cast<long long>(hi[static_cast<std::size_t>(c)]));
+        }
+    }
+    if (np > 0) {
+        ja["min"] = mn;
+        ja["max"] = mx;
+    }
+}
+
+// A new buffer view for bytes, appended after the document's views.
+int add_view(Work& w, const std::string& bytes, int target) {
+    int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
+    w.new_views.push_back({vi, bytes});
+    w.new_view_target[vi] = target;
+    return vi;
+}
+}  // namespace
+
+// One attribute of a decoded Draco primitive written as a plain accessor.
+void Asset::Impl::write_plain_attribute(const draco::Mesh& mesh, int att_id, long long acc, bool is_position,
+                                        Work& w) const {
+    const std::size_t np = mesh.num_points();
+    const draco::PointAttribute* att = mesh.attribute(att_id);
+    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
+    int ct = ja["componentType"].get<int>();
+    int comps = type_components(ja["type"].get<std::string>());
+    bool normalized = ja.value("normalized", false);
+    int cs = component_size(ct);
+    std::string bytes(np * comps * cs, '\0');
+    std::vector<double> vals(static_cast<std::size_t>(att->num_components()));
+    for (std::size_t i = 0; i < np; ++i) {
+        att->ConvertValue<double>(att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))),
+                                  static_cast<std::int8_t>(att->num_components()), vals.data());
+        for (int c = 0; c < comps; ++c) {
+            double v = c < att->num_components() ? vals[static_cast<std::size_t>(c)] : 0.0;
+            if (normalized && att->data_type() != draco::DT_FLOAT32 && att->data_type() != draco::DT_FLOAT64)
+                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false, v);
+            else
+                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, normalized, v);
+        }
+    }
+    ja["bufferView"] = add_view(w, bytes, kArrayBuffer);
+    ja["count"] = np;
+    ja.erase("byteOffset");
+    if (is_position || ja.contains("min") || ja.contains("max")) set_written_bounds(ja, bytes, np, comps, ct);
+}
+
+// The indices of a decoded Draco primitive written as a plain accessor, of
+// a component type wide enough for its points.
+void Asset::Impl::write_plain_indices(const draco::Mesh& mesh, long long acc, Work& w) const {
+    const std::size_t np = mesh.num_points();
+    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
+    int ct = ja["componentType"].get<int>();
+    if (np > 65535 && ct != kUnsignedInt) ct = kUnsignedInt;
+    if (np > 255 && ct == kUnsignedByte) ct = kUnsignedShort;
+    ja["componentType"] = ct;
+    int cs = component_size(ct);
+    std::size_t nf = mesh.num_faces();
+    std::string bytes(nf * 3 * cs, '\0');
+    for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
+        for (int k = 0; k < 3; ++k)
+            encode_component(reinterpret_cast<unsigned char*>(&bytes[(f.value() * 3 + k) * cs]), ct, false,
+                             mesh.face(f)[k].value());
+    ja["bufferView"] = add_view(w, bytes, kElementArrayBuffer);
+    ja["count"] = nf * 3;
+    if (ja.contains("min") || ja.contains("max")) {
+        std::uint32_t lo = 0xffffffffu, hi = 0;
+        for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
+            for (int k = 0; k < 3; ++k) {
+                lo = std::min(lo, mesh.face(f)[k].value());
+                hi = std::max(hi, mesh.face(f)[k].value());
+            }
+        if (nf > 0) {
+            ja["min"] = json::array({lo});
+            ja["max"] = json::array({hi});
+        }
+    }
+    ja.erase("byteOffset");
+}
+
+// The primitives of Draco source s written as plain accessors (every
+// attribute, and the indices), their extension removed.
+void Asset::Impl::decompress_draco(const DracoBlob& blob, int s, const draco::Mesh& mesh, Work& w) const {
+    w.decompress_views.push_back(blob.buffer_view);
+    for (const Prim& p : prims) {
+        if (!p.used || p.source != s) continue;
+        json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
+        const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
+        for (auto it = dext["attributes"].begin(); it != dext["attributes"].end(); ++it) {
+            if (!jp["attributes"].contains(it.key())) continue;
+            long long acc = jp["attributes"][it.key()].get<long long>();
+            int att_id = mesh.GetAttributeIdByUniqueId(it.value().get<std::uint32_t>());
+            write_plain_attribute(mesh, att_id, acc, it.key() == "POSITION", w);
+        }
+        if (jp.contains("indices")) write_plain_indices(mesh, jp["indices"].get<long long>(), w);
+        jp["extensions"].erase("KHR_draco_mesh_compression");
+        if (jp["extensions"].empty()) jp.erase("extensions");
+    }
+    ++w.stats.draco_decompressed;
+}
+
+// Draco source s encoded again in place of its view, checked by decoding it,
+// and its primitives' accessor counts and POSITION bounds updated.
+void Asset::Impl::reencode_draco(const DracoBlob& blob, int s, const draco::Mesh& mesh, const WriteOptions& opt,
+                                 Work& w) const {
+    std::string bytes = draco_encode(mesh, blob, opt, blob.where);
+    std::unique_ptr<draco::Mesh> check = draco_decode_bytes(bytes, blob.where);
+    if (check->num_faces() != mesh.num_faces())
+        throw Error(Status::internal, blob.where + ": re-encoded Draco data has " + std::to_string(check->num_faces()) +
+                                          " faces instead of " + std::to_string(mesh.num_faces()));
+    if (blob.keep_order && check->num_points() != mesh.num_points())
+        throw Error(Status::internal, blob.where + ": re-encoding changed the point count of an order-dependent primitive");
+    w.view_replace[blob.buffer_view] = bytes;
+    ++w.stats.draco_reencoded;
+    std::size_t cnp = check->num_points();
+    int cpos = check->GetNamedAttributeId(draco::GeometryAttribute::POSITION);
+    std::array<double, 3> lo{}, hi{};
+    for (int c = 0; c < 3; ++c) { lo[c] = std::numeric_limits<double>::infinity(); hi[c] = -lo[c]; }
+    const draco::PointAttribute* pa = check->attribute(cpos);
+    for (std::size_t i = 0; i < cnp; ++i) {
+        float x[3];
+        pa->ConvertValue<float>(pa->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))), 3, x);
+        for (int c = 0; c < 3; ++c) { lo[c] = std::min(lo[c], static_cast<double>(x[c])); hi[c] = std::max(hi[c], static_cast<double>(x[c])); }
+    }
+    for (const Prim& p : prims) {
+        if (!p.used || p.source != s) continue;
+        json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
+        const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
+        for (auto it = jp["attributes"].begin(); it != jp["attributes"].end(); ++it) {
+            if (!dext.contains("attributes") || !dext["attributes"].contains(it.key())) continue;
+            json& ja = w.doc["accessors"][it.value().get<std::size_t>()];
+            ja["count"] = cnp;
+            if (it.key() == "POSITION" && (ja.contains("min") || ja.contains("max"))) {
+                ja["min"] = json::array({lo[0], lo[1], lo[2]});
+                ja["max"] = json::array({hi[0], hi[1], hi[2]});
+            }
+        }
+    }
+}
+
+namespace {
+// Once no primitive uses Draco any more, the extension leaves the asset's lists.
+void drop_unused_draco_extension(json& doc) {
+    for (const auto& m : doc["meshes"])
+        for (const auto& p : m["primitives"])
+            if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression")) return;
+    for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
+        if (!doc.contains(key)) continue;
+        json arr = json::array();
+        for (const auto& e : doc[key])
+            if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) arr.push_back(e);
+        if (arr.empty()) doc.erase(key);
+        else doc[key] = arr;
+    }
+}
+}  // namespace
+
+// Each Draco primitive's data: with new positions (normals and tangents
+// turned), or at another quantization, encoded again; or written plain.
+void Asset::Impl::write_draco(const WriteOptions& opt, Work& w) const {
     for (std::size_t b = 0; b < blobs.size(); ++b) {
         const DracoBlob& blob = blobs[b];
-        int s = -1;
-        for (std::size_t k = 0; k < sources.size(); ++k)
-            if (sources[k].draco && sources[k].blob == static_cast<int>(b)) s = static_cast<int>(k);
-        bool changed = s >= 0 && !newpos[static_cast<std::size_t>(s)].empty();
+        const int s = source_of_blob(b);
+        const bool changed = s >= 0 && !w.newpos[static_cast<std::size_t>(s)].empty();
         if (!changed && opt.draco_qp == 0 && !opt.no_draco) continue;
         draco::Mesh mesh;
         mesh.Copy(*blob.mesh);
-        std::size_t np = mesh.num_points();
         if (changed) {
-            const Source& src = sources[static_cast<std::size_t>(s)];
-            std::vector<double>& P = newpos[static_cast<std::size_t>(s)];
-            std::vector<float> pv(3 * np);
-            moved[static_cast<std::size_t>(s)].assign(np, 0);
-            // keep the input's quantization box: positions the mark pushed
-            // outside it are clamped onto it, so that the whole mesh stays on
-            // the input's grid (a new box would move every vertex)
-            const DracoAttQuant& Q = blob.quant[static_cast<std::size_t>(blob.pos_att)];
-            bool clamp = opt.draco_qp == 0 && !opt.no_draco && Q.bits > 0 && Q.origin.size() == 3;
-            for (std::size_t i = 0; i < np; ++i) {
-                for (int c = 0; c < 3; ++c) {
-                    pv[3 * i + c] = static_cast<float>(P[3 * i + c]);
-                    if (clamp) {
-                        float lo = Q.origin[static_cast<std::size_t>(c)], hi = Q.origin[static_cast<std::size_t>(c)] + Q.range;
-                        float x = std::min(hi, std::max(lo, pv[3 * i + c]));
-                        // snap onto the grid as Draco's quantizer and dequantizer do, so
-                        // that "moved" (and the normals rotated) means moved in the output
-                        float maxq = static_cast<float>((1u << Q.bits) - 1);
-                        float inv_delta = maxq / Q.range, delta = Q.range / maxq;
-                        float v = (x - lo) * inv_delta;
-                        std::int32_t q = static_cast<std::int32_t>(std::floor(v + 0.5f));
-                        pv[3 * i + c] = static_cast<float>(q) * delta + lo;
-                    }
-                    if (pv[3 * i + c] != static_cast<float>(src.pos[3 * i + c])) moved[static_cast<std::size_t>(s)][i] = 1;
-                    P[3 * i + c] = pv[3 * i + c];
-                }
-                if (moved[static_cast<std::size_t>(s)][i]) ++stats.positions_written;
-            }
-            set_point_values(mesh.attribute(blob.pos_att), np, pv);
-            // normals / tangents of moved points
-            std::vector<const std::vector<std::uint32_t>*> lists;
-            std::set<int> natts, tatts;
-            for (const Prim& p : prims)
-                if (p.used && p.source == s) {
-                    lists.push_back(&p.tris);
-                    if (p.d_normal >= 0) natts.insert(p.d_normal);
-                    if (p.d_tangent >= 0) tatts.insert(p.d_tangent);
-                }
-            std::vector<V3> n_old, n_new;
-            vertex_normals(lists, src.pos, np, moved[static_cast<std::size_t>(s)], n_old);
-            vertex_normals(lists, P, np, moved[static_cast<std::size_t>(s)], n_new);
-            for (int which = 0; which < 2; ++which) {
-                for (int att_id : which == 0 ? natts : tatts) {
-                    draco::PointAttribute* att = mesh.attribute(att_id);
-                    if (att->num_components() < 3) continue;
-                    std::vector<float> vals = point_values(att, np);
-                    int nc = att->num_components();
-                    bool any = false;
-                    for (std::size_t i = 0; i < np; ++i) {
-                        if (!moved[static_cast<std::size_t>(s)][i] || norm(n_old[i]) == 0 || norm(n_new[i]) == 0) continue;
-                        V3 v{vals[i * nc], vals[i * nc + 1], vals[i * nc + 2]};
-                        V3 r = rotate(n_old[i], n_new[i], v);
-                        double l = norm(r), l0 = norm(v);
-                        if (l > 0 && l0 > 0)
-                            for (int c = 0; c < 3; ++c) r[c] *= l0 / l;
-                        for (int c = 0; c < 3; ++c) vals[i * nc + c] = static_cast<float>(r[c]);
-                        ++(which == 0 ? stats.normals_updated : stats.tangents_updated);
-                        any = true;
-                    }
-                    if (any) set_point_values(att, np, vals);
-                }
-            }
+            move_draco_positions(blob, s, mesh, opt, w);
+            rotate_draco_normals(s, mesh, w);
         }
-        if (opt.no_draco) {
-            decompress_views.push_back(blob.buffer_view);
-            // write every attribute and the indices as plain accessors
-            for (const Prim& p : prims) {
-                if (!p.used || p.source != s) continue;
-                json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
-                const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
-                std::string pw = "mesh " + std::to_string(p.mesh) + " primitive " + std::to_string(p.index);
-                for (auto it = dext["attributes"].begin(); it != dext["attributes"].end(); ++it) {
-                    if (!jp["attributes"].contains(it.key())) continue;
-                    long long acc = jp["attributes"][it.key()].get<long long>();
-                    int att_id = mesh.GetAttributeIdByUniqueId(it.value().get<std::uint32_t>());
-                    const draco::PointAttribute* att = mesh.attribute(att_id);
-                    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
-                    int ct = ja["componentType"].get<int>();
-                    int comps = type_components(ja["type"].get<std::string>());
-                    bool normalized = ja.value("normalized", false);
-                    int cs = component_size(ct);
-                    std::string bytes(np * comps * cs, '\0');
-                    std::vector<double> vals(static_cast<std::size_t>(att->num_components()));
-                    for (std::size_t i = 0; i < np; ++i) {
-                        att->ConvertValue<double>(att->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))),
-                                                  static_cast<std::int8_t>(att->num_components()), vals.data());
-                        for (int c = 0; c < comps; ++c) {
-                            double v = c < att->num_components() ? vals[static_cast<std::size_t>(c)] : 0.0;
-                            if (normalized && att->data_type() != draco::DT_FLOAT32 && att->data_type() != draco::DT_FLOAT64)
-                                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false, v);
-                            else
-                                encode_component(reinterpret_cast<unsigned char*>(&bytes[(i * comps + c) * cs]), ct, normalized, v);
-                        }
-                    }
-                    int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
-                    w.new_views.push_back({vi, bytes});
-                    w.new_view_target[vi] = 34962;
-                    ja["bufferView"] = vi;
-                    ja["count"] = np;
-                    ja.erase("byteOffset");
-                    if (it.key() == "POSITION" || ja.contains("min") || ja.contains("max")) {
-                        // bounds of what was written (POSITION needs them; the
-                        // others keep theirs only if they had them)
-                        std::vector<double> lo(static_cast<std::size_t>(comps), std::numeric_limits<double>::infinity());
-                        std::vector<double> hi(static_cast<std::size_t>(comps), -std::numeric_limits<double>::infinity());
-                        for (std::size_t i = 0; i < np; ++i)
-                            for (int c = 0; c < comps; ++c) {
-                                double v = read_component(reinterpret_cast<const unsigned char*>(&bytes[(i * comps + c) * cs]), ct, false);
-                                lo[static_cast<std::size_t>(c)] = std::min(lo[static_cast<std::size_t>(c)], v);
-                                hi[static_cast<std::size_t>(c)] = std::max(hi[static_cast<std::size_t>(c)], v);
-                            }
-                        json mn = json::array(), mx = json::array();
-                        for (int c = 0; c < comps && np > 0; ++c) {
-                            if (ct == 5126) {
-                                mn.push_back(lo[static_cast<std::size_t>(c)]);
-                                mx.push_back(hi[static_cast<std::size_t>(c)]);
-                            } else {
-                                mn.push_back(static_cast<long long>(lo[static_cast<std::size_t>(c)]));
-                                mx.push_back(static_cast<long long>(hi[static_cast<std::size_t>(c)]));
-                            }
-                        }
-                        if (np > 0) {
-                            ja["min"] = mn;
-                            ja["max"] = mx;
-                        }
-                    }
-                }
-                if (jp.contains("indices")) {
-                    long long acc = jp["indices"].get<long long>();
-                    json& ja = w.doc["accessors"][static_cast<std::size_t>(acc)];
-                    int ct = ja["componentType"].get<int>();
-                    if (np > 65535 && ct != 5125) ct = 5125;
-                    if (np > 255 && ct == 5121) ct = 5123;
-                    ja["componentType"] = ct;
-                    int cs = component_size(ct);
-                    std::size_t nf = mesh.num_faces();
-                    std::string bytes(nf * 3 * cs, '\0');
-                    for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
-                        for (int k = 0; k < 3; ++k)
-                            encode_component(reinterpret_cast<unsigned char*>(&bytes[(f.value() * 3 + k) * cs]), ct, false,
-                                             mesh.face(f)[k].value());
-                    int vi = static_cast<int>(w.doc["bufferViews"].size() + w.new_views.size());
-                    w.new_views.push_back({vi, bytes});
-                    w.new_view_target[vi] = 34963;
-                    ja["bufferView"] = vi;
-                    ja["count"] = nf * 3;
-                    if (ja.contains("min") || ja.contains("max")) {
-                        std::uint32_t lo = 0xffffffffu, hi = 0;
-                        for (draco::FaceIndex f(0); f < mesh.num_faces(); ++f)
-                            for (int k = 0; k < 3; ++k) {
-                                lo = std::min(lo, mesh.face(f)[k].value());
-                                hi = std::max(hi, mesh.face(f)[k].value());
-                            }
-                        if (nf > 0) {
-                            ja["min"] = json::array({lo});
-                            ja["max"] = json::array({hi});
-                        }
-                    }
-                    ja.erase("byteOffset");
-                }
-                jp["extensions"].erase("KHR_draco_mesh_compression");
-                if (jp["extensions"].empty()) jp.erase("extensions");
-            }
-            ++stats.draco_decompressed;
-            continue;
-        }
-        std::string bytes = draco_encode(mesh, blob, opt, blob.where);
-        std::unique_ptr<draco::Mesh> check = draco_decode_bytes(bytes, blob.where);
-        if (check->num_faces() != mesh.num_faces())
-            throw Error(Status::internal, blob.where + ": re-encoded Draco data has " + std::to_string(check->num_faces()) +
-                                              " faces instead of " + std::to_string(mesh.num_faces()));
-        if (blob.keep_order && check->num_points() != np)
-            throw Error(Status::internal, blob.where + ": re-encoding changed the point count of an order-dependent primitive");
-        w.view_replace[blob.buffer_view] = bytes;
-        ++stats.draco_reencoded;
-        // update counts and bounds of the primitives' accessors
-        std::size_t cnp = check->num_points();
-        int cpos = check->GetNamedAttributeId(draco::GeometryAttribute::POSITION);
-        std::array<double, 3> lo{}, hi{};
-        for (int c = 0; c < 3; ++c) { lo[c] = std::numeric_limits<double>::infinity(); hi[c] = -lo[c]; }
-        const draco::PointAttribute* pa = check->attribute(cpos);
-        for (std::size_t i = 0; i < cnp; ++i) {
-            float x[3];
-            pa->ConvertValue<float>(pa->mapped_index(draco::PointIndex(static_cast<std::uint32_t>(i))), 3, x);
-            for (int c = 0; c < 3; ++c) { lo[c] = std::min(lo[c], static_cast<double>(x[c])); hi[c] = std::max(hi[c], static_cast<double>(x[c])); }
-        }
-        for (const Prim& p : prims) {
-            if (!p.used || p.source != s) continue;
-            json& jp = w.doc["meshes"][static_cast<std::size_t>(p.mesh)]["primitives"][static_cast<std::size_t>(p.index)];
-            const json& dext = jp["extensions"]["KHR_draco_mesh_compression"];
-            for (auto it = jp["attributes"].begin(); it != jp["attributes"].end(); ++it) {
-                if (!dext.contains("attributes") || !dext["attributes"].contains(it.key())) continue;
-                json& ja = w.doc["accessors"][it.value().get<std::size_t>()];
-                ja["count"] = cnp;
-                if (it.key() == "POSITION" && (ja.contains("min") || ja.contains("max"))) {
-                    ja["min"] = json::array({lo[0], lo[1], lo[2]});
-                    ja["max"] = json::array({hi[0], hi[1], hi[2]});
-                }
-            }
-        }
+        if (opt.no_draco) decompress_draco(blob, s, mesh, w);
+        else reencode_draco(blob, s, mesh, opt, w);
     }
-    if (opt.no_draco && !decompress_views.empty()) {
-        // the extension is gone from every primitive: drop it from the lists
-        bool still = false;
-        for (const auto& m : w.doc["meshes"])
-            for (const auto& p : m["primitives"])
-                if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression")) still = true;
-        if (!still) {
-            for (const char* key : {"extensionsUsed", "extensionsRequired"}) {
-                if (!w.doc.contains(key)) continue;
-                json arr = json::array();
-                for (const auto& e : w.doc[key])
-                    if (!(e.is_string() && e.get<std::string>() == "KHR_draco_mesh_compression")) arr.push_back(e);
-                if (arr.empty()) w.doc.erase(key);
-                else w.doc[key] = arr;
-            }
-        }
-    }
+    if (opt.no_draco && !w.decompress_views.empty()) drop_unused_draco_extension(w.doc);
+}
 
-    recompress_meshopt(w.doc, w.buffers);
-
-    // ---- assemble buffers
+// Buffer b laid out anew: its views in offset order (new views last), each
+// 8-byte aligned, their offsets and lengths updated; a buffer whose views
+// overlap, or that holds compressed meshopt data (addressed by the views'
+// extensions), keeps its layout and gets the replaced views appended.
+std::string Asset::Impl::lay_out_buffer(std::size_t b, const std::set<int>& drop_views, Work& w) const {
     json& views = w.doc["bufferViews"];
-    std::set<int> drop_views(decompress_views.begin(), decompress_views.end());
+    const int input_views = doc.contains("bufferViews") ? static_cast<int>(doc["bufferViews"].size()) : 0;
+    std::vector<int> vs;
+    for (std::size_t i = 0; i < views.size(); ++i)
+        if (views[i]["buffer"].get<std::size_t>() == b && !drop_views.count(static_cast<int>(i))) vs.push_back(static_cast<int>(i));
+    std::stable_sort(vs.begin(), vs.end(), [&](int x, int y) {
+        bool nx = w.view_replace.count(x) && x >= input_views;
+        bool ny = w.view_replace.count(y) && y >= input_views;
+        if (nx != ny) return ny;  // new views last
+        return views[static_cast<std::size_t>(x)].value("byteOffset", 0ull) < views[static_cast<std::size_t>(y)].value("byteOffset", 0ull);
+    });
+    bool overlap = holds_meshopt_data(b);
+    std::size_t end = 0;
+    for (int i : vs) {
+        if (i >= input_views) continue;
+        std::size_t off = views[static_cast<std::size_t>(i)].value("byteOffset", 0ull);
+        if (off < end) overlap = true;
+        end = std::max(end, off + views[static_cast<std::size_t>(i)]["byteLength"].get<std::size_t>());
+    }
+    std::string o;
+    if (overlap) o = w.buffers[b];  // keep the old layout, append the replaced views
+    for (int i : vs) {
+        json& v = views[static_cast<std::size_t>(i)];
+        bool repl = w.view_replace.count(i) > 0;
+        if (overlap && !repl) continue;
+        std::string bytes = repl ? w.view_replace[i]
+                                 : w.buffers[b].substr(v.value("byteOffset", 0ull), v["byteLength"].get<std::size_t>());
+        while (o.size() % 8) o.push_back('\0');
+        if (o.size() == 0) v.erase("byteOffset");
+        else v["byteOffset"] = o.size();
+        v["byteLength"] = bytes.size();
+        o += bytes;
+    }
+    w.doc["buffers"][b]["byteLength"] = o.size();
+    return o;
+}
+
+namespace {
+// The dropped views removed, and every reference to a view renumbered.
+void drop_views_and_renumber(json& doc, const std::set<int>& drop_views) {
+    json& views = doc["bufferViews"];
+    std::vector<long long> renum(views.size(), -1);
+    json nv = json::array();
+    for (std::size_t i = 0; i < views.size(); ++i)
+        if (!drop_views.count(static_cast<int>(i))) {
+            renum[i] = static_cast<long long>(nv.size());
+            nv.push_back(views[i]);
+        }
+    views = nv;
+    auto fix = [&](json& obj) {
+        if (obj.is_object() && obj.contains("bufferView") && obj["bufferView"].is_number_integer())
+            obj["bufferView"] = renum[obj["bufferView"].get<std::size_t>()];
+    };
+    if (doc.contains("accessors"))
+        for (auto& a : doc["accessors"]) {
+            fix(a);
+            if (a.contains("sparse")) { fix(a["sparse"]["indices"]); fix(a["sparse"]["values"]); }
+        }
+    if (doc.contains("images"))
+        for (auto& im : doc["images"]) fix(im);
+    for (auto& m : doc["meshes"])
+        for (auto& p : m["primitives"])
+            if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression"))
+                fix(p["extensions"]["KHR_draco_mesh_compression"]);
+}
+}  // namespace
+
+// The new views appended to buffer 0 (made if the asset had none), and
+// every buffer whose views changed laid out anew.
+void Asset::Impl::lay_out_buffers(Work& w) const {
+    json& views = w.doc["bufferViews"];
+    std::set<int> drop_views(w.decompress_views.begin(), w.decompress_views.end());
     std::size_t nbuf = w.buffers.size();
     if (!w.new_views.empty() && nbuf == 0) {
         w.buffers.emplace_back();
@@ -1720,106 +1903,47 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         views.push_back(v);
         w.view_replace[nv.first] = nv.second;
     }
-    bool relayout = !w.view_replace.empty() || !drop_views.empty();
-    if (relayout) {
-        // per buffer: views sorted by offset; compact if they do not overlap
-        std::vector<std::string> out(nbuf);
-        for (std::size_t b = 0; b < nbuf; ++b) {
-            if (is_fallback(b)) continue;  // no bytes of its own
-            std::vector<int> vs;
-            for (std::size_t i = 0; i < views.size(); ++i)
-                if (views[i]["buffer"].get<std::size_t>() == b && !drop_views.count(static_cast<int>(i))) vs.push_back(static_cast<int>(i));
-            std::stable_sort(vs.begin(), vs.end(), [&](int x, int y) {
-                bool nx = w.view_replace.count(x) && x >= static_cast<int>(doc["bufferViews"].size());
-                bool ny = w.view_replace.count(y) && y >= static_cast<int>(doc["bufferViews"].size());
-                if (nx != ny) return ny;  // new views last
-                return views[static_cast<std::size_t>(x)].value("byteOffset", 0ull) < views[static_cast<std::size_t>(y)].value("byteOffset", 0ull);
-            });
-            // compressed meshopt data is addressed by the views' extensions:
-            // it stays where it is
-            bool overlap = holds_meshopt_data(b);
-            std::size_t end = 0;
-            for (int i : vs) {
-                if (i >= static_cast<int>(doc["bufferViews"].size())) continue;
-                std::size_t off = views[static_cast<std::size_t>(i)].value("byteOffset", 0ull);
-                if (off < end) overlap = true;
-                end = std::max(end, off + views[static_cast<std::size_t>(i)]["byteLength"].get<std::size_t>());
-            }
-            std::string& o = out[b];
-            if (overlap) o = w.buffers[b];  // keep the old layout, append the replaced views
-            for (int i : vs) {
-                json& v = views[static_cast<std::size_t>(i)];
-                bool repl = w.view_replace.count(i) > 0;
-                if (overlap && !repl) continue;
-                std::string bytes = repl ? w.view_replace[i]
-                                         : w.buffers[b].substr(v.value("byteOffset", 0ull), v["byteLength"].get<std::size_t>());
-                while (o.size() % 8) o.push_back('\0');
-                if (o.size() == 0) v.erase("byteOffset");
-                else v["byteOffset"] = o.size();
-                v["byteLength"] = bytes.size();
-                o += bytes;
-            }
-            w.doc["buffers"][b]["byteLength"] = o.size();
-        }
-        w.buffers = std::move(out);
-        if (!drop_views.empty()) {
-            // remove the dropped views and renumber every reference to views
-            std::vector<long long> renum(views.size(), -1);
-            json nv = json::array();
-            for (std::size_t i = 0; i < views.size(); ++i)
-                if (!drop_views.count(static_cast<int>(i))) {
-                    renum[i] = static_cast<long long>(nv.size());
-                    nv.push_back(views[i]);
-                }
-            views = nv;
-            auto fix = [&](json& obj) {
-                if (obj.is_object() && obj.contains("bufferView") && obj["bufferView"].is_number_integer())
-                    obj["bufferView"] = renum[obj["bufferView"].get<std::size_t>()];
-            };
-            if (w.doc.contains("accessors"))
-                for (auto& a : w.doc["accessors"]) {
-                    fix(a);
-                    if (a.contains("sparse")) { fix(a["sparse"]["indices"]); fix(a["sparse"]["values"]); }
-                }
-            if (w.doc.contains("images"))
-                for (auto& im : w.doc["images"]) fix(im);
-            for (auto& m : w.doc["meshes"])
-                for (auto& p : m["primitives"])
-                    if (p.contains("extensions") && p["extensions"].contains("KHR_draco_mesh_compression"))
-                        fix(p["extensions"]["KHR_draco_mesh_compression"]);
-        }
-    }
-    if (stats_out) *stats_out = stats;
+    if (w.view_replace.empty() && drop_views.empty()) return;
+    std::vector<std::string> out(nbuf);
+    for (std::size_t b = 0; b < nbuf; ++b)
+        if (!is_fallback(b)) out[b] = lay_out_buffer(b, drop_views, w);  // a fallback has no bytes of its own
+    w.buffers = std::move(out);
+    if (!drop_views.empty()) drop_views_and_renumber(w.doc, drop_views);
+}
 
-    // ---- serialise
-    json& jb = w.doc["buffers"];
-    if (format == Format::glb) {
-        std::vector<char> fallback(w.buffers.size());
-        for (std::size_t b = 0; b < w.buffers.size(); ++b) fallback[b] = is_fallback(b);
-        std::string bin = merge_glb_buffers(w.doc, w.buffers, fallback);
-        bool bin_chunk = std::count(fallback.begin(), fallback.end(), 0) > 0;
-        std::string js = w.doc.dump();
-        while (js.size() % 4) js.push_back(' ');
-        std::string binp = bin;
-        while (binp.size() % 4) binp.push_back('\0');
-        std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + (bin_chunk ? 8 + binp.size() : 0));
-        std::string out;
-        out.reserve(total);
-        auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
-        out += "glTF";
-        u32(2);
-        u32(total);
-        u32(static_cast<std::uint32_t>(js.size()));
-        u32(0x4E4F534Au);
-        out += js;
-        if (bin_chunk) {
-            u32(static_cast<std::uint32_t>(binp.size()));
-            u32(0x004E4942u);
-            out += binp;
-        }
-        return out;
+// A .glb: the JSON chunk, then (if any buffer has bytes) the BIN chunk,
+// each padded to 4 bytes.
+std::string Asset::Impl::serialise_glb(Work& w) const {
+    std::vector<char> fallback(w.buffers.size());
+    for (std::size_t b = 0; b < w.buffers.size(); ++b) fallback[b] = is_fallback(b);
+    std::string bin = merge_glb_buffers(w.doc, w.buffers, fallback);
+    bool bin_chunk = std::count(fallback.begin(), fallback.end(), 0) > 0;
+    std::string js = w.doc.dump();
+    while (js.size() % 4) js.push_back(' ');
+    while (bin.size() % 4) bin.push_back('\0');
+    std::uint32_t total = static_cast<std::uint32_t>(12 + 8 + js.size() + (bin_chunk ? 8 + bin.size() : 0));
+    std::string out;
+    out.reserve(total);
+    auto u32 = [&](std::uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); };
+    out += kGlbMagic;
+    u32(kGlbVersion);
+    u32(total);
+    u32(static_cast<std::uint32_t>(js.size()));
+    u32(kChunkJson);
+    out += js;
+    if (bin_chunk) {
+        u32(static_cast<std::uint32_t>(bin.size()));
+        u32(kChunkBin);
+        out += bin;
     }
-    // .gltf
+    return out;
+}
+
+// A .gltf: each buffer a data: URI, or (given external_stem) the buffers
+// that were external files written beside it as side files.
+std::string Asset::Impl::serialise_gltf(Work& w, const std::string* external_stem,
+                                        std::vector<std::pair<std::string, std::string>>* side_files) const {
+    json& jb = w.doc["buffers"];
     std::size_t nexternal = 0;
     for (std::size_t b = 0; b < w.buffers.size(); ++b)
         if (external_stem && b < buffer_kind.size() && buffer_kind[b] == 2) ++nexternal;
@@ -1838,6 +1962,24 @@ std::string Asset::Impl::encode(const std::vector<std::vector<double>>& position
         }
     }
     return w.doc.dump(2);
+}
+
+std::string Asset::Impl::encode(const std::vector<std::vector<double>>& positions, Format format,
+                                const WriteOptions& opt, WriteStats* stats_out,
+                                const std::string* external_stem,
+                                std::vector<std::pair<std::string, std::string>>* side_files) const {
+    check_write(positions, opt);
+    Work w;
+    w.doc = doc;
+    w.buffers = buffers;
+    map_to_stored(positions, w);
+    write_plain_positions(w);
+    rotate_plain_normals(w);
+    write_draco(opt, w);
+    recompress_meshopt(w.doc, w.buffers);
+    lay_out_buffers(w);
+    if (stats_out) *stats_out = w.stats;
+    return format == Format::glb ? serialise_glb(w) : serialise_gltf(w, external_stem, side_files);
 }
 
 std::string Asset::encode(const std::vector<std::vector<double>>& positions, Format format,
