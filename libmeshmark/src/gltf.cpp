@@ -340,6 +340,19 @@ struct MeshData {
     std::vector<int> prims;                        // indices into Impl::prims (used ones)
 };
 
+// What build() keeps across meshes: the source each POSITION accessor (or,
+// as -1 - blob, each Draco blob) became, and the blob each Draco bufferView became.
+struct SourceIndex {
+    std::map<long long, int> source_of_accessor, blob_of_view;
+};
+
+// One mesh as build() reads it, and why it cannot be marked.
+struct MeshBuild {
+    MeshPart part;
+    MeshData md;
+    std::vector<std::string> unusable;
+};
+
 // What a write builds up: the document and buffers being written, new
 // buffer views, and per source the new stored positions and which of its
 // vertices moved.
@@ -410,6 +423,22 @@ struct Asset::Impl {
     std::vector<double> read_accessor(long long accessor, const std::string& where) const;
     std::vector<std::uint32_t> read_indices(long long accessor, const std::string& where) const;
     void build();
+
+    // load's and build's stages
+    std::string read_buffer(std::size_t i, const json& b, bool glb, const std::string& bin,
+                            const std::string* base_dir, int& kind);
+    void read_buffers(bool glb, const std::string& bin, const std::string* base_dir, const Limits& limits);
+    void check_views();
+    int draco_blob(long long bv, const std::string& pw, SourceIndex& index);
+    std::size_t read_draco_primitive(const json& p, const json& dext, long long pos_acc, const std::string& pw,
+                                     SourceIndex& index, Prim& prim, std::vector<std::uint32_t>& idx, MeshBuild& mb);
+    std::size_t read_plain_primitive(const json& p, long long pos_acc, const std::string& pw, SourceIndex& index,
+                                     Prim& prim, std::vector<std::uint32_t>& idx, MeshBuild& mb);
+    void read_primitive(const json& p, std::size_t mi, std::size_t pi, const std::string& mw, SourceIndex& index,
+                        MeshBuild& mb);
+    void assemble_surface(MeshBuild& mb) const;
+    void build_mesh(std::size_t mi, SourceIndex& index);
+    void place_meshes();
     std::string encode(const std::vector<std::vector<double>>& positions, Format format,
                        const WriteOptions& options, WriteStats* stats,
                        const std::string* external_stem,
@@ -480,47 +509,46 @@ Asset Asset::read_memory(const void* data, std::size_t size) {
     return a;
 }
 
-void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
-    std::string json_text;
-    std::string bin;
-    bool glb = false;
-    if (bytes.size() >= 4 && bytes.compare(0, 4, kGlbMagic) == 0) {
-        glb = true;
-        if (bytes.size() < 12) bad("truncated .glb: " + std::to_string(bytes.size()) + " bytes, the header needs 12");
-        std::uint32_t version, length;
-        std::memcpy(&version, bytes.data() + 4, 4);
-        std::memcpy(&length, bytes.data() + 8, 4);
-        if (version != kGlbVersion) bad(".glb container version " + std::to_string(version) + " (only 2 is supported)");
-        if (length > bytes.size())
-            bad("truncated .glb: header says " + std::to_string(length) + " bytes, the data has " +
-                std::to_string(bytes.size()));
-        std::size_t pos = 12;
-        int chunk = 0;
-        while (pos < length) {
-            if (pos + 8 > length) bad("truncated .glb: chunk " + std::to_string(chunk) + " header cut off");
-            std::uint32_t clen, ctype;
-            std::memcpy(&clen, bytes.data() + pos, 4);
-            std::memcpy(&ctype, bytes.data() + pos + 4, 4);
-            if (static_cast<std::uint64_t>(pos) + 8 + clen > length)
-                bad("truncated .glb: chunk " + std::to_string(chunk) + " declares " + std::to_string(clen) +
-                    " bytes, only " + std::to_string(length - pos - 8) + " remain");
-            if (chunk == 0) {
-                if (ctype != kChunkJson) bad(".glb: the first chunk is not JSON");
-                json_text = bytes.substr(pos + 8, clen);
-            } else if (chunk == 1 && ctype == kChunkBin) {
-                bin = bytes.substr(pos + 8, clen);
-            }
-            pos += 8 + clen;
-            ++chunk;
+namespace {
+// A .glb's JSON chunk and BIN chunk (absent: empty), each checked against the
+// container's length.
+void split_glb(const std::string& bytes, std::string& json_text, std::string& bin) {
+    if (bytes.size() < 12) bad("truncated .glb: " + std::to_string(bytes.size()) + " bytes, the header needs 12");
+    std::uint32_t version, length;
+    std::memcpy(&version, bytes.data() + 4, 4);
+    std::memcpy(&length, bytes.data() + 8, 4);
+    if (version != kGlbVersion) bad(".glb container version " + std::to_string(version) + " (only 2 is supported)");
+    if (length > bytes.size())
+        bad("truncated .glb: header says " + std::to_string(length) + " bytes, the data has " +
+            std::to_string(bytes.size()));
+    std::size_t pos = 12;
+    int chunk = 0;
+    while (pos < length) {
+        if (pos + 8 > length) bad("truncated .glb: chunk " + std::to_string(chunk) + " header cut off");
+        std::uint32_t clen, ctype;
+        std::memcpy(&clen, bytes.data() + pos, 4);
+        std::memcpy(&ctype, bytes.data() + pos + 4, 4);
+        if (static_cast<std::uint64_t>(pos) + 8 + clen > length)
+            bad("truncated .glb: chunk " + std::to_string(chunk) + " declares " + std::to_string(clen) +
+                " bytes, only " + std::to_string(length - pos - 8) + " remain");
+        if (chunk == 0) {
+            if (ctype != kChunkJson) bad(".glb: the first chunk is not JSON");
+            json_text = bytes.substr(pos + 8, clen);
+        } else if (chunk == 1 && ctype == kChunkBin) {
+            bin = bytes.substr(pos + 8, clen);
         }
-        if (chunk == 0) bad(".glb has no JSON chunk");
-    } else {
-        json_text = bytes;
+        pos += 8 + clen;
+        ++chunk;
     }
-    const Limits limits = current_limits();
+    if (chunk == 0) bad(".glb has no JSON chunk");
+}
+
+// The glTF JSON parsed (within the depth and size limits), a 2.x asset
+// requiring no extension meshmark cannot read.
+json parse_gltf_json(const std::string& json_text, const Limits& limits) {
     guard::json_text(json_text, limits.max_file_bytes, "max_file_bytes", limits.max_json_depth, "glTF JSON",
                      Status::invalid_mesh);
-    doc = json::parse(json_text, nullptr, false);
+    json doc = json::parse(json_text, nullptr, false);
     if (doc.is_discarded()) {
         // parse again with exceptions to get the position of the error
         try {
@@ -532,15 +560,12 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
         bad("glTF JSON does not parse");
     }
     if (!doc.is_object()) bad("glTF JSON is not an object");
-    {
-        auto a = doc.find("asset");
-        if (a == doc.end() || !a->is_object() || !a->contains("version")) bad("glTF JSON has no asset.version");
-        std::string v = (*a)["version"].is_string() ? (*a)["version"].get<std::string>() : "";
-        if (v.empty() || v[0] != '2') bad("glTF asset.version '" + guard::printable(v) + "' is not 2.x");
-    }
-    for (const char* ext : {"extensionsRequired"}) {
-        auto it = doc.find(ext);
-        if (it == doc.end() || !it->is_array()) continue;
+    auto a = doc.find("asset");
+    if (a == doc.end() || !a->is_object() || !a->contains("version")) bad("glTF JSON has no asset.version");
+    std::string v = (*a)["version"].is_string() ? (*a)["version"].get<std::string>() : "";
+    if (v.empty() || v[0] != '2') bad("glTF asset.version '" + guard::printable(v) + "' is not 2.x");
+    auto it = doc.find("extensionsRequired");
+    if (it != doc.end() && it->is_array()) {
         for (const auto& e : *it) {
             if (!e.is_string()) continue;
             std::string n = e.get<std::string>();
@@ -551,8 +576,56 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
                 bad("the asset requires extension " + guard::printable(n) + ", which meshmark cannot read");
         }
     }
+    return doc;
+}
+}  // namespace
 
-    // buffers
+// Buffer i's bytes: the GLB BIN chunk, a data: URI, or a file beside the
+// asset (inside its folder or allow_dir); sets its kind (see buffer_kind).
+std::string Asset::Impl::read_buffer(std::size_t i, const json& b, bool glb, const std::string& bin,
+                                     const std::string* base_dir, int& kind) {
+    const std::string where = "buffer " + std::to_string(i);
+    long long len = need_int(b, "byteLength", where);
+    std::string data;
+    auto uri = b.find("uri");
+    if (uri == b.end()) {
+        if (!glb || i != 0) bad(where + " has no uri (only the first buffer of a .glb may use the BIN chunk)");
+        data = bin;
+        kind = 0;
+        if (data.size() < static_cast<std::size_t>(len))
+            bad(where + " (GLB BIN chunk): byteLength " + std::to_string(len) + " but the chunk has " +
+                std::to_string(bin.size()) + " bytes");
+    } else {
+        if (!uri->is_string()) bad(where + ": uri is not a string");
+        std::string u = uri->get<std::string>();
+        if (u.rfind("data:", 0) == 0) {
+            std::size_t comma = u.find(',');
+            if (comma == std::string::npos || u.substr(0, comma).find(";base64") == std::string::npos)
+                bad(where + ": data URI is not base64");
+            if (!base64_decode(u, comma + 1, data)) bad(where + ": data URI has invalid base64");
+            kind = 1;
+        } else {
+            if (!base_dir) bad(where + ": external uri '" + u + "' cannot be resolved when reading from memory");
+            if (u.find("://") != std::string::npos) bad(where + ": uri '" + u + "' is not a relative file");
+            std::string path;
+            try {
+                path = resolve_resource(*base_dir, percent_decode(u), allow_dir);
+                data = io::read_file(path);
+            } catch (const Error& e) {
+                bad(where + ": cannot read uri '" + u + "': " + e.what());
+            }
+            source_files.push_back(path);
+            kind = 2;
+        }
+        if (data.size() < static_cast<std::size_t>(len))
+            bad(where + " ('" + (kind == 1 ? std::string("data URI") : u) + "'): byteLength " +
+                std::to_string(len) + " but it has " + std::to_string(data.size()) + " bytes");
+    }
+    data.resize(static_cast<std::size_t>(len));
+    return data;
+}
+
+void Asset::Impl::read_buffers(bool glb, const std::string& bin, const std::string* base_dir, const Limits& limits) {
     if (doc.contains("buffers")) {
         if (!doc["buffers"].is_array()) bad("'buffers' is not an array");
         const json& bs = doc["buffers"];
@@ -562,84 +635,63 @@ void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
             if (!b.is_object()) bad(where + " is not an object");
             long long len = need_int(b, "byteLength", where);
             guard::at_most(static_cast<std::uint64_t>(len), limits.max_file_bytes, "max_file_bytes", where + ": byteLength");
-            std::string data;
-            int kind;
-            auto uri = b.find("uri");
-            if (uri == b.end() && is_meshopt_fallback(b)) {
+            if (b.find("uri") == b.end() && is_meshopt_fallback(b)) {
                 // bytes only the compressed views describe: decoded below
                 buffers.emplace_back();
                 buffer_kind.push_back(3);
                 continue;
             }
-            if (uri == b.end()) {
-                if (!glb || i != 0) bad(where + " has no uri (only the first buffer of a .glb may use the BIN chunk)");
-                data = bin;
-                kind = 0;
-                if (data.size() < static_cast<std::size_t>(len))
-                    bad(where + " (GLB BIN chunk): byteLength " + std::to_string(len) + " but the chunk has " +
-                        std::to_string(bin.size()) + " bytes");
-            } else {
-                if (!uri->is_string()) bad(where + ": uri is not a string");
-                std::string u = uri->get<std::string>();
-                if (u.rfind("data:", 0) == 0) {
-                    std::size_t comma = u.find(',');
-                    if (comma == std::string::npos || u.substr(0, comma).find(";base64") == std::string::npos)
-                        bad(where + ": data URI is not base64");
-                    if (!base64_decode(u, comma + 1, data)) bad(where + ": data URI has invalid base64");
-                    kind = 1;
-                } else {
-                    if (!base_dir) bad(where + ": external uri '" + u + "' cannot be resolved when reading from memory");
-                    if (u.find("://") != std::string::npos) bad(where + ": uri '" + u + "' is not a relative file");
-                    std::string path;
-                    try {
-                        path = resolve_resource(*base_dir, percent_decode(u), allow_dir);
-                        data = io::read_file(path);
-                    } catch (const Error& e) {
-                        bad(where + ": cannot read uri '" + u + "': " + e.what());
-                    }
-                    source_files.push_back(path);
-                    kind = 2;
-                }
-                if (data.size() < static_cast<std::size_t>(len))
-                    bad(where + " ('" + (kind == 1 ? std::string("data URI") : u) + "'): byteLength " +
-                        std::to_string(len) + " but it has " + std::to_string(data.size()) + " bytes");
-            }
-            data.resize(static_cast<std::size_t>(len));
+            int kind = 0;
+            std::string data = read_buffer(i, b, glb, bin, base_dir, kind);
             buffers.push_back(std::move(data));
             buffer_kind.push_back(kind);
         }
     }
     file_buffers = buffers.size();
-    // buffer views
-    if (doc.contains("bufferViews")) {
-        const json& vs = doc["bufferViews"];
-        if (!vs.is_array()) bad("'bufferViews' is not an array");
-        for (std::size_t i = 0; i < vs.size(); ++i) {
-            std::string where = "bufferView " + std::to_string(i);
-            const json& v = vs[i];
-            if (!v.is_object()) bad(where + " is not an object");
-            long long b = need_int(v, "buffer", where);
-            long long off = get_int(v, "byteOffset", 0, where);
-            long long len = need_int(v, "byteLength", where);
-            if (b >= static_cast<long long>(file_buffers))
-                bad(where + ": buffer " + std::to_string(b) + " does not exist (the asset has " +
-                    std::to_string(file_buffers) + ")");
-            if (v.contains("extensions") && v["extensions"].is_object() &&
-                v["extensions"].contains("EXT_meshopt_compression")) {
-                decode_meshopt_view(static_cast<long long>(i), v, where);
-                continue;
-            }
-            if (buffer_kind[static_cast<std::size_t>(b)] == 3)
-                bad(where + ": buffer " + std::to_string(b) + " is an EXT_meshopt_compression fallback (no data) "
-                    "but the view is not compressed");
-            std::uint64_t end = 0;
-            if (!guard::add(static_cast<std::uint64_t>(off), static_cast<std::uint64_t>(len), end) ||
-                end > buffers[static_cast<std::size_t>(b)].size())
-                bad(where + ": bytes " + std::to_string(off) + " + " + std::to_string(len) +
-                    " are out of range of buffer " + std::to_string(b) + " (" +
-                    std::to_string(buffers[static_cast<std::size_t>(b)].size()) + " bytes)");
+}
+
+// Every buffer view within its buffer; compressed meshopt views decoded.
+void Asset::Impl::check_views() {
+    if (!doc.contains("bufferViews")) return;
+    const json& vs = doc["bufferViews"];
+    if (!vs.is_array()) bad("'bufferViews' is not an array");
+    for (std::size_t i = 0; i < vs.size(); ++i) {
+        std::string where = "bufferView " + std::to_string(i);
+        const json& v = vs[i];
+        if (!v.is_object()) bad(where + " is not an object");
+        long long b = need_int(v, "buffer", where);
+        long long off = get_int(v, "byteOffset", 0, where);
+        long long len = need_int(v, "byteLength", where);
+        if (b >= static_cast<long long>(file_buffers))
+            bad(where + ": buffer " + std::to_string(b) + " does not exist (the asset has " +
+                std::to_string(file_buffers) + ")");
+        if (v.contains("extensions") && v["extensions"].is_object() &&
+            v["extensions"].contains("EXT_meshopt_compression")) {
+            decode_meshopt_view(static_cast<long long>(i), v, where);
+            continue;
         }
+        if (buffer_kind[static_cast<std::size_t>(b)] == 3)
+            bad(where + ": buffer " + std::to_string(b) + " is an EXT_meshopt_compression fallback (no data) "
+                "but the view is not compressed");
+        std::uint64_t end = 0;
+        if (!guard::add(static_cast<std::uint64_t>(off), static_cast<std::uint64_t>(len), end) ||
+            end > buffers[static_cast<std::size_t>(b)].size())
+            bad(where + ": bytes " + std::to_string(off) + " + " + std::to_string(len) +
+                " are out of range of buffer " + std::to_string(b) + " (" +
+                std::to_string(buffers[static_cast<std::size_t>(b)].size()) + " bytes)");
     }
+}
+
+void Asset::Impl::load(const std::string& bytes, const std::string* base_dir) {
+    std::string json_text;
+    std::string bin;
+    const bool glb = bytes.size() >= 4 && bytes.compare(0, 4, kGlbMagic) == 0;
+    if (glb) split_glb(bytes, json_text, bin);
+    else json_text = bytes;
+    const Limits limits = current_limits();
+    doc = parse_gltf_json(json_text, limits);
+    read_buffers(glb, bin, base_dir, limits);
+    check_views();
     build();
 }
 
@@ -861,229 +913,253 @@ void decode_draco(DracoBlob& blob, const std::string& bytes) {
 
 }  // namespace
 
-void Asset::Impl::build() {
-    if (!doc.contains("meshes")) return;
-    const json& meshes = doc["meshes"];
-    if (!meshes.is_array()) bad("'meshes' is not an array");
-    std::map<long long, int> source_of_accessor, blob_of_view;
-    for (std::size_t mi = 0; mi < meshes.size(); ++mi) {
-        const json& m = meshes[mi];
-        MeshPart part;
-        part.mesh_index = static_cast<int>(mi);
-        if (m.is_object() && m.contains("name") && m["name"].is_string()) part.name = m["name"].get<std::string>();
-        std::string mw = "mesh " + std::to_string(mi) + (part.name.empty() ? "" : " '" + guard::printable(part.name) + "'");
-        if (!m.is_object() || !m.contains("primitives") || !m["primitives"].is_array())
-            bad(mw + ": missing 'primitives'");
-        MeshData md;
-        std::vector<std::string> unusable;
-        const json& ps = m["primitives"];
-        for (std::size_t pi = 0; pi < ps.size(); ++pi) {
-            const json& p = ps[pi];
-            std::string pw = mw + " primitive " + std::to_string(pi);
-            if (!p.is_object() || !p.contains("attributes") || !p["attributes"].is_object())
-                bad(pw + ": missing 'attributes'");
-            const json& at = p["attributes"];
-            PrimitiveInfo info;
-            info.index = static_cast<int>(pi);
-            info.mode = static_cast<int>(get_int(p, "mode", 4, pw));
-            if (info.mode > 6) bad(pw + ": mode " + std::to_string(info.mode) + " is not a glTF primitive mode");
-            const json* dext = nullptr;
-            if (p.contains("extensions") && p["extensions"].is_object() &&
-                p["extensions"].contains("KHR_draco_mesh_compression"))
-                dext = &p["extensions"]["KHR_draco_mesh_compression"];
-            info.draco = dext != nullptr;
-            if (at.contains("JOINTS_0")) part.skinned = true;
-            if (p.contains("targets")) part.morph_targets = true;
-            if (!at.contains("POSITION")) {
-                info.note = "no POSITION attribute";
-                part.primitives.push_back(info);
-                continue;
-            }
-            long long pos_acc = get_int(at, "POSITION", 0, pw);
-            if (info.mode < 4) {
-                info.note = std::string("mode ") + std::to_string(info.mode) + " (" + mode_name(info.mode) +
-                            ") is not a surface; not marked";
-                part.primitives.push_back(info);
-                continue;
-            }
-            Prim prim;
-            prim.mesh = static_cast<int>(mi);
-            prim.index = static_cast<int>(pi);
-            prim.mode = info.mode;
-            std::vector<std::uint32_t> idx;
-            std::size_t nverts = 0;
-            if (dext) {
-                draco = true;
-                if (info.mode != 4) bad(pw + ": KHR_draco_mesh_compression with mode " + std::to_string(info.mode) +
-                                        " (Draco primitives must be TRIANGLES)");
-                long long bv = need_int(*dext, "bufferView", pw + " KHR_draco_mesh_compression");
-                int bi;
-                auto found = blob_of_view.find(bv);
-                if (found == blob_of_view.end()) {
-                    const json& v = array_at(doc, "bufferViews", bv, pw + " KHR_draco_mesh_compression");
-                    DracoBlob blob;
-                    blob.buffer_view = static_cast<int>(bv);
-                    blob.where = pw + " (Draco bufferView " + std::to_string(bv) + ")";
-                    std::size_t off = static_cast<std::size_t>(get_int(v, "byteOffset", 0, blob.where));
-                    std::size_t len = static_cast<std::size_t>(need_int(v, "byteLength", blob.where));
-                    const std::string& buf = buffers[static_cast<std::size_t>(need_int(v, "buffer", blob.where))];
-                    if (meshopt_views.count(bv))
-                        bad(blob.where + ": Draco data inside an EXT_meshopt_compression view is not supported");
-                    decode_draco(blob, buf.substr(off, len));
-                    if (blob.pos_att < 0) bad(blob.where + ": Draco data has no POSITION attribute");
-                    {
-                        const Limits limits = current_limits();
-                        guard::at_most(blob.mesh->num_points(), limits.max_vertices, "max_vertices", blob.where + ": the vertex count");
-                        guard::at_most(blob.mesh->num_faces(), limits.max_faces, "max_faces", blob.where + ": the face count");
-                    }
-                    bi = static_cast<int>(blobs.size());
-                    blobs.push_back(std::move(blob));
-                    blob_of_view[bv] = bi;
-                    Source s;
-                    s.draco = true;
-                    s.blob = bi;
-                    const draco::Mesh& dm = *blobs[static_cast<std::size_t>(bi)].mesh;
-                    const draco::PointAttribute* pa = dm.attribute(blobs[static_cast<std::size_t>(bi)].pos_att);
-                    s.count = dm.num_points();
-                    s.pos.resize(3 * s.count);
-                    for (std::uint32_t i = 0; i < s.count; ++i) {
-                        double v3[3] = {0, 0, 0};
-                        pa->ConvertValue<double>(pa->mapped_index(draco::PointIndex(i)), 3, v3);
-                        for (int c = 0; c < 3; ++c) s.pos[3 * i + c] = v3[c];
-                    }
-                    source_of_accessor[-1 - static_cast<long long>(bi)] = static_cast<int>(sources.size());
-                    sources.push_back(std::move(s));
-                } else {
-                    bi = found->second;
-                }
-                DracoBlob& blob = blobs[static_cast<std::size_t>(bi)];
-                prim.source = source_of_accessor[-1 - static_cast<long long>(bi)];
-                const draco::Mesh& dm = *blob.mesh;
-                nverts = dm.num_points();
-                // the accessors must agree with the decoded data
-                const json& a = array_at(doc, "accessors", pos_acc, pw + " POSITION");
-                std::size_t acount = static_cast<std::size_t>(need_int(a, "count", pw + " POSITION accessor"));
-                if (acount != nverts)
-                    bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " count " + std::to_string(acount) +
-                        " but the Draco data decodes to " + std::to_string(nverts) + " vertices");
-                idx.resize(3 * static_cast<std::size_t>(dm.num_faces()));
-                for (draco::FaceIndex f(0); f < dm.num_faces(); ++f)
-                    for (int k = 0; k < 3; ++k) idx[3 * f.value() + k] = dm.face(f)[k].value();
-                if (dext->contains("attributes") && (*dext)["attributes"].is_object()) {
-                    const json& da = (*dext)["attributes"];
-                    auto att_id = [&](const char* name) -> int {
-                        if (!da.contains(name)) return -1;
-                        long long uid = get_int(da, name, 0, pw + " KHR_draco_mesh_compression");
-                        int id = dm.GetAttributeIdByUniqueId(static_cast<std::uint32_t>(uid));
-                        if (id < 0) bad(pw + ": Draco attribute id " + std::to_string(uid) + " for " + guard::printable(name) + " is not in the Draco data");
-                        return id;
-                    };
-                    prim.d_normal = att_id("NORMAL");
-                    prim.d_tangent = att_id("TANGENT");
-                    for (auto it = at.begin(); it != at.end(); ++it)
-                        if (!da.contains(it.key())) blob.keep_order = true;  // plain attribute alongside
-                    for (auto it = da.begin(); it != da.end(); ++it) (void)att_id(it.key().c_str());
-                }
-                if (p.contains("targets")) blob.keep_order = true;
-                if (blob.method == 1) part.draco_edgebreaker = true;
-                {
-                    int qb = blob.quant[static_cast<std::size_t>(blob.pos_att)].bits;
-                    if (qb > 0 && (part.draco_position_bits == 0 || qb < part.draco_position_bits))
-                        part.draco_position_bits = qb;
-                }
-                if (blob.mesh->attribute(blob.pos_att)->num_components() != 3)
-                    bad(pw + ": Draco POSITION does not have 3 components");
-            } else {
-                auto it = source_of_accessor.find(pos_acc);
-                Layout L = layout(pos_acc, pw + " POSITION");
-                if (L.comps != 3) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " is not VEC3");
-                if (L.ct != kFloat) part.quantized = true;
-                if (it == source_of_accessor.end()) {
-                    Source s;
-                    s.accessor = static_cast<int>(pos_acc);
-                    s.count = L.count;
-                    s.pos = read_accessor(pos_acc, pw + " POSITION");
-                    for (double v : s.pos)
-                        if (!std::isfinite(v)) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " has a non-finite value");
-                    if (L.sparse) unusable.push_back("POSITION accessor " + std::to_string(pos_acc) + " is sparse (writing sparse positions is not supported)");
-                    source_of_accessor[pos_acc] = static_cast<int>(sources.size());
-                    sources.push_back(std::move(s));
-                }
-                prim.source = source_of_accessor[pos_acc];
-                nverts = L.count;
-                if (p.contains("indices")) {
-                    idx = read_indices(get_int(p, "indices", 0, pw), pw);
-                } else {
-                    idx.resize(nverts);
-                    for (std::size_t i = 0; i < nverts; ++i) idx[i] = static_cast<std::uint32_t>(i);
-                }
-                auto check_att = [&](const char* name, int want_comps) -> int {
-                    if (!at.contains(name)) return -1;
-                    long long a = get_int(at, name, 0, pw);
-                    Layout la = layout(a, pw + " " + name);
-                    if (la.count != nverts)
-                        bad(pw + ": " + name + " accessor " + std::to_string(a) + " has " + std::to_string(la.count) +
-                            " elements, POSITION has " + std::to_string(nverts));
-                    if (la.comps != want_comps) bad(pw + ": " + name + " accessor " + std::to_string(a) + " has the wrong type");
-                    if (la.sparse || !la.has_view) {
-                        unusable.push_back(std::string(name) + " accessor " + std::to_string(a) + " is sparse or has no bufferView");
-                        return -1;
-                    }
-                    return static_cast<int>(a);
-                };
-                prim.normal = check_att("NORMAL", 3);
-                prim.tangent = check_att("TANGENT", 4);
-            }
-            for (std::size_t k = 0; k < idx.size(); ++k) {
-                if (idx[k] >= nverts) {
-                    std::ostringstream os;
-                    os << pw << ": index " << idx[k] << " at position " << k << " is out of range (the primitive has "
-                       << nverts << " vertices)";
-                    bad(os.str());
-                }
-            }
-            prim.tris = triangulate(info.mode, idx);
-            prim.used = true;
-            info.used = true;
-            info.vertices = nverts;
-            info.triangles = prim.tris.size() / 3;
-            if (info.draco) part.draco = true;
-            part.primitive_vertices += nverts;
-            Source& src = sources[static_cast<std::size_t>(prim.source)];
-            if (src.owner_mesh < 0) src.owner_mesh = static_cast<int>(mi);
-            else if (src.owner_mesh != static_cast<int>(mi)) {
-                const MeshPart& other = parts[static_cast<std::size_t>(src.owner_mesh)];
-                unusable.push_back("its positions (" + std::string(src.draco ? "Draco data" : "accessor " + std::to_string(src.accessor)) +
-                                   ") are shared with mesh " + std::to_string(other.mesh_index) +
-                                   (other.name.empty() ? "" : " '" + guard::printable(other.name) + "'"));
-            }
-            if (std::find(md.sources.begin(), md.sources.end(), prim.source) == md.sources.end())
-                md.sources.push_back(prim.source);
-            md.prims.push_back(static_cast<int>(prims.size()));
-            prims.push_back(std::move(prim));
-            part.primitives.push_back(info);
-        }
-        weld_sources(sources, md, part);
-        part.surface_vertex.assign(part.primitives.size(), std::vector<std::uint32_t>());
-        for (int pi : md.prims) {
-            const Prim& p = prims[static_cast<std::size_t>(pi)];
-            std::size_t si = static_cast<std::size_t>(std::find(md.sources.begin(), md.sources.end(), p.source) - md.sources.begin());
-            for (std::uint32_t v : p.tris) part.surface.faces.push_back(md.weld[si][v]);
-            for (std::size_t k = 0; k < part.primitives.size(); ++k)
-                if (part.primitives[k].index == p.index) part.surface_vertex[k] = md.weld[si];
-        }
-        if (md.prims.empty()) {
-            std::string why = "no triangle primitives";
-            for (const auto& pi : part.primitives)
-                if (!pi.note.empty()) why += "; primitive " + std::to_string(pi.index) + ": " + pi.note;
-            unusable.insert(unusable.begin(), why);
-        } else if (part.surface.faces.empty()) {
-            unusable.insert(unusable.begin(), "its primitives have no triangles");
-        }
-        for (std::size_t k = 0; k < unusable.size(); ++k) part.unusable += (k ? "; " : "") + unusable[k];
-        parts.push_back(std::move(part));
-        mesh_data.push_back(std::move(md));
+// The Draco blob of bufferView bv: decoded the first time a primitive names
+// it (held to the vertex and face limits), with the Source of its points.
+int Asset::Impl::draco_blob(long long bv, const std::string& pw, SourceIndex& index) {
+    auto found = index.blob_of_view.find(bv);
+    if (found != index.blob_of_view.end()) return found->second;
+    const json& v = array_at(doc, "bufferViews", bv, pw + " KHR_draco_mesh_compression");
+    DracoBlob blob;
+    blob.buffer_view = static_cast<int>(bv);
+    blob.where = pw + " (Draco bufferView " + std::to_string(bv) + ")";
+    std::size_t off = static_cast<std::size_t>(get_int(v, "byteOffset", 0, blob.where));
+    std::size_t len = static_cast<std::size_t>(need_int(v, "byteLength", blob.where));
+    const std::string& buf = buffers[static_cast<std::size_t>(need_int(v, "buffer", blob.where))];
+    if (meshopt_views.count(bv))
+        bad(blob.where + ": Draco data inside an EXT_meshopt_compression view is not supported");
+    decode_draco(blob, buf.substr(off, len));
+    if (blob.pos_att < 0) bad(blob.where + ": Draco data has no POSITION attribute");
+    const Limits limits = current_limits();
+    guard::at_most(blob.mesh->num_points(), limits.max_vertices, "max_vertices", blob.where + ": the vertex count");
+    guard::at_most(blob.mesh->num_faces(), limits.max_faces, "max_faces", blob.where + ": the face count");
+    const int bi = static_cast<int>(blobs.size());
+    blobs.push_back(std::move(blob));
+    index.blob_of_view[bv] = bi;
+    Source s;
+    s.draco = true;
+    s.blob = bi;
+    const draco::Mesh& dm = *blobs[static_cast<std::size_t>(bi)].mesh;
+    const draco::PointAttribute* pa = dm.attribute(blobs[static_cast<std::size_t>(bi)].pos_att);
+    s.count = dm.num_points();
+    s.pos.resize(3 * s.count);
+    for (std::uint32_t i = 0; i < s.count; ++i) {
+        double v3[3] = {0, 0, 0};
+        pa->ConvertValue<double>(pa->mapped_index(draco::PointIndex(i)), 3, v3);
+        for (int c = 0; c < 3; ++c) s.pos[3 * i + c] = v3[c];
     }
+    index.source_of_accessor[-1 - static_cast<long long>(bi)] = static_cast<int>(sources.size());
+    sources.push_back(std::move(s));
+    return bi;
+}
+
+// A Draco primitive: its source, triangles and attribute ids, checked
+// against its accessors. Returns its vertex count.
+std::size_t Asset::Impl::read_draco_primitive(const json& p, const json& dext, long long pos_acc, const std::string& pw,
+                                              SourceIndex& index, Prim& prim, std::vector<std::uint32_t>& idx,
+                                              MeshBuild& mb) {
+    MeshPart& part = mb.part;
+    const json& at = p["attributes"];
+    draco = true;
+    if (prim.mode != 4) bad(pw + ": KHR_draco_mesh_compression with mode " + std::to_string(prim.mode) +
+                            " (Draco primitives must be TRIANGLES)");
+    long long bv = need_int(dext, "bufferView", pw + " KHR_draco_mesh_compression");
+    const int bi = draco_blob(bv, pw, index);
+    DracoBlob& blob = blobs[static_cast<std::size_t>(bi)];
+    prim.source = index.source_of_accessor[-1 - static_cast<long long>(bi)];
+    const draco::Mesh& dm = *blob.mesh;
+    const std::size_t nverts = dm.num_points();
+    // the accessors must agree with the decoded data
+    const json& a = array_at(doc, "accessors", pos_acc, pw + " POSITION");
+    std::size_t acount = static_cast<std::size_t>(need_int(a, "count", pw + " POSITION accessor"));
+    if (acount != nverts)
+        bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " count " + std::to_string(acount) +
+            " but the Draco data decodes to " + std::to_string(nverts) + " vertices");
+    idx.resize(3 * static_cast<std::size_t>(dm.num_faces()));
+    for (draco::FaceIndex f(0); f < dm.num_faces(); ++f)
+        for (int k = 0; k < 3; ++k) idx[3 * f.value() + k] = dm.face(f)[k].value();
+    if (dext.contains("attributes") && dext["attributes"].is_object()) {
+        const json& da = dext["attributes"];
+        auto att_id = [&](const char* name) -> int {
+            if (!da.contains(name)) return -1;
+            long long uid = get_int(da, name, 0, pw + " KHR_draco_mesh_compression");
+            int id = dm.GetAttributeIdByUniqueId(static_cast<std::uint32_t>(uid));
+            if (id < 0) bad(pw + ": Draco attribute id " + std::to_string(uid) + " for " + guard::printable(name) + " is not in the Draco data");
+            return id;
+        };
+        prim.d_normal = att_id("NORMAL");
+        prim.d_tangent = att_id("TANGENT");
+        for (auto it = at.begin(); it != at.end(); ++it)
+            if (!da.contains(it.key())) blob.keep_order = true;  // plain attribute alongside
+        for (auto it = da.begin(); it != da.end(); ++it) (void)att_id(it.key().c_str());
+    }
+    if (p.contains("targets")) blob.keep_order = true;
+    if (blob.method == 1) part.draco_edgebreaker = true;
+    int qb = blob.quant[static_cast<std::size_t>(blob.pos_att)].bits;
+    if (qb > 0 && (part.draco_position_bits == 0 || qb < part.draco_position_bits)) part.draco_position_bits = qb;
+    if (blob.mesh->attribute(blob.pos_att)->num_components() != 3)
+        bad(pw + ": Draco POSITION does not have 3 components");
+    return nverts;
+}
+
+// A plain primitive: its POSITION source (read the first time), its indices,
+// and its NORMAL and TANGENT accessors. Returns its vertex count.
+std::size_t Asset::Impl::read_plain_primitive(const json& p, long long pos_acc, const std::string& pw, SourceIndex& index,
+                                              Prim& prim, std::vector<std::uint32_t>& idx, MeshBuild& mb) {
+    const json& at = p["attributes"];
+    auto it = index.source_of_accessor.find(pos_acc);
+    Layout L = layout(pos_acc, pw + " POSITION");
+    if (L.comps != 3) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " is not VEC3");
+    if (L.ct != kFloat) mb.part.quantized = true;
+    if (it == index.source_of_accessor.end()) {
+        Source s;
+        s.accessor = static_cast<int>(pos_acc);
+        s.count = L.count;
+        s.pos = read_accessor(pos_acc, pw + " POSITION");
+        for (double v : s.pos)
+            if (!std::isfinite(v)) bad(pw + ": POSITION accessor " + std::to_string(pos_acc) + " has a non-finite value");
+        if (L.sparse) mb.unusable.push_back("POSITION accessor " + std::to_string(pos_acc) + " is sparse (writing sparse positions is not supported)");
+        index.source_of_accessor[pos_acc] = static_cast<int>(sources.size());
+        sources.push_back(std::move(s));
+    }
+    prim.source = index.source_of_accessor[pos_acc];
+    const std::size_t nverts = L.count;
+    if (p.contains("indices")) {
+        idx = read_indices(get_int(p, "indices", 0, pw), pw);
+    } else {
+        idx.resize(nverts);
+        for (std::size_t i = 0; i < nverts; ++i) idx[i] = static_cast<std::uint32_t>(i);
+    }
+    auto check_att = [&](const char* name, int want_comps) -> int {
+        if (!at.contains(name)) return -1;
+        long long a = get_int(at, name, 0, pw);
+        Layout la = layout(a, pw + " " + name);
+        if (la.count != nverts)
+            bad(pw + ": " + name + " accessor " + std::to_string(a) + " has " + std::to_string(la.count) +
+                " elements, POSITION has " + std::to_string(nverts));
+        if (la.comps != want_comps) bad(pw + ": " + name + " accessor " + std::to_string(a) + " has the wrong type");
+        if (la.sparse || !la.has_view) {
+            mb.unusable.push_back(std::string(name) + " accessor " + std::to_string(a) + " is sparse or has no bufferView");
+            return -1;
+        }
+        return static_cast<int>(a);
+    };
+    prim.normal = check_att("NORMAL", 3);
+    prim.tangent = check_att("TANGENT", 4);
+    return nverts;
+}
+
+// Primitive pi of mesh mi: noted (with why not, if it is no surface), and
+// if it is a surface, read into prims with its triangles.
+void Asset::Impl::read_primitive(const json& p, std::size_t mi, std::size_t pi, const std::string& mw,
+                                 SourceIndex& index, MeshBuild& mb) {
+    MeshPart& part = mb.part;
+    std::string pw = mw + " primitive " + std::to_string(pi);
+    if (!p.is_object() || !p.contains("attributes") || !p["attributes"].is_object())
+        bad(pw + ": missing 'attributes'");
+    const json& at = p["attributes"];
+    PrimitiveInfo info;
+    info.index = static_cast<int>(pi);
+    info.mode = static_cast<int>(get_int(p, "mode", 4, pw));
+    if (info.mode > 6) bad(pw + ": mode " + std::to_string(info.mode) + " is not a glTF primitive mode");
+    const json* dext = nullptr;
+    if (p.contains("extensions") && p["extensions"].is_object() &&
+        p["extensions"].contains("KHR_draco_mesh_compression"))
+        dext = &p["extensions"]["KHR_draco_mesh_compression"];
+    info.draco = dext != nullptr;
+    if (at.contains("JOINTS_0")) part.skinned = true;
+    if (p.contains("targets")) part.morph_targets = true;
+    if (!at.contains("POSITION")) {
+        info.note = "no POSITION attribute";
+        part.primitives.push_back(info);
+        return;
+    }
+    long long pos_acc = get_int(at, "POSITION", 0, pw);
+    if (info.mode < 4) {
+        info.note = std::string("mode ") + std::to_string(info.mode) + " (" + mode_name(info.mode) +
+                    ") is not a surface; not marked";
+        part.primitives.push_back(info);
+        return;
+    }
+    Prim prim;
+    prim.mesh = static_cast<int>(mi);
+    prim.index = static_cast<int>(pi);
+    prim.mode = info.mode;
+    std::vector<std::uint32_t> idx;
+    const std::size_t nverts = dext ? read_draco_primitive(p, *dext, pos_acc, pw, index, prim, idx, mb)
+                                    : read_plain_primitive(p, pos_acc, pw, index, prim, idx, mb);
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+        if (idx[k] >= nverts) {
+            std::ostringstream os;
+            os << pw << ": index " << idx[k] << " at position " << k << " is out of range (the primitive has "
+               << nverts << " vertices)";
+            bad(os.str());
+        }
+    }
+    prim.tris = triangulate(info.mode, idx);
+    prim.used = true;
+    info.used = true;
+    info.vertices = nverts;
+    info.triangles = prim.tris.size() / 3;
+    if (info.draco) part.draco = true;
+    part.primitive_vertices += nverts;
+    Source& src = sources[static_cast<std::size_t>(prim.source)];
+    if (src.owner_mesh < 0) src.owner_mesh = static_cast<int>(mi);
+    else if (src.owner_mesh != static_cast<int>(mi)) {
+        const MeshPart& other = parts[static_cast<std::size_t>(src.owner_mesh)];
+        mb.unusable.push_back("its positions (" + std::string(src.draco ? "Draco data" : "accessor " + std::to_string(src.accessor)) +
+                              ") are shared with mesh " + std::to_string(other.mesh_index) +
+                              (other.name.empty() ? "" : " '" + guard::printable(other.name) + "'"));
+    }
+    MeshData& md = mb.md;
+    if (std::find(md.sources.begin(), md.sources.end(), prim.source) == md.sources.end())
+        md.sources.push_back(prim.source);
+    md.prims.push_back(static_cast<int>(prims.size()));
+    prims.push_back(std::move(prim));
+    part.primitives.push_back(info);
+}
+
+// The mesh's welded surface, its map back to each primitive's stored
+// vertices, and why it cannot be marked (if it cannot).
+void Asset::Impl::assemble_surface(MeshBuild& mb) const {
+    MeshPart& part = mb.part;
+    MeshData& md = mb.md;
+    weld_sources(sources, md, part);
+    part.surface_vertex.assign(part.primitives.size(), std::vector<std::uint32_t>());
+    for (int pi : md.prims) {
+        const Prim& p = prims[static_cast<std::size_t>(pi)];
+        std::size_t si = static_cast<std::size_t>(std::find(md.sources.begin(), md.sources.end(), p.source) - md.sources.begin());
+        for (std::uint32_t v : p.tris) part.surface.faces.push_back(md.weld[si][v]);
+        for (std::size_t k = 0; k < part.primitives.size(); ++k)
+            if (part.primitives[k].index == p.index) part.surface_vertex[k] = md.weld[si];
+    }
+    if (md.prims.empty()) {
+        std::string why = "no triangle primitives";
+        for (const auto& pi : part.primitives)
+            if (!pi.note.empty()) why += "; primitive " + std::to_string(pi.index) + ": " + pi.note;
+        mb.unusable.insert(mb.unusable.begin(), why);
+    } else if (part.surface.faces.empty()) {
+        mb.unusable.insert(mb.unusable.begin(), "its primitives have no triangles");
+    }
+    for (std::size_t k = 0; k < mb.unusable.size(); ++k) part.unusable += (k ? "; " : "") + mb.unusable[k];
+}
+
+void Asset::Impl::build_mesh(std::size_t mi, SourceIndex& index) {
+    const json& m = doc["meshes"][mi];
+    MeshBuild mb;
+    mb.part.mesh_index = static_cast<int>(mi);
+    if (m.is_object() && m.contains("name") && m["name"].is_string()) mb.part.name = m["name"].get<std::string>();
+    std::string mw = "mesh " + std::to_string(mi) + (mb.part.name.empty() ? "" : " '" + guard::printable(mb.part.name) + "'");
+    if (!m.is_object() || !m.contains("primitives") || !m["primitives"].is_array())
+        bad(mw + ": missing 'primitives'");
+    const json& ps = m["primitives"];
+    for (std::size_t pi = 0; pi < ps.size(); ++pi) read_primitive(ps[pi], mi, pi, mw, index, mb);
+    assemble_surface(mb);
+    parts.push_back(std::move(mb.part));
+    mesh_data.push_back(std::move(mb.md));
+}
+
+// Where the default scene draws each mesh (gltf_scene.hpp).
+void Asset::Impl::place_meshes() {
     auto inverse_bind = [&](std::size_t skin) {
         std::array<double, 16> m{{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}};
         const json& s = doc["skins"][skin];
@@ -1100,6 +1176,14 @@ void Asset::Impl::build() {
         parts[k].scene_offset = placed[k].offset;
         parts[k].instances = placed[k].instances;
     }
+}
+
+void Asset::Impl::build() {
+    if (!doc.contains("meshes")) return;
+    if (!doc["meshes"].is_array()) bad("'meshes' is not an array");
+    SourceIndex index;
+    for (std::size_t mi = 0; mi < doc["meshes"].size(); ++mi) build_mesh(mi, index);
+    place_meshes();
 }
 
 // ---------------------------------------------------------------- writing
