@@ -143,8 +143,11 @@ std::string error_of(const std::function<void()>& read) {
     return "";
 }
 
-struct DefaultLimits : ::testing::Test {
-    void TearDown() override { set_limits(Limits{}); }
+// Limits in force for one scope, the defaults after it.
+class ScopedLimits {
+public:
+    explicit ScopedLimits(const Limits& limits) { set_limits(limits); }
+    ~ScopedLimits() { set_limits(Limits{}); }
 };
 
 }  // namespace
@@ -207,16 +210,18 @@ TEST(Document, SniffsEachFormatAndRefusesTheUnknown) {
     }
 }
 
-TEST_F(DefaultLimits, LimitsApplyToBytesAsToFiles) {
+TEST(Document, LimitsApplyToBytesAsToFiles) {
     const std::string bytes = obj_text(kOctaV, kOctaF);
-    Limits small;
-    small.max_file_bytes = bytes.size() - 1;
-    set_limits(small);
-    const std::string too_big = error_of([&] { io::Document::read_memory(bytes, io::Format::obj); });
-    EXPECT_NE(too_big.find("max_file_bytes"), std::string::npos) << too_big;
+    {
+        Limits small;
+        small.max_file_bytes = bytes.size() - 1;
+        ScopedLimits scoped(small);
+        const std::string too_big = error_of([&] { io::Document::read_memory(bytes, io::Format::obj); });
+        EXPECT_NE(too_big.find("max_file_bytes"), std::string::npos) << too_big;
+    }
     Limits few;
     few.max_vertices = 5;
-    set_limits(few);
+    ScopedLimits scoped(few);
     for (const Fixture& fx : kFixtures) {
         const std::string e = error_of([&] { io::Document::read_memory(fx.write(kOctaV, kOctaF)); });
         EXPECT_NE(e.find("max_vertices"), std::string::npos) << fx.name << ": " << e;
