@@ -103,6 +103,10 @@ namespace {
 const Format kMeshFormats[] = {Format::obj, Format::ply, Format::off, Format::stl};
 const Format kAllFormats[] = {Format::obj, Format::ply, Format::off, Format::stl, Format::glb, Format::gltf};
 
+bool is_mesh_format(Format f) {
+    return std::find(std::begin(kMeshFormats), std::end(kMeshFormats), f) != std::end(kMeshFormats);
+}
+
 bool starts_with_ci(const std::string& s, std::size_t at, const char* word) {
     std::size_t n = std::strlen(word);
     if (s.size() < at + n) return false;
@@ -191,10 +195,7 @@ Document::~Document() = default;
 Document::Document(Document&&) noexcept = default;
 Document& Document::operator=(Document&&) noexcept = default;
 
-bool Document::handles(const std::string& path) {
-    const Format f = format_of_path(path);
-    return std::find(std::begin(kMeshFormats), std::end(kMeshFormats), f) != std::end(kMeshFormats);
-}
+bool Document::handles(const std::string& path) { return is_mesh_format(format_of_path(path)); }
 
 std::string read_file(const std::string& path) {
     std::ifstream f(path, std::ios::binary);
@@ -454,7 +455,7 @@ std::string Document::encode(const std::string& path, const double* positions) c
 std::string Document::encode(Format format, const double* positions) const {
     const Impl& I = *impl_;
     const std::string ext = format_name(format);
-    if (std::find(std::begin(kMeshFormats), std::end(kMeshFormats), format) == std::end(kMeshFormats))
+    if (!is_mesh_format(format))
         throw Error(Status::invalid_argument, "a mesh document cannot be written as '" + ext + "'");
     if (ext == "obj" && I.ext == "obj") return rewrite_obj(I.obj_text, I.name, positions, I.om.n_vertices());
     // the input's bytes, header and strips included, with new x, y, z
