@@ -17,6 +17,13 @@ and output and record files that still match the hashes recorded; the rest
 is (re)marked. When a run completes, the manifest is rewritten (atomically)
 with exactly one line per model, in path order.
 
+Engines: local worker processes (``jobs=N``, the default), or a Dask
+cluster (``client=`` or ``scheduler=``; ``--engine dask --scheduler ADDRESS``;
+meshmark.distributed), where Dask schedules one task per model and runs a
+lost worker's models again. The tasks, manifest, resume and records are the
+same with either. Once every model is done, temporary files that a worker
+killed mid-write left beside the outputs are removed.
+
 Seeds: with ``seed=S`` every model is marked with seed S, exactly as
 ``meshmark embed IN OUT --seed S`` would mark it (the same output bytes and
 record). Without a seed the core picks one per model. Either way the seed
@@ -27,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import contextlib
 import hashlib
 import json
 import multiprocessing
@@ -37,7 +45,7 @@ import time
 import warnings
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence
 
 from ._errors import Error, FileError, InvalidInputError
 
@@ -354,6 +362,24 @@ class _Progress:
             sys.stderr.flush()
 
 
+@contextlib.contextmanager
+def _engine(jobs: Optional[int], client: Any, scheduler: Optional[str]) -> Iterator[Callable[..., None]]:
+    """Yields run(tasks, on_done): local worker processes, or a Dask cluster
+    (the client given, or one connected to the scheduler here, closed after)."""
+    if client is None and scheduler is None:
+        n = jobs or os.cpu_count() or 1
+        yield lambda tasks, on_done: _run(tasks, min(n, len(tasks)), on_done)
+        return
+    from . import distributed
+
+    own = distributed.connect(scheduler) if client is None else None
+    try:
+        yield lambda tasks, on_done: distributed.run_tasks(tasks, own or client, on_done)
+    finally:
+        if own is not None:
+            own.close()
+
+
 def _up_to_date(prev: Optional[Dict[str, Any]], task: Dict[str, Any]) -> bool:
     if not prev or prev.get("status") not in _DONE or prev.get("settings") != task["settings"]:
         return False
@@ -367,6 +393,28 @@ def _up_to_date(prev: Optional[Dict[str, Any]], task: Dict[str, Any]) -> bool:
         )
     except OSError:  # output or record missing or unreadable: mark again
         return False
+
+
+def _remove_temporaries(tasks: List[Dict[str, Any]]) -> None:
+    """Removes what a worker killed mid-write (SIGKILL, a lost cluster node)
+    left beside the outputs and records: meshmark's writer stages each file
+    as TARGET.tmp-meshmark-XXXX. Called once every model is done, when no
+    worker of this batch writes any more."""
+    targets: Dict[str, set] = {}
+    for t in tasks:
+        for path in (t["out"], t["record_path"]):
+            folder, name = os.path.split(path)
+            targets.setdefault(folder, set()).add(name)
+    for folder, names in targets.items():
+        try:
+            entries = os.listdir(folder)
+        except OSError:
+            continue
+        for e in entries:
+            target, sep, _ = e.partition(".tmp-meshmark-")
+            if sep and target in names:
+                with contextlib.suppress(OSError):
+                    os.remove(os.path.join(folder, e))
 
 
 # ------------------------------------------------------------------ the API
@@ -384,13 +432,18 @@ def embed_dir(
     seed: Optional[int] = None,
     progress: bool = True,
     target_psnr: Optional[float] = None,
+    client: Any = None,
+    scheduler: Optional[str] = None,
     **params: Any,
 ) -> BatchResult:
     """Marks every model under src into dst (see the module's doc).
 
-    jobs: worker processes (default: the CPU count). bits / nbits / seed /
-    target_psnr / **params: as for meshmark.embed, the same for every model. Returns a
-    BatchResult; failures are in it and in the manifest, never raised.
+    jobs: worker processes (default: the CPU count). client (a
+    distributed.Client) or scheduler (a Dask scheduler's address): run on that
+    Dask cluster instead (meshmark.distributed; jobs is then the cluster's).
+    bits / nbits / seed / target_psnr / **params: as for meshmark.embed, the
+    same for every model. Returns a BatchResult; failures are in it and in the
+    manifest, never raised.
     """
     from . import _api
     from ._convert import bits_string, fspath, seed_value
@@ -402,9 +455,7 @@ def embed_dir(
         raise FileError(f"{src_s}: not a folder")
     if _inside(src_s, dst_s) or _inside(src_s, rec_s):
         raise InvalidInputError(f"the source folder {src_s} must not lie inside the output or record folder")
-    if jobs is None:
-        jobs = os.cpu_count() or 1
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise InvalidInputError(f"jobs must be a positive integer, got {jobs!r}")
     b = bits_string(bits) if bits is not None else None
     if nbits is not None and (isinstance(nbits, bool) or not isinstance(nbits, int) or nbits <= 0):
@@ -418,6 +469,8 @@ def embed_dir(
     if target:
         settings["target_psnr"] = target  # absent without one: manifests from before the option stay current
 
+    if client is not None and scheduler is not None:
+        raise InvalidInputError("give a Dask client or a scheduler address, not both")
     models = find_models(src_s, exclude=(dst_s, rec_s))
     tasks: List[Dict[str, Any]] = []
     for rel in models:
@@ -441,6 +494,16 @@ def embed_dir(
         )
 
     previous = read_manifest(man_s)
+    with _engine(jobs, client, scheduler) as run:  # a cluster is reached before anything is written
+        return _mark_all(tasks, previous, man_s, progress, run)
+
+
+def _mark_all(
+    tasks: List[Dict[str, Any]], previous: Dict[str, Dict[str, Any]], man_s: str, progress: bool,
+    run: Callable[..., None],
+) -> BatchResult:
+    """Skips the models the previous manifest has up to date, runs the rest,
+    appending each finished model's line, then rewrites the manifest whole."""
     log = _Manifest(man_s)
     bar = _Progress(len(tasks), progress)
     result = BatchResult(manifest=man_s)
@@ -466,9 +529,10 @@ def embed_dir(
             else:
                 todo.append(t)
         if todo:
-            _run(todo, min(jobs, len(todo)), done)
+            run(todo, done)
         # complete: one line per model, in path order
         log.rewrite(latest[t["rel"]] for t in tasks)
+        _remove_temporaries(tasks)
     finally:
         bar.close()
         log.close()
@@ -506,7 +570,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("dst", metavar="DST", help="output folder (same relative paths and formats)")
     p.add_argument("--record-dir", metavar="R", help="where the records go (default DST): R/PATH.record.json")
     p.add_argument("--manifest", metavar="M", help=f"manifest file (default DST/{MANIFEST_NAME})")
-    p.add_argument("--jobs", "-j", type=int, metavar="N", help="worker processes (default: CPU count)")
+    p.add_argument("--jobs", "-j", type=int, metavar="N", help="worker processes (default: CPU count; local engine)")
+    p.add_argument("--engine", choices=("local", "dask"), default="local",
+                   help="local worker processes (default) or a Dask cluster (needs --scheduler)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="the Dask scheduler: tcp://host:8786 or a scheduler file (.json)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--bits", metavar="BITS", help="payload, e.g. 101100111000 (default: random bits)")
     g.add_argument("--nbits", type=int, metavar="N", help="number of random payload bits (default 12)")
@@ -529,7 +597,10 @@ def _formats() -> tuple:
 
 def cli(argv: Sequence[str]) -> int:
     """`meshmark embed-dir ...` (argv without the subcommand)."""
-    args = _parser().parse_args(list(argv))
+    parser = _parser()
+    args = parser.parse_args(list(argv))
+    if (args.engine == "dask") != (args.scheduler is not None):
+        parser.error("--engine dask and --scheduler ADDRESS go together")
     try:
         r = embed_dir(
             args.src,
@@ -542,6 +613,7 @@ def cli(argv: Sequence[str]) -> int:
             seed=args.seed,
             progress=not args.no_progress,
             target_psnr=args.target_psnr,
+            scheduler=args.scheduler,
             **dict(args.param),
         )
     except InvalidInputError as e:
