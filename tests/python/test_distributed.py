@@ -219,3 +219,10 @@ def test_engine_options_go_together(models, tmp_path):
     p = subprocess.run([sys.executable, "-m", "meshmark", "embed-dir", str(models), str(tmp_path / "o"), "--engine", "dask"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "--scheduler" in p.stderr
+
+
+def test_dask_is_optional():
+    """dask and distributed are an extra: meshmark and its local embed-dir never import them."""
+    code = "import sys, meshmark, meshmark.batch, meshmark.distributed; print('distributed' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "False"
