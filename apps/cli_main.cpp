@@ -30,6 +30,7 @@
 #include "meshmark/limits.hpp"
 #include "meshmark/meshmark.hpp"
 #include "meshmark/output.hpp"
+#include "meshmark/signing.hpp"
 #ifdef MESHMARK_CLI_WITH_GLTF
 #include "meshmark/gltf.hpp"
 #endif
@@ -47,10 +48,15 @@ const char* kHelp =
     "\n"
     "commands:\n"
     "  embed IN OUT --record REC.json [--bits 101100111000 | --nbits N] [--seed N] [--carriers N]\n"
-    "        [--target-psnr DB] [--no-global-layer] [--force]\n"
+    "        [--target-psnr DB] [--no-global-layer] [--sign SECRET_KEY] [--force]\n"
     "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
-    "  detect IN --record REC.json [--json]\n"
-    "        look for the record's watermark in IN (exit 0 detected, 1 not detected)\n"
+    "  detect IN --record REC.json [--alpha P] [--json]\n"
+    "        look for the record's watermark in IN (exit 0 detected, 1 not detected):\n"
+    "        detected iff the p-value is at most P (default 0.001; the record cannot set it)\n"
+    "        --trust KEY.pub: also say whether the record's signer is that key (exit 0 only if it is)\n"
+    "  keygen SECRET_KEY [PUBLIC_KEY] [--force]\n"
+    "        make an Ed25519 key pair: the secret key file (readable by you only) and the public\n"
+    "        key file (default SECRET_KEY.pub); embed --sign SECRET_KEY signs the record with it\n"
     "  recover IN OUT --record REC.json [--force]\n"
     "        undo the mark: write the recovered mesh to OUT\n"
     "  info IN [--json]\n"
@@ -97,7 +103,7 @@ struct Args {
 const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco", "--no-global-layer", "--whole-asset"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
                          "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
-                         "--target-psnr", "--resource-dir"};
+                         "--target-psnr", "--resource-dir", "--sign", "--trust"};
 
 Args parse(int argc, char** argv) {
     Args a;
@@ -182,6 +188,14 @@ std::uint64_t unsigned_num(const Args& a, const std::string& key, std::uint64_t 
     return std::strtoull(v.c_str(), nullptr, 10);
 }
 
+// The detector's threshold: detect's --alpha P (embed's --alpha is the edge weight).
+DetectOptions detect_options_from(const Args& a) {
+    DetectOptions o;
+    o.alpha = num(a, "--alpha", o.alpha);
+    if (!(o.alpha > 0 && o.alpha < 1)) throw Usage("option --alpha needs a p-value threshold in (0, 1), got '" + a.get("--alpha") + "'");
+    return o;
+}
+
 Params params_from(const Args& a) {
     Params p;
     p.sigma = num(a, "--sigma", p.sigma);
@@ -257,6 +271,46 @@ std::string json_escape(const std::string& s) {
     return o;
 }
 
+// A key file's text; a file that cannot be read or parsed is invalid input (exit 3).
+template <class Parse>
+auto read_key(const std::string& path, Parse parse) {
+    try {
+        return parse(io::read_file(path));
+    } catch (const Error& e) {
+        throw Error(Status::invalid_record, path + ": " + e.what());
+    }
+}
+
+// keygen SECRET [PUBLIC]: a fresh Ed25519 key pair, the secret file created
+// readable by its owner only, both published together or neither.
+int cmd_keygen(const Args& a) {
+    if (a.positional.empty() || a.positional.size() > 2) throw Usage("keygen needs SECRET_KEY [PUBLIC_KEY]");
+    const std::string secret = a.positional[0];
+    const std::string pub = a.positional.size() > 1 ? a.positional[1] : secret + ".pub";
+    check_outputs(a, "", {secret, pub});
+    const SigningKey key = generate_signing_key();
+    io::OutputSet outputs(a.has("--force"));
+    const mode_t old_mask = umask(077);
+    try {
+        outputs.stage(secret, secret_key_text(key));
+    } catch (...) {
+        umask(old_mask);
+        throw;
+    }
+    umask(old_mask);
+    outputs.stage(pub, public_key_text(key));
+    outputs.publish();
+    const std::string fp = key_fingerprint(public_key_hex(key));
+    std::printf("key %s: secret key %s (keep it private), public key %s\n", fp.c_str(), secret.c_str(), pub.c_str());
+    return 0;
+}
+
+// Who signed the record embed wrote.
+void print_record_signer(const EmbedOptions& eo) {
+    if (eo.sign) std::printf("record signed by %s\n", key_fingerprint(public_key_hex(eo.signing_key)).c_str());
+    else std::printf("record unsigned (embed --sign SECRET_KEY signs it)\n");
+}
+
 int cmd_embed(const Args& a) {
     need_positional(a, 2, "IN OUT");
     if (!a.has("--record")) throw Usage("embed needs --record REC.json");
@@ -273,6 +327,10 @@ int cmd_embed(const Args& a) {
     eo.target_psnr = num(a, "--target-psnr", 0.0);
     if (a.has("--target-psnr") && !(eo.target_psnr > 0)) throw Usage("--target-psnr needs a PSNR in dB, above 0");
     eo.global_layer = !a.has("--no-global-layer");
+    if (a.has("--sign")) {
+        eo.sign = true;
+        eo.signing_key = read_key(a.get("--sign"), signing_key_from_text);
+    }
     Timer t{a.has("--timings")};
 #ifdef MESHMARK_CLI_WITH_GLTF
     if (is_gltf(in) || is_gltf(out)) {
@@ -302,6 +360,7 @@ int cmd_embed(const Args& a) {
                 std::printf("mesh %d '%s': skipped: %s\n", mo.mesh, mo.name.c_str(), mo.reason.c_str());
         }
         std::printf("marked %s -> %s, record %s\n", in.c_str(), out.c_str(), rec_path.c_str());
+        print_record_signer(eo);
         return 0;
     }
 #endif
@@ -319,6 +378,7 @@ int cmd_embed(const Args& a) {
     t.lap("write");
     std::printf("marked %s -> %s: %zu bits %s, PSNR %.2f dB, strength h %.4g, record %s\n", in.c_str(), out.c_str(),
                 r.record.bits.size(), r.record.bits.c_str(), r.psnr, r.record.params.h, rec_path.c_str());
+    print_record_signer(eo);
     return 0;
 }
 
@@ -339,6 +399,30 @@ Record load_record(const std::string& path) {
     }
 }
 
+// detect --trust KEY.pub: the signer the claim must come from ("" without
+// the option), as a fingerprint.
+std::string trusted_signer(const Args& a) {
+    if (!a.has("--trust")) return "";
+    return key_fingerprint(read_key(a.get("--trust"), public_key_from_text));
+}
+
+// The signer lines of detect's text output; with --trust, whether it is the
+// trusted key.
+void print_signer(const std::string& signer, const std::string& trusted) {
+    if (signer == "unsigned") std::printf("  unsigned record: anyone could have written it\n");
+    else std::printf("  signed by %s\n", signer.c_str());
+    if (!trusted.empty())
+        std::printf("  %s\n", signer == trusted ? ("the signer is the trusted key " + trusted).c_str()
+                                                 : ("NOT signed by the trusted key " + trusted).c_str());
+}
+
+// A report's JSON with "trusted" added when --trust was given.
+std::string with_trust(const std::string& report_json, const std::string& signer, const std::string& trusted) {
+    if (trusted.empty() || report_json.size() < 2 || report_json[0] != '{') return report_json;
+    return std::string("{\"trusted\":") + (signer == trusted ? "true" : "false") +
+           (report_json.size() > 2 ? "," : "") + report_json.substr(1);
+}
+
 int cmd_detect(const Args& a) {
     need_positional(a, 1, "IN");
     if (!a.has("--record")) throw Usage("detect needs --record REC.json");
@@ -349,13 +433,16 @@ int cmd_detect(const Args& a) {
     if (is_gltf(in) || gltf::is_asset_record(asset_rec_text)) {
         // a glTF asset, or a single-mesh export of one read with its asset record
         std::string rec_text = is_gltf(in) ? read_record_text(a.get("--record")) : asset_rec_text;
-        gltf::AssetReport rep = is_gltf(in) ? gltf::detect_file(in, rec_text, read_options(a))
-                                            : gltf::detect_surface(io::Document::read(in).mesh(), rec_text);
+        const DetectOptions opts = detect_options_from(a);
+        const std::string trusted = trusted_signer(a);
+        gltf::AssetReport rep = is_gltf(in) ? gltf::detect_file(in, rec_text, read_options(a), opts)
+                                            : gltf::detect_surface(io::Document::read(in).mesh(), rec_text, opts);
         t.lap("detect (asset)");
         if (a.has("--json")) {
-            std::printf("%s\n", rep.to_json().c_str());
+            std::printf("%s\n", with_trust(rep.to_json(), rep.signer, trusted).c_str());
         } else {
             std::printf("%s: %s\n", in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found");
+            print_signer(rep.signer, trusted);
             for (const auto& md : rep.meshes) {
                 const std::string which = md.whole_asset ? md.matched_name
                                                          : "mesh " + std::to_string(md.matched_mesh) + " '" + md.matched_name + "'";
@@ -364,20 +451,23 @@ int cmd_detect(const Args& a) {
                             md.report.expected_bits.c_str(), md.report.ber, md.report.p_value, md.p_value_corrected);
             }
         }
-        return rep.detected ? 0 : 1;
+        return rep.detected && (trusted.empty() || rep.signer == trusted) ? 0 : 1;
     }
 #endif
+    const DetectOptions opts = detect_options_from(a);
+    const std::string trusted = trusted_signer(a);
     Record rec = load_record(a.get("--record"));
     io::Document doc = io::Document::read(in);
     t.lap("read");
-    Report rep = detect(doc.mesh(), rec);
+    Report rep = detect(doc.mesh(), rec, opts);
     t.lap("detect");
     if (a.has("--json")) {
-        std::printf("%s\n", rep.to_json().c_str());
+        std::printf("%s\n", with_trust(rep.to_json(), rep.signer, trusted).c_str());
     } else {
         std::printf("%s: %s\n  bits     %s\n  expected %s\n  BER %.3f (read bits: %.3f), p-value %.3g, %zu patches, %zu matched\n",
                     in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found", rep.bits.c_str(),
                     rep.expected_bits.c_str(), rep.ber, rep.ber_read, rep.p_value, rep.patches, rep.matched);
+        print_signer(rep.signer, trusted);
         // The carriers behind the verdict, and how many carry parity checks
         // rather than payload bits (docs/method.md §6).
         std::printf("  carriers %zu read of %zu, %zu agree; %zu carry parity checks\n", rep.carriers_read,
@@ -393,7 +483,7 @@ int cmd_detect(const Args& a) {
             std::printf("  re-posed copy: %zu windows read at the record's vertices, %zu left unread (reshaped by the pose)\n",
                         rep.hinted, rep.reshaped);
     }
-    return rep.detected ? 0 : 1;
+    return rep.detected && (trusted.empty() || rep.signer == trusted) ? 0 : 1;
 }
 
 int cmd_recover(const Args& a) {
@@ -694,6 +784,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
         if (a.command == "recover") return cmd_recover(a);
         if (a.command == "info") return cmd_info(a);
         if (a.command == "compare") return cmd_compare(a);
+        if (a.command == "keygen") return cmd_keygen(a);
         throw Usage("unknown command '" + a.command + "'");
     } catch (const Usage& e) {
         std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", one_line(e.what()).c_str());

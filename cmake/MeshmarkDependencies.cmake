@@ -66,3 +66,20 @@ if(MESHMARK_WITH_GLTF)
   # source built by emcc for WASM.
   find_package(meshoptimizer REQUIRED)
 endif()
+
+# Ed25519 signatures and SHA-512 (libsodium): Debian's libsodium-dev natively,
+# the same source built by emcc into the prefix for WASM. Found as a path (not
+# an imported target) so that a static libmeshmark's exported link names it
+# for consumers as it is.
+if(EMSCRIPTEN)
+  set(_mm_sodium_hints PATHS "${MESHMARK_WASM_PREFIX}/lib" "${MESHMARK_WASM_PREFIX}/include" NO_DEFAULT_PATH
+      NO_CMAKE_FIND_ROOT_PATH)
+else()
+  set(_mm_sodium_hints)
+endif()
+find_library(MESHMARK_SODIUM_LIBRARY NAMES sodium ${_mm_sodium_hints})
+find_path(MESHMARK_SODIUM_INCLUDE_DIR sodium.h ${_mm_sodium_hints})
+if(NOT MESHMARK_SODIUM_LIBRARY OR NOT MESHMARK_SODIUM_INCLUDE_DIR)
+  message(FATAL_ERROR "libsodium not found: scripts/setup-deps.sh installs libsodium-dev "
+    "(and scripts/build-wasm-deps.sh builds it for WASM)")
+endif()

@@ -37,7 +37,7 @@ need_pkgs() {  # installs the Debian packages among "$@" that are missing
 
 # The versions come from the installed binary packages: the source we fetch is
 # the one Debian built them from, so native and WASM run the same code.
-need_pkgs emscripten python3 libstb-dev libopenmesh-dev libdraco-dev libmeshoptimizer-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev dpkg-dev cmake make
+need_pkgs emscripten python3 libstb-dev libopenmesh-dev libdraco-dev libmeshoptimizer-dev libtinygltf-dev nlohmann-json3-dev libeigen3-dev libsodium-dev dpkg-dev cmake make
 em_ver=$(pkg_version emscripten)
 om_ver=$(pkg_version libopenmesh-dev)
 dr_ver=$(pkg_version libdraco-dev)
@@ -45,6 +45,8 @@ mo_ver=$(pkg_version libmeshoptimizer-dev)
 om_ver=${om_ver%+b*}   # binNMU suffix: same source
 dr_ver=${dr_ver%+b*}
 mo_ver=${mo_ver%+b*}
+so_ver=$(pkg_version libsodium-dev)
+so_ver=${so_ver%+b*}
 recipe=2   # bump when the way the dependencies are built changes
 key="em${em_ver}_openmesh${om_ver}_draco${dr_ver}_meshopt${mo_ver}_r${recipe}"
 key=${key//[^A-Za-z0-9._-]/_}
@@ -53,11 +55,15 @@ prefix=${MESHMARK_WASM_DEPS:-$HOME/.cache/meshmark-wasm-deps/$key}
 if [ "${1:-}" = "--prefix" ]; then echo "$prefix"; exit 0; fi
 
 stamp="$prefix/.meshmark-wasm-deps"
+# libsodium is in the stamp rather than the key, so that adding it to an
+# existing prefix builds it alone instead of every library again.
 stamp_text="key=$key
 json=$(pkg_version nlohmann-json3-dev)
-tinygltf=$(pkg_version libtinygltf-dev)"
+tinygltf=$(pkg_version libtinygltf-dev)
+sodium=$so_ver"
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$stamp_text" ] \
-   && [ -f "$prefix/include/nlohmann/adl_serializer.hpp" ] && [ -f "$prefix/include/tiny_gltf.h" ]; then
+   && [ -f "$prefix/include/nlohmann/adl_serializer.hpp" ] && [ -f "$prefix/include/tiny_gltf.h" ] \
+   && [ -f "$prefix/lib/libsodium.a" ]; then
   log "up to date: $prefix"
   echo "$prefix"
   exit 0
@@ -187,6 +193,25 @@ if [ ! -f "$prefix/.meshoptimizer-done" ]; then
     >"$work/meshoptimizer-build.log" 2>&1 \
     || { tail -n 30 "$work/meshoptimizer-build.log" >&2; die "meshoptimizer build failed (log: $work/meshoptimizer-build.log)"; }
   touch "$prefix/.meshoptimizer-done"
+fi
+
+# ---- libsodium (the static library: Ed25519 signatures and SHA-512 for records)
+# Debian's source has no generated configure script: cmake/sodium-wasm
+# compiles its C files directly (see there).
+here=$(cd "$(dirname "$0")/.." && pwd)
+so_done="$prefix/.sodium-done-$so_ver"
+if [ ! -f "$so_done" ] || [ ! -f "$prefix/lib/libsodium.a" ]; then
+  so_src=$(fetch_source libsodium "$so_ver")
+  log "building libsodium from $so_src"
+  rm -rf "$work/build-sodium"
+  emcmake cmake -S "$here/cmake/sodium-wasm" -B "$work/build-sodium" -G "Unix Makefiles" \
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$prefix" -DSODIUM_SOURCE_DIR="$so_src" \
+    >"$work/sodium-configure.log" 2>&1 \
+    || { tail -n 30 "$work/sodium-configure.log" >&2; die "libsodium configure failed (log: $work/sodium-configure.log)"; }
+  { cmake --build "$work/build-sodium" -j "$jobs" && cmake --install "$work/build-sodium"; } \
+    >"$work/sodium-build.log" 2>&1 \
+    || { tail -n 30 "$work/sodium-build.log" >&2; die "libsodium build failed (log: $work/sodium-build.log)"; }
+  touch "$so_done"
 fi
 
 printf '%s' "$stamp_text" >"$stamp"

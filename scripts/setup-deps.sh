@@ -23,7 +23,7 @@ for a in "$@"; do
 done
 
 pkgs=(build-essential cmake ninja-build pkg-config libeigen3-dev libopenmesh-dev libdraco-dev draco libmeshoptimizer-dev
-      libtinygltf-dev nlohmann-json3-dev libstb-dev libgtest-dev)
+      libtinygltf-dev nlohmann-json3-dev libstb-dev libgtest-dev libsodium-dev)
 [ $want_python = 1 ] && pkgs+=(python3-venv)
 [ $want_wasm = 1 ] && pkgs+=(emscripten nodejs)
 [ $want_web = 1 ] && pkgs+=(chromium nodejs)

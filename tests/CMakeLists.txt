@@ -50,7 +50,8 @@ if(MESHMARK_TSAN_TEST AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/c/abi_threads.c AND
   target_compile_definitions(meshmark_tsan PUBLIC MESHMARK_STATIC
     PRIVATE MESHMARK_BUILDING _USE_MATH_DEFINES EIGEN_DONT_VECTORIZE EIGEN_MPL2_ONLY)
   target_compile_options(meshmark_tsan PRIVATE -fsanitize=thread -O2 -g)
-  target_link_libraries(meshmark_tsan PRIVATE Eigen3::Eigen OpenMeshCore)
+  target_include_directories(meshmark_tsan SYSTEM PRIVATE ${MESHMARK_SODIUM_INCLUDE_DIR})
+  target_link_libraries(meshmark_tsan PRIVATE Eigen3::Eigen OpenMeshCore ${MESHMARK_SODIUM_LIBRARY})
   add_executable(meshmark_c_abi_tsan c/abi_threads.c)
   set_target_properties(meshmark_c_abi_tsan PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
     LINKER_LANGUAGE CXX)
@@ -66,6 +67,7 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-cli-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
 endif()
+add_test(NAME cli_claims COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-claims-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh)
   add_test(NAME cli_writes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/run-write-tests.sh ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/meshmark)
 endif()

@@ -92,8 +92,11 @@ other="$corpus/classic/threedscans/beethoven_13k.glb"  # another statue scan
 cp "$asset" "$fixtures/original.glb"
 cp "$other" "$fixtures/other.glb"
 log "marking ${asset#"$corpus"/} with $cli"
-"$cli" embed "$fixtures/original.glb" "$fixtures/marked.glb" --record "$fixtures/marked.json" >&2 \
-    || die "meshmark embed failed on ${asset#"$corpus"/}"
+# signed with a fresh key, whose fingerprint the page must show (signer.txt)
+"$cli" keygen "$fixtures/signer.key" > "$fixtures/keygen.txt" || die "meshmark keygen failed"
+sed -n 's/^key \([^:]*:[0-9a-f]*\):.*/\1/p' "$fixtures/keygen.txt" > "$fixtures/signer.txt"
+"$cli" embed "$fixtures/original.glb" "$fixtures/marked.glb" --record "$fixtures/marked.json" \
+    --sign "$fixtures/signer.key" >&2 || die "meshmark embed failed on ${asset#"$corpus"/}"
 # the marked asset Draco-compressed (KHR_draco_mesh_compression), positions
 # quantised to 16 bits: what a pipeline would do to a model after marking
 draco_transcoder -i "$fixtures/marked.glb" -o "$fixtures/marked-draco.glb" -qp 16 >/dev/null \

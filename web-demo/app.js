@@ -210,6 +210,8 @@ function showReport(r, ms) {
   $('pvalue').textContent = formatPValue(r.p_value);
   $('patches').textContent = r.patches === undefined ? '—' : formatNumber(r.patches);
   $('elapsed').textContent = `${ms.toFixed(0)} ms`;
+  // who signed the record (its signature verified in the module), or that nobody did
+  $('signer').textContent = r.signer && r.signer !== 'unsigned' ? r.signer : 'unsigned (anyone could have made it)';
   document.body.dataset.detectMs = ms.toFixed(1);
 
   const cmp = compareBits(r.expected_bits, r.bits);

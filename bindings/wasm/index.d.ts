@@ -24,6 +24,11 @@ export interface FormatOption {
   format?: MeshFormat;
 }
 
+export interface DetectOptions extends FormatOption {
+  /** The detector's threshold: detected iff the p-value is at most this, in (0, 1); default 0.001. A record cannot set it. */
+  alpha?: number;
+}
+
 /** One record patch as read on the suspect (the core's PatchReport). */
 // The report's fields: libmeshmark/schema/report.schema.json is the one list
 // (tests/python/test_schema.py checks these declarations against it).
@@ -64,6 +69,10 @@ export interface GlobalLayerReport {
 /** The report of one mesh (meshmark::Report::to_json, the CLI's `detect --json`). */
 export interface DetectReport {
   detected: boolean;
+  /** The record's signer ('ed25519:' + 16 hex digits of its key's SHA-512), or 'unsigned' (docs/claims.md). */
+  signer: string;
+  /** The CLI's `detect --trust KEY.pub` only: whether the signer is that key. */
+  trusted?: boolean;
   /** Payload bits read, '?' where none could be read. */
   bits: string;
   expected_bits: string;
@@ -121,6 +130,10 @@ export interface AssetEntryReport {
 export interface AssetReport {
   kind: "meshmark-asset-report";
   detected: boolean;
+  /** The entries' signer, 'unsigned', or 'mixed: A, B' where they differ (docs/claims.md). */
+  signer: string;
+  /** The CLI's `detect --trust KEY.pub` only: whether the signer is that key. */
+  trusted?: boolean;
   bits: string;
   expected_bits: string;
   ber: number;
@@ -231,7 +244,7 @@ export interface Meshmark {
   readonly version: string;
   readonly hasGltf: boolean;
   sniff(bytes: Uint8Array | ArrayBuffer): MeshFormat | '';
-  detect(bytes: Uint8Array | ArrayBuffer, record: string | object, options?: FormatOption): DetectReport | AssetReport;
+  detect(bytes: Uint8Array | ArrayBuffer, record: string | object, options?: DetectOptions): DetectReport | AssetReport;
   info(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): InfoResult;
   embed(bytes: Uint8Array | ArrayBuffer, options?: EmbedOptions): EmbedResult;
   analyze(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): AnalyzeResult;

@@ -38,6 +38,13 @@ void check_params(const Params& p) {
 
 void validate_params(const Params& p) { check_params(p); }
 
+namespace detail {
+double checked_alpha(double alpha) {
+    if (!(alpha > 0 && alpha < 1)) throw Error(Status::invalid_argument, "the detector's alpha must be in (0, 1)");
+    return alpha;
+}
+}  // namespace detail
+
 Analysis analyze(const MeshView& mesh, const Params& params) {
     check_params(params);
     detail::Analyzed a;

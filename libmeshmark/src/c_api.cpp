@@ -13,6 +13,7 @@
 struct meshmark_record {
     meshmark::Record record;
     std::string json;
+    std::string signer;  // record.signer(), kept for meshmark_record_signer's pointer
 };
 
 struct meshmark_report {
@@ -106,8 +107,9 @@ meshmark_status meshmark_record_from_json(const char* json, size_t length, meshm
         *out = nullptr;
         if (!json) return fail(MESHMARK_INVALID_ARGUMENT, "json is NULL");
         std::string text(json, length);
-        meshmark_record* r = new meshmark_record{meshmark::Record::from_json(text), std::string()};
+        meshmark_record* r = new meshmark_record{meshmark::Record::from_json(text), std::string(), std::string()};
         r->json = r->record.to_json();
+        r->signer = r->record.signer();
         *out = r;
         return MESHMARK_OK;
     });
@@ -115,6 +117,7 @@ meshmark_status meshmark_record_from_json(const char* json, size_t length, meshm
 
 const char* meshmark_record_json(const meshmark_record* r) { return r ? r->json.c_str() : ""; }
 size_t meshmark_record_bit_count(const meshmark_record* r) { return r ? r->record.bits.size() : 0; }
+const char* meshmark_record_signer(const meshmark_record* r) { return r ? r->signer.c_str() : "unsigned"; }
 void meshmark_record_destroy(meshmark_record* r) { delete r; }
 
 meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh, const meshmark_embed_options* options,
@@ -128,8 +131,9 @@ meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh, const meshmark_em
         meshmark::EmbedOptions eo = meshmark::capi::read_embed(options);
         meshmark::EmbedResult r = meshmark::embed(m, eo);
         std::memcpy(out_positions, r.positions.data(), r.positions.size() * sizeof(double));
-        meshmark_record* rec = new meshmark_record{r.record, std::string()};
+        meshmark_record* rec = new meshmark_record{r.record, std::string(), std::string()};
         rec->json = rec->record.to_json();
+        rec->signer = rec->record.signer();
         *out_record = rec;
         return MESHMARK_OK;
     });
@@ -137,6 +141,11 @@ meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh, const meshmark_em
 
 meshmark_status meshmark_detect(const meshmark_mesh_desc* mesh, const meshmark_record* record,
                                 meshmark_report** out_report) {
+    return meshmark_detect_with(mesh, record, nullptr, out_report);
+}
+
+meshmark_status meshmark_detect_with(const meshmark_mesh_desc* mesh, const meshmark_record* record,
+                                     const meshmark_detect_options* options, meshmark_report** out_report) {
     return guard([&] {
         if (!out_report) return fail(MESHMARK_INVALID_ARGUMENT, "out_report is NULL");
         *out_report = nullptr;
@@ -144,7 +153,11 @@ meshmark_status meshmark_detect(const meshmark_mesh_desc* mesh, const meshmark_r
         meshmark::Mesh m;
         meshmark_status st = read_desc(mesh, m);
         if (st != MESHMARK_OK) return st;
-        meshmark_report* rep = new meshmark_report{meshmark::detect(m, record->record), std::string()};
+        meshmark::DetectOptions o;
+        if (options && options->size != 0 && options->size < sizeof(std::size_t))
+            return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_detect_options.size is too small");
+        if (options && meshmark::capi::has_field(options, &options->alpha, sizeof(double)) && options->alpha != 0) o.alpha = options->alpha;
+        meshmark_report* rep = new meshmark_report{meshmark::detect(m, record->record, o), std::string()};
         rep->json = rep->report.to_json();
         *out_report = rep;
         return MESHMARK_OK;

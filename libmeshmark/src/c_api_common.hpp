@@ -7,6 +7,7 @@
 
 #include "meshmark/meshmark.h"
 #include "meshmark/meshmark.hpp"
+#include "meshmark/signing.hpp"
 
 namespace meshmark {
 namespace detail {
@@ -90,6 +91,10 @@ inline meshmark::EmbedOptions read_embed(const meshmark_embed_options* o) {
     if (has_field(o, &o->carriers, sizeof(o->carriers))) eo.carriers = static_cast<int>(o->carriers);
     if (has_field(o, &o->target_psnr, sizeof(o->target_psnr))) eo.target_psnr = o->target_psnr;
     if (has_field(o, &o->patches_only, sizeof(o->patches_only))) eo.global_layer = o->patches_only == 0;
+    if (has_field(o, &o->signing_key, sizeof(o->signing_key)) && o->signing_key) {
+        eo.sign = true;
+        eo.signing_key = meshmark::signing_key_from_text(o->signing_key);
+    }
     return eo;
 }
 

@@ -1138,6 +1138,14 @@ Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints
 
 }  // namespace detail
 
-Report detect(const MeshView& mesh, const Record& rec) { return detail::detect_mesh(mesh, rec, true); }
+// The decision's threshold is the detector's: the record's copy of the
+// parameters is given the caller's alpha before anything is read.
+Report detect(const MeshView& mesh, const Record& rec, const DetectOptions& options) {
+    Record decided = rec;
+    decided.params.alpha_detect = detail::checked_alpha(options.alpha);
+    Report rep = detail::detect_mesh(mesh, decided, true);
+    rep.signer = rec.signer();
+    return rep;
+}
 
 }  // namespace meshmark

@@ -1016,8 +1016,9 @@ bool mark_both_layers(const MeshView& mesh, const Surface& s, const EmbedOptions
 // the patches' mark leaves the global layer too little of min_psnr, both
 // share it as under a budget of min_psnr (the patches made weaker); failing
 // both, the patches alone.
-EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
-    using namespace detail;
+namespace detail {
+namespace {
+EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
     if (!options.global_layer) return embed_local(mesh, options);
     validate_options(options);
     EmbedOptions opt = options;
@@ -1040,6 +1041,16 @@ EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     }
     res = embed_local(mesh, options);
     res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");
+    return res;
+}
+}  // namespace
+}  // namespace detail
+
+// The mark, and its record signed when the options carry a key: the
+// signature covers the record as the embedder leaves it.
+EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
+    EmbedResult res = detail::embed_layers(mesh, options);
+    if (options.sign) res.record.sign(options.signing_key);
     return res;
 }
 

@@ -805,11 +805,25 @@ MeshDetection detect_whole_asset(const Asset& asset, const Entry& e, std::size_t
     return d;
 }
 
-AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) {
+// The entries' signer, or "mixed: A, B, ..." (in entry order) where they differ.
+std::string signer_of(const std::vector<Entry>& entries) {
+    std::vector<std::string> seen;
+    for (const Entry& e : entries)
+        if (std::find(seen.begin(), seen.end(), e.record.signer()) == seen.end()) seen.push_back(e.record.signer());
+    if (seen.size() == 1) return seen[0];
+    std::string out = "mixed:";
+    for (std::size_t k = 0; k < seen.size(); ++k) out += (k ? ", " : " ") + seen[k];
+    return out;
+}
+
+// alpha: the detector's threshold (DetectOptions::alpha), given to every
+// entry's detection in place of anything its record says.
+AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double alpha) {
     const auto& parts = asset.meshes();
     AssetReport rep;
-    rep.alpha = entries.empty() ? Params().alpha_detect : entries[0].record.params.alpha_detect;
-    for (const Entry& e : entries) rep.alpha = std::min(rep.alpha, e.record.params.alpha_detect);
+    rep.alpha = detail::checked_alpha(alpha);
+    for (Entry& e : entries) e.record.params.alpha_detect = rep.alpha;
+    rep.signer = signer_of(entries);
 
     // the surfaces an entry may be tested on; tolerant welds only where they merge something
     std::vector<bool> usable(parts.size(), false);
@@ -901,6 +915,7 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
         rep.tests += d.tests;
         rep.meshes.push_back(d);
     }
+    for (MeshDetection& m : rep.meshes) m.report.signer = entries[static_cast<std::size_t>(m.entry)].record.signer();
 
     // The decision over the entries. Each entry's keyed pattern comes from its
     // own seed (the embedder offsets the seed by the mesh index), so for an
@@ -976,7 +991,7 @@ AssetReport detect_asset(const Asset& asset, const std::vector<Entry>& entries) 
 template <class Encode>
 AssetRecoverResult recover_asset(const Asset& asset, const std::vector<Entry>& entries, Encode encode) {
     AssetRecoverResult res;
-    res.report = detect_asset(asset, entries);
+    res.report = detect_asset(asset, entries, DetectOptions().alpha);
     std::vector<std::vector<double>> positions(asset.meshes().size());
     bool any = false;
     for (std::size_t i = 0; i < entries.size(); ++i) {
@@ -1015,6 +1030,7 @@ std::string AssetReport::to_json() const {
     j["p_value"] = overall.p_value;
     j["patches"] = overall.patches;
     j["alpha"] = alpha;
+    j["signer"] = signer;
     json ov = json::object();
     ov["detected"] = overall.detected;
     ov["bits"] = overall.bits;
@@ -1108,21 +1124,23 @@ AssetEmbedResult embed_file(const std::string& in, const std::string& out, const
     return r;
 }
 
-AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json) {
+AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json,
+                          const DetectOptions& options) {
     std::vector<Entry> entries = parse_record(record_json);
     Asset a = Asset::read_memory(data, size);
-    return detect_asset(a, entries);
+    return detect_asset(a, entries, options.alpha);
 }
 
-AssetReport detect_surface(const Mesh& surface, const std::string& record_json) {
+AssetReport detect_surface(const Mesh& surface, const std::string& record_json, const DetectOptions& options) {
     std::vector<Entry> entries = parse_record(record_json);
-    return detect_asset(Asset::of_surface(surface), entries);
+    return detect_asset(Asset::of_surface(surface), entries, options.alpha);
 }
 
-AssetReport detect_file(const std::string& path, const std::string& record_json, const ReadOptions& read) {
+AssetReport detect_file(const std::string& path, const std::string& record_json, const ReadOptions& read,
+                        const DetectOptions& options) {
     std::vector<Entry> entries = parse_record(record_json);
     Asset a = Asset::read_file(path, read);
-    return detect_asset(a, entries);
+    return detect_asset(a, entries, options.alpha);
 }
 
 AssetRecoverResult recover_memory(const void* data, std::size_t size, const std::string& record_json,

@@ -266,6 +266,9 @@ double reference_length_for(const Metrics& m, const Record& rec);
 // (off for a suspect whose order is known not to be the original's: Draco
 // edgebreaker data, gltf_ops.cpp).
 Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints);
+// A detector's threshold (DetectOptions::alpha), returned if it is in (0, 1);
+// else Error(invalid_argument).
+double checked_alpha(double alpha);
 
 // ---------------------------------------------------------------- embed.cpp / recover.cpp
 // Laplacian deformation on the region around the gained patches. See embed.cpp.

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "crypto.hpp"
 #include "input_guard.hpp"
 #include "internal.hpp"
 
@@ -178,8 +179,48 @@ std::string Record::codeword() const {
     return c;
 }
 
+namespace {
+// What a signature signs: a fixed prefix and the canonical body (compact
+// JSON, keys sorted, without the signature and the checksum).
+std::string signed_message(const json& body) { return "meshmark-record-signature\n" + body.dump(); }
+
+json signature_json(const Record& r) {
+    return json{{"algorithm", "ed25519"}, {"public_key", r.signer_key}, {"value", r.signature}};
+}
+
+// The signature of a record read (its body without signature and checksum):
+// checked, and kept in r; a record without one is unsigned.
+void read_signature(const json& body_with_signature, Record& r) {
+    auto it = body_with_signature.find("signature");
+    if (it == body_with_signature.end()) return;
+    const json& s = *it;
+    if (!s.is_object()) bad_record("'signature' is not an object");
+    if (get<std::string>(s, "algorithm", "signature") != "ed25519") bad_record("signature: the algorithm must be \"ed25519\"");
+    const std::string key = get<std::string>(s, "public_key", "signature");
+    const std::string value = get<std::string>(s, "value", "signature");
+    std::uint8_t k[32], v[64];
+    if (!crypto::from_hex(key, k, sizeof k)) bad_record("signature: 'public_key' must be 64 hex digits");
+    if (!crypto::from_hex(value, v, sizeof v)) bad_record("signature: 'value' must be 128 hex digits");
+    json body = body_with_signature;
+    body.erase("signature");
+    if (!crypto::verify(key, value, signed_message(body)))
+        bad_record("the signature does not verify (signer " + key_fingerprint(key) +
+                   "): the record was changed after it was signed");
+    r.signer_key = crypto::to_hex(k, sizeof k);
+    r.signature = crypto::to_hex(v, sizeof v);
+}
+}  // namespace
+
+void Record::sign(const SigningKey& key) {
+    signer_key = crypto::to_hex(key.public_key.data(), key.public_key.size());
+    signature = crypto::sign(key, signed_message(body_json(*this)));
+}
+
+std::string Record::signer() const { return signer_key.empty() ? "unsigned" : key_fingerprint(signer_key); }
+
 std::string Record::to_json() const {
     json j = body_json(*this);
+    if (!signer_key.empty()) j["signature"] = signature_json(*this);
     j["checksum"] = "crc32:" + hex32(detail::crc32(j.dump()));
     return j.dump(1) + "\n";
 }
@@ -231,6 +272,7 @@ Record Record::from_json(const std::string& text) {
 
     Record r;
     r.format_version = version;
+    read_signature(body, r);
     const json& p = object_section(j, "params");
     r.params.sigma = get_num(p, "sigma", "params");
     r.params.growing_fraction = get_num(p, "growing_fraction", "params");
@@ -240,7 +282,8 @@ Record Record::from_json(const std::string& text) {
     r.params.beta = get_num(p, "beta", "params");
     r.params.max_iterations = static_cast<int>(get_num(p, "max_iterations", "params"));
     r.params.min_psnr = get_num(p, "min_psnr", "params");
-    r.params.alpha_detect = get_num(p, "alpha_detect", "params");
+    // alpha_detect is not read: the decision's threshold is the detector's
+    // (DetectOptions), so a record cannot choose it.
     // Optional (records before 2026-12-15 lack it; they were embedded jointly).
     r.params.deformation = Deformation::joint;
     if (p.contains("deformation")) {
@@ -418,6 +461,7 @@ std::string Report::to_json() const {
            {"carrier_bits", carrier_bits}, {"carriers_read", carriers_read}, {"carriers_correct", carriers_correct},
            {"hinted", hinted},     {"reshaped", reshaped},
            {"local_p_value", local_p_value},
+           {"signer", signer},
            {"per_patch", pp}};
     if (global_layer)
         j["global"] = json{{"p_value", global_p_value},

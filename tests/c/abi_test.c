@@ -69,6 +69,22 @@ int main(void) {
         CHECK(strcmp(meshmark_report_bits(rep), "101100111000") == 0, "bits %s", meshmark_report_bits(rep));
         CHECK(meshmark_report_ber(rep) == 0.0, "ber %g", meshmark_report_ber(rep));
         CHECK(meshmark_report_p_value(rep) < 1e-3, "p %g", meshmark_report_p_value(rep));
+        {
+            /* The detector's own threshold decides: below the mark's p-value it is not detected. */
+            meshmark_detect_options dopt;
+            meshmark_report* strict = NULL;
+            memset(&dopt, 0, sizeof dopt);
+            dopt.size = sizeof dopt;
+            dopt.alpha = meshmark_report_p_value(rep) / 2;
+            st = meshmark_detect_with(&m2, rec2, &dopt, &strict);
+            CHECK(st == MESHMARK_OK && meshmark_report_detected(strict) == 0, "alpha %g: %s", dopt.alpha,
+                  strict ? meshmark_report_json(strict) : meshmark_last_error());
+            meshmark_report_destroy(strict);
+            strict = NULL;
+            dopt.alpha = 1.5;
+            st = meshmark_detect_with(&m2, rec2, &dopt, &strict);
+            CHECK(st == MESHMARK_INVALID_ARGUMENT && strict == NULL, "alpha 1.5 accepted: %d", (int)st);
+        }
         meshmark_report_destroy(rep);
         rep = NULL;
 

@@ -32,11 +32,13 @@ add_library(meshmark_readers STATIC
   ${ROOT}/libmeshmark/src/io.cpp ${ROOT}/libmeshmark/src/mesh_checks.cpp ${ROOT}/libmeshmark/src/ply_strips.cpp
   ${ROOT}/libmeshmark/src/limits.cpp ${ROOT}/libmeshmark/src/gltf.cpp ${ROOT}/libmeshmark/src/record.cpp
   ${ROOT}/libmeshmark/src/util.cpp ${ROOT}/libmeshmark/src/gltf_resource.cpp ${ROOT}/libmeshmark/src/output.cpp
-  ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp ${ROOT}/libmeshmark/src/weld.cpp)
+  ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp ${ROOT}/libmeshmark/src/weld.cpp
+  ${ROOT}/libmeshmark/src/signing.cpp)
 target_include_directories(meshmark_readers PUBLIC ${ROOT}/libmeshmark/include ${CMAKE_CURRENT_BINARY_DIR}/include
   PRIVATE ${ROOT}/libmeshmark/src)
 target_compile_definitions(meshmark_readers PUBLIC MESHMARK_STATIC PRIVATE MESHMARK_BUILDING MESHMARK_WITH_GLTF=1)
-target_link_libraries(meshmark_readers PUBLIC OpenMeshCore draco::draco meshoptimizer::meshoptimizer)
+find_library(SODIUM_LIBRARY sodium REQUIRED)
+target_link_libraries(meshmark_readers PUBLIC OpenMeshCore draco::draco meshoptimizer::meshoptimizer ${SODIUM_LIBRARY})
 
 foreach(target obj ply off stl gltf draco record)
   if(MESHMARK_FUZZ_ENGINE STREQUAL "libfuzzer")

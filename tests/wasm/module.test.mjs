@@ -128,6 +128,9 @@ test('embed then detect in WASM reads the payload back; the original does not ca
   const miss = mm.detect(bytes, out.record);
   assert.equal(miss.detected, false);
   assert.ok(miss.p_value > hit.p_value);
+  // the detector's own threshold decides, never the record's
+  assert.equal(mm.detect(out.bytes, out.record, { alpha: hit.p_value / 2 }).detected, false);
+  assert.throws(() => mm.detect(out.bytes, out.record, { alpha: 1 }), (e) => e.code === 'invalid_argument');
 });
 
 test('a PSNR budget buys a stronger mark that keeps it, and reads back', () => {

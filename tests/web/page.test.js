@@ -123,6 +123,7 @@ async function bitsShown(page) {
       verdict: document.getElementById('verdict').textContent,
       ber: document.getElementById('ber').textContent,
       p: document.getElementById('pvalue').textContent,
+      signer: document.getElementById('signer').textContent,
       rows: document.querySelectorAll('#mesh-table tbody tr').length,
       ms: Number(document.body.dataset.detectMs),
     };
@@ -194,6 +195,9 @@ test('a marked corpus asset and its record show "detected" with the right bits',
   assert.equal(shown.readCells, bits);
   assert.ok(shown.states.every((s) => s === 'match'), `bit states ${shown.states}`);
   assert.equal(shown.ber, '0.0 %');
+  const signer = fs.readFileSync(fix('signer.txt'), 'utf8').trim();
+  assert.match(signer, /^ed25519:[0-9a-f]{16}$/, 'keygen printed the fingerprint');
+  assert.equal(shown.signer, signer, 'the page shows who signed the record');
   assert.ok(shown.rows >= 1, 'per-mesh table has a row');
   const perPatch = await page.$$eval('#patch-table tbody tr', (rows) => rows.map((r) => [...r.cells].map((c) => c.textContent)));
   const carriers = carrierBits(JSON.parse(fs.readFileSync(fix('marked.json'), 'utf8')));
@@ -270,6 +274,7 @@ test('a 50 k-vertex Draco scan marked natively shows "detected"; browser and nat
   const bits = recordBits(JSON.parse(fs.readFileSync(fix('large-marked.json'), 'utf8')));
   const shown = await bitsShown(page);
   assert.equal(shown.read, bits);
+  assert.match(shown.signer, /^unsigned/, 'an unsigned record is shown as unsigned');
   assert.ok(shown.ms > 0);
   // the first call runs on a cold module; pick the model again for a warm time
   const before = await page.evaluate(() => document.body.dataset.detectMs);

@@ -129,6 +129,7 @@ def embed(
     target_psnr: Optional[float] = None,
     avoid_centres: Any = None,
     global_layer: bool = True,
+    signing_key: Any = None,
     **params: Any,
 ) -> Tuple[Any, Record]:
     """Embeds a watermark; returns (marked, record).
@@ -153,6 +154,8 @@ def embed(
     global_layer: the second, resampling-invariant layer (docs/method.md
     §8) under the patches; False: the patches alone, as before 2026-12-22
     (with target_psnr, the patches get the target + 3 dB, the layer the rest).
+    signing_key: a secret key file (``meshmark keygen``; a path) that signs
+    the record (docs/claims.md); None: an unsigned record.
     **params: meshmark Params fields (sigma, h, min_psnr, ...).
     """
     template = vertices
@@ -178,22 +181,53 @@ def embed(
     avoid = [] if avoid_centres is None else vertex_indices(avoid_centres, len(v), "avoid_centres")
     if not isinstance(global_layer, bool):
         raise InvalidInputError(f"global_layer must be True or False, got {global_layer!r}")
+    key = "" if signing_key is None else _key_text(signing_key)
     positions, record, _psnr, _iterations, warns = _core.embed(v, f, b, n, seed_value(seed), p, c,
-                                                               target_value(target_psnr), avoid, global_layer)
+                                                               target_value(target_psnr), avoid, global_layer, key)
     _warn(warns)
     return like_input(template, positions), record
 
 
-def detect(vertices: Any, faces: Any = None, record: Any = None) -> Report:
+def _key_text(path: Any) -> str:
+    """The text of a key file named by a path."""
+    try:
+        with open(os.fspath(path), encoding="ascii") as f:
+            return f.read(4096)
+    except (OSError, TypeError, UnicodeDecodeError) as e:
+        raise InvalidInputError(f"signing_key: cannot read the key file {path!r}: {e}") from None
+
+
+def keygen(secret_path: Any, public_path: Any = None) -> str:
+    """Writes a fresh Ed25519 key pair (docs/claims.md): the secret key file,
+    created readable by its owner only, and the public key file (default
+    ``secret_path + '.pub'``); refuses to replace either. Returns the key's
+    fingerprint."""
+    secret_text, public_text = _core.keygen()
+    secret_path = os.fspath(secret_path)
+    public_path = secret_path + ".pub" if public_path is None else os.fspath(public_path)
+    for p in (secret_path, public_path):
+        if os.path.lexists(p):
+            raise InvalidInputError(f"keygen: {p} exists: refusing to replace it")
+    fd = os.open(secret_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w", encoding="ascii") as f:
+        f.write(secret_text)
+    with open(public_path, "x", encoding="ascii") as f:
+        f.write(public_text)
+    return _core.key_fingerprint(public_text)
+
+
+def detect(vertices: Any, faces: Any = None, record: Any = None, *, alpha: float = 1e-3) -> Report:
     """Reads the watermark of ``record`` on a suspect mesh; returns a Report.
 
     ``detect(vertices, faces, record)`` or ``detect(mesh, record)``. The
     record may be a Record, its JSON text or a path to a record file.
+    ``alpha`` is the detector's threshold: detected iff the p-value is at
+    most it (in (0, 1)); nothing in the record changes it.
     """
     if record is None and is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
         faces, record = None, faces
     v, f = mesh_arrays(vertices, faces)
-    return _core.detect(v, f, as_record(record))
+    return _core.detect(v, f, as_record(record), float(alpha))
 
 
 def recover(

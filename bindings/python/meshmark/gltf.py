@@ -149,18 +149,19 @@ def embed_bytes(
     )
 
 
-def detect_file(path: Any, record: Any) -> Any:
-    """AssetReport: .detected, .overall (a Report), .meshes (per record entry)."""
+def detect_file(path: Any, record: Any, *, alpha: float = 1e-3) -> Any:
+    """AssetReport: .detected, .overall (a Report), .meshes (per record entry).
+    ``alpha``: the detector's threshold on the asset's p-value."""
     _need()
-    return _core.gltf_detect_file(fspath(path), _record_text(record))
+    return _core.gltf_detect_file(fspath(path), _record_text(record), float(alpha))
 
 
-def detect_bytes(data: Any, record: Any) -> Any:
+def detect_bytes(data: Any, record: Any, *, alpha: float = 1e-3) -> Any:
     _need()
-    return _core.gltf_detect_memory(data, _record_text(record))
+    return _core.gltf_detect_memory(data, _record_text(record), float(alpha))
 
 
-def detect_mesh(vertices: Any, faces: Any = None, record: Any = None) -> Any:
+def detect_mesh(vertices: Any, faces: Any = None, record: Any = None, *, alpha: float = 1e-3) -> Any:
     """AssetReport of an asset record read on one mesh: (vertices, faces), a
     trimesh.Trimesh, a meshmark.Mesh or a trimesh.Scene (its meshes placed and
     merged), e.g. an OBJ export of the asset. ``detect_mesh(mesh, record)``
@@ -169,7 +170,7 @@ def detect_mesh(vertices: Any, faces: Any = None, record: Any = None) -> Any:
     if record is None and faces is not None and not isinstance(faces, (np.ndarray, list, tuple)):
         faces, record = None, faces
     v, f = mesh_arrays(vertices, faces)
-    return _core.gltf_detect_surface(v, f, _record_text(record))
+    return _core.gltf_detect_surface(v, f, _record_text(record), float(alpha))
 
 
 def recover_file(src: Any, dst: Any, record: Any) -> Any:

@@ -230,6 +230,7 @@ void bind_gltf(py::module_& m) {
         .def_property_readonly("source_files", &gltf::Asset::source_files);
 
     py::class_<gltf::AssetReport>(m, "AssetReport")
+        .def_readonly("signer", &gltf::AssetReport::signer)
         .def_readonly("detected", &gltf::AssetReport::detected)
         .def_readonly("overall", &gltf::AssetReport::overall)
         // the asset's reading, named as in a mesh's Report
@@ -313,31 +314,38 @@ void bind_gltf(py::module_& m) {
 
     m.def(
         "gltf_detect_file",
-        [](const std::filesystem::path& path, const std::string& record_json) {
+        [](const std::filesystem::path& path, const std::string& record_json, double alpha) {
+            meshmark::DetectOptions options;
+            options.alpha = alpha;
             py::gil_scoped_release nogil;
-            return gltf::detect_file(path.string(), record_json);
+            return gltf::detect_file(path.string(), record_json, gltf::ReadOptions(), options);
         },
-        py::arg("path"), py::arg("record_json"));
+        py::arg("path"), py::arg("record_json"), py::arg("alpha") = meshmark::DetectOptions().alpha);
     m.def(
         "gltf_detect_memory",
-        [](const py::object& data, const std::string& record_json) {
+        [](const py::object& data, const std::string& record_json, double alpha) {
             std::string bytes = bytes_of(data);
+            meshmark::DetectOptions options;
+            options.alpha = alpha;
             py::gil_scoped_release nogil;
-            return gltf::detect_memory(bytes.data(), bytes.size(), record_json);
+            return gltf::detect_memory(bytes.data(), bytes.size(), record_json, options);
         },
-        py::arg("data"), py::arg("record_json"));
+        py::arg("data"), py::arg("record_json"), py::arg("alpha") = meshmark::DetectOptions().alpha);
 
     m.def(
         "gltf_detect_surface",
         [](const py::array_t<double, py::array::c_style>& positions,
-           const py::array_t<std::uint32_t, py::array::c_style>& faces, const std::string& record_json) {
+           const py::array_t<std::uint32_t, py::array::c_style>& faces, const std::string& record_json,
+           double alpha) {
             meshmark::Mesh mesh;
             mesh.positions.assign(positions.data(), positions.data() + positions.size());
             mesh.faces.assign(faces.data(), faces.data() + faces.size());
+            meshmark::DetectOptions options;
+            options.alpha = alpha;
             py::gil_scoped_release nogil;
-            return gltf::detect_surface(mesh, record_json);
+            return gltf::detect_surface(mesh, record_json, options);
         },
-        py::arg("positions"), py::arg("faces"), py::arg("record_json"));
+        py::arg("positions"), py::arg("faces"), py::arg("record_json"), py::arg("alpha") = meshmark::DetectOptions().alpha);
 
     m.def(
         "gltf_recover_file",

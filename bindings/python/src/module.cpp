@@ -31,6 +31,7 @@
 #include "meshmark/output.hpp"
 #include "meshmark/limits.hpp"
 #include "meshmark/meshmark.hpp"
+#include "meshmark/signing.hpp"
 #include "meshmark/version.h"
 
 #include "arrays.hpp"
@@ -250,9 +251,13 @@ void translate_exceptions(std::exception_ptr p) {
 
 py::tuple py_embed(const py::array& positions, const py::array& faces, const std::string& bits, int nbits,
                    std::uint64_t seed, const meshmark::Params& params, int carriers, double target_psnr,
-                   const std::vector<long>& avoid_centres, bool global_layer) {
+                   const std::vector<long>& avoid_centres, bool global_layer, const std::string& signing_key) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::EmbedOptions options;
+    if (!signing_key.empty()) {
+        options.sign = true;
+        options.signing_key = meshmark::signing_key_from_text(signing_key);
+    }
     options.avoid_centres = avoid_centres;
     options.bits = bits;
     options.nbits = nbits;
@@ -270,11 +275,14 @@ py::tuple py_embed(const py::array& positions, const py::array& faces, const std
                           result.iterations, result.warnings);
 }
 
-meshmark::Report py_detect(const py::array& positions, const py::array& faces, const meshmark::Record& record) {
+meshmark::Report py_detect(const py::array& positions, const py::array& faces, const meshmark::Record& record,
+                           double alpha) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::Record rec = record;  // copy: the Python object may change once the GIL is gone
+    meshmark::DetectOptions options;
+    options.alpha = alpha;
     py::gil_scoped_release nogil;
-    return meshmark::detect(mesh, rec);
+    return meshmark::detect(mesh, rec, options);
 }
 
 py::tuple py_recover(const py::array& positions, const py::array& faces, const meshmark::Record& record) {
@@ -399,6 +407,10 @@ PYBIND11_MODULE(_core, m) {
         .def_static("from_json", &meshmark::Record::from_json, py::arg("text"))
         .def("to_json", &meshmark::Record::to_json)
         .def_readonly("format_version", &meshmark::Record::format_version)
+        .def_property_readonly("signer", &meshmark::Record::signer,
+                               "The signer's key fingerprint ('ed25519:' + 16 hex digits), or 'unsigned'; a record "
+                               "whose signature does not verify is never read")
+        .def_readonly("signer_key", &meshmark::Record::signer_key, "The signer's public key (64 hex digits), or ''")
         .def_property_readonly("params", [](const meshmark::Record& r) { return r.params; })
         .def_readonly("bits", &meshmark::Record::bits)
         .def_readonly("mask", &meshmark::Record::mask)
@@ -454,6 +466,7 @@ PYBIND11_MODULE(_core, m) {
     // ---------------------------------------------------------------- Report
     py::class_<meshmark::Report>(m, "Report")
         .def_readonly("detected", &meshmark::Report::detected)
+        .def_readonly("signer", &meshmark::Report::signer)
         .def_readonly("bits", &meshmark::Report::bits)
         .def_readonly("expected_bits", &meshmark::Report::expected_bits)
         .def_readonly("ber", &meshmark::Report::ber)
@@ -524,10 +537,23 @@ PYBIND11_MODULE(_core, m) {
     m.def("embed", &py_embed, py::arg("positions"), py::arg("faces"), py::arg("bits"), py::arg("nbits"),
           py::arg("seed"), py::arg("params"), py::arg("carriers") = 0, py::arg("target_psnr") = 0.0,
           py::arg("avoid_centres") = std::vector<long>{}, py::arg("global_layer") = true,
+          py::arg("signing_key") = std::string(),
           "embed(positions, faces, bits, nbits, seed, params, carriers=0, target_psnr=0, avoid_centres=[], "
-          "global_layer=True) -> "
+          "global_layer=True, signing_key='') -> "
           "(positions, Record, psnr, iterations, warnings)");
-    m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"));
+    m.def(
+        "keygen", [] {
+            const meshmark::SigningKey k = meshmark::generate_signing_key();
+            return py::make_tuple(meshmark::secret_key_text(k), meshmark::public_key_text(k));
+        },
+        "keygen() -> (secret key file text, public key file text): a fresh Ed25519 key pair");
+    m.def(
+        "key_fingerprint", [](const std::string& public_key_text) {
+            return meshmark::key_fingerprint(meshmark::public_key_from_text(public_key_text));
+        },
+        py::arg("public_key_text"), "The fingerprint readers report for a public key file's text");
+    m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"),
+          py::arg("alpha") = meshmark::DetectOptions().alpha);
     m.def("recover", &py_recover, py::arg("positions"), py::arg("faces"), py::arg("record"),
           "recover(positions, faces, record) -> (positions, Report)");
     m.def("analyze", &py_analyze, py::arg("positions"), py::arg("faces"), py::arg("params"));

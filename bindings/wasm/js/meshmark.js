@@ -46,6 +46,16 @@ function formatOf(what, options) {
   return f;
 }
 
+// The detector's threshold (options.alpha, default 0.001): a record cannot set it.
+function alphaOf(what, options) {
+  if (options === undefined || options === null || options.alpha === undefined || options.alpha === null) return 1e-3;
+  const a = options.alpha;
+  if (typeof a !== 'number' || !(a > 0 && a < 1)) {
+    throw new MeshmarkError('invalid_argument', `${what}: options.alpha must be a number in (0, 1)`);
+  }
+  return a;
+}
+
 function unwrap(result) {
   if (result !== null && typeof result === 'object' && result.error && typeof result.error === 'object') {
     throw new MeshmarkError(result.error.code, result.error.message);
@@ -85,7 +95,8 @@ export async function createMeshmark(options = {}) {
 
     /** Detection report of the mark of `record` on the model in `bytes`. */
     detect(bytes, record, options) {
-      const r = unwrap(core.detect(asBytes('detect', bytes), asRecordText('detect', record), formatOf('detect', options)));
+      const r = unwrap(core.detect(asBytes('detect', bytes), asRecordText('detect', record), formatOf('detect', options),
+                                   alphaOf('detect', options)));
       // An asset report keeps its summary under `overall`; lift those fields
       // so every report has detected/bits/expected_bits/ber/p_value/patches
       // at the top (and, for assets, `meshes` beside them).

@@ -164,19 +164,22 @@ val version() { return val(std::string(MESHMARK_VERSION_STRING)); }
 
 val sniff(std::string bytes) { return val(io::format_name(io::sniff_format(bytes))); }
 
-val detect(std::string bytes, std::string record_json, std::string format) {
+// alpha: the detector's threshold (DetectOptions::alpha), never the record's.
+val detect(std::string bytes, std::string record_json, std::string format, double alpha) {
     return guarded("detect", [&]() -> val {
+        DetectOptions options;
+        options.alpha = alpha;
         io::Format f = resolve_format(bytes, format);
         if (io::is_asset_format(f)) {
 #if defined(MESHMARK_WASM_WITH_GLTF)
-            return from_json_text(gltf::detect_memory(bytes.data(), bytes.size(), record_json).to_json());
+            return from_json_text(gltf::detect_memory(bytes.data(), bytes.size(), record_json, options).to_json());
 #else
             no_gltf();
 #endif
         }
         io::Document doc = read_document(std::move(bytes), f);
         Record rec = Record::from_json(record_json);
-        Report rep = meshmark::detect(doc.mesh(), rec);
+        Report rep = meshmark::detect(doc.mesh(), rec, options);
         return from_json_text(rep.to_json());
     });
 }

@@ -254,6 +254,7 @@ struct AssetReport {
     std::size_t tests = 0;         // core detections whose p-value was read, all entries
     double alpha = 1e-3;           // the threshold the decision used (smallest of the entries')
     bool independent = true;       // the entries' seeds are distinct (Simes/Hochberg used)
+    std::string signer = "unsigned";  // the entries' signer (Record::signer()); "mixed: A, B" if they differ
     std::string to_json() const;
 };
 
@@ -266,14 +267,17 @@ struct AssetReport {
 // each entry gives one p-value. Entries with distinct seeds have independent
 // keyed patterns: the asset's p-value is the Simes combination of the
 // entries' and each entry's is adjusted by Hochberg's step-up; otherwise both
-// are Bonferroni. The asset is detected iff its p-value <= alpha_detect, which
-// an unmarked asset reaches with probability <= alpha_detect.
-AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json);
+// are Bonferroni. The asset is detected iff its p-value <= options.alpha (the
+// detector's, never a record's), which an unmarked asset reaches with
+// probability <= options.alpha.
+AssetReport detect_memory(const void* data, std::size_t size, const std::string& record_json,
+                          const DetectOptions& options = DetectOptions());
 AssetReport detect_file(const std::string& path, const std::string& record_json,
-                        const ReadOptions& read = ReadOptions());
+                        const ReadOptions& read = ReadOptions(), const DetectOptions& options = DetectOptions());
 // The same on a single-mesh export of the asset: the surface is the one
 // candidate for every entry of the asset record.
-AssetReport detect_surface(const Mesh& surface, const std::string& record_json);
+AssetReport detect_surface(const Mesh& surface, const std::string& record_json,
+                           const DetectOptions& options = DetectOptions());
 
 struct AssetRecoverResult {
     AssetReport report;

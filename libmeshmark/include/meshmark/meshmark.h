@@ -79,7 +79,8 @@ typedef struct meshmark_params {
     double alpha;            /* edge-constraint weight (0.1) */
     double beta;             /* vertex-constraint weight (1.0) */
     double min_psnr;         /* refuse marks below this PSNR in dB (70) */
-    double alpha_detect;     /* p-value threshold for "detected" (1e-3) */
+    double alpha_detect;     /* the embedder's check of its own mark (1e-3); detection uses
+                                meshmark_detect_options.alpha, never a record's value */
 } meshmark_params;
 
 typedef struct meshmark_embed_options {
@@ -94,6 +95,8 @@ typedef struct meshmark_embed_options {
                              with the global layer the patches get this + 3 dB and the layer the rest */
     int patches_only;     /* 0: with the global layer (docs/method.md §8); 1: the paper's patches alone
                              (since 2026-12-22; older callers' size omits it and get the global layer) */
+    const char* signing_key; /* NULL: an unsigned record; else a secret key file's text (`meshmark keygen`)
+                                whose Ed25519 key signs the record (docs/claims.md) */
 } meshmark_embed_options;
 
 typedef struct meshmark_record meshmark_record;
@@ -124,6 +127,10 @@ MESHMARK_API meshmark_status meshmark_record_from_json(const char* json, size_t 
 /* JSON text owned by the record; valid until the record is destroyed. */
 MESHMARK_API const char* meshmark_record_json(const meshmark_record* record);
 MESHMARK_API size_t meshmark_record_bit_count(const meshmark_record* record);
+/* The signer's key fingerprint ("ed25519:" + 16 hex digits) or "unsigned";
+ * owned by the record. A record whose signature does not verify is refused
+ * by meshmark_record_from_json (MESHMARK_INVALID_RECORD). */
+MESHMARK_API const char* meshmark_record_signer(const meshmark_record* record);
 MESHMARK_API void meshmark_record_destroy(meshmark_record* record);
 
 /* ---- embedding ----------------------------------------------------------- */
@@ -138,6 +145,17 @@ MESHMARK_API meshmark_status meshmark_embed(const meshmark_mesh_desc* mesh,
 MESHMARK_API meshmark_status meshmark_detect(const meshmark_mesh_desc* mesh,
                                              const meshmark_record* record,
                                              meshmark_report** out_report);
+/* The detector's own settings (zero: default): nothing in a record changes
+ * the decision. `size` is sizeof(meshmark_detect_options) or 0. */
+typedef struct meshmark_detect_options {
+    size_t size;
+    double alpha;            /* "detected" iff the p-value is at most this, in (0, 1) [1e-3] */
+} meshmark_detect_options;
+/* meshmark_detect with options (NULL: the defaults, as meshmark_detect). */
+MESHMARK_API meshmark_status meshmark_detect_with(const meshmark_mesh_desc* mesh,
+                                                  const meshmark_record* record,
+                                                  const meshmark_detect_options* options,
+                                                  meshmark_report** out_report);
 MESHMARK_API int meshmark_report_detected(const meshmark_report* report);
 MESHMARK_API double meshmark_report_ber(const meshmark_report* report);
 MESHMARK_API double meshmark_report_p_value(const meshmark_report* report);

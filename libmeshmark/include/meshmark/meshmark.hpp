@@ -7,6 +7,7 @@
 // on purpose (std::bad_alloc may still escape and is caught at the boundaries).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
@@ -97,7 +98,7 @@ struct Params {
     double beta = 1.0;             // vertex-constraint weight (eq. 4)
     int max_iterations = 12;       // closed-loop embedding iterations
     double min_psnr = 70.0;        // the embedder refuses to write a mark below this PSNR (dB)
-    double alpha_detect = 1e-3;    // detection threshold on the p-value
+    double alpha_detect = 1e-3;    // the embedder's check of its own mark; a detector uses DetectOptions::alpha
     Deformation deformation = Deformation::superposed;  // see above
 };
 
@@ -145,6 +146,12 @@ struct GlobalLayer {
     std::size_t carriers() const { return mask.size(); }
 };
 
+// An Ed25519 key (meshmark/signing.hpp reads, writes and makes them).
+struct SigningKey {
+    std::array<std::uint8_t, 32> seed{};        // the secret
+    std::array<std::uint8_t, 32> public_key{};  // derived from the seed
+};
+
 struct MESHMARK_CXX_API Record {
     int format_version = 4;
     Params params;
@@ -166,11 +173,19 @@ struct MESHMARK_CXX_API Record {
     double psnr = 0;             // watermarked PSNR measured at embedding
     std::vector<RecordPatch> patches;  // the carriers, in embedding order; each payload bit has one or more
     GlobalLayer global;                // the second, resampling-invariant layer (optional)
+    // Ed25519 signature of the record's body (docs/claims.md), lowercase hex;
+    // both empty: unsigned. from_json refuses a signature that does not verify.
+    std::string signer_key;            // the signer's public key (64 hex digits)
+    std::string signature;             // 128 hex digits
 
     // The payload followed by the value of each parity check (just bits when there are none).
     std::string codeword() const;
     std::string to_json() const;                      // with checksum
     static Record from_json(const std::string& text); // throws Error(invalid_record)
+    // Signs the record as it is now (a later change voids the signature).
+    void sign(const SigningKey& key);
+    // The signer's key fingerprint ("ed25519:" + 16 hex digits), or "unsigned".
+    std::string signer() const;
 };
 
 // ---------------------------------------------------------------- analysis
@@ -223,6 +238,9 @@ struct EmbedOptions {
     // target_psnr the patches get the target + 3 dB and the global layer
     // the rest.
     bool global_layer = true;
+    // Sign the record with this key (docs/claims.md); false: an unsigned record.
+    bool sign = false;
+    SigningKey signing_key;
 };
 
 struct EmbedResult {
@@ -274,11 +292,18 @@ struct MESHMARK_CXX_API Report {
     std::size_t hinted = 0;     // windows placed at the record's vertex indices (suspect kept the vertex order; re-posed)
     std::size_t reshaped = 0;   // of the re-posed copy's windows, those left unread because the pose changed their shape
     double offset = 0;          // salient-value alignment (log scale), eq. 7 generalised
+    std::string signer = "unsigned";  // the record's signer (Record::signer()), whose signature verified
     std::vector<PatchReport> per_patch;
     std::string to_json() const;
 };
 
-MESHMARK_CXX_API Report detect(const MeshView& mesh, const Record& record);
+// The detector's own settings: nothing a record says changes the decision.
+struct DetectOptions {
+    double alpha = 1e-3;        // "detected" iff the p-value is at most this; in (0, 1)
+};
+
+MESHMARK_CXX_API Report detect(const MeshView& mesh, const Record& record,
+                               const DetectOptions& options = DetectOptions());
 
 struct RecoverResult {
     std::vector<double> positions;
