@@ -78,6 +78,7 @@ const char* kHelp =
     "            --resource-dir DIR  also read external buffers from inside DIR (by default only from\n"
     "                                inside the asset's own folder)\n"
     "other options: --timings (print stage times to stderr)\n"
+    "               --verbose  the library's diagnostics to stderr (also on when MESHMARK_DEBUG is set)\n"
     "               --limit NAME=N  raise or lower an input limit (repeatable; N = 0: its default):\n"
     "                 file_bytes (512 MiB), vertices (10 000 000), faces (20 000 000), polygon_vertices (256),\n"
     "                 vertex_faces (1 024), json_depth (64), record_bytes (16 MiB), record_patches (1 024)\n"
@@ -100,7 +101,7 @@ struct Args {
     }
 };
 
-const char* kFlags[] = {"--json", "--force", "--timings", "--no-draco", "--no-global-layer", "--whole-asset"};
+const char* kFlags[] = {"--json", "--force", "--timings", "--verbose", "--no-draco", "--no-global-layer", "--whole-asset"};
 const char* kValued[] = {"--record", "--bits", "--nbits", "--seed", "--sigma", "--growing", "--min-patch", "--h",
                          "--alpha", "--beta", "--min-psnr", "--alpha-detect", "--max-iterations", "--draco-qp", "--carriers",
                          "--target-psnr", "--resource-dir", "--sign", "--trust"};
@@ -764,6 +765,24 @@ int exit_code(Status s) {
     }
 }
 
+// --verbose: the library's diagnostics to stderr, one line each, for the
+// command's duration (the caller's own callback, e.g. Python's, set again after).
+class VerboseLog {
+public:
+    explicit VerboseLog(bool on) : on_(on) {
+        if (on_) previous_ = meshmark::set_log_callback([](const std::string& m) { std::fprintf(stderr, "%s\n", m.c_str()); });
+    }
+    ~VerboseLog() {
+        if (on_) meshmark::set_log_callback(std::move(previous_));
+    }
+    VerboseLog(const VerboseLog&) = delete;
+    VerboseLog& operator=(const VerboseLog&) = delete;
+
+private:
+    bool on_;
+    meshmark::LogCallback previous_;
+};
+
 }  // namespace
 
 extern "C" int meshmark_cli_main(int argc, char** argv) {
@@ -777,6 +796,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
             return 0;
         }
         Args a = parse(argc, argv);
+        const VerboseLog verbose(a.has("--verbose") || std::getenv("MESHMARK_DEBUG") != nullptr);
         SignalGuard signals;
         apply_limits(a);
         if (a.command == "embed") return cmd_embed(a);

@@ -63,6 +63,14 @@ uint32_t meshmark_version(void) { return MESHMARK_VERSION; }
 const char* meshmark_version_string(void) { return MESHMARK_VERSION_STRING; }
 const char* meshmark_last_error(void) { return g_last_error.c_str(); }
 
+void meshmark_set_log_callback(meshmark_log_fn fn, void* user) {
+    if (!fn) {
+        meshmark::set_log_callback(nullptr);
+        return;
+    }
+    meshmark::set_log_callback([fn, user](const std::string& message) { fn(message.c_str(), user); });
+}
+
 const char* meshmark_status_string(meshmark_status s) {
     switch (s) {
         case MESHMARK_OK: return "ok";

@@ -728,13 +728,13 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                 }
             }
     }
-    if (std::getenv("MESHMARK_DEBUG"))
-        std::fprintf(stderr, "lock search: %zu centres, %ld candidate triples fitted, best %d\n", valid.size(), n_fits, best_in);
+    if (log_enabled())
+        log_message("lock search: %zu centres, %ld candidate triples fitted, best %d\n", valid.size(), n_fits, best_in);
     if (best_in < 7) return false;
     Similarity S = best;
     if (!snap_registration(rec, a, nearest, false, S) || !locked_on_vertices(rec, a, nearest, S)) return false;
-    if (std::getenv("MESHMARK_DEBUG"))
-        std::fprintf(stderr, "register searched: locked, %d of %zu centres within a fifth of an edge\n", best_in, valid.size());
+    if (log_enabled())
+        log_message("register searched: locked, %d of %zu centres within a fifth of an edge\n", best_in, valid.size());
     T = S;
     return true;
 }
@@ -759,204 +759,272 @@ struct RegistrationLock {
     Similarity T;
 };
 
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, bool exact_windows, double* scale_out,
-                       bool use_order_hints, RegistrationLock* lock, const GlobalReading* global) {
-    const int m = static_cast<int>(rec.patches.size());
-    Match match = match_patches(rec, a.patches, a.G);
-    const double D = std::log1p(rec.params.h);
-    // Where to measure each record patch: through the registration if it
-    // holds, else around the matched suspect patch's own centre (poses, heavy
-    // attacks), with the radius scaled by the anchors' distances.
-    // A suspect that kept the original's vertex order (a re-pose baked by an
-    // engine, ARAP) has the windows the similarity misses at the record's
-    // vertex indices: where the registration misplaces them (a limb moved,
-    // locate.cpp's misplaced_windows), or everywhere when the
-    // hints held without the registration (none, or one that fits neither
-    // half). Chosen from positions only (docs/method.md §5).
+// The reading in named stages (docs/reading.md): register -> refine and
+// lock -> place windows -> read -> decode, on one analysis; read_mark
+// redoes the analysis at the registered scale around them.
+namespace {
+
+// Stage 1's result, refined and locked by stage 2.
+struct Registration {
+    bool registered = false;
+    bool given = false;   // a lock handed in from an earlier analysis, used as it is
+    bool locked = false;  // on the original's vertices
     Similarity T;
-    const bool given = lock && lock->locked;
-    std::vector<Similarity> others;
-    const bool registered = given ? (T = lock->T, true) : register_centres(rec, a, match, T, &others);
-    auto describe = [&](const char* what) {
-        if (!std::getenv("MESHMARK_DEBUG") || !registered) return;
-        const double ang = std::acos(std::max(-1.0, std::min(1.0, (T.R.trace() - 1) / 2))) * 180 / 3.14159265358979;
-        std::fprintf(stderr, "register %s: scale %.5f, angle %.3f deg, |t| %.4g\n", what, T.s, ang, T.t.norm());
-    };
-    describe("centres");
-    // The snaps from the registration refined to the surface where they lock
-    // on (a crop: the suspect has the original's vertices), else from the
-    // registration itself, as before the refinement existed: the plane fit
-    // can slide the centres along the surface when it does not lock
-    // (armadillo cut by 20 %: 0.5 to 4.9 degrees), and then the closer
-    // start is kept.
-    bool vertex_locked = given;
-    if (registered && !given) {
-        Similarity Ti = T;
-        const NearestVertex nearest(a.surface);
-        refine_to_surface(rec, a, nearest, Ti);
-        bool locked = false;
-        if (snap_registration(rec, a, nearest, exact_windows, Ti) && locked_on_vertices(rec, a, nearest, Ti)) {
-            T = Ti;
-            locked = true;
-        } else {
-            Similarity Ts = T;
-            const bool snapped = snap_registration(rec, a, nearest, exact_windows, Ts);
-            locked = snapped && locked_on_vertices(rec, a, nearest, Ts);
-            // The registration not chosen (matched or pattern), refined or
-            // not, may lock where the chosen one does not (dragon cut by 30 %
-            // from +x, armadillo by 20 % from +y); a lock is taken, else the
-            // chosen registration's snaps as before.
-            for (std::size_t q = 0; !locked && q < others.size(); ++q)
-                for (int refine = 1; !locked && refine >= 0; --refine) {
-                    Similarity To = others[q];
-                    if (refine) refine_to_surface(rec, a, nearest, To);
-                    if (snap_registration(rec, a, nearest, exact_windows, To) && locked_on_vertices(rec, a, nearest, To)) {
-                        Ts = To;
-                        locked = true;
-                    }
-                }
-            // Last, a lock searched for around the chosen registration's
-            // start (search_lock), and around the refined one's.
-            for (int refine = 0; !locked && refine <= 1; ++refine) {
-                Similarity Tl = refine ? Ti : T;
-                if (search_lock(rec, a, nearest, Tl)) {
-                    Ts = Tl;
-                    locked = true;
-                }
+    std::vector<Similarity> others;  // the registrations not chosen, for the lock to try
+};
+
+void log_registration(const Registration& reg, const char* what) {
+    if (!log_enabled() || !reg.registered) return;
+    const double ang = std::acos(std::max(-1.0, std::min(1.0, (reg.T.R.trace() - 1) / 2))) * 180 / 3.14159265358979;
+    log_message("register %s: scale %.5f, angle %.3f deg, |t| %.4g", what, reg.T.s, ang, reg.T.t.norm());
+}
+
+// Stage 1, register: the record's centres onto the suspect's patch centres
+// (register_centres), or the lock of an earlier analysis of the same suspect.
+Registration register_suspect(const Record& rec, const Analyzed& a, const Match& match, const RegistrationLock* lock) {
+    Registration reg;
+    if (lock && lock->locked) {
+        reg.registered = reg.given = reg.locked = true;
+        reg.T = lock->T;
+    } else {
+        reg.registered = register_centres(rec, a, match, reg.T, &reg.others);
+    }
+    log_registration(reg, "centres");
+    return reg;
+}
+
+// The snaps of registration T (refined to the surface first or not) locked
+// on the original's vertices.
+bool snaps_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, bool exact_windows, bool refine,
+                Similarity& T) {
+    if (refine) refine_to_surface(rec, a, nearest, T);
+    return snap_registration(rec, a, nearest, exact_windows, T) && locked_on_vertices(rec, a, nearest, T);
+}
+
+// Stage 2, refine and lock: the snaps from the registration refined to the
+// surface where they lock on (a crop: the suspect has the original's
+// vertices), else from the registration itself, as before the refinement
+// existed: the plane fit can slide the centres along the surface when it
+// does not lock (armadillo cut by 20 %: 0.5 to 4.9 degrees), and then the
+// closer start is kept. Then the registrations not chosen (dragon cut by
+// 30 % from +x, armadillo by 20 % from +y), then a lock searched for around
+// the chosen start and the refined one (search_lock); failing all, the
+// chosen registration's snaps. Positions only, never bits.
+void lock_registration(const Record& rec, const Analyzed& a, bool exact_windows, Registration& reg) {
+    if (!reg.registered || reg.given) return;
+    const NearestVertex nearest(a.surface);
+    Similarity Ti = reg.T;
+    if (snaps_lock(rec, a, nearest, exact_windows, true, Ti)) {
+        reg.T = Ti;
+        reg.locked = true;
+        return;
+    }
+    // Ti: the refined registration, snapped where its snaps held, not locked.
+    Similarity Ts = reg.T;
+    const bool snapped = snap_registration(rec, a, nearest, exact_windows, Ts);
+    bool locked = snapped && locked_on_vertices(rec, a, nearest, Ts);
+    for (std::size_t q = 0; !locked && q < reg.others.size(); ++q)
+        for (int refine = 1; !locked && refine >= 0; --refine) {
+            Similarity To = reg.others[q];
+            if (snaps_lock(rec, a, nearest, exact_windows, refine != 0, To)) {
+                Ts = To;
+                locked = true;
             }
-            if (locked || snapped) T = Ts;
         }
-        vertex_locked = locked;
-        if (lock) {
-            lock->locked = locked;
-            lock->T = T;
+    for (int refine = 0; !locked && refine <= 1; ++refine) {
+        Similarity Tl = refine ? Ti : reg.T;
+        if (search_lock(rec, a, nearest, Tl)) {
+            Ts = Tl;
+            locked = true;
         }
     }
-    describe(given ? "kept (locked on the original's vertices)" : "snapped");
+    if (locked || snapped) reg.T = Ts;
+    reg.locked = locked;
+}
+
+// Stage 3's result: where each record patch's window is read (nowhere where
+// placed[i] is 0) and what decided it.
+struct WindowPlan {
+    std::vector<char> placed;
+    std::vector<Vec3> centre;
+    std::vector<double> radius;
+    std::vector<double> shape;  // change of shape on a copy judged re-posed (-1: not judged)
+    std::size_t hinted = 0, reshaped = 0;
+    double scale = 0;           // the scale the analysis is redone at (read_mark), 0 if none
+    bool strict_area = false;   // the windows' area test of a locked registration
+};
+
+// A re-posed copy keeps the original's connectivity: the limit past which a
+// window's change of shape reads the deformation, not the mark
+// (docs/method.md §5, "a window's shape"); shape[i] receives each hinted
+// window's change (-1 where none is judged).
+double shape_limit_of(const Record& rec, const Analyzed& a, const OrderHints& hints, std::vector<double>& shape) {
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<double> seen;
+    for (int i = 0; i < m; ++i) {
+        const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
+        if (hv >= 0 && rec.patches[i].shape_hops > 0) shape[i] = shape_change(a.surface, hv, rec.patches[i]);
+        if (shape[i] >= 0) seen.push_back(shape[i]);
+    }
+    std::sort(seen.begin(), seen.end());
+    if (seen.empty() || !(seen.front() < kRigidShape)) return std::numeric_limits<double>::infinity();  // no rigid part: not a pose
+    const std::size_t n = seen.size();
+    const double median = n % 2 ? seen[n / 2] : 0.5 * (seen[n / 2 - 1] + seen[n / 2]);
+    return std::max(kMaxShapeChange, kShapeOverMedian * median);
+}
+
+// Stage 3, place windows: through the registration if it holds, else around
+// the matched suspect patch's own centre (poses, heavy attacks), with the
+// radius scaled by the anchors' distances. A suspect that kept the
+// original's vertex order (a re-pose baked by an engine, ARAP) has the
+// windows the similarity misses at the record's vertex indices: where the
+// registration misplaces them (a limb moved, locate.cpp's
+// misplaced_windows), or everywhere when the hints held without the
+// registration. Chosen from positions only (docs/method.md §5).
+WindowPlan place_windows(const Record& rec, const Analyzed& a, const Match& match, const Registration& reg,
+                         bool use_order_hints) {
+    const int m = static_cast<int>(rec.patches.size());
+    const Similarity& T = reg.T;
+    const bool registered = reg.registered;
     const OrderHints hints = use_order_hints ? order_hints(rec, a.surface, a.metrics, registered ? &T : nullptr) : OrderHints();
     const bool hints_only = hints.scale > 0 && !hints.by_registration;
     const std::vector<char> misplaced = registered && !hints_only ? misplaced_windows(rec, a.surface, a.metrics, hints, T)
                                                                   : std::vector<char>(m, 0);
-    // The scale the analysis is redone at (detect_mesh). A re-posed copy
-    // (windows read at their hinted vertices because the registration
-    // misplaces them) has the registration fitted to one rigid part, whose
-    // scale can be off by several per cent (CesiumMan at half its
+    WindowPlan plan;
+    // A re-posed copy (windows read at their hinted vertices because the
+    // registration misplaces them) has the registration fitted to one rigid
+    // part, whose scale can be off by several per cent (CesiumMan at half its
     // animation: 0.938 against the areas' 0.995), and an analysis redone at
     // it shifts every window's value; the area does not change with the
     // pose, so the analysis' own scale stays.
     bool posed = false;
     for (char c : misplaced) posed = posed || c;
     const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
-    if (scale_out)
-        *scale_out = posed && ref_orig > 0 ? a.ref_length / ref_orig : hints_only ? hints.scale : registered ? T.s : 0.0;
+    plan.scale = posed && ref_orig > 0 ? a.ref_length / ref_orig : hints_only ? hints.scale : registered ? T.s : 0.0;
+    plan.strict_area = reg.locked && registered && !hints_only;
+    plan.placed.assign(m, 0);
+    plan.centre.assign(m, Vec3());
+    plan.radius.assign(m, 0.0);
+    plan.shape.assign(m, -1.0);
+    const double shape_limit = posed || hints_only ? shape_limit_of(rec, a, hints, plan.shape) : kMaxShapeChange;
     const double L_rec = rec.anchor_length * std::sqrt(rec.surface_area);  // record anchor length, original units
     const double scale = match_scale(rec, a, match);
-    std::vector<double> found_s(m, 0.0);
-    std::vector<double> l;
-    std::vector<int> l_of(m, -1);
-    match.window_vertex.assign(m, -1);
-    match.window_radius.assign(m, 0.0);
-    int ones = 0;
-    std::size_t hinted = 0, reshaped = 0;
-    auto hinted_vertex = [&](int i) -> long { return i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1; };
-    // Each window's change of shape on a copy judged re-posed (-1: not judged).
-    std::vector<double> shape(m, -1.0);
-    double shape_limit = kMaxShapeChange;
-    if (posed || hints_only) {
-        std::vector<double> seen;
-        for (int i = 0; i < m; ++i) {
-            const long hv = hinted_vertex(i);
-            if (hv >= 0 && rec.patches[i].shape_hops > 0) shape[i] = shape_change(a.surface, hv, rec.patches[i]);
-            if (shape[i] >= 0) seen.push_back(shape[i]);
-        }
-        std::sort(seen.begin(), seen.end());
-        if (!seen.empty() && seen.front() < kRigidShape) {
-            const std::size_t n = seen.size();
-            const double median = n % 2 ? seen[n / 2] : 0.5 * (seen[n / 2 - 1] + seen[n / 2]);
-            shape_limit = std::max(kMaxShapeChange, kShapeOverMedian * median);
-        } else {
-            shape_limit = std::numeric_limits<double>::infinity();  // no rigid part: not a pose
-        }
-    }
     for (int i = 0; i < m; ++i) {
-        ones += rec.patches[i].embedded;
         const RecordPatch& rp = rec.patches[i];
-        const long hv = hinted_vertex(i);
-        Vec3 c;
-        double r = 0;
+        const long hv = i < static_cast<int>(hints.vertex.size()) ? hints.vertex[i] : -1;
+        Vec3& c = plan.centre[i];
+        double& r = plan.radius[i];
         if (registered && !hints_only) {
             c = vv(T.apply(Eigen::Vector3d(rp.centre[0], rp.centre[1], rp.centre[2])));
             r = T.s * rp.radius;
             if (hv >= 0 && misplaced[i]) {
                 c = a.surface.P[hv];
-                ++hinted;
+                ++plan.hinted;
             }
         } else if (hv >= 0) {
             c = a.surface.P[hv];
             r = hints.scale * rp.radius;
-            ++hinted;
+            ++plan.hinted;
         } else if (match.found[i] >= 0 && scale > 0 && L_rec > 0) {
             c = patch_centre(a.surface, a.metrics, a.kappa, a.patches.patches[match.found[i]].vertices, a.patches.threshold);
             r = rp.radius / L_rec * scale;
         } else {
             continue;
         }
-        // A re-posed copy keeps the original's connectivity: a window the pose
-        // stretched or bent out of its shape reads the deformation, not the
-        // mark (docs/method.md §5, "a window's shape"), and is left unread.
+        // A window the pose stretched or bent out of its shape is left unread.
         // Positions only, never bits (§6).
-        if (shape[i] > shape_limit) {
-            ++reshaped;
+        if (plan.shape[i] > shape_limit) {
+            ++plan.reshaped;
             continue;
         }
+        plan.placed[i] = 1;
+    }
+    return plan;
+}
+
+// Stage 4's result: each read window's salient value and log ratio.
+struct WindowReads {
+    std::vector<double> salient;  // per record patch (0: unread)
+    std::vector<double> l;        // log(read / recorded) of the read windows, in record order
+    std::vector<int> l_of;        // per record patch: its index in l, or -1
+};
+
+// Stage 4, read: each placed window's salient value; a centre off the
+// surface (cropped away), a window that lost part of its disc (a crop or a
+// hole cut into it) or one nearer to the boundary than the original's is not
+// read rather than misread. match receives where each window was read.
+WindowReads read_windows(const Record& rec, const Analyzed& a, const WindowPlan& plan, Match& match) {
+    const int m = static_cast<int>(rec.patches.size());
+    WindowReads w;
+    w.salient.assign(m, 0.0);
+    w.l_of.assign(m, -1);
+    match.window_vertex.assign(m, -1);
+    match.window_radius.assign(m, 0.0);
+    for (int i = 0; i < m; ++i) {
+        if (!plan.placed[i]) continue;
+        const RecordPatch& rp = rec.patches[i];
+        const double r = plan.radius[i];
         double snap = 0, area = 0, clearance = 1;
         long at = -1;
-        double sv = window_salient(a.surface, a.metrics, a.kappa, c, r, rec.threshold, &snap, &at, &area, &clearance);
+        const double sv = window_salient(a.surface, a.metrics, a.kappa, plan.centre[i], r, rec.threshold, &snap, &at, &area,
+                                         &clearance);
         const double area_ratio = area / (rp.window_area * (r / rp.radius) * (r / rp.radius));
-        if (!(sv > 0) || snap > 0.5 * r) continue;  // the centre is off the surface (cropped away)
-        // A window that lost part of its disc (a crop or a hole cut into it)
-        // reads another value: not read rather than misread.
-        if (area_ratio < (vertex_locked && registered && !hints_only ? kMinWindowAreaLocked : kMinWindowArea)) continue;
+        if (!(sv > 0) || snap > 0.5 * r) continue;
+        if (area_ratio < (plan.strict_area ? kMinWindowAreaLocked : kMinWindowArea)) continue;
         if (rp.boundary_clearance >= 0 && clearance < kMinClearance && clearance < rp.boundary_clearance - kClearanceMargin)
             continue;
         match.window_vertex[i] = at;
         match.window_radius[i] = r;
-        found_s[i] = sv;
-        l_of[i] = static_cast<int>(l.size());
-        l.push_back(std::log(sv / rp.salient));
+        w.salient[i] = sv;
+        w.l_of[i] = static_cast<int>(w.l.size());
+        w.l.push_back(std::log(sv / rp.salient));
     }
-    double o = fit_offset(l, D, static_cast<double>(ones) / m);
-    Report rep;
-    rep.patches = a.patches.patches.size();
-    rep.registered = registered;
-    rep.hinted = hinted;
-    rep.reshaped = reshaped;
-    rep.offset = o;
-    rep.expected_bits = rec.bits;
-    const int nb = static_cast<int>(rec.bits.size());
-    rep.carrier_bits.assign(m, '?');
-    // Each payload bit is the soft vote of its carriers (docs/method.md §6):
-    // a carrier's confidence is how far its aligned value sits from the
-    // midpoint between the two levels, in units of D, at most 1/2.
-    std::vector<double> vote(nb, 0.0);
-    std::vector<int> voters(nb, 0);
+    return w;
+}
+
+// The evidence the decoder gets. Each payload bit is the soft vote of its
+// carriers (docs/method.md §6): a carrier's confidence is how far its
+// aligned value sits from the midpoint between the two levels, in units of
+// D, at most 1/2. With a parity code (format_version 5) the same evidence
+// goes to the soft maximum-likelihood decoder instead ("a parity code").
+struct Votes {
+    std::vector<double> vote;  // per payload bit (no parity code)
+    std::vector<int> voters;
     // A carrier above the 1-level's band (x in [3D/2, 5D/2)) gives no bit
     // and does not count in the p-value, but it is the payload bit's last
     // resort: where none of the bit's carriers gives a bit, the bit is
     // decoded as what those carriers' level 1 means. Noise and quantization
     // raise curvature, so a raised carrier overshoots more often than a held
-    // one rises by 3D/2 (horse48k after Draco at 11 bits: its bit 3's only
-    // located carrier at +3.3 % for +2 %). The decision is untouched; an
-    // unread bit counts as wrong in the BER anyway, so the guess can lower
-    // the BER and never raise it (it can raise ber_read).
-    std::vector<int> above(nb, 0);
-    // With a parity code (format_version 5) the same evidence goes to the
-    // soft maximum-likelihood decoder instead (docs/method.md §6, "a parity
-    // code"): the readings as votes for their code bits, the carriers above
-    // the band as its fallback.
-    const std::string code = rec.codeword();
-    std::vector<CodeVote> votes, fallback;
+    // one rises by 3D/2 (horse48k after Draco at 11 bits). The decision is
+    // untouched; the guess can lower the BER and never raise it.
+    std::vector<int> above;
+    std::vector<CodeVote> votes, fallback;  // parity code
     int correct = 0, read = 0, read_ones = 0;
+    explicit Votes(int nb) : vote(nb, 0.0), voters(nb, 0), above(nb, 0) {}
+    void clear() {
+        votes.clear();
+        fallback.clear();
+        std::fill(vote.begin(), vote.end(), 0.0);
+        std::fill(voters.begin(), voters.end(), 0);
+        std::fill(above.begin(), above.end(), 0);
+    }
+    void add(const Record& rec, int code_bit, int bit, double conf) {
+        if (rec.parity.empty()) {
+            vote[code_bit] += bit ? conf : -conf;
+            ++voters[code_bit];
+        } else {
+            votes.push_back({code_bit, bit, vote_weight(conf)});
+        }
+    }
+};
+
+// Stage 5a, the carriers: each read window's aligned value x (offset o
+// removed) as a bit where it is in a band, its vote, and its report.
+void read_carriers(const Record& rec, const Match& match, const WindowPlan& plan, const WindowReads& w, double o, double D,
+                   Votes& v, Report& rep) {
+    const int m = static_cast<int>(rec.patches.size());
+    const std::string code = rec.codeword();
+    rep.carrier_bits.assign(m, '?');
     for (int i = 0; i < m; ++i) {
         PatchReport pr;
         pr.record_index = i;
@@ -965,175 +1033,209 @@ Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out, b
         pr.match_cost = match.cost[i];
         pr.payload_bit = rec.patches[i].payload_bit;
         pr.expected = code[pr.payload_bit];
-        pr.shape_change = shape[i];
+        pr.shape_change = plan.shape[i];
         if (pr.found_patch >= 0) ++rep.matched;
-        if (l_of[i] >= 0) {
+        if (w.l_of[i] >= 0) {
             ++rep.located;
             pr.located = true;
-            pr.salient_found = found_s[i];
-            double x = l[l_of[i]] - o;
+            pr.salient_found = w.salient[i];
+            const double x = w.l[w.l_of[i]] - o;
             pr.relative_change = std::expm1(x);
             int e = -1;
             if (x >= 0.5 * D && x < 1.5 * D) e = 1;
             else if (x > -0.5 * D && x < 0.5 * D) e = 0;
+            const int flip = rec.mask[i] - '0';
             if (e >= 0) {
-                const int flip = rec.mask[i] - '0';
-                int bit = e ^ flip;
+                const int bit = e ^ flip;
                 pr.bit = static_cast<char>('0' + bit);
-                ++read;
-                read_ones += e;
-                if (pr.bit == pr.expected) ++correct;
-                double conf = std::min(0.5, std::fabs(x / D - 0.5));
-                if (rec.parity.empty()) {
-                    vote[pr.payload_bit] += bit ? conf : -conf;
-                    ++voters[pr.payload_bit];
-                } else {
-                    votes.push_back({pr.payload_bit, bit, vote_weight(conf)});
-                }
+                ++v.read;
+                v.read_ones += e;
+                if (pr.bit == pr.expected) ++v.correct;
+                v.add(rec, pr.payload_bit, bit, std::min(0.5, std::fabs(x / D - 0.5)));
             } else if (x >= 1.5 * D && x < 2.5 * D) {
-                if (rec.parity.empty()) above[pr.payload_bit] += (1 ^ (rec.mask[i] - '0')) ? 1 : -1;
-                else fallback.push_back({pr.payload_bit, 1 ^ (rec.mask[i] - '0'), 1});
+                if (rec.parity.empty()) v.above[pr.payload_bit] += (1 ^ flip) ? 1 : -1;
+                else v.fallback.push_back({pr.payload_bit, 1 ^ flip, 1});
             }
         }
         rep.carrier_bits[i] = pr.bit;
         rep.per_patch.push_back(pr);
     }
-    // The global layer's carriers vote for their code bits alongside the
-    // patches (docs/method.md §8), each layer's votes where its own reading
-    // is significant: a crop leaves the global layer reading noise, a
-    // resampling the patches; where neither is, both vote. The decision
-    // (the p-values) does not depend on this choice.
-    const double local_p = pattern_tail(m, read, read_ones, correct);
+}
+
+// Stage 5b, the global layer's carriers vote for their code bits alongside
+// the patches (docs/method.md §8), each layer's votes where its own reading
+// is significant: a crop leaves the global layer reading noise, a
+// resampling the patches; where neither is, both vote. The decision (the
+// p-values) does not depend on this choice.
+void join_global(const Record& rec, const GlobalReading* global, double local_p, Votes& v) {
     const bool global_votes = global && global->intact && global->p_value <= rec.params.alpha_detect;
-    if (global_votes && local_p > rec.params.alpha_detect) {
-        votes.clear();
-        fallback.clear();
-        std::fill(vote.begin(), vote.end(), 0.0);
-        std::fill(voters.begin(), voters.end(), 0);
-        std::fill(above.begin(), above.end(), 0);
+    if (global_votes && local_p > rec.params.alpha_detect) v.clear();
+    if (!global || !(global_votes || local_p > rec.params.alpha_detect)) return;
+    for (std::size_t j = 0; j < global->bits.size(); ++j) {
+        if (global->bits[j] == '?') continue;
+        v.add(rec, rec.global.code_bit[j], global->bits[j] - '0', global->confidence[j]);
     }
-    if (global && (global_votes || local_p > rec.params.alpha_detect)) {
-        for (std::size_t j = 0; j < global->bits.size(); ++j) {
-            if (global->bits[j] == '?') continue;
-            const int cb = rec.global.code_bit[j], bit = global->bits[j] - '0';
-            const double conf = global->confidence[j];
-            if (rec.parity.empty()) {
-                vote[cb] += bit ? conf : -conf;
-                ++voters[cb];
-            } else {
-                votes.push_back({cb, bit, vote_weight(conf)});
-            }
-        }
+}
+
+// Stage 5c, the payload from the votes.
+std::string decode_votes(const Record& rec, const Votes& v) {
+    const int nb = static_cast<int>(rec.bits.size());
+    if (!rec.parity.empty()) return decode_payload(nb, rec.parity, v.votes, v.fallback);
+    std::string bits(nb, '?');
+    for (int b = 0; b < nb; ++b) {
+        const bool voted = v.voters[b] && v.vote[b] != 0;
+        if (!voted && v.above[b] == 0) continue;
+        bits[b] = (voted ? v.vote[b] > 0 : v.above[b] > 0) ? '1' : '0';
     }
-    rep.bits.assign(nb, '?');
-    if (rec.parity.empty()) {
-        for (int b = 0; b < nb; ++b) {
-            const bool voted = voters[b] && vote[b] != 0;
-            if (!voted && above[b] == 0) continue;
-            rep.bits[b] = (voted ? vote[b] > 0 : above[b] > 0) ? '1' : '0';
-        }
-    } else {
-        rep.bits = decode_payload(nb, rec.parity, votes, fallback);
-    }
+    return bits;
+}
+
+// Stage 5, decode: the alignment, the carriers' bits, the payload and the
+// decision. The p-value is the chance that an unmarked mesh agrees with the
+// record's carriers at least this often, given which carriers gave a bit and
+// what they read: the reading does not depend on the key, and the keyed
+// pattern is drawn uniformly among the nearly balanced ones (exact; with
+// only exactly balanced keys, a mesh marked with another key and read in
+// full would agree in all 12 of 12 with probability 1/924).
+Report decode_reading(const Analyzed& a, const Record& rec, const Match& match, const WindowPlan& plan,
+                      const WindowReads& w, const GlobalReading* global, bool registered) {
+    const int m = static_cast<int>(rec.patches.size());
+    const int nb = static_cast<int>(rec.bits.size());
+    const double D = std::log1p(rec.params.h);
+    int ones = 0;
+    for (const RecordPatch& rp : rec.patches) ones += rp.embedded;
+    const double o = fit_offset(w.l, D, static_cast<double>(ones) / m);
+    Report rep;
+    rep.patches = a.patches.patches.size();
+    rep.registered = registered;
+    rep.hinted = plan.hinted;
+    rep.reshaped = plan.reshaped;
+    rep.offset = o;
+    rep.expected_bits = rec.bits;
+    Votes v(nb);
+    read_carriers(rec, match, plan, w, o, D, v, rep);
+    const double local_p = pattern_tail(m, v.read, v.read_ones, v.correct);
+    join_global(rec, global, local_p, v);
+    rep.bits = decode_votes(rec, v);
     int bits_right = 0, bits_wrong = 0;
     for (int b = 0; b < nb; ++b) {
         if (rep.bits[b] == '?') continue;
         if (rep.bits[b] == rec.bits[b]) ++bits_right;
         else ++bits_wrong;
     }
-    rep.carriers_read = static_cast<std::size_t>(read);
-    rep.carriers_correct = static_cast<std::size_t>(correct);
+    rep.carriers_read = static_cast<std::size_t>(v.read);
+    rep.carriers_correct = static_cast<std::size_t>(v.correct);
     rep.ber = static_cast<double>(nb - bits_right) / nb;
     rep.ber_read = bits_right + bits_wrong > 0 ? static_cast<double>(bits_wrong) / (bits_right + bits_wrong) : 1.0;
-    // The chance that an unmarked mesh agrees with the record's carriers at
-    // least this often, given which carriers gave a bit and what they read:
-    // the reading does not depend on the key, and the keyed pattern is drawn
-    // uniformly among the nearly balanced ones (exact; with only exactly
-    // balanced keys, a mesh marked with another key and read in full would
-    // agree in all 12 of 12 with probability 1/924).
     rep.p_value = local_p;
     rep.local_p_value = local_p;
     if (global) combine_decision(rep, *global);
     rep.detected = rep.p_value <= rec.params.alpha_detect;
-    if (match_out) *match_out = match;
     return rep;
 }
 
-Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints) {
-    Analyzed a;
-    a.surface = build_surface(mesh);
-    a.metrics = compute_metrics(a.surface);
-    if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
-    // The filter scale comes from the suspect's area, which a crop (or any
-    // added or removed part) changes everywhere, not only at the cut
-    // (docs/method.md §5: a detached square of 5 % of the area costs the
-    // dragon its registration). The registration, computed from the patches'
-    // positions without looking at any bit, gives the scale directly: where
-    // it disagrees with the area's by more than the registration's own error,
-    // the analysis is redone at the registered scale. Where no registration
-    // holds, the scales of a suspect that lost 15 % or 30 % of its area are
-    // tried and the one the most record centres register at is kept (again
-    // bit-blind, so the decision's false-positive analysis is unchanged).
-    const double ref_area = reference_length_for(a.metrics, rec);
-    const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
-    analyze_with_metrics(a, rec.params, ref_area);
-    double s = 0;
-    // The last registration that locked on the original's vertices (a crop:
-    // the suspect still has them). The analysis redone at its scale reads
-    // through it rather than registering again: the redone analysis finds
-    // other patches, and its registration from their centres can start too
-    // far off for the snaps (correspondence/dragon.obj cut by 20 % from +z:
-    // locked at scale 1.001 and 0.1 degrees, then registered at 1.016 and
-    // 0.7 degrees without a lock, and 10 of 14 windows lost). Positions only,
-    // never bits (docs/method.md §6).
-    RegistrationLock lock;
-    // The global layer reads the whole surface once, whatever the patches do.
-    GlobalReading global_reading;
-    const GlobalReading* global = nullptr;
-    if (rec.global.present()) {
-        global_reading = read_global(a.surface, rec);
-        global = &global_reading;
+// The five stages on one analysis. lock: in, a registration locked on the
+// original's vertices at an earlier analysis of the same suspect (used as it
+// is); out, the registration used and whether it is locked.
+Reading read_analysis(const Analyzed& a, const Record& rec, const ReadingOptions& opt, const GlobalReading* global,
+                      RegistrationLock& lock) {
+    Reading out;
+    out.match = match_patches(rec, a.patches, a.G);
+    Registration reg = register_suspect(rec, a, out.match, &lock);
+    lock_registration(rec, a, opt.exact_windows, reg);
+    if (reg.registered && !reg.given) {
+        lock.locked = reg.locked;
+        lock.T = reg.T;
     }
-    Report rep = detect_analyzed(a, rec, nullptr, false, &s, use_order_hints, &lock, global);
-    auto redo = [&](double ref, double* s_out) {
+    log_registration(reg, reg.given ? "kept (locked on the original's vertices)" : "snapped");
+    const WindowPlan plan = place_windows(rec, a, out.match, reg, opt.order_hints);
+    const WindowReads reads = read_windows(rec, a, plan, out.match);
+    out.report = decode_reading(a, rec, out.match, plan, reads, global, reg.registered);
+    out.scale = plan.scale;
+    out.reference_length = a.ref_length;
+    return out;
+}
+
+// The scale search (docs/method.md §5): the filter scale comes from the
+// suspect's area, which a crop (or any added or removed part) changes
+// everywhere, not only at the cut (a detached square of 5 % of the area
+// costs the dragon its registration). The registration, computed from the
+// patches' positions without looking at any bit, gives the scale directly:
+// where it disagrees with the area's by more than the registration's own
+// error, the analysis is redone at the registered scale, up to `rounds`
+// times (accepted when two rounds agree). Where no registration holds, the
+// scales of a suspect that lost 15 % or 30 % of its area are tried and the
+// one the most record centres register at is kept (again bit-blind, so the
+// decision's false-positive analysis is unchanged). The last lock on the
+// original's vertices is read through rather than registered again: the
+// redone analysis finds other patches, and its registration from their
+// centres can start too far off for the snaps (correspondence/dragon.obj
+// cut by 20 % from +z: 10 of 14 windows lost without the lock).
+Reading search_scale(const Analyzed& a, const Record& rec, const ReadingOptions& opt, const GlobalReading* global,
+                     RegistrationLock& lock, Reading first) {
+    const double ref_orig = rec.diag_over_sqrt_area * std::sqrt(rec.surface_area);
+    if (!(ref_orig > 0)) return first;
+    auto redo = [&](double ref) {
         Analyzed b;
         b.surface = a.surface;
         b.metrics = a.metrics;
         analyze_with_metrics(b, rec.params, ref);
         RegistrationLock next = lock;
-        Report r = detect_analyzed(b, rec, nullptr, false, s_out, use_order_hints, &next, global);
+        Reading r = read_analysis(b, rec, opt, global, next);
         if (!lock.locked) lock = next;
         return r;
     };
-    if (!(ref_orig > 0)) return rep;
+    Reading rep = std::move(first);
+    double s = rep.scale;
     if (!(s > 0)) {
         long best_located = -1;
         for (double lost : {0.15, 0.30}) {
-            double sc = 0;
-            Report r = redo(ref_area / std::sqrt(1 - lost), &sc);
-            if (sc > 0 && static_cast<long>(r.located) > best_located) { best_located = static_cast<long>(r.located); s = sc; }
+            const Reading r = redo(a.ref_length / std::sqrt(1 - lost));
+            if (r.scale > 0 && static_cast<long>(r.report.located) > best_located) {
+                best_located = static_cast<long>(r.report.located);
+                s = r.scale;
+            }
         }
         if (!(s > 0)) return rep;
     }
-    // The analysis at the registered scale registers again, at a scale of its
-    // own: accepted when the two agree (a wrong first registration, from a
-    // mis-scaled analysis, is corrected by the second), else once more.
-    double ref_cur = ref_area;
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
-    for (int round = 0; round < 3; ++round) {
+    double ref_cur = a.ref_length;
+    for (int round = 0; round < opt.scale_rounds; ++round) {
         const double ref_reg = s * ref_orig;
-        if (debug)
-            std::fprintf(stderr, "detect: reference length %.6g of the original's by area, %.6g registered (round %d)\n",
-                         ref_cur / ref_orig, ref_reg / ref_orig, round);
+        log_message("detect: reference length %.6g of the original's by area, %.6g registered (round %d)", ref_cur / ref_orig,
+                    ref_reg / ref_orig, round);
         if (std::fabs(ref_reg / ref_cur - 1) <= 0.02) return rep;
-        double s2 = 0;
-        Report r2 = redo(ref_reg, &s2);
-        if (!(s2 > 0)) return rep;
+        Reading r2 = redo(ref_reg);
+        if (!(r2.scale > 0)) return rep;
         rep = std::move(r2);
-        s = s2;
+        s = rep.scale;
         ref_cur = ref_reg;
     }
     return rep;
+}
+
+}  // namespace
+
+Reading read_mark(const Analyzed& a, const Record& rec, const ReadingOptions& opt) {
+    // The global layer reads the whole surface once, whatever the patches do.
+    GlobalReading global_reading;
+    const GlobalReading* global = nullptr;
+    if (opt.global_layer && rec.global.present()) {
+        global_reading = read_global(a.surface, rec);
+        global = &global_reading;
+    }
+    RegistrationLock lock;
+    Reading first = read_analysis(a, rec, opt, global, lock);
+    if (opt.scale_rounds <= 0) return first;
+    return search_scale(a, rec, opt, global, lock, std::move(first));
+}
+
+Reading read_mesh(const MeshView& mesh, const Record& rec, const ReadingOptions& opt) {
+    Analyzed a;
+    a.surface = build_surface(mesh);
+    a.metrics = compute_metrics(a.surface);
+    if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
+    analyze_with_metrics(a, rec.params, reference_length_for(a.metrics, rec));
+    return read_mark(a, rec, opt);
 }
 
 }  // namespace detail
@@ -1143,7 +1245,7 @@ Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints
 Report detect(const MeshView& mesh, const Record& rec, const DetectOptions& options) {
     Record decided = rec;
     decided.params.alpha_detect = detail::checked_alpha(options.alpha);
-    Report rep = detail::detect_mesh(mesh, decided, true);
+    Report rep = detail::read_mesh(mesh, decided, detail::ReadingOptions::detection()).report;
     rep.signer = rec.signer();
     return rep;
 }

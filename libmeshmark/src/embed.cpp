@@ -34,7 +34,7 @@ namespace {
 
 [[noreturn]] void capacity_error(const std::string& what) { throw Error(Status::capacity, what); }
 
-// Process CPU seconds, for the MESHMARK_DEBUG stage timings.
+// Process CPU seconds, for the stage timings of the diagnostics (log_message).
 double cpu_seconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
 
 std::string make_bits(std::uint64_t seed, int n) {
@@ -208,7 +208,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         LaplaceSystem one(s, a.metrics, Support{win.support[j]}, p, region_rings());
         u.push_back(response_at_unknowns(one, one.response(0, s.P)));
     }
-    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "time: probe systems %.3f s\n", cpu_seconds() - tq);
+    if (log_enabled()) log_message("time: probe systems %.3f s\n", cpu_seconds() - tq);
     for (int j = 0; j < k; ++j)
         for (const Vec3& d : u[j].d) pr.cost[j] += d.dot(d);
     Surface t = s;
@@ -228,7 +228,7 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         }
     };
     std::vector<double> r(k, 0.0);
-    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "probe: %d rounds at +g0\n", groups);
+    if (log_enabled()) log_message("probe: %d rounds at +g0\n", groups);
     for (int c = 0; c < groups; ++c) round(group, c, +1.0, r);
     pr.sens = r;
     std::vector<int> weak;
@@ -236,12 +236,12 @@ Probe probe_patches(const Analyzed& a, const Windows& win, const Params& p, cons
         if (!(r[j] > 0)) weak.push_back(j);
     int wgroups = 0;
     const std::vector<int> wgroup = probe_groups(a, weak, sig_abs, &wgroups);
-    if (std::getenv("MESHMARK_DEBUG")) std::fprintf(stderr, "probe: %zu weak patches, %d rounds at -g0\n", weak.size(), wgroups);
+    if (log_enabled()) log_message("probe: %zu weak patches, %d rounds at -g0\n", weak.size(), wgroups);
     for (int c = 0; c < wgroups; ++c) round(wgroup, c, -1.0, r);
     for (int j : weak)
         if (r[j] > pr.sens[j]) pr.sens[j] = -r[j];  // minifying raises it more
-    if (std::getenv("MESHMARK_DEBUG"))
-        for (int j = 0; j < k; ++j) std::fprintf(stderr, "probe: patch %d sensitivity %.5f cost %.6g\n", j, pr.sens[j], pr.cost[j]);
+    if (log_enabled())
+        for (int j = 0; j < k; ++j) log_message("probe: patch %d sensitivity %.5f cost %.6g\n", j, pr.sens[j], pr.cost[j]);
     return pr;
 }
 
@@ -379,7 +379,7 @@ std::vector<const Response*> joint_responses(const Analyzed& a, const Windows& w
         for (std::size_t q = 0; q < members.size(); ++q) U[members[q]] = &it->second[q];
     }
     if (debug)
-        std::fprintf(stderr, "responses: %d windows, %d new systems (largest %zu unknowns), %d from earlier attempts\n", m,
+        log_message("responses: %d windows, %d new systems (largest %zu unknowns), %d from earlier attempts\n", m,
                      systems, largest, cached);
     return U;
 }
@@ -507,13 +507,13 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
                 for (std::size_t q = 0; q < U[g]->vertex.size(); ++q) P[U[g]->vertex[q]] += U[g]->d[q] * gv[g];
         return P;
     };
-    if (debug) std::fprintf(stderr, "time: system and responses %.3f s\n", cpu_seconds() - t0);
+    if (debug) log_message("time: system and responses %.3f s\n", cpu_seconds() - t0);
     t0 = cpu_seconds();
     // Bounds and the largest step of a gain, in the density's unit of gain
     // (gain_unit); the upper bound grows with the strength above the default.
     const double gmin = -0.8 * unit, gmax = 3.0 * unit * std::max(1.0, p.h / Params().h), gstep = 0.5 * unit;
     if (debug)
-        std::fprintf(stderr, "gain unit %.4g (%.4g edges across): gains within [%.4g, %.4g]\n", unit, edges_across(a),
+        log_message("gain unit %.4g (%.4g edges across): gains within [%.4g, %.4g]\n", unit, edges_across(a),
                      gmin, gmax);
     auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
     // Gains are signed: where magnifying delta lowers the salient value
@@ -544,7 +544,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             const double target = E[i] == '1' ? D : 0.0;
             ratio[g] = r;
             if (std::fabs(r - target) > 0.05 * D) ok = false;
-            if (debug) std::fprintf(stderr, "it %d patch %d gain %.4f logratio %.5f\n", it, i, gains[g], r);
+            if (debug) log_message("it %d patch %d gain %.4f logratio %.5f\n", it, i, gains[g], r);
             double slope = pr.sens[pid[i]];
             if (it > 0 && std::fabs(gains[g] - last_gain[g]) > 1e-6) {
                 double sl = (r - last_ratio[g]) / (gains[g] - last_gain[g]);
@@ -591,7 +591,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         if (ok || settled || stuck) break;
         gains = next;
     }
-    if (debug) std::fprintf(stderr, "time: phase 1, %d iterations, %.3f s\n", out.iterations, cpu_seconds() - t0);
+    if (debug) log_message("time: phase 1, %d iterations, %.3f s\n", out.iterations, cpu_seconds() - t0);
     t0 = cpu_seconds();
     // A 1-patch that cannot be brought near the target is a poor carrier.
     // The first patch in embedding order that is not near its target is
@@ -615,12 +615,9 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         check.surface.P = out.P;
         check.metrics = compute_metrics(check.surface);
         analyze_with_metrics(check, p, reference_length_for(check.metrics, rec), &base, &filtered);
-        // Verified as a reordered copy reads it (no vertex-order hints): the
-        // marked file itself reads the same, its windows being where the
-        // registration puts them (tosca_cat0 read BER 0 by its hints alone
-        // and 0.75 once permuted, before this).
-        Report rep = detect_analyzed(check, rec, nullptr, false, nullptr, false);
-        if (debug) std::fprintf(stderr, "phase2 %d (%.3f s): %s\n", it, cpu_seconds() - t0, rep.to_json().c_str());
+        // Verified as a reordered copy reads it (ReadingOptions::verification).
+        Report rep = read_mark(check, rec, ReadingOptions::verification()).report;
+        if (debug) log_message("phase2 %d (%.3f s): %s\n", it, cpu_seconds() - t0, rep.to_json().c_str());
         bool good = true;
         int worst = -1;
         double worst_err = 0;
@@ -640,7 +637,7 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             out.ok = true;
             const double tp = cpu_seconds();
             place_code_bits_of(out.rec, a, win, pid, E);
-            if (debug) std::fprintf(stderr, "time: code bits dealt out %.3f s\n", cpu_seconds() - tp);
+            if (debug) log_message("time: code bits dealt out %.3f s\n", cpu_seconds() - tp);
             for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
             out.patch_of = pid;
             out.spread = pb;
@@ -693,7 +690,7 @@ EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, boo
         return q;
     };
     EmbedResult base = mark_at(p);  // a failure here is the embedder's answer, as without a target
-    if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB (target %.2f)\n", p.h, base.psnr, target);
+    if (debug) log_message("strength h = %.4g: PSNR %.2f dB (target %.2f)\n", p.h, base.psnr, target);
     if (base.psnr >= target) {
         for (int k = 1; k <= kStrengthStepsUp; ++k) {
             EmbedResult r;
@@ -701,10 +698,10 @@ EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, boo
                 r = mark_at(at(k));
             } catch (const Error& e) {
                 if (e.code() != Status::capacity) throw;
-                if (debug) std::fprintf(stderr, "strength h = %.4g: %s\n", q.h, e.what());
+                if (debug) log_message("strength h = %.4g: %s\n", q.h, e.what());
                 break;
             }
-            if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
+            if (debug) log_message("strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
             if (r.psnr < target) break;
             r.iterations += base.iterations;
             base = std::move(r);
@@ -721,7 +718,7 @@ EmbedResult strongest_within(const Params& p, double target, Mark&& mark_at, boo
             last = std::string("refused (") + e.what() + ")";
             continue;
         }
-        if (debug) std::fprintf(stderr, "strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
+        if (debug) log_message("strength h = %.4g: PSNR %.2f dB\n", q.h, r.psnr);
         if (r.psnr >= target) return r;
         char buf[64];
         std::snprintf(buf, sizeof buf, "%.2f dB", r.psnr);
@@ -764,7 +761,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
         if (seed == 0) seed = 1;
     }
     if (bits.empty()) bits = make_bits(seed, m);
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const bool debug = log_enabled();
 
     Analyzed a;
     a.surface = build_surface(mesh);
@@ -776,10 +773,10 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
     const double sig_abs = p.sigma * a.metrics.bbox_diag;
     double t0 = cpu_seconds();
     Diffusion base(a.surface, a.metrics, sig_abs * sig_abs / 4.0);
-    if (debug) std::fprintf(stderr, "time: filter factorised %.3f s\n", cpu_seconds() - t0);
+    if (debug) log_message("time: filter factorised %.3f s\n", cpu_seconds() - t0);
     t0 = cpu_seconds();
     analyze_with_metrics(a, p, 0, &base);
-    if (debug) std::fprintf(stderr, "time: analysis %.3f s\n", cpu_seconds() - t0);
+    if (debug) log_message("time: analysis %.3f s\n", cpu_seconds() - t0);
     const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     if (k < m)
@@ -787,10 +784,10 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
                        " significant patches), " + std::to_string(m) + " requested");
     t0 = cpu_seconds();
     Windows win = patch_windows(a);
-    if (debug) std::fprintf(stderr, "time: windows %.3f s\n", cpu_seconds() - t0);
+    if (debug) log_message("time: windows %.3f s\n", cpu_seconds() - t0);
     t0 = cpu_seconds();
     Probe pr = probe_patches(a, win, p, base);
-    if (debug) std::fprintf(stderr, "time: probe %.3f s\n", cpu_seconds() - t0);
+    if (debug) log_message("time: probe %.3f s\n", cpu_seconds() - t0);
     std::vector<std::uint8_t> excluded(k, 0);
     int usable = 0;
     for (int j = 0; j < k; ++j) {
@@ -842,7 +839,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
             iterations += best.iterations;
             const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
             if (!best.ok) {
-                if (debug) std::fprintf(stderr, "attempt with %d carriers failed: %s\n", n, best.why.c_str());
+                if (debug) log_message("attempt with %d carriers failed: %s\n", n, best.why.c_str());
                 if (n > m) failed_with_extras = true;
                 excluded[best.bad_patch] = 1;
                 --usable;
@@ -859,7 +856,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
                 if (restart_with_one_per_bit()) continue;
                 break;
             }
-            if (debug) std::fprintf(stderr, "%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
+            if (debug) log_message("%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
             // Fewer: without the carrier that dominates the displacement if
             // there is one, else the least efficient ones.
             const int dom = dominant_carrier(best);
@@ -894,7 +891,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
             std::vector<double> pos = input_positions(s, t.P);
             const double ps = psnr(mesh, pos.data());
             if (debug)
-                std::fprintf(stderr, "without the dominant carrier %d (%.0f %% of the energy): PSNR %.2f dB (was %.2f)\n", dom,
+                log_message("without the dominant carrier %d (%.0f %% of the energy): PSNR %.2f dB (was %.2f)\n", dom,
                              100 * best.share[dom], ps, res.psnr);
             if (!(ps > res.psnr)) break;
             best = std::move(t);
@@ -977,7 +974,7 @@ bool mark_both_layers(const MeshView& mesh, const Surface& s, const EmbedOptions
             res = embed_local(marked, local);
         } catch (const Error& e) {
             if (e.code() != Status::capacity) throw;
-            if (debug) std::fprintf(stderr, "global: the patches on the global mark: %s\n", e.what());
+            if (debug) log_message("global: the patches on the global mark: %s\n", e.what());
             continue;
         }
         res.record.global = grec.global;
@@ -988,16 +985,16 @@ bool mark_both_layers(const MeshView& mesh, const Surface& s, const EmbedOptions
             std::vector<double> fixed = res.positions;
             if (correct_global_layer(s, fixed, res.record.global, opt.bits, debug)) {
                 const MeshView m2(fixed.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
-                const Report check = detect_mesh(m2, res.record, false);
+                const Report check = read_mesh(m2, res.record, ReadingOptions::verification()).report;
                 reads = check.carriers_correct == res.record.patches.size() &&
                         check.global_carriers_correct == res.record.global.carriers();
-                if (debug) std::fprintf(stderr, "global: corrected after the patches: %s\n", reads ? "both read" : "not both");
+                if (debug) log_message("global: corrected after the patches: %s\n", reads ? "both read" : "not both");
                 if (reads) res.positions = std::move(fixed);
             }
         }
         res.psnr = psnr(mesh, res.positions.data());
         res.record.psnr = res.psnr;
-        if (debug) std::fprintf(stderr, "global: attempt %d, total %.2f dB, global carriers %s\n", attempt, res.psnr,
+        if (debug) log_message("global: attempt %d, total %.2f dB, global carriers %s\n", attempt, res.psnr,
                                 reads ? "all read" : "not all read");
         if (res.psnr >= floor && reads) {
             out = std::move(res);
@@ -1023,7 +1020,7 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
     validate_options(options);
     EmbedOptions opt = options;
     draw_key(opt);
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const bool debug = log_enabled();
     const Surface s = build_surface(mesh);
     const bool budget = opt.target_psnr > 0;
     const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
@@ -1034,7 +1031,7 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
     const double share = squared_error_share_of_psnr(budget ? floor + tuning::kLayerShareDb : tuning::kGlobalPsnr);
     if (mark_both_layers(mesh, s, opt, local, share, floor, debug, res, fitted)) return res;
     if (!budget && fitted) {
-        if (debug) std::fprintf(stderr, "global: both layers share min_psnr, the patches weaker\n");
+        if (debug) log_message("global: both layers share min_psnr, the patches weaker\n");
         local.target_psnr = floor + tuning::kLayerShareDb;
         const double half = squared_error_share_of_psnr(floor + tuning::kLayerShareDb);
         if (mark_both_layers(mesh, s, opt, local, half, floor, debug, res, fitted)) return res;

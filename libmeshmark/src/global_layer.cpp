@@ -406,7 +406,7 @@ std::vector<double> embed_at(const Surface& marked, const std::vector<double>& p
         set_amplitudes(sign, alpha, g);
         const std::vector<double> d = read_pairs(marked, positions, g, out);
         const double worst = worst_reading(d, sign, target);
-        if (debug) std::fprintf(stderr, "global: target %.3g, iteration %d, worst carrier at %.3f of it\n", target, it, worst);
+        if (debug) log_message("global: target %.3g, iteration %d, worst carrier at %.3f of it\n", target, it, worst);
         if (worst > best) {
             best = worst;
             best_alpha = alpha;
@@ -506,7 +506,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double share,
     if (!(gg > 0) || !(budget > local_se)) return false;
     const double t = (-lg + std::sqrt(lg * lg + gg * (budget - local_se))) / gg;
     double target = std::min(kMaxTarget, t * kProbeTarget);
-    if (debug) std::fprintf(stderr, "global: the budget of %.2f dB allows a target of %.3g\n", db(budget), target);
+    if (debug) log_message("global: the budget of %.2f dB allows a target of %.3g\n", db(budget), target);
     // Up to three rounds towards the share; where none reaches it (the
     // closed loop's PSNR is not monotonic in the target), the round that
     // came nearest is kept: the caller checks the total against its floor.
@@ -518,7 +518,7 @@ bool add_global_layer(const MeshView& original, const Surface& os, double share,
         g.target = target;
         std::vector<double> out = embed_at(marked, positions, base, J, sign, target, g, debug);
         const double se = squared_distance(orig, out);
-        if (debug) std::fprintf(stderr, "global: target %.4g gives %.2f dB in total (before it %.2f)\n", target, db(se), db(local_se));
+        if (debug) log_message("global: target %.4g gives %.2f dB in total (before it %.2f)\n", target, db(se), db(local_se));
         if (!(se > 0)) return false;
         if (se < best_se) {
             best_se = se;

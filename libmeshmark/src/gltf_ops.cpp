@@ -46,6 +46,12 @@ json parse_json(const std::string& text, Status code, const std::string& what) {
     return j;
 }
 
+// The core's reading of a surface with detect's options (the one reading
+// path, docs/reading.md), the vertex-order hints as given.
+Report read_core(const Mesh& surface, const Record& rec, bool order_hints) {
+    return detail::read_mesh(surface, rec, detail::ReadingOptions::detection(order_hints)).report;
+}
+
 // The core's detection on a surface of `part` (as read, welded tolerantly or
 // re-quantized). The record's vertex-order hints (docs/method.md section 5)
 // are left out where the part's points come from Draco edgebreaker data: the
@@ -54,8 +60,9 @@ json parse_json(const std::string& text, Status code, const std::string& what) {
 // re-encoded again: the corpus einstein after draco_transcoder -qp 14 had 8
 // of 23 hints where the registration put their centres, enough for the
 // hints' test, and read BER 0.25 at the hinted vertices).
+
 Report detect_on(const MeshPart& part, const Mesh& surface, const Record& rec) {
-    return detail::detect_mesh(surface, rec, !part.draco_edgebreaker);
+    return read_core(surface, rec, !part.draco_edgebreaker);
 }
 
 Mesh weld_tolerant(const Mesh& m, double eps);
@@ -178,7 +185,7 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
         if (k >= a.meshes().size() || a.meshes()[k].surface.face_count() == 0) return r;
         for (int bits : {opt.requantize_bits, opt.requantize_fine_bits}) {
             if (bits <= 0) continue;
-            r = detail::detect_mesh(requantized_suspect(a.meshes()[k], bits, rec), rec, false);
+            r = read_core(requantized_suspect(a.meshes()[k], bits, rec), rec, false);
             if (!survives(r)) break;
         }
         return r;
@@ -192,8 +199,8 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
         const Report r = check(back, static_cast<std::size_t>(o.mesh), records[static_cast<std::size_t>(o.mesh)]);
         o.requantize_ber = r.ber;
         o.requantize_p_value = r.p_value;
-        if (std::getenv("MESHMARK_DEBUG"))
-            std::fprintf(stderr, "requantize check: mesh %d h %g: BER %g, carriers %zu of %zu read right\n", o.mesh,
+        if (detail::log_enabled())
+            detail::log_message("requantize check: mesh %d h %g: BER %g, carriers %zu of %zu read right\n", o.mesh,
                          records[static_cast<std::size_t>(o.mesh)].params.h, r.ber, r.carriers_correct,
                          records[static_cast<std::size_t>(o.mesh)].patches.size());
         if (!survives(r)) {
@@ -253,8 +260,8 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
             } catch (const Error& e) {
                 if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
                 // refused (the PSNR floor, no carriers left): keep the mark there is
-                if (std::getenv("MESHMARK_DEBUG"))
-                    std::fprintf(stderr, "requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
+                if (detail::log_enabled())
+                    detail::log_message("requantize check: mesh %d round %d refused: %s\n", o->mesh, round, e.what());
             }
         }
         std::vector<MeshOutcome*> still;
@@ -269,15 +276,15 @@ bool requantize_check(const Asset& asset, const AssetEmbedOptions& opt, const As
                     plain = detect_on(again.meshes()[k], again.meshes()[k].surface, trial_records[k]);
                 if (!plain.detected || plain.ber > 0) continue;  // does not read back in full unattacked: keep the mark there is
                 const Report r = check(again, k, trial_records[k]);
-                if (std::getenv("MESHMARK_DEBUG"))
-                    std::fprintf(stderr, "requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
+                if (detail::log_enabled())
+                    detail::log_message("requantize check: mesh %d round %d h %g PSNR %.2f: BER %g, carriers %zu of %zu read right\n",
                                  o->mesh, round, trial_records[k].params.h, trial_psnr[k], r.ber, r.carriers_correct,
                                  trial_records[k].patches.size());
                 if (!survives(r)) {
                     if (avoiding) continue;  // the stronger rounds compare with the first mark's reading
                     if (r.ber < last_ber[o->mesh]) still.push_back(o);
-                    else if (std::getenv("MESHMARK_DEBUG"))
-                        std::fprintf(stderr, "requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
+                    else if (detail::log_enabled())
+                        detail::log_message("requantize check: mesh %d reads no better stronger: not tried again\n", o->mesh);
                     last_ber[o->mesh] = r.ber;
                     continue;
                 }
@@ -366,7 +373,7 @@ AssetEmbedResult embed_whole_asset(const Asset& asset, const AssetEmbedOptions& 
     double verify_ber = -1, verify_p = 1;
     if (opt.verify) {
         Asset back = Asset::read_memory(bytes.data(), bytes.size());
-        const Report r = detail::detect_mesh(scene_surface(back.meshes()).surface, er.record, uses_order_hints(parts));
+        const Report r = read_core(scene_surface(back.meshes()).surface, er.record, uses_order_hints(parts));
         verify_ber = r.ber;
         verify_p = r.p_value;
         if (!r.detected || r.ber > 0) {
@@ -788,7 +795,7 @@ MeshDetection detect_whole_asset(const Asset& asset, const Entry& e, std::size_t
     const Mesh& tested = d.tolerant_weld ? tolerant : exact;
     if (tested.face_count() > 0) {
         try {
-            d.report = detail::detect_mesh(tested, e.record, uses_order_hints(asset.meshes()));
+            d.report = read_core(tested, e.record, uses_order_hints(asset.meshes()));
             d.tests = 1;
         } catch (const Error& err) {
             if (err.code() != Status::invalid_mesh) throw;
@@ -837,8 +844,8 @@ AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double 
         welded[k] = weld_tolerant(parts[k].surface, tolerant_eps(parts[k].surface));
         has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
         if (has_weld[k]) ++weld_count;
-        if (std::getenv("MESHMARK_DEBUG"))
-            std::fprintf(stderr, "mesh %zu: %zu vertices as read, %zu after the tolerant weld\n", k,
+        if (detail::log_enabled())
+            detail::log_message("mesh %zu: %zu vertices as read, %zu after the tolerant weld\n", k,
                          parts[k].surface.vertex_count(), welded[k].vertex_count());
         if (!has_weld[k]) welded[k] = Mesh();
     }

@@ -246,33 +246,60 @@ bool record_shape(const Surface& s, long c, double radius, RecordPatch& rp);
 double shape_change(const Surface& s, long c, const RecordPatch& rp);
 
 // ---------------------------------------------------------------- detect.cpp
-// exact_windows: also place the windows by the record's centre_vertex hints
-// (recovery, which needs the original's own vertices; not detection).
-// scale_out: the registration's scale (suspect length per original length), 0 if none held.
-// order_hints: allow the vertex-order placement of §5 (off: the reading any
-// reordered copy gets, which the embedder verifies).
-// lock (detect.cpp): in, a registration locked on the original's vertices
-// at an earlier analysis of the same suspect, used as it is instead of
-// registering anew; out, the registration used and whether it is locked.
-// global: the suspect's global-layer reading (global_layer.hpp), whose
-// carriers join the payload's decoding and whose p-value the decision's.
-struct RegistrationLock;
-struct GlobalReading;
-Report detect_analyzed(const Analyzed& a, const Record& rec, Match* match_out = nullptr, bool exact_windows = false,
-                       double* scale_out = nullptr, bool use_order_hints = true, RegistrationLock* lock = nullptr,
-                       const GlobalReading* global = nullptr);
+// One reading path (docs/reading.md): every reader of a mark (embed's
+// verification, detect, recover, the glTF checks) runs the same stages,
+// register -> refine and lock -> place windows -> read -> decode, and differs
+// only in these options.
+struct ReadingOptions {
+    // The vertex-order placement of §5 (off: the reading any reordered copy
+    // gets, which the embedder verifies, and Draco edgebreaker data gets).
+    bool order_hints = true;
+    // Rounds of the analysis redone at the registered scale, with the search
+    // over lost areas where nothing registers (0: the given analysis only).
+    int scale_rounds = 3;
+    // The snaps start from the record's own centre vertices, so that the
+    // windows sit at the original's vertices (recover's operators).
+    bool exact_windows = false;
+    // The record's global layer read on the suspect and joined to the decision.
+    bool global_layer = true;
+
+    // detect and the glTF checks (hints off for Draco edgebreaker data).
+    static ReadingOptions detection(bool order_hints = true) {
+        ReadingOptions o;
+        o.order_hints = order_hints;
+        return o;
+    }
+    // embed's verification of the marked surface: as a reordered copy reads
+    // it, so that no copy reads worse than what was verified (tosca_cat0 read
+    // BER 0 by its hints alone and 0.75 once permuted, before this).
+    static ReadingOptions verification() { return detection(false); }
+    // recover's windows for its operators (the decision is detect's own).
+    static ReadingOptions recovery_windows() {
+        ReadingOptions o;
+        o.exact_windows = true;
+        o.global_layer = false;
+        return o;
+    }
+};
+// A reading: the report, the matching with where each window was read
+// (Match::window_vertex, window_radius), the registered scale (suspect length
+// per original length, 0 if none held) and the reference length of the
+// analysis it comes from.
+struct Reading {
+    Report report;
+    Match match;
+    double scale = 0;
+    double reference_length = 0;
+};
+// The reading of analysis a (its surface is analysed again at other scales
+// when opt.scale_rounds > 0).
+Reading read_mark(const Analyzed& a, const Record& rec, const ReadingOptions& opt);
+// The same from a mesh, analysed at the record's reference length for its area.
+Reading read_mesh(const MeshView& mesh, const Record& rec, const ReadingOptions& opt);
 double reference_length_for(const Metrics& m, const Record& rec);
-// meshmark::detect, with the vertex-order hints of section 5 allowed or not
-// (off for a suspect whose order is known not to be the original's: Draco
-// edgebreaker data, gltf_ops.cpp).
-Report detect_mesh(const MeshView& mesh, const Record& rec, bool use_order_hints);
 // A detector's threshold (DetectOptions::alpha), returned if it is in (0, 1);
 // else Error(invalid_argument).
 double checked_alpha(double alpha);
-
-// ---------------------------------------------------------------- embed.cpp / recover.cpp
-// Laplacian deformation on the region around the gained patches. See embed.cpp.
-struct Deformer;
 
 // ---------------------------------------------------------------- code.cpp
 // The payload's parity code (docs/method.md §6, "a parity code"): carriers
@@ -308,6 +335,16 @@ std::string decode_payload(int nb, const std::vector<std::string>& parity, const
                            const std::vector<CodeVote>& fallback);
 // A carrier's confidence (in [0, 1/2]) as an exact integer weight.
 std::int64_t vote_weight(double conf);
+
+// ---------------------------------------------------------------- log.cpp
+// Whether the caller set a log callback (set_log_callback): diagnostics that
+// cost something to gather are gathered only then.
+bool log_enabled();
+// One diagnostic line, printf-formatted, to the caller's callback (nothing without one).
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 1, 2)))
+#endif
+void log_message(const char* format, ...);
 
 // ---------------------------------------------------------------- util.cpp
 std::uint64_t splitmix64(std::uint64_t& state);

@@ -87,10 +87,10 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
         if (misfit) *misfit = sum;
         return in;
     };
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const bool debug = log_enabled();
     if (registered) {
         const std::vector<int> in = core_of(*registered, nullptr);
-        if (debug) std::fprintf(stderr, "order hints: %d of %d hinted centres where the registration puts them\n",
+        if (debug) log_message("order hints: %d of %d hinted centres where the registration puts them\n",
                                 static_cast<int>(in.size()), n);
         if (static_cast<int>(in.size()) >= kMinCore) {
             h.scale = registered->s;
@@ -119,7 +119,7 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
                     best_misfit = misfit;
                 }
             }
-    if (debug) std::fprintf(stderr, "order hints: %d of %d hinted centres in the best rigid core\n",
+    if (debug) log_message("order hints: %d of %d hinted centres in the best rigid core\n",
                             static_cast<int>(best.size()), n);
     if (static_cast<int>(best.size()) < kMinCoreAlone) return h;
     Similarity F;
@@ -134,7 +134,7 @@ OrderHints order_hints(const Record& rec, const Surface& s, const Metrics& met, 
     h.scale = F.s;
     h.core = static_cast<int>(in.size());
     for (int i : have) h.vertex[i] = hint_vertex(rec.patches[i].centre_vertex);
-    if (debug) std::fprintf(stderr, "order hints: kept (core %d, scale %.6f, areas' scale %.6f)\n", h.core, h.scale, s0);
+    if (debug) log_message("order hints: kept (core %d, scale %.6f, areas' scale %.6f)\n", h.core, h.scale, s0);
     return h;
 }
 
@@ -172,8 +172,8 @@ std::vector<char> misplaced_windows(const Record& rec, const Surface& s, const M
         if (off[i] > kPosedEdge) ++far;
     }
     if (far >= 2) posed = true;
-    if (std::getenv("MESHMARK_DEBUG") != nullptr)
-        std::fprintf(stderr, "order hints: %d windows beyond %.1f edge of their vertex, %s\n", far, kPosedEdge,
+    if (log_enabled())
+        log_message("order hints: %d windows beyond %.1f edge of their vertex, %s\n", far, kPosedEdge,
                      posed ? "re-posed" : "as registered");
     if (!posed) return out;
     for (int i = 0; i < m; ++i) out[i] = h.vertex[i] >= 0 && off[i] > kSnapEdge;

@@ -41,19 +41,21 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     a.metrics = compute_metrics(a.surface);
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
     analyze_surface(a, rec.params, reference_length_for(a.metrics, rec));
-    Match match;
+    // The decision is detect's own, on the mesh as given; the windows for the
+    // operators are read by the same path at the original's vertices
+    // (docs/reading.md).
     RecoverResult res;
-    res.report = detect_analyzed(a, rec, nullptr, false, nullptr, true, nullptr, global);
-    detect_analyzed(a, rec, &match, true);  // the windows at the original's vertices, for the operators
+    res.report = detect(mesh, rec);
     // Recovery needs the mark located; a short payload can read perfectly and
     // still not reach the detection threshold, so a perfect read also counts.
     if (!res.report.detected && res.report.ber > 0)
         throw Error(Status::not_detected,
                     "the record's watermark is not on this mesh (p-value " + std::to_string(res.report.p_value) +
                         "): refusing to recover");
+    const Match match = read_mark(a, rec, ReadingOptions::recovery_windows()).match;
     const std::vector<Vec3> Y = a.surface.P;
     const int m = static_cast<int>(rec.patches.size());
-    const bool debug = std::getenv("MESHMARK_DEBUG") != nullptr;
+    const bool debug = log_enabled();
     // The system of the current estimate: every window detection read, at
     // the vertex it was read at (the record's centre is a vertex of the
     // original) with the radius it was read with.
@@ -72,7 +74,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
                                            rec.threshold));
             o.gains.push_back(rec.patches[i].gain);
         }
-        if (debug) std::fprintf(stderr, "recover: %zu of %d windows inverted\n", o.gains.size(), m);
+        if (debug) log_message("recover: %zu of %d windows inverted\n", o.gains.size(), m);
         if (!o.gains.empty() && joint_system)
             o.sys.reset(new LaplaceSystem(est.surface, est.metrics, o.sup, rec.params, region_rings()));
         return o;
@@ -142,7 +144,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
             se += r.dot(r);
         }
         const double rms = std::sqrt(se / static_cast<double>(X.size()));
-        if (debug) std::fprintf(stderr, "recover round %d: residual %.1f dB\n", it, 20 * std::log10(diag / (rms + 1e-300)));
+        if (debug) log_message("recover round %d: residual %.1f dB\n", it, 20 * std::log10(diag / (rms + 1e-300)));
         if (rms < 1e-7 * diag) break;  // 140 dB: far below anything a file stores
     }
     res.positions = input_positions(a.surface, X);

@@ -59,6 +59,13 @@ MESHMARK_API const char* meshmark_version_string(void);
 MESHMARK_API const char* meshmark_last_error(void);
 MESHMARK_API const char* meshmark_status_string(meshmark_status status);
 
+/* The library's diagnostics, one line each (no newline), go to fn(message,
+ * user) and nowhere else; fn = NULL (the default) turns them off. Process-wide;
+ * fn may be called from any thread that runs the library and must not call
+ * into it. The message is valid during the call only. */
+typedef void (*meshmark_log_fn)(const char* message, void* user);
+MESHMARK_API void meshmark_set_log_callback(meshmark_log_fn fn, void* user);
+
 /* A borrowed mesh: positions as doubles with a byte stride (0 = tightly packed,
  * 3 doubles), triangle indices as uint32. */
 typedef struct meshmark_mesh_desc {

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -311,6 +312,16 @@ struct RecoverResult {
 };
 
 MESHMARK_CXX_API RecoverResult recover(const MeshView& mesh, const Record& record);
+
+// ---------------------------------------------------------------- diagnostics
+// The library's diagnostics (stage timings, the closed loop's iterations, the
+// reading's registration), one line each without a newline, go to the
+// callback the caller sets and nowhere else; with none set (the default) they
+// are not even formatted. Process-wide; the callback may be called from any
+// thread that runs the library, and must not call back into it. Returns the
+// callback it replaces (to be set again after a scoped change).
+using LogCallback = std::function<void(const std::string& message)>;
+MESHMARK_CXX_API LogCallback set_log_callback(LogCallback callback);
 
 // PSNR of b against a (paper §4.4): 20 log10(diag(a) / RMSE); +inf when equal.
 MESHMARK_CXX_API double psnr(const MeshView& original, const double* other_positions);
