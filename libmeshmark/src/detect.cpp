@@ -565,27 +565,23 @@ bool locked_on_vertices(const Record& rec, const Analyzed& a, const NearestVerte
     return close >= 7 && 4 * close >= 3 * near;
 }
 
-// A lock searched for where the snaps of a registration do not find one: a
-// start a few edges off (a registration from the centres of patches a crop
-// changed: correspondence/dragon cut by 10 %, 1.0 degree and half an edge to
-// an edge off at the centres) snaps most centres to a neighbour of their
-// vertex, and the snaps' refit does not walk back. Here every mapped centre
-// takes the vertices within kLockRings rings of its nearest vertex as
-// candidates; three centres far apart are tried with every candidate triple
-// whose triangle has the record triangle's shape at the start's scale (within
-// kLockScaleTol and kLockSideTol edges per side), each such triple proposes a
-// similarity, and the one that brings most centres within a fifth of an edge
-// of a vertex (ties: the smaller move from the start) is taken when
-// locked_on_vertices accepts it. Positions only, never the bits read.
-bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
-    const Surface& s = a.surface;
-    const int m = static_cast<int>(rec.patches.size());
-    std::vector<Eigen::Vector3d> X(m);
-    for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
-    // Candidates per centre: the rings around the nearest vertex of its mapped position.
-    std::vector<std::vector<std::uint32_t>> cand(m);
-    std::vector<double> edge_of(m, 0.0);
+// The lock search's candidates: per record centre mapped by T, the
+// vertices within kLockRings rings of its nearest vertex (empty where the
+// centre is cropped away or off the surface), that vertex's mean edge, and
+// the centres that have candidates.
+struct LockCandidates {
+    std::vector<std::vector<std::uint32_t>> cand;
+    std::vector<double> edge_of;
     std::vector<int> valid;
+};
+
+LockCandidates lock_candidates(const Analyzed& a, const NearestVertex& nearest, const std::vector<Eigen::Vector3d>& X,
+                               const Similarity& T) {
+    const Surface& s = a.surface;
+    const int m = static_cast<int>(X.size());
+    LockCandidates lc;
+    lc.cand.resize(m);
+    lc.edge_of.assign(m, 0.0);
     std::vector<std::uint32_t> mark(s.n(), 0);
     std::uint32_t stamp = 0;
     for (int i = 0; i < m; ++i) {
@@ -609,14 +605,17 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
             all.insert(all.end(), next.begin(), next.end());
             ring.swap(next);
         }
-        cand[i] = std::move(all);
-        edge_of[i] = e;
-        valid.push_back(i);
+        lc.cand[i] = std::move(all);
+        lc.edge_of[i] = e;
+        lc.valid.push_back(i);
     }
-    if (valid.size() < 7) return false;
-    // Base triples: the valid centre farthest from the valid centres' mean,
-    // the one farthest from it, and the one farthest from both's line; then
-    // the same from the next starts, up to four distinct triples.
+    return lc;
+}
+
+// Base triples: the valid centre farthest from the valid centres' mean, the
+// one farthest from it, and the one farthest from both's line; then the same
+// from the next starts, up to four distinct triples.
+std::vector<std::array<int, 3>> lock_bases(const std::vector<Eigen::Vector3d>& X, const std::vector<int>& valid) {
     std::vector<std::array<int, 3>> bases;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int i : valid) mean += X[i];
@@ -643,45 +642,78 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
         std::sort(t.begin(), t.end());
         if (std::find(bases.begin(), bases.end(), t) == bases.end()) bases.push_back(t);
     }
-    // The inliers of a hypothesis: centres within a fifth of a local edge of
-    // a suspect vertex, looked up in a hash of the vertices by cells of the
-    // mean edge (a nearest-vertex search per centre and hypothesis cost 1-2 s
-    // on a 200 k-vertex suspect with 7 600 hypotheses; counting only among
-    // the start's candidate rings missed the vertices of a start 5 % off in
-    // scale: rocker-arm cut by 40 %).
-    const double cell = mean_edge_length(a.metrics);
-    if (!(cell > 0)) return false;
-    auto key_of = [&](long x, long y, long z) {
-        return (static_cast<std::uint64_t>(x & 0x1FFFFF) << 42) | (static_cast<std::uint64_t>(y & 0x1FFFFF) << 21) |
-               static_cast<std::uint64_t>(z & 0x1FFFFF);
-    };
-    auto cell_of = [&](double c) { return static_cast<long>(std::floor(c / cell)); };
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> grid;
-    grid.reserve(s.n());
-    for (std::uint32_t v = 0; v < s.n(); ++v)
-        if (s.used[v]) grid.push_back({key_of(cell_of(s.P[v].x), cell_of(s.P[v].y), cell_of(s.P[v].z)), v});
-    std::sort(grid.begin(), grid.end());
-    auto on_vertex = [&](const Eigen::Vector3d& q, double tol) {
+    return bases;
+}
+
+// Whether a point lies within a tolerance of a surface vertex, looked up in
+// a hash of the vertices by cells of the mean edge (a nearest-vertex search
+// per centre and hypothesis cost 1-2 s on a 200 k-vertex suspect; counting
+// only among the start's candidate rings missed the vertices of a start 5 %
+// off in scale).
+class VertexCells {
+public:
+    VertexCells(const Surface& s, double cell) : s_(s), cell_(cell) {
+        grid_.reserve(s.n());
+        for (std::uint32_t v = 0; v < s.n(); ++v)
+            if (s.used[v]) grid_.push_back({key(cell_of(s.P[v].x), cell_of(s.P[v].y), cell_of(s.P[v].z)), v});
+        std::sort(grid_.begin(), grid_.end());
+    }
+    bool near_vertex(const Eigen::Vector3d& q, double tol) const {
         const double t2 = tol * tol;
         const long x0 = cell_of(q.x() - tol), x1 = cell_of(q.x() + tol), y0 = cell_of(q.y() - tol), y1 = cell_of(q.y() + tol),
                    z0 = cell_of(q.z() - tol), z1 = cell_of(q.z() + tol);
         for (long x = x0; x <= x1; ++x)
             for (long y = y0; y <= y1; ++y)
                 for (long z = z0; z <= z1; ++z) {
-                    const std::uint64_t k = key_of(x, y, z);
-                    auto it = std::lower_bound(grid.begin(), grid.end(), std::make_pair(k, std::uint32_t(0)));
-                    for (; it != grid.end() && it->first == k; ++it)
-                        if ((ev(s.P[it->second]) - q).squaredNorm() < t2) return true;
+                    const std::uint64_t k = key(x, y, z);
+                    auto it = std::lower_bound(grid_.begin(), grid_.end(), std::make_pair(k, std::uint32_t(0)));
+                    for (; it != grid_.end() && it->first == k; ++it)
+                        if ((ev(s_.P[it->second]) - q).squaredNorm() < t2) return true;
                 }
         return false;
-    };
+    }
+
+private:
+    static std::uint64_t key(long x, long y, long z) {
+        return (static_cast<std::uint64_t>(x & 0x1FFFFF) << 42) | (static_cast<std::uint64_t>(y & 0x1FFFFF) << 21) |
+               static_cast<std::uint64_t>(z & 0x1FFFFF);
+    }
+    long cell_of(double c) const { return static_cast<long>(std::floor(c / cell_)); }
+    const Surface& s_;
+    double cell_;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> grid_;
+};
+
+// A lock searched for where the snaps of a registration do not find one: a
+// start a few edges off (a registration from the centres of patches a crop
+// changed) snaps most centres to a neighbour of their vertex, and the snaps'
+// refit does not walk back. Here every mapped centre takes the vertices
+// within kLockRings rings of its nearest vertex as candidates; three centres
+// far apart are tried with every candidate triple whose triangle has the
+// record triangle's shape at the start's scale (within kLockScaleTol and
+// kLockSideTol edges per side), each such triple proposes a similarity, and
+// the one that brings most centres within a fifth of an edge of a vertex
+// (ties: the smaller move from the start) is taken when locked_on_vertices
+// accepts it. Positions only, never the bits read.
+bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& nearest, Similarity& T) {
+    const Surface& s = a.surface;
+    const int m = static_cast<int>(rec.patches.size());
+    std::vector<Eigen::Vector3d> X(m);
+    for (int i = 0; i < m; ++i) X[i] = Eigen::Vector3d(rec.patches[i].centre[0], rec.patches[i].centre[1], rec.patches[i].centre[2]);
+    const LockCandidates lc = lock_candidates(a, nearest, X, T);
+    const std::vector<int>& valid = lc.valid;
+    if (valid.size() < 7) return false;
+    const std::vector<std::array<int, 3>> bases = lock_bases(X, valid);
+    const double cell = mean_edge_length(a.metrics);
+    if (!(cell > 0)) return false;
+    const VertexCells cells(s, cell);
+    auto on_vertex = [&](int w, const Similarity& F) { return cells.near_vertex(F.apply(X[w]), kSnapEdge * lc.edge_of[w]); };
     auto inliers = [&](const Similarity& F, double* moved) {
         int close = 0;
         double mv = 0;
         for (int i : valid) {
-            const Eigen::Vector3d q = F.apply(X[i]);
-            if (on_vertex(q, kSnapEdge * edge_of[i])) ++close;
-            mv += (q - T.apply(X[i])).norm();
+            if (on_vertex(i, F)) ++close;
+            mv += (F.apply(X[i]) - T.apply(X[i])).norm();
         }
         if (moved) *moved = mv;
         return close;
@@ -694,12 +726,12 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
     for (const auto& t : bases) {
         const int i = t[0], j = t[1], k = t[2];
         const double xij = (X[i] - X[j]).norm(), xik = (X[i] - X[k]).norm(), xjk = (X[j] - X[k]).norm();
-        const double tol = kLockSideTol * std::max({edge_of[i], edge_of[j], edge_of[k]});
-        for (std::uint32_t vi : cand[i])
-            for (std::uint32_t vj : cand[j]) {
+        const double tol = kLockSideTol * std::max({lc.edge_of[i], lc.edge_of[j], lc.edge_of[k]});
+        for (std::uint32_t vi : lc.cand[i])
+            for (std::uint32_t vj : lc.cand[j]) {
                 const double sij = (ev(s.P[vi]) - ev(s.P[vj])).norm() / xij;
                 if (!(std::fabs(sij - T.s) < kLockScaleTol * T.s)) continue;
-                for (std::uint32_t vk : cand[k]) {
+                for (std::uint32_t vk : lc.cand[k]) {
                     if (std::fabs((ev(s.P[vi]) - ev(s.P[vk])).norm() - sij * xik) > tol ||
                         std::fabs((ev(s.P[vj]) - ev(s.P[vk])).norm() - sij * xjk) > tol)
                         continue;
@@ -714,7 +746,7 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                     int seen = 0, hit = 0;
                     for (int w : valid) {
                         if (w == i || w == j || w == k) continue;
-                        hit += on_vertex(F.apply(X[w]), kSnapEdge * edge_of[w]);
+                        hit += on_vertex(w, F);
                         if (++seen == 2) break;
                     }
                     if (seen == 2 && hit == 0) continue;
@@ -728,13 +760,11 @@ bool search_lock(const Record& rec, const Analyzed& a, const NearestVertex& near
                 }
             }
     }
-    if (log_enabled())
-        log_message("lock search: %zu centres, %ld candidate triples fitted, best %d\n", valid.size(), n_fits, best_in);
+    log_message("lock search: %zu centres, %ld candidate triples fitted, best %d", valid.size(), n_fits, best_in);
     if (best_in < 7) return false;
     Similarity S = best;
     if (!snap_registration(rec, a, nearest, false, S) || !locked_on_vertices(rec, a, nearest, S)) return false;
-    if (log_enabled())
-        log_message("register searched: locked, %d of %zu centres within a fifth of an edge\n", best_in, valid.size());
+    log_message("register searched: locked, %d of %zu centres within a fifth of an edge", best_in, valid.size());
     T = S;
     return true;
 }

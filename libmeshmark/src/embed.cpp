@@ -384,17 +384,17 @@ std::vector<const Response*> joint_responses(const Analyzed& a, const Windows& w
     return U;
 }
 
-Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
-                int m, const std::string& bits, std::uint64_t seed, const Params& p, ResponseCache& cache, bool debug) {
-    // m: the number of carriers (>= bits.size()).
-    const Surface& s = a.surface;
+// The carriers of an attempt (indices into a.patches, increasing): the m
+// patches whose salient value moves most per unit of displacement (ties:
+// larger patch, then index). Beyond one carrier per payload bit, only patches
+// that reach the rise with a probe gain of at most kMaxExtraCarrierGain (h /
+// 0.02 times that above the default h, so that stronger marks keep their
+// carriers; in the density's unit of gain, gain_unit; docs/tuning.md).
+std::vector<int> choose_carriers(const Analyzed& a, const Probe& pr, const std::vector<std::uint8_t>& excluded, int m, int nb,
+                                 const Params& p) {
     const int k = static_cast<int>(a.patches.patches.size());
     const double D = std::log1p(p.h);
     const double unit = gain_unit(a);
-    Attempt out;
-    // The m patches whose salient value moves most per unit of displacement
-    // carry the bits (ties: larger patch, then index), in geodesic order from
-    // the pivot (paper §4.2).
     std::vector<int> chosen;
     for (int j = 0; j < k; ++j)
         if (!excluded[j]) chosen.push_back(j);
@@ -405,64 +405,68 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
         double ax = a.patches.patches[x].area, ay = a.patches.patches[y].area;
         return ax != ay ? ax > ay : x < y;
     });
-    // Beyond one carrier per payload bit, only patches that reach the rise
-    // with a probe gain of at most kMaxExtraCarrierGain (h / 0.02 times that
-    // above the default h, so that stronger marks keep their carriers; in the
-    // density's unit of gain, gain_unit; docs/tuning.md).
-    const int nb = static_cast<int>(bits.size());
-    {
-        std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
-        for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
-            if (std::fabs(pr.sens[chosen[q]]) >= D / (tuning::kMaxExtraCarrierGain * unit) * std::min(1.0, Params().h / p.h))
-                c.push_back(chosen[q]);
-        chosen = std::move(c);
-        m = static_cast<int>(chosen.size());
-    }
-    std::sort(chosen.begin(), chosen.end());
+    std::vector<int> c(chosen.begin(), chosen.begin() + std::min<std::size_t>(chosen.size(), static_cast<std::size_t>(nb)));
+    for (std::size_t q = c.size(); q < chosen.size() && static_cast<int>(c.size()) < m; ++q)
+        if (std::fabs(pr.sens[chosen[q]]) >= D / (tuning::kMaxExtraCarrierGain * unit) * std::min(1.0, Params().h / p.h))
+            c.push_back(chosen[q]);
+    std::sort(c.begin(), c.end());
+    return c;
+}
+
+// The carriers in embedding order (geodesic order from the pivot, paper
+// §4.2) with their distances and anchors.
+struct CarrierOrder {
+    std::vector<int> pid;                   // embedding position -> index into a.patches
+    std::vector<std::vector<double>> Go;    // patch distances in embedding order
+    Anchors anc;
+};
+
+CarrierOrder order_carriers(const Analyzed& a, const std::vector<int>& chosen) {
+    const int m = static_cast<int>(chosen.size());
     PatchSet sub;
     for (int c : chosen) sub.patches.push_back(a.patches.patches[c]);
     std::vector<std::vector<double>> Gs(m, std::vector<double>(m));
     for (int x = 0; x < m; ++x)
         for (int y = 0; y < m; ++y) Gs[x][y] = a.G[chosen[x]][chosen[y]];
     std::vector<int> order = geodesic_order(sub, Gs);
-    std::vector<int> pid(m);  // embedding position -> index into a.patches
-    std::vector<const Patch*> ordered(m);
+    CarrierOrder co;
+    co.pid.resize(m);
     std::vector<Patch> ordered_copy;
-    for (int i = 0; i < m; ++i) { pid[i] = chosen[order[i]]; ordered_copy.push_back(a.patches.patches[pid[i]]); }
-    std::vector<std::vector<double>> Go(m, std::vector<double>(m));
+    for (int i = 0; i < m; ++i) { co.pid[i] = chosen[order[i]]; ordered_copy.push_back(a.patches.patches[co.pid[i]]); }
+    co.Go.assign(m, std::vector<double>(m));
     for (int x = 0; x < m; ++x)
-        for (int y = 0; y < m; ++y) Go[x][y] = a.G[pid[x]][pid[y]];
-    Anchors anc = choose_anchors(ordered_copy, Go);
+        for (int y = 0; y < m; ++y) co.Go[x][y] = a.G[co.pid[x]][co.pid[y]];
+    co.anc = choose_anchors(ordered_copy, co.Go);
+    return co;
+}
 
-    Record& rec = out.rec;
-    rec.params = p;
-    rec.bits = bits;
-    rec.seed = seed;
-    // The first len(bits) carriers take the payload bits in order. The
-    // carriers beyond them carry parity checks of the payload (docs/method.md
-    // §6, "a parity code"): with two checks over the 12 bits a lost carrier
-    // anywhere is recovered (a misread one is outvoted when it is the least
-    // sure of its checks), where a second copy of one bit protects that bit
-    // only. Payloads above kMaxCodedBits repeat bits as before, and so do
-    // carriers beyond kMaxChecks checks. The embedded levels are the keyed
-    // pattern E either way, so the mark itself does not depend on the code;
-    // assign_payload's spread copies still say which carriers the
-    // dominant-carrier rule may drop. Once the mark is good, its code bits
-    // are dealt out over the carriers (place_code_bits_of), which, for the
-    // same reason, changes the record only.
-    const std::vector<int> pb = assign_payload(m, nb, Go);
-    rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
-    rec.format_version = rec.parity.empty() ? 4 : 5;
-    std::vector<int> code_bit(pb);  // beyond the checks (more than kMaxChecks extra carriers): repeated bits
-    for (int i = nb; i < m && i < nb + static_cast<int>(rec.parity.size()); ++i) code_bit[i] = i;  // check i - nb
+// The record of an attempt before its gains: the payload, the code and the
+// keyed pattern E, the surface's figures and each carrier's window.
+// code_bit receives each carrier's code bit.
+//
+// The first len(bits) carriers take the payload bits in order. The
+// carriers beyond them carry parity checks of the payload (docs/method.md
+// §6, "a parity code"): with two checks over the 12 bits a lost carrier
+// anywhere is recovered (a misread one is outvoted when it is the least
+// sure of its checks), where a second copy of one bit protects that bit
+// only. Payloads above kMaxCodedBits repeat bits as before, and so do
+// carriers beyond kMaxChecks checks. The embedded levels are the keyed
+// pattern E either way, so the mark itself does not depend on the code;
+// assign_payload's spread copies still say which carriers the
+// dominant-carrier rule may drop. Once the mark is good, its code bits
+// are dealt out over the carriers (place_code_bits_of), which, for the
+// same reason, changes the record only.
+void start_record(Record& rec, const Analyzed& a, const Windows& win, const CarrierOrder& co, const std::string& E,
+                  const std::vector<int>& code_bit) {
+    const Surface& s = a.surface;
+    const int m = static_cast<int>(co.pid.size());
     const std::string cw = rec.codeword();
-    std::string E = balanced_pattern(seed, m);
     rec.mask.resize(m);
     for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((cw[code_bit[i]] - '0') ^ (E[i] - '0')));
-    for (int c = 0; c < 3; ++c) rec.anchors[c] = anc.a[c];
+    for (int c = 0; c < 3; ++c) rec.anchors[c] = co.anc.a[c];
     const double sqrtA = std::sqrt(a.metrics.area);
     rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
-    rec.anchor_length = anc.length / sqrtA;
+    rec.anchor_length = co.anc.length / sqrtA;
     rec.vertex_count = s.input_vertex_count;
     rec.welded_vertex_count = s.n();
     rec.face_count = s.input_face_count;
@@ -470,154 +474,158 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     rec.threshold = a.patches.threshold;
     rec.patches.resize(m);
     for (int i = 0; i < m; ++i) {
+        const int j = co.pid[i];
         RecordPatch& rp = rec.patches[i];
-        rp.salient = win.s0[pid[i]];
-        rp.centre[0] = win.centre[pid[i]].x;
-        rp.centre[1] = win.centre[pid[i]].y;
-        rp.centre[2] = win.centre[pid[i]].z;
-        rp.radius = win.radius[pid[i]];
-        rp.window_area = win.area[pid[i]];
-        rp.boundary_clearance = win.clearance[pid[i]];
-        rp.centre_vertex = win.centre_vertex[pid[i]];
-        rp.area = ordered_copy[i].area;
-        for (int c = 0; c < 3; ++c) rp.dist[c] = Go[i][anc.a[c]] / anc.length;
+        rp.salient = win.s0[j];
+        rp.centre[0] = win.centre[j].x;
+        rp.centre[1] = win.centre[j].y;
+        rp.centre[2] = win.centre[j].z;
+        rp.radius = win.radius[j];
+        rp.window_area = win.area[j];
+        rp.boundary_clearance = win.clearance[j];
+        rp.centre_vertex = win.centre_vertex[j];
+        rp.area = a.patches.patches[j].area;
+        for (int c = 0; c < 3; ++c) rp.dist[c] = co.Go[i][co.anc.a[c]] / co.anc.length;
         rp.embedded = E[i] - '0';
         rp.payload_bit = code_bit[i];
     }
+}
 
-    // Deformation system over the bit patches' windows; its response is linear in the gains.
-    // Every bit patch is steered: 1-patches to a rise of h, 0-patches to no
-    // change (the paper holds them, but the 1-patches' deformation and the
-    // shift of the growing-area threshold move them too).
-    std::vector<int> gained;  // embedding positions of steered patches
-    for (int i = 0; i < m; ++i) gained.push_back(i);
-    const int ng = static_cast<int>(gained.size());
-    double t0 = cpu_seconds();
-    // U[g]: the displacement of gain 1 on patch g. Superposed (the default):
-    // each window's response in its own system, which the probe solved.
+// What the closed loop of an attempt steers: every carrier's gain, the
+// displacement being linear in the gains (U[g]: the displacement of gain 1
+// on carrier g, in embedding order). Every carrier is steered: 1-patches to
+// a rise of h, 0-patches to no change (the paper holds them, but the
+// 1-patches' deformation and the shift of the growing-area threshold move
+// them too). Bounds and the largest step of a gain are in the density's unit
+// of gain (gain_unit); the upper bound grows with the strength above the default.
+struct GainLoop {
+    const Analyzed& a;
+    const Windows& win;
+    const Probe& pr;
+    const Diffusion& base;
+    const Params& p;
+    const std::vector<int>& pid;
+    const std::string& E;
     std::vector<const Response*> U;
-    if (p.deformation == Deformation::superposed)
-        for (int g = 0; g < ng; ++g) U.push_back(&pr.u[pid[g]]);
-    else
-        U = joint_responses(a, win, pr, pid, p, cache, debug);
-    auto positions_for = [&](const std::vector<double>& gv) {
-        std::vector<Vec3> P = s.P;
-        for (int g = 0; g < ng; ++g)
+    double D = 0, unit = 0, gmin = 0, gmax = 0, gstep = 0;
+
+    int size() const { return static_cast<int>(pid.size()); }
+    double target(int g) const { return E[g] == '1' ? D : 0.0; }
+    double clamp(double g) const { return std::max(gmin, std::min(gmax, g)); }
+    std::vector<Vec3> positions(const std::vector<double>& gv) const {
+        std::vector<Vec3> P = a.surface.P;
+        for (int g = 0; g < size(); ++g)
             if (gv[g] != 0)
                 for (std::size_t q = 0; q < U[g]->vertex.size(); ++q) P[U[g]->vertex[q]] += U[g]->d[q] * gv[g];
         return P;
-    };
-    if (debug) log_message("time: system and responses %.3f s\n", cpu_seconds() - t0);
-    t0 = cpu_seconds();
-    // Bounds and the largest step of a gain, in the density's unit of gain
-    // (gain_unit); the upper bound grows with the strength above the default.
-    const double gmin = -0.8 * unit, gmax = 3.0 * unit * std::max(1.0, p.h / Params().h), gstep = 0.5 * unit;
-    if (debug)
-        log_message("gain unit %.4g (%.4g edges across): gains within [%.4g, %.4g]\n", unit, edges_across(a),
-                     gmin, gmax);
-    auto clampg = [&](double g) { return std::max(gmin, std::min(gmax, g)); };
-    // Gains are signed: where magnifying delta lowers the salient value
-    // (measured on some concave and saddle-shaped patches), it is minified.
-    std::vector<double> gains(ng);
-    for (int g = 0; g < ng; ++g) gains[g] = E[gained[g]] == '1' ? clampg(D / pr.sens[pid[gained[g]]]) : 0.0;
+    }
+};
 
-    // Phase 1: secant steps per patch on the original patch sets.
-    std::vector<double> last_ratio(ng, 0), last_gain(ng, 0), ratio(ng, 0);
-    // Per patch, its distance from the target at each iteration (for the
-    // no-progress test below).
+// Whether carrier g stops the loop for good: held at a bound of the gain
+// (the step asks for more) and far from the target now and at the last
+// iteration, or no progress. errs: its distance from the target at each
+// iteration so far, this one last.
+bool carrier_stuck(const std::vector<double>& errs, bool held, double last_err, double D, int it) {
+    const double err = errs.back();
+    if (it > 0 && held && err > 0.25 * D && last_err > 0.25 * D) return true;
+    const std::size_t ne = errs.size();
+    // Early: more than half of D off at each of the first three iterations
+    // and never 10 % nearer than at the first (euclid/dragon.ply, seed
+    // 20261214: a patch at +0.90, +0.69, +0.93 % whose attempt failed after
+    // 6 iterations, now after 3).
+    if (ne == 3 && err > 0.5 * D && errs[1] > 0.5 * D && errs[0] > 0.5 * D && std::min(err, errs[1]) > 0.9 * errs[0])
+        return true;
+    // No progress: far from the target at each of the last three iterations
+    // and no nearer than at the three or more before them (a response that
+    // does not rise with the gain).
+    if (ne >= 6 && err > 0.25 * D && errs[ne - 2] > 0.25 * D && errs[ne - 3] > 0.25 * D) {
+        const double recent = std::min({errs[ne - 1], errs[ne - 2], errs[ne - 3]});
+        const double before = *std::min_element(errs.begin(), errs.end() - 3);
+        if (recent > 0.95 * before) return true;
+    }
+    return false;
+}
+
+// Phase 1: secant steps per carrier on the original patch sets, measured with
+// the detector's curvature, until every carrier is in its band or settled
+// (within the band, or held at a bound of the gain: more iterations leave it
+// where it is), or one is stuck. ratio receives each carrier's last log
+// ratio, filtered the last iteration's filtered normals.
+void steer_gains(const GainLoop& L, const Record& rec, std::vector<double>& gains, std::vector<double>& ratio,
+                 std::vector<Vec3>& filtered, int& iterations, bool debug) {
+    const int ng = L.size();
+    std::vector<double> last_ratio(ng, 0), last_gain(ng, 0);
     std::vector<std::vector<double>> errs(ng);
-    bool stuck = false;  // a patch cannot reach its target: the attempt fails
-    Surface marked = s;
-    std::vector<Vec3> filtered;  // the last iteration's filtered normals: the next one starts from them
-    for (int it = 0; it < p.max_iterations; ++it) {
-        ++out.iterations;
-        marked.P = positions_for(gains);
+    Surface marked = L.a.surface;
+    for (int it = 0; it < L.p.max_iterations; ++it) {
+        ++iterations;
+        marked.P = L.positions(gains);
         Metrics mm = compute_metrics(marked);
         double ref = rec.diag_over_sqrt_area * std::sqrt(mm.area);
-        std::vector<double> kap = curvature(marked, mm, p.sigma * ref, ref, &base, kLoopTolerance, &filtered);
-        bool ok = true, settled = true;
+        std::vector<double> kap = curvature(marked, mm, L.p.sigma * ref, ref, &L.base, kLoopTolerance, &filtered);
+        bool ok = true, settled = true, stuck = false;
         std::vector<double> next = gains;
         for (int g = 0; g < ng; ++g) {
-            const int i = gained[g];
-            double sv = window_salient(marked, mm, kap, win.centre[pid[i]], win.radius[pid[i]], a.patches.threshold);
-            double r = sv > 0 ? std::log(sv / rec.patches[i].salient) : -10.0;
-            const double target = E[i] == '1' ? D : 0.0;
+            const int j = L.pid[g];
+            double sv = window_salient(marked, mm, kap, L.win.centre[j], L.win.radius[j], L.a.patches.threshold);
+            double r = sv > 0 ? std::log(sv / rec.patches[g].salient) : -10.0;
+            const double target = L.target(g);
             ratio[g] = r;
-            if (std::fabs(r - target) > 0.05 * D) ok = false;
-            if (debug) log_message("it %d patch %d gain %.4f logratio %.5f\n", it, i, gains[g], r);
-            double slope = pr.sens[pid[i]];
+            if (std::fabs(r - target) > 0.05 * L.D) ok = false;
+            if (debug) log_message("it %d patch %d gain %.4f logratio %.5f", it, g, gains[g], r);
+            double slope = L.pr.sens[j];
             if (it > 0 && std::fabs(gains[g] - last_gain[g]) > 1e-6) {
                 double sl = (r - last_ratio[g]) / (gains[g] - last_gain[g]);
-                if (std::fabs(sl) * unit > 1e-3) slope = sl;
+                if (std::fabs(sl) * L.unit > 1e-3) slope = sl;
             }
-            next[g] = clampg(gains[g] + std::max(-gstep, std::min(gstep, (target - r) / slope)));
-            // Held at a bound of the gain (the step asks for more) and far from
-            // the target now and at the last iteration: the check below will
-            // fail this attempt, whatever more iterations do to the others.
+            next[g] = L.clamp(gains[g] + std::max(-L.gstep, std::min(L.gstep, (target - r) / slope)));
             const double err = std::fabs(r - target);
-            const bool held = (gains[g] == gmin || gains[g] == gmax) && next[g] == gains[g];
-            if (it > 0 && held && err > 0.25 * D && std::fabs(last_ratio[g] - target) > 0.25 * D) stuck = true;
-            // Settled: within the band, or held at a bound of the gain (more
-            // iterations leave it where it is; the check below takes it or
-            // fails the attempt). Measured on euclid/dragon.ply, seed
-            // 20261214: the loop ran all 12 iterations with one 1-patch held
-            // at gain 3 and a rise of 1.65-1.7 %, the others in their band
-            // from the 5th on, moving only by the measurement's scatter.
-            if (err > 0.05 * D && !held) settled = false;
-            // No progress: far from the target at each of the last three
-            // iterations and no nearer than at the three or more before them
-            // (a response that does not rise with the gain: the same dragon's
-            // first attempt had a patch swinging between gains 1.5 and 2.5 at
-            // rises of 0.7-0.98 % for 12 iterations before failing).
+            const bool held = (gains[g] == L.gmin || gains[g] == L.gmax) && next[g] == gains[g];
             errs[g].push_back(err);
-            const std::size_t ne = errs[g].size();
-            // Early: more than half of D off at each of the first three
-            // iterations and never 10 % nearer than at the first (the same
-            // dragon, seed 20261214: a patch at +0.90, +0.69, +0.93 % whose
-            // attempt failed after 6 iterations, now after 3). With seeds
-            // 12345 and 20261214 on the 25 models of the corpus sweep, every
-            // embedding took the same attempts, carriers and PSNR as without.
-            if (ne == 3 && err > 0.5 * D && errs[g][1] > 0.5 * D && errs[g][0] > 0.5 * D &&
-                std::min(err, errs[g][1]) > 0.9 * errs[g][0])
-                stuck = true;
-            if (ne >= 6 && err > 0.25 * D && errs[g][ne - 2] > 0.25 * D && errs[g][ne - 3] > 0.25 * D) {
-                const double recent = std::min({errs[g][ne - 1], errs[g][ne - 2], errs[g][ne - 3]});
-                const double before = *std::min_element(errs[g].begin(), errs[g].end() - 3);
-                if (recent > 0.95 * before) stuck = true;
-            }
+            if (carrier_stuck(errs[g], held, std::fabs(last_ratio[g] - target), L.D, it)) stuck = true;
+            if (err > 0.05 * L.D && !held) settled = false;
             last_ratio[g] = r;
             last_gain[g] = gains[g];
         }
         if (ok || settled || stuck) break;
         gains = next;
     }
-    if (debug) log_message("time: phase 1, %d iterations, %.3f s\n", out.iterations, cpu_seconds() - t0);
-    t0 = cpu_seconds();
-    // A 1-patch that cannot be brought near the target is a poor carrier.
-    // The first patch in embedding order that is not near its target is
-    // dropped (when the loop stopped early, the patch that stopped it is one).
-    int bad = -1;
-    for (int g = 0; g < ng && bad < 0; ++g)
-        if (std::fabs(ratio[g] - (E[gained[g]] == '1' ? D : 0.0)) > 0.25 * D) bad = g;
-    if (bad >= 0) {
-        out.bad_patch = pid[gained[bad]];
-        out.why = "patch " + std::to_string(gained[bad]) + " reaches a rise of " + std::to_string(std::expm1(ratio[bad])) +
-                  " instead of " + (E[gained[bad]] == '1' ? std::to_string(p.h) : std::string("0"));
-        return out;
-    }
+}
 
-    // Phase 2: the detector's verdict on the whole result (patches extracted
-    // anew, matched, aligned); its own measurement corrects the gains.
+// The share of the displacement's energy of each carrier (record order).
+std::vector<double> energy_shares(const GainLoop& L, const std::vector<double>& gains) {
+    std::vector<double> share(L.size(), 0.0);
+    double total = 0;
+    for (int g = 0; g < L.size(); ++g) {
+        double e = 0;
+        for (const Vec3& d : L.U[g]->d) e += d.dot(d);
+        share[g] = gains[g] * gains[g] * e;
+        total += share[g];
+    }
+    if (total > 0)
+        for (double& x : share) x /= total;
+    return share;
+}
+
+// Phase 2: the detector's verdict on the whole result (patches extracted
+// anew, matched, aligned), read as a reordered copy reads it
+// (ReadingOptions::verification); its own measurement corrects the gains.
+// True when every carrier reads its bit within 0.3 D of its level; else
+// out.bad_patch and out.why name the worst.
+bool verify_gains(const GainLoop& L, Record& rec, const std::vector<int>& code_bit, std::vector<double>& gains,
+                  std::vector<Vec3>& filtered, Attempt& out, bool debug) {
+    const int m = L.size();
+    const std::string cw = rec.codeword();
     Analyzed check;
-    check.surface = s;
+    check.surface = L.a.surface;
+    const double t0 = cpu_seconds();
     for (int it = 0; it < 4; ++it) {
-        out.P = positions_for(gains);
+        out.P = L.positions(gains);
         check.surface.P = out.P;
         check.metrics = compute_metrics(check.surface);
-        analyze_with_metrics(check, p, reference_length_for(check.metrics, rec), &base, &filtered);
-        // Verified as a reordered copy reads it (ReadingOptions::verification).
+        analyze_with_metrics(check, L.p, reference_length_for(check.metrics, rec), &L.base, &filtered);
         Report rep = read_mark(check, rec, ReadingOptions::verification()).report;
-        if (debug) log_message("phase2 %d (%.3f s): %s\n", it, cpu_seconds() - t0, rep.to_json().c_str());
+        if (debug) log_message("phase2 %d (%.3f s): %s", it, cpu_seconds() - t0, rep.to_json().c_str());
         bool good = true;
         int worst = -1;
         double worst_err = 0;
@@ -626,49 +634,230 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
             double err = 10;
             if (q.located) {
                 double x = std::log1p(q.relative_change);
-                err = std::fabs(x - (E[i] == '1' ? D : 0.0)) / D;
+                err = std::fabs(x - L.target(i)) / L.D;
                 if (q.bit != cw[code_bit[i]]) err = std::max(err, 1.0);
             }
             if (err > 0.3) good = false;
             if (err > worst_err) { worst_err = err; worst = i; }
         }
         for (int i = 0; i < m; ++i) rec.patches[i].salient_marked = rep.per_patch[i].salient_found;
-        if (good) {
-            out.ok = true;
-            const double tp = cpu_seconds();
-            place_code_bits_of(out.rec, a, win, pid, E);
-            if (debug) log_message("time: code bits dealt out %.3f s\n", cpu_seconds() - tp);
-            for (int g = 0; g < ng; ++g) rec.patches[gained[g]].gain = gains[g];
-            out.patch_of = pid;
-            out.spread = pb;
-            out.share.assign(m, 0.0);
-            double total = 0;
-            for (int g = 0; g < ng; ++g) {
-                double e = 0;
-                for (const Vec3& d : U[g]->d) e += d.dot(d);
-                out.share[gained[g]] = gains[g] * gains[g] * e;
-                total += out.share[gained[g]];
-            }
-            if (total > 0)
-                for (double& x : out.share) x /= total;
-            return out;
-        }
-        out.bad_patch = pid[worst];
+        if (good) return true;
+        out.bad_patch = L.pid[worst];
         out.why = !rep.per_patch[worst].located
                       ? "patch " + std::to_string(worst) + " is not found again on the marked mesh"
                       : "patch " + std::to_string(worst) + " reads a relative change of " +
                             std::to_string(rep.per_patch[worst].relative_change) + " (target " +
-                            (E[worst] == '1' ? std::to_string(p.h) : std::string("0")) + ")";
-        for (int g = 0; g < ng; ++g) {
-            const PatchReport& q = rep.per_patch[gained[g]];
+                            (L.E[worst] == '1' ? std::to_string(L.p.h) : std::string("0")) + ")";
+        for (int g = 0; g < m; ++g) {
+            const PatchReport& q = rep.per_patch[g];
             if (!q.located) continue;
             double x = std::log1p(q.relative_change);  // aligned, as the detector reads it
-            double target = E[gained[g]] == '1' ? D : 0.0;
-            gains[g] = clampg(gains[g] + std::max(-gstep, std::min(gstep, (target - x) / pr.sens[pid[gained[g]]])));
+            gains[g] = L.clamp(gains[g] + std::max(-L.gstep, std::min(L.gstep, (L.target(g) - x) / L.pr.sens[L.pid[g]])));
         }
         ++out.iterations;
     }
+    return false;
+}
+
+// One attempt at a mark with up to m carriers (>= bits.size()) among the
+// patches not excluded: the carriers and their record, the closed loop on
+// their gains (phase 1), then the detector's verification (phase 2).
+Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
+                int m, const std::string& bits, std::uint64_t seed, const Params& p, ResponseCache& cache, bool debug) {
+    const double D = std::log1p(p.h);
+    const double unit = gain_unit(a);
+    Attempt out;
+    const int nb = static_cast<int>(bits.size());
+    const CarrierOrder co = order_carriers(a, choose_carriers(a, pr, excluded, m, nb, p));
+    const std::vector<int>& pid = co.pid;
+    m = static_cast<int>(pid.size());
+    Record& rec = out.rec;
+    rec.params = p;
+    rec.bits = bits;
+    rec.seed = seed;
+    const std::vector<int> pb = assign_payload(m, nb, co.Go);
+    rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
+    rec.format_version = rec.parity.empty() ? 4 : 5;
+    std::vector<int> code_bit(pb);  // beyond the checks (more than kMaxChecks extra carriers): repeated bits
+    for (int i = nb; i < m && i < nb + static_cast<int>(rec.parity.size()); ++i) code_bit[i] = i;  // check i - nb
+    const std::string E = balanced_pattern(seed, m);
+    start_record(rec, a, win, co, E, code_bit);
+
+    double t0 = cpu_seconds();
+    GainLoop L{a, win, pr, base, p, pid, E, {}, D, unit, -0.8 * unit, 3.0 * unit * std::max(1.0, p.h / Params().h), 0.5 * unit};
+    // Superposed (the default): each window's response in its own system, which the probe solved.
+    if (p.deformation == Deformation::superposed)
+        for (int g = 0; g < m; ++g) L.U.push_back(&pr.u[pid[g]]);
+    else
+        L.U = joint_responses(a, win, pr, pid, p, cache, debug);
+    if (debug) log_message("time: system and responses %.3f s", cpu_seconds() - t0);
+    if (debug) log_message("gain unit %.4g (%.4g edges across): gains within [%.4g, %.4g]", unit, edges_across(a), L.gmin, L.gmax);
+    // Gains are signed: where magnifying delta lowers the salient value
+    // (measured on some concave and saddle-shaped patches), it is minified.
+    std::vector<double> gains(m);
+    for (int g = 0; g < m; ++g) gains[g] = E[g] == '1' ? L.clamp(D / pr.sens[pid[g]]) : 0.0;
+    t0 = cpu_seconds();
+    std::vector<double> ratio(m, 0);
+    std::vector<Vec3> filtered;  // the last iteration's filtered normals: the next one starts from them
+    steer_gains(L, rec, gains, ratio, filtered, out.iterations, debug);
+    if (debug) log_message("time: phase 1, %d iterations, %.3f s", out.iterations, cpu_seconds() - t0);
+    // A 1-patch that cannot be brought near the target is a poor carrier.
+    // The first patch in embedding order that is not near its target is
+    // dropped (when the loop stopped early, the patch that stopped it is one).
+    for (int g = 0; g < m; ++g)
+        if (std::fabs(ratio[g] - L.target(g)) > 0.25 * D) {
+            out.bad_patch = pid[g];
+            out.why = "patch " + std::to_string(g) + " reaches a rise of " + std::to_string(std::expm1(ratio[g])) +
+                      " instead of " + (E[g] == '1' ? std::to_string(p.h) : std::string("0"));
+            return out;
+        }
+    if (!verify_gains(L, rec, code_bit, gains, filtered, out, debug)) return out;
+    out.ok = true;
+    const double tp = cpu_seconds();
+    place_code_bits_of(out.rec, a, win, pid, E);
+    if (debug) log_message("time: code bits dealt out %.3f s", cpu_seconds() - tp);
+    for (int g = 0; g < m; ++g) rec.patches[g].gain = gains[g];
+    out.patch_of = pid;
+    out.spread = pb;
+    out.share = energy_shares(L, gains);
     return out;
+}
+
+// What the marks of one embedding share: the original's analysis with its
+// filter, windows and probe, the probe's exclusions, the payload and the key.
+struct MarkSetup {
+    const MeshView& mesh;
+    const EmbedOptions& opt;
+    const Analyzed& a;
+    const Windows& win;
+    const Probe& pr;
+    const Diffusion& base;
+    std::vector<std::uint8_t> probe_excluded;
+    int probe_usable = 0;
+    int m = 0, k = 0;  // payload bits, significant patches
+    std::string bits;
+    std::uint64_t seed = 0;
+    bool debug = false;
+};
+
+// The carrier search of one mark: the patches excluded so far, the cap on
+// carriers, the best attempt and its mark.
+struct CarrierSearch {
+    std::vector<std::uint8_t> excluded;
+    int usable = 0, cap = 0, iterations = 0;
+    Attempt best;
+    EmbedResult res;
+    bool failed_with_extras = false, restarted = false;
+
+    // Once, and only after attempts with extra carriers excluded patches:
+    // back to the probe's exclusions with one carrier per bit.
+    bool restart_with_one_per_bit(const MarkSetup& S) {
+        if (!failed_with_extras || restarted) return false;
+        excluded = S.probe_excluded;
+        usable = S.probe_usable;
+        cap = S.m;
+        restarted = true;
+        return true;
+    }
+};
+
+// Carriers: every payload bit gets one patch, and as capacity allows a
+// second (default: up to 2 x the payload bits, docs/method.md §6), so that
+// a crop or a damaged region that loses a window does not lose its bit.
+// Attempts that fail drop their worst patch (and with it a carrier, while
+// there are more carriers than bits); a mark below the PSNR limit is tried
+// again with fewer carriers (without the carrier that dominates the
+// displacement if there is one, else the least efficient ones) before the
+// embedder gives up. Ends with c.best good, or throws Error(capacity).
+void search_carriers(const MarkSetup& S, const Params& q, ResponseCache& cache, CarrierSearch& c) {
+    const int m = S.m;
+    for (;;) {
+        // Failures with extra carriers have used up the patches: start again
+        // with one carrier per bit and only the probe's exclusions.
+        if (c.usable < m) c.restart_with_one_per_bit(S);
+        if (c.usable < m)
+            capacity_error("the mesh has " + std::to_string(S.k) + " significant patches but only " + std::to_string(c.usable) +
+                           " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
+                           (c.best.why.empty() ? std::string() : " (last failure: " + c.best.why + ")"));
+        c.best = attempt(S.a, S.win, S.pr, S.base, c.excluded, std::min(c.usable, c.cap), S.bits, S.seed, q, cache, S.debug);
+        c.iterations += c.best.iterations;
+        const int n = static_cast<int>(c.best.rec.patches.size());  // the carriers it used
+        if (!c.best.ok) {
+            if (S.debug) log_message("attempt with %d carriers failed: %s", n, c.best.why.c_str());
+            if (n > m) c.failed_with_extras = true;
+            c.excluded[c.best.bad_patch] = 1;
+            --c.usable;
+            continue;
+        }
+        c.res.positions = input_positions(S.a.surface, c.best.P);
+        c.res.psnr = psnr(S.mesh, c.res.positions.data());
+        if (c.res.psnr >= q.min_psnr) return;
+        if (n <= m) {
+            // Below the limit with one carrier per bit: if attempts with extra
+            // carriers excluded patches, once more without those exclusions.
+            if (c.restart_with_one_per_bit(S)) continue;
+            return;
+        }
+        if (S.debug) log_message("%d carriers give PSNR %.2f dB: fewer", n, c.res.psnr);
+        const int dom = dominant_carrier(c.best);
+        if (dom >= 0) {
+            c.excluded[c.best.patch_of[dom]] = 1;
+            --c.usable;
+            c.cap = n - 1;
+        } else {
+            c.cap = std::max(m, n - std::max(2, (n - m) / 2));
+        }
+    }
+}
+
+// With a PSNR budget, a good mark that one carrier's displacement dominates
+// is tried again without it (up to twice), and the new mark is kept if it
+// reads back at a higher PSNR. Without a budget the strength is given and
+// the carriers are what the crops need (docs/method.md §4).
+void drop_dominant_carriers(const MarkSetup& S, const Params& q, ResponseCache& cache, CarrierSearch& c) {
+    for (int round = 0; S.opt.target_psnr > 0 && round < 2; ++round) {
+        const int dom = dominant_carrier(c.best);
+        const int n = static_cast<int>(c.best.rec.patches.size());
+        if (dom < 0 || n <= S.m) break;
+        std::vector<std::uint8_t> ex = c.excluded;
+        ex[c.best.patch_of[dom]] = 1;
+        Attempt t = attempt(S.a, S.win, S.pr, S.base, ex, n - 1, S.bits, S.seed, q, cache, S.debug);
+        c.iterations += t.iterations;
+        if (!t.ok) break;
+        std::vector<double> pos = input_positions(S.a.surface, t.P);
+        const double ps = psnr(S.mesh, pos.data());
+        if (S.debug)
+            log_message("without the dominant carrier %d (%.0f %% of the energy): PSNR %.2f dB (was %.2f)", dom,
+                        100 * c.best.share[dom], ps, c.res.psnr);
+        if (!(ps > c.res.psnr)) break;
+        c.best = std::move(t);
+        c.res.positions = std::move(pos);
+        c.res.psnr = ps;
+        c.excluded = std::move(ex);
+    }
+}
+
+// One mark at the parameters q (q.h its strength).
+EmbedResult mark_at(const MarkSetup& S, const Params& q, ResponseCache& cache) {
+    CarrierSearch c;
+    c.excluded = S.probe_excluded;
+    c.usable = S.probe_usable;
+    c.cap = S.opt.carriers > 0 ? std::max(S.m, S.opt.carriers) : 2 * S.m;
+    search_carriers(S, q, cache, c);
+    if (c.res.psnr < q.min_psnr)
+        capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(c.res.psnr) +
+                       " dB, below the limit of " + std::to_string(q.min_psnr) + " dB");
+    drop_dominant_carriers(S, q, cache, c);
+    c.best.rec.psnr = c.res.psnr;
+    // Each window's shape on the mark kept, for detection on copies that
+    // kept the vertex order (docs/method.md §5, "a window's shape").
+    Surface marked = S.a.surface;
+    marked.P = c.best.P;
+    for (RecordPatch& rp : c.best.rec.patches) record_shape(marked, rp.centre_vertex, rp.radius, rp);
+    EmbedResult res = std::move(c.res);
+    res.record = std::move(c.best.rec);
+    res.iterations = c.iterations;
+    return res;
 }
 
 // The strength search of EmbedOptions::target_psnr (docs/method.md §4, "a
@@ -777,7 +966,6 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
     t0 = cpu_seconds();
     analyze_with_metrics(a, p, 0, &base);
     if (debug) log_message("time: analysis %.3f s\n", cpu_seconds() - t0);
-    const Surface& s = a.surface;
     const int k = static_cast<int>(a.patches.patches.size());
     if (k < m)
         capacity_error("the mesh carries " + std::to_string(k) + " bits at these parameters (" + std::to_string(k) +
@@ -796,123 +984,13 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
         if (std::fabs(pr.sens[j]) * gain_unit(a) < 1e-3 || !(win.s0[j] > 0) || avoided) excluded[j] = 1;
         else ++usable;
     }
-    // Carriers: every payload bit gets one patch, and as capacity allows a
-    // second (default: up to 2 x the payload bits, docs/method.md §6), so that
-    // a crop or a damaged region that loses a window does not lose its bit.
-    // Attempts that fail drop their worst patch (and with it a carrier, while
-    // there are more carriers than bits); a mark below the PSNR limit is tried
-    // again with fewer carriers before the embedder gives up.
-    const std::vector<std::uint8_t> probe_excluded = excluded;
-    const int probe_usable = usable;
     // The responses to unit gains do not depend on the strength: kept across
     // the marks of a strength search.
     ResponseCache cache;
-    // One mark at the parameters q (q.h its strength): the carrier loop.
-    auto mark_at = [&](const Params& q) -> EmbedResult {
-        std::vector<std::uint8_t> excluded = probe_excluded;
-        int usable = probe_usable;
-        const int max_carriers = opt.carriers > 0 ? std::max(m, opt.carriers) : 2 * m;
-        int cap = max_carriers;
-        Attempt best;
-        EmbedResult res;
-        int iterations = 0;
-        bool failed_with_extras = false, restarted = false;
-        // Once, and only after attempts with extra carriers excluded patches:
-        // back to the probe's exclusions with one carrier per bit.
-        auto restart_with_one_per_bit = [&]() {
-            if (!failed_with_extras || restarted) return false;
-            excluded = probe_excluded;
-            usable = probe_usable;
-            cap = m;
-            restarted = true;
-            return true;
-        };
-        for (;;) {
-            // Failures with extra carriers have used up the patches: start again
-            // with one carrier per bit and only the probe's exclusions.
-            if (usable < m) restart_with_one_per_bit();
-            if (usable < m)
-                capacity_error("the mesh has " + std::to_string(k) + " significant patches but only " + std::to_string(usable) +
-                               " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
-                               (best.why.empty() ? std::string() : " (last failure: " + best.why + ")"));
-            best = attempt(a, win, pr, base, excluded, std::min(usable, cap), bits, seed, q, cache, debug);
-            iterations += best.iterations;
-            const int n = static_cast<int>(best.rec.patches.size());  // the carriers it used
-            if (!best.ok) {
-                if (debug) log_message("attempt with %d carriers failed: %s\n", n, best.why.c_str());
-                if (n > m) failed_with_extras = true;
-                excluded[best.bad_patch] = 1;
-                --usable;
-                continue;
-            }
-            res.positions = input_positions(s, best.P);
-            res.psnr = psnr(mesh, res.positions.data());
-            if (res.psnr >= q.min_psnr) break;
-            if (n <= m) {
-                // Below the limit with one carrier per bit: if attempts with extra
-                // carriers excluded patches, try once more without those
-                // exclusions (spot, seed 99: 64.4 dB on the patches left, where
-                // one carrier per bit from the start gives a mark above 70 dB).
-                if (restart_with_one_per_bit()) continue;
-                break;
-            }
-            if (debug) log_message("%d carriers give PSNR %.2f dB: fewer\n", n, res.psnr);
-            // Fewer: without the carrier that dominates the displacement if
-            // there is one, else the least efficient ones.
-            const int dom = dominant_carrier(best);
-            if (dom >= 0) {
-                excluded[best.patch_of[dom]] = 1;
-                --usable;
-                cap = n - 1;
-            } else {
-                cap = std::max(m, n - std::max(2, (n - m) / 2));
-            }
-        }
-        if (res.psnr < q.min_psnr)
-            capacity_error("marking this mesh needs a distortion of PSNR " + std::to_string(res.psnr) +
-                           " dB, below the limit of " + std::to_string(q.min_psnr) + " dB");
-        // With a PSNR budget, a good mark that one carrier's displacement
-        // dominates is tried again without it (up to twice), and the new
-        // mark is kept if it reads back at a higher PSNR: armadillo (the
-        // evaluation's seed) had one carrier at its gain bound with 87 % of
-        // the energy. Without a budget the strength is given and the carriers
-        // are what the crops need: the full evaluation with the rule on every
-        // mark read armadillo at 79.88 dB instead of 73.09 but detected 63 of
-        // 128 crops instead of 66 and misread one (docs/method.md §4).
-        for (int round = 0; opt.target_psnr > 0 && round < 2; ++round) {
-            const int dom = dominant_carrier(best);
-            const int n = static_cast<int>(best.rec.patches.size());
-            if (dom < 0 || n <= m) break;
-            std::vector<std::uint8_t> ex = excluded;
-            ex[best.patch_of[dom]] = 1;
-            Attempt t = attempt(a, win, pr, base, ex, n - 1, bits, seed, q, cache, debug);
-            iterations += t.iterations;
-            if (!t.ok) break;
-            std::vector<double> pos = input_positions(s, t.P);
-            const double ps = psnr(mesh, pos.data());
-            if (debug)
-                log_message("without the dominant carrier %d (%.0f %% of the energy): PSNR %.2f dB (was %.2f)\n", dom,
-                             100 * best.share[dom], ps, res.psnr);
-            if (!(ps > res.psnr)) break;
-            best = std::move(t);
-            res.positions = std::move(pos);
-            res.psnr = ps;
-            excluded = std::move(ex);
-        }
-        best.rec.psnr = res.psnr;
-        // Each window's shape on the mark kept, for detection on copies that
-        // kept the vertex order (docs/method.md §5, "a window's shape").
-        {
-            Surface marked = s;
-            marked.P = best.P;
-            for (RecordPatch& rp : best.rec.patches) record_shape(marked, rp.centre_vertex, rp.radius, rp);
-        }
-        res.record = std::move(best.rec);
-        res.iterations = iterations;
-        return res;
-    };
-    if (!(opt.target_psnr > 0)) return mark_at(p);
-    return strongest_within(p, opt.target_psnr, mark_at, debug);
+    const MarkSetup setup{mesh, opt, a, win, pr, base, excluded, usable, m, k, bits, seed, debug};
+    auto mark = [&](const Params& q) { return mark_at(setup, q, cache); };
+    if (!(opt.target_psnr > 0)) return mark(p);
+    return strongest_within(p, opt.target_psnr, mark, debug);
 }
 
 namespace {

@@ -441,146 +441,121 @@ AssetEmbedResult embed_whole_asset(const Asset& asset, const AssetEmbedOptions& 
     return res;
 }
 
-// Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
-// positions into the output bytes.
-template <class Encode>
-AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
-    const auto& parts = asset.meshes();
-    AssetEmbedResult res;
-    if (opt.whole_asset) return embed_whole_asset(asset, opt, encode, std::move(res));
-    // The core's options for a mesh (the re-quantization check sets its own h).
-    auto mesh_options = [&](const MeshPart& part) {
-        meshmark::EmbedOptions eo = opt.embed;
-        if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
-        return eo;
-    };
-    std::vector<std::vector<double>> positions(parts.size());
-    std::vector<Record> records(parts.size());
+// The core's options for a mesh: the asset's seed offset by the mesh index
+// (the re-quantization check sets its own h).
+meshmark::EmbedOptions mesh_embed_options(const AssetEmbedOptions& opt, const MeshPart& part) {
+    meshmark::EmbedOptions eo = opt.embed;
+    if (eo.seed != 0) eo.seed += static_cast<std::uint64_t>(part.mesh_index);
+    return eo;
+}
+
+// One mesh of the asset marked on its own (positions and record set), or
+// the reason it is not.
+MeshOutcome mark_mesh(const MeshPart& part, const AssetEmbedOptions& opt, std::vector<double>& positions, Record& record) {
+    MeshOutcome o;
+    o.mesh = part.mesh_index;
+    o.name = part.name;
+    o.stored_vertices = part.stored_vertices;
+    o.welded_vertices = part.surface.vertex_count();
+    o.faces = part.surface.face_count();
+    if (!part.unusable.empty()) {
+        o.reason = part.unusable;
+        return o;
+    }
     const std::size_t need = wanted_bits(opt.embed);
-    for (const MeshPart& part : parts) {
-        MeshOutcome o;
-        o.mesh = part.mesh_index;
-        o.name = part.name;
-        o.stored_vertices = part.stored_vertices;
-        o.welded_vertices = part.surface.vertex_count();
-        o.faces = part.surface.face_count();
-        if (!part.unusable.empty()) {
-            o.reason = part.unusable;
-            res.meshes.push_back(o);
-            continue;
+    try {
+        Analysis an = analyze(part.surface, opt.embed.params);
+        o.capacity = an.capacity;
+        if (an.capacity < need) {
+            std::ostringstream os;
+            os << "capacity " << an.capacity << " bits (" << an.patches.size() << " significant patches) < " << need
+               << " requested";
+            o.reason = os.str();
+            return o;
         }
-        try {
-            Analysis an = analyze(part.surface, opt.embed.params);
-            o.capacity = an.capacity;
-            if (an.capacity < need) {
-                std::ostringstream os;
-                os << "capacity " << an.capacity << " bits (" << an.patches.size() << " significant patches) < "
-                   << need << " requested";
-                o.reason = os.str();
-                res.meshes.push_back(o);
-                continue;
-            }
-            EmbedResult er = meshmark::embed(part.surface, mesh_options(part));
-            positions[static_cast<std::size_t>(part.mesh_index)] = std::move(er.positions);
-            records[static_cast<std::size_t>(part.mesh_index)] = er.record;
-            o.psnr = er.psnr;
-            o.h = er.record.params.h;
-            o.marked = true;
-        } catch (const Error& e) {
-            if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
-            o.reason = e.what();
-        }
-        res.meshes.push_back(o);
+        EmbedResult er = meshmark::embed(part.surface, mesh_embed_options(opt, part));
+        positions = std::move(er.positions);
+        record = er.record;
+        o.psnr = er.psnr;
+        o.h = er.record.params.h;
+        o.marked = true;
+    } catch (const Error& e) {
+        if (e.code() == Status::invalid_argument || e.code() == Status::internal) throw;
+        o.reason = e.what();
     }
-    auto fail_all = [&](const std::string& head) {
-        std::string msg = head;
-        for (const auto& o : res.meshes)
-            msg += "; " + mesh_label(o.mesh, o.name) + ": " + (o.reason.empty() ? "marked" : o.reason);
-        throw Error(Status::capacity, msg);
+    return o;
+}
+
+bool any_marked(const std::vector<MeshOutcome>& meshes) {
+    return std::any_of(meshes.begin(), meshes.end(), [](const MeshOutcome& o) { return o.marked; });
+}
+
+// Every mark read back from the encoded output `back` by the glTF check
+// (detect_on); a mark that loses any bit to our own encoding (float32 or
+// Draco positions) is too weak to keep and is left out. Returns whether one was.
+bool verify_encoded(const Asset& back, const std::vector<MeshPart>& parts, const AssetEmbedOptions& opt,
+                    const std::vector<Record>& records, std::vector<std::vector<double>>& positions,
+                    std::vector<MeshOutcome>& meshes) {
+    bool reverted = false;
+    for (auto& o : meshes) {
+        if (!o.marked) continue;
+        std::size_t k = static_cast<std::size_t>(o.mesh);
+        Report r;
+        if (k < back.meshes().size() && back.meshes()[k].surface.face_count() > 0)
+            r = detect_on(back.meshes()[k], back.meshes()[k].surface, records[k]);
+        o.verify_ber = r.ber;
+        o.verify_p_value = r.p_value;
+        if (r.detected && r.ber == 0) continue;
+        std::ostringstream os;
+        os << "the mark did not read back from the encoded output (BER " << r.ber << ", p " << r.p_value << ")";
+        int qb = parts[k].draco_position_bits;
+        if (qb > 0 && opt.write.draco_qp == 0 && !opt.write.no_draco)
+            os << "; its Draco positions are quantized to " << qb << " bits, coarser than the mark: a finer --draco-qp (e.g. "
+               << std::max(qb + 3, 14) << ") or --no-draco keeps it";
+        os << "; left unmarked";
+        o.reason = os.str();
+        o.marked = false;
+        positions[k].clear();
+        reverted = true;
+    }
+    return reverted;
+}
+
+// A mark that still fails the re-quantization check, in an asset where
+// another mesh's mark passes it, is not written: a re-encode (Draco -qp 11)
+// would make it read wrong bits while the asset's verdict rests on the marks
+// that survive. Returns whether one was left out.
+bool drop_fragile_marks(const AssetEmbedOptions& opt, std::vector<std::vector<double>>& positions,
+                        std::vector<MeshOutcome>& meshes) {
+    auto passes = [&](const MeshOutcome& o) {
+        return o.marked && o.requantize_ber == 0 && o.requantize_p_value <= opt.embed.params.alpha_detect;
     };
-    if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; })) {
-        const auto usable = std::count_if(parts.begin(), parts.end(), [](const MeshPart& p) {
-            return p.unusable.empty() && p.surface.face_count() > 0;
-        });
-        if (usable < 2) fail_all("no mesh of the asset could be marked");
-        try {
-            return embed_whole_asset(asset, opt, encode, res);
-        } catch (const Error& e) {
-            if (e.code() != Status::capacity) throw;
-            fail_all(std::string("no mesh of the asset could be marked alone, nor the asset as a whole (") + e.what() + ")");
-        }
+    if (!opt.drop_fragile || std::none_of(meshes.begin(), meshes.end(), passes)) return false;
+    bool changed = false;
+    for (auto& o : meshes) {
+        if (!o.marked || o.requantize_ber < 0 || passes(o)) continue;
+        std::ostringstream os;
+        os << "its mark reads BER " << o.requantize_ber << " (p " << o.requantize_p_value << ") after re-quantization to "
+           << opt.requantize_bits << " or " << opt.requantize_fine_bits
+           << " bits and other meshes of the asset carry marks that survive it; left unmarked";
+        o.reason = os.str();
+        o.marked = false;
+        positions[static_cast<std::size_t>(o.mesh)].clear();
+        changed = true;
     }
+    return changed;
+}
 
-    std::string bytes = encode(positions, &res.stats);
-    if (opt.verify) {
-        bool reverted = false;
-        Asset back = Asset::read_memory(bytes.data(), bytes.size());
-        for (auto& o : res.meshes) {
-            if (!o.marked) continue;
-            std::size_t k = static_cast<std::size_t>(o.mesh);
-            Report r;
-            if (k < back.meshes().size() && back.meshes()[k].surface.face_count() > 0)
-                r = detect_on(back.meshes()[k], back.meshes()[k].surface, records[k]);
-            o.verify_ber = r.ber;
-            o.verify_p_value = r.p_value;
-            // Every bit, not only the decision: a mark that already loses a
-            // bit to our own encoding (float32 or Draco positions) is too weak
-            // to keep (BrainStem_threejs-reexport mesh 11, PSNR 101.9 dB,
-            // read 11 of 12 bits back, detected, and 0 of 12 at 11 bits).
-            if (!r.detected || r.ber > 0) {
-                std::ostringstream os;
-                os << "the mark did not read back from the encoded output (BER " << r.ber << ", p " << r.p_value
-                   << ")";
-                int qb = parts[k].draco_position_bits;
-                if (qb > 0 && opt.write.draco_qp == 0 && !opt.write.no_draco)
-                    os << "; its Draco positions are quantized to " << qb
-                       << " bits, coarser than the mark: a finer --draco-qp (e.g. " << std::max(qb + 3, 14)
-                       << ") or --no-draco keeps it";
-                os << "; left unmarked";
-                o.reason = os.str();
-                o.marked = false;
-                positions[k].clear();
-                reverted = true;
-            }
-        }
-        if (std::none_of(res.meshes.begin(), res.meshes.end(), [](const MeshOutcome& o) { return o.marked; }))
-            fail_all("no mark read back from the encoded output");
-        if (reverted) bytes = encode(positions, &res.stats);
-        if (opt.requantize_bits > 0) {
-            bool changed = requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode);
-            // A mark that still fails the check, in an asset where another
-            // mesh's mark passes it, is not written: a re-encode (Draco -qp
-            // 11) would make it read wrong bits while the asset's verdict
-            // rests on the marks that survive (BrainStem_threejs-reexport
-            // mesh 34, seed 20261214: BER 0.42 on the 11-bit grid, and the
-            // asset read BER 0.05 after draco_transcoder -qp 11 with it).
-            auto passes = [&](const MeshOutcome& o) {
-                return o.marked && o.requantize_ber == 0 && o.requantize_p_value <= opt.embed.params.alpha_detect;
-            };
-            if (opt.drop_fragile && std::any_of(res.meshes.begin(), res.meshes.end(), passes)) {
-                for (auto& o : res.meshes) {
-                    if (!o.marked || o.requantize_ber < 0 || passes(o)) continue;
-                    std::ostringstream os;
-                    os << "its mark reads BER " << o.requantize_ber << " (p " << o.requantize_p_value
-                       << ") after re-quantization to " << opt.requantize_bits << " or " << opt.requantize_fine_bits
-                       << " bits and other meshes of the asset carry marks that survive it; left unmarked";
-                    o.reason = os.str();
-                    o.marked = false;
-                    positions[static_cast<std::size_t>(o.mesh)].clear();
-                    changed = true;
-                }
-            }
-            if (changed) bytes = encode(positions, &res.stats);
-        }
-    }
-    res.output = std::move(bytes);
-
+// The asset record: an entry per marked mesh with its core record, and the
+// meshes skipped with their reasons.
+std::string asset_record_json(std::size_t mesh_count, const std::vector<MeshOutcome>& meshes,
+                              const std::vector<Record>& records) {
     json rec = json::object();
     rec["kind"] = kRecordKind;
     rec["format_version"] = kRecordVersion;
-    rec["meshes"] = parts.size();
+    rec["meshes"] = mesh_count;
     json entries = json::array(), skipped = json::array();
-    for (const auto& o : res.meshes) {
+    for (const auto& o : meshes) {
         if (o.marked) {
             json e = json::object();
             e["mesh"] = o.mesh;
@@ -596,15 +571,20 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
     }
     rec["entries"] = entries;
     rec["skipped"] = skipped;
-    res.record_json = rec.dump(1);
+    return rec.dump(1);
+}
 
+// The embedding's summary: per mesh its outcome and checks, and the write statistics.
+std::string asset_summary_json(const AssetEmbedOptions& opt, const std::vector<MeshOutcome>& meshes, const WriteStats& stats) {
     json sum = json::object();
     json ms = json::array();
-    for (const auto& o : res.meshes) {
+    std::size_t marked = 0;
+    for (const auto& o : meshes) {
         json m{{"mesh", o.mesh}, {"name", o.name}, {"stored_vertices", o.stored_vertices},
                {"welded_vertices", o.welded_vertices}, {"faces", o.faces}, {"capacity", o.capacity},
                {"marked", o.marked}};
         if (o.marked) {
+            ++marked;
             m["psnr"] = o.psnr;
             m["h"] = o.h;
             if (opt.verify) {
@@ -625,10 +605,59 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
         ms.push_back(m);
     }
     sum["meshes"] = ms;
-    sum["marked"] = entries.size();
-    add_write_stats(sum, res.stats);
+    sum["marked"] = marked;
+    add_write_stats(sum, stats);
     sum["verified"] = opt.verify;
-    res.summary_json = sum.dump();
+    return sum.dump();
+}
+
+// Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
+// positions into the output bytes.
+template <class Encode>
+AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
+    const auto& parts = asset.meshes();
+    AssetEmbedResult res;
+    if (opt.whole_asset) return embed_whole_asset(asset, opt, encode, std::move(res));
+    auto mesh_options = [&](const MeshPart& part) { return mesh_embed_options(opt, part); };
+    std::vector<std::vector<double>> positions(parts.size());
+    std::vector<Record> records(parts.size());
+    for (const MeshPart& part : parts) {
+        const std::size_t k = static_cast<std::size_t>(part.mesh_index);
+        res.meshes.push_back(mark_mesh(part, opt, positions[k], records[k]));
+    }
+    auto fail_all = [&](const std::string& head) {
+        std::string msg = head;
+        for (const auto& o : res.meshes)
+            msg += "; " + mesh_label(o.mesh, o.name) + ": " + (o.reason.empty() ? "marked" : o.reason);
+        throw Error(Status::capacity, msg);
+    };
+    if (!any_marked(res.meshes)) {
+        const auto usable = std::count_if(parts.begin(), parts.end(), [](const MeshPart& p) {
+            return p.unusable.empty() && p.surface.face_count() > 0;
+        });
+        if (usable < 2) fail_all("no mesh of the asset could be marked");
+        try {
+            return embed_whole_asset(asset, opt, encode, res);
+        } catch (const Error& e) {
+            if (e.code() != Status::capacity) throw;
+            fail_all(std::string("no mesh of the asset could be marked alone, nor the asset as a whole (") + e.what() + ")");
+        }
+    }
+    std::string bytes = encode(positions, &res.stats);
+    if (opt.verify) {
+        Asset back = Asset::read_memory(bytes.data(), bytes.size());
+        const bool reverted = verify_encoded(back, parts, opt, records, positions, res.meshes);
+        if (!any_marked(res.meshes)) fail_all("no mark read back from the encoded output");
+        if (reverted) bytes = encode(positions, &res.stats);
+        if (opt.requantize_bits > 0) {
+            bool changed = requantize_check(asset, opt, back, positions, records, res.meshes, mesh_options, encode);
+            changed = drop_fragile_marks(opt, positions, res.meshes) || changed;
+            if (changed) bytes = encode(positions, &res.stats);
+        }
+    }
+    res.output = std::move(bytes);
+    res.record_json = asset_record_json(parts.size(), res.meshes, records);
+    res.summary_json = asset_summary_json(opt, res.meshes, res.stats);
     return res;
 }
 
@@ -825,112 +854,103 @@ std::string signer_of(const std::vector<Entry>& entries) {
 
 // alpha: the detector's threshold (DetectOptions::alpha), given to every
 // entry's detection in place of anything its record says.
-AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double alpha) {
-    const auto& parts = asset.meshes();
-    AssetReport rep;
-    rep.alpha = detail::checked_alpha(alpha);
-    for (Entry& e : entries) e.record.params.alpha_detect = rep.alpha;
-    rep.signer = signer_of(entries);
-
-    // the surfaces an entry may be tested on; tolerant welds only where they merge something
-    std::vector<bool> usable(parts.size(), false);
-    std::vector<Mesh> welded(parts.size());
-    std::vector<bool> has_weld(parts.size(), false);
+// The surfaces an entry may be tested on: each usable mesh as read and,
+// where it merges anything, welded within 1e-3 of its diagonal.
+struct SuspectSurfaces {
+    const std::vector<MeshPart>& parts;
+    std::vector<bool> usable, has_weld;
+    std::vector<Mesh> welded;
     std::size_t usable_count = 0, weld_count = 0;
-    for (std::size_t k = 0; k < parts.size(); ++k) {
-        usable[k] = parts[k].surface.face_count() > 0;
-        if (!usable[k]) continue;
-        ++usable_count;
-        welded[k] = weld_tolerant(parts[k].surface, tolerant_eps(parts[k].surface));
-        has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
-        if (has_weld[k]) ++weld_count;
-        if (detail::log_enabled())
-            detail::log_message("mesh %zu: %zu vertices as read, %zu after the tolerant weld\n", k,
-                         parts[k].surface.vertex_count(), welded[k].vertex_count());
-        if (!has_weld[k]) welded[k] = Mesh();
-    }
-    auto surface_of = [&](const Candidate& c) -> const Mesh& {
-        return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface;
-    };
 
-    for (std::size_t i = 0; i < entries.size(); ++i) {
-        const Entry& e = entries[i];
-        if (e.whole_asset) {
-            rep.meshes.push_back(detect_whole_asset(asset, e, i));
-            rep.tests += rep.meshes.back().tests;
-            continue;
-        }
-        MeshDetection d;
-        d.entry = static_cast<int>(i);
-        d.record_mesh = e.mesh;
-        d.record_name = e.name;
-        d.meshes_considered = usable_count;
-        d.welds_considered = weld_count;
-        const std::size_t nv = e.vertices ? e.vertices : e.record.vertex_count;
-        const std::size_t nf = e.faces ? e.faces : e.record.face_count;
-
-        std::vector<Candidate> cands;
+    explicit SuspectSurfaces(const std::vector<MeshPart>& p)
+        : parts(p), usable(p.size(), false), has_weld(p.size(), false), welded(p.size()) {
         for (std::size_t k = 0; k < parts.size(); ++k) {
+            usable[k] = parts[k].surface.face_count() > 0;
             if (!usable[k]) continue;
-            for (int t = 0; t < 2; ++t) {
-                if (t == 1 && !has_weld[k]) continue;
-                Candidate c;
-                c.mesh = k;
-                c.tolerant = t == 1;
-                const Mesh& m = surface_of(c);
-                c.distance = std::max(count_distance(m.vertex_count(), nv), count_distance(m.face_count(), nf));
-                cands.push_back(c);
-            }
+            ++usable_count;
+            welded[k] = weld_tolerant(parts[k].surface, tolerant_eps(parts[k].surface));
+            has_weld[k] = welded[k].vertex_count() != parts[k].surface.vertex_count() && welded[k].face_count() > 0;
+            if (has_weld[k]) ++weld_count;
+            detail::log_message("mesh %zu: %zu vertices as read, %zu after the tolerant weld", k,
+                                parts[k].surface.vertex_count(), welded[k].vertex_count());
+            if (!has_weld[k]) welded[k] = Mesh();
         }
-        auto is_index = [&](const Candidate& c) { return e.mesh >= 0 && static_cast<int>(c.mesh) == e.mesh; };
-        // the recorded mesh first when its counts agree; then by count distance,
-        // the recorded mesh, the exact weld and the lower index breaking ties
-        double index_best = std::numeric_limits<double>::infinity();
-        for (const Candidate& c : cands)
-            if (is_index(c)) index_best = std::min(index_best, c.distance);
-        const bool by_index_rule = index_best <= std::log1p(kIndexCountTolerance);
-        std::stable_sort(cands.begin(), cands.end(), [&](const Candidate& a, const Candidate& b) {
-            bool ia = by_index_rule && is_index(a), ib = by_index_rule && is_index(b);
-            if (ia != ib) return ia;
-            if (a.distance != b.distance) return a.distance < b.distance;
-            if (is_index(a) != is_index(b)) return is_index(a);
-            if (a.tolerant != b.tolerant) return !a.tolerant;
-            return a.mesh < b.mesh;
-        });
-        for (const Candidate& c : cands) {
-            Report r;
-            try {
-                r = detect_on(parts[c.mesh], surface_of(c), e.record);
-            } catch (const Error& err) {
-                if (err.code() != Status::invalid_mesh) throw;
-                continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits
-            }
-            d.report = r;
-            d.matched_mesh = static_cast<int>(c.mesh);
-            d.tolerant_weld = c.tolerant;
-            d.chosen_by = by_index_rule && is_index(c) ? "index" : "counts";
-            d.tests = 1;
-            break;
-        }
-        if (d.tests == 0) {
-            d.report = Report();
-            d.report.expected_bits = e.record.bits;
-            d.report.bits = std::string(e.record.bits.size(), '?');
-        }
-        d.by_index = d.matched_mesh == e.mesh;
-        if (d.matched_mesh >= 0) d.matched_name = parts[static_cast<std::size_t>(d.matched_mesh)].name;
-        rep.tests += d.tests;
-        rep.meshes.push_back(d);
     }
-    for (MeshDetection& m : rep.meshes) m.report.signer = entries[static_cast<std::size_t>(m.entry)].record.signer();
+    const Mesh& of(const Candidate& c) const { return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface; }
+};
 
-    // The decision over the entries. Each entry's keyed pattern comes from its
-    // own seed (the embedder offsets the seed by the mesh index), so for an
-    // unmarked asset the entries' p-values are independent given the asset:
-    // the Simes test for the asset (p = min over i of E/i * p_(i)) and
-    // Hochberg's step-up adjustment per entry (p~_(i) = min over j >= i of
-    // (E - j + 1) * p_(j)) hold their level alpha. If two entries share a
-    // seed their patterns are not independent: Bonferroni (E * p) for both.
+// One entry's single test: the recorded mesh first when its counts agree;
+// then by count distance, the recorded mesh, the exact weld and the lower
+// index breaking ties; a candidate the core refuses as a mesh passes to the next.
+MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size_t index) {
+    MeshDetection d;
+    d.entry = static_cast<int>(index);
+    d.record_mesh = e.mesh;
+    d.record_name = e.name;
+    d.meshes_considered = sus.usable_count;
+    d.welds_considered = sus.weld_count;
+    const std::size_t nv = e.vertices ? e.vertices : e.record.vertex_count;
+    const std::size_t nf = e.faces ? e.faces : e.record.face_count;
+    std::vector<Candidate> cands;
+    for (std::size_t k = 0; k < sus.parts.size(); ++k) {
+        if (!sus.usable[k]) continue;
+        for (int t = 0; t < 2; ++t) {
+            if (t == 1 && !sus.has_weld[k]) continue;
+            Candidate c;
+            c.mesh = k;
+            c.tolerant = t == 1;
+            const Mesh& m = sus.of(c);
+            c.distance = std::max(count_distance(m.vertex_count(), nv), count_distance(m.face_count(), nf));
+            cands.push_back(c);
+        }
+    }
+    auto is_index = [&](const Candidate& c) { return e.mesh >= 0 && static_cast<int>(c.mesh) == e.mesh; };
+    double index_best = std::numeric_limits<double>::infinity();
+    for (const Candidate& c : cands)
+        if (is_index(c)) index_best = std::min(index_best, c.distance);
+    const bool by_index_rule = index_best <= std::log1p(kIndexCountTolerance);
+    std::stable_sort(cands.begin(), cands.end(), [&](const Candidate& a, const Candidate& b) {
+        bool ia = by_index_rule && is_index(a), ib = by_index_rule && is_index(b);
+        if (ia != ib) return ia;
+        if (a.distance != b.distance) return a.distance < b.distance;
+        if (is_index(a) != is_index(b)) return is_index(a);
+        if (a.tolerant != b.tolerant) return !a.tolerant;
+        return a.mesh < b.mesh;
+    });
+    for (const Candidate& c : cands) {
+        Report r;
+        try {
+            r = detect_on(sus.parts[c.mesh], sus.of(c), e.record);
+        } catch (const Error& err) {
+            if (err.code() != Status::invalid_mesh) throw;
+            continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits
+        }
+        d.report = r;
+        d.matched_mesh = static_cast<int>(c.mesh);
+        d.tolerant_weld = c.tolerant;
+        d.chosen_by = by_index_rule && is_index(c) ? "index" : "counts";
+        d.tests = 1;
+        break;
+    }
+    if (d.tests == 0) {
+        d.report = Report();
+        d.report.expected_bits = e.record.bits;
+        d.report.bits = std::string(e.record.bits.size(), '?');
+    }
+    d.by_index = d.matched_mesh == e.mesh;
+    if (d.matched_mesh >= 0) d.matched_name = sus.parts[static_cast<std::size_t>(d.matched_mesh)].name;
+    return d;
+}
+
+// The decision over the entries. Each entry's keyed pattern comes from its
+// own seed (the embedder offsets the seed by the mesh index), so for an
+// unmarked asset the entries' p-values are independent given the asset:
+// the Simes test for the asset (p = min over i of E/i * p_(i)) and
+// Hochberg's step-up adjustment per entry (p~_(i) = min over j >= i of
+// (E - j + 1) * p_(j)) hold their level alpha. If two entries share a
+// seed their patterns are not independent: Bonferroni (E * p) for both.
+// Returns the asset's p-value.
+double decide_entries(AssetReport& rep, const std::vector<Entry>& entries) {
     const std::size_t E = rep.meshes.size();
     std::vector<std::uint64_t> seeds;
     for (const Entry& e : entries) seeds.push_back(e.record.seed);
@@ -959,8 +979,12 @@ AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double 
         if (d.tests == 0) d.p_value_corrected = 1;
         d.detected = d.tests > 0 && d.p_value_corrected <= rep.alpha;
     }
-    // overall: bits concatenated, BER over all bits, the asset's p-value
-    // (and the carriers' counts summed over the meshes)
+    return asset_p;
+}
+
+// The overall report: bits concatenated, BER over all bits, the asset's
+// p-value and decision, and the carriers' counts summed over the meshes.
+void overall_report(AssetReport& rep, double asset_p) {
     Report& o = rep.overall;
     double wrong = 0, total = 0, decoded = 0, decoded_wrong = 0;
     o.patches = 0;
@@ -992,6 +1016,20 @@ AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double 
     o.detected = rep.detected;
     o.ber = total > 0 ? wrong / total : 1;
     o.ber_read = decoded > 0 ? decoded_wrong / decoded : 1;
+}
+
+AssetReport detect_asset(const Asset& asset, std::vector<Entry> entries, double alpha) {
+    AssetReport rep;
+    rep.alpha = detail::checked_alpha(alpha);
+    for (Entry& e : entries) e.record.params.alpha_detect = rep.alpha;
+    rep.signer = signer_of(entries);
+    const SuspectSurfaces sus(asset.meshes());
+    for (std::size_t i = 0; i < entries.size(); ++i) {
+        rep.meshes.push_back(entries[i].whole_asset ? detect_whole_asset(asset, entries[i], i) : detect_entry(sus, entries[i], i));
+        rep.tests += rep.meshes.back().tests;
+    }
+    for (MeshDetection& m : rep.meshes) m.report.signer = entries[static_cast<std::size_t>(m.entry)].record.signer();
+    overall_report(rep, decide_entries(rep, entries));
     return rep;
 }
 
