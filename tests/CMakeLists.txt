@@ -10,6 +10,7 @@ target_compile_definitions(meshmark_tests PRIVATE MESHMARK_SOURCE_DIR="${PROJECT
   MESHMARK_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 if(MESHMARK_WITH_GLTF)
   target_link_libraries(meshmark_tests PRIVATE draco::draco meshoptimizer::meshoptimizer)
+  target_compile_definitions(meshmark_tests PRIVATE MESHMARK_WITH_GLTF=1)
 endif()
 include(GoogleTest)
 gtest_discover_tests(meshmark_tests DISCOVERY_TIMEOUT 60

@@ -248,6 +248,8 @@ export interface Meshmark {
   info(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): InfoResult;
   embed(bytes: Uint8Array | ArrayBuffer, options?: EmbedOptions): EmbedResult;
   analyze(bytes: Uint8Array | ArrayBuffer, options?: FormatOption): AnalyzeResult;
+  /** The library's diagnostics, one string each, to `callback`; null turns them off (the default). */
+  setLogCallback(callback: ((message: string) => void) | null): void;
 }
 
 export interface CreateOptions {

@@ -21,6 +21,13 @@ static int failures = 0, checks = 0;
         }                                                                  \
     } while (0)
 
+/* The log callback's count of messages, and whether one had a newline. */
+static int log_calls = 0, log_newlines = 0;
+static void count_log(const char* message, void* user) {
+    log_calls += user == (void*)&log_calls;
+    log_newlines += strchr(message, '\n') != NULL;
+}
+
 int main(void) {
     double* v;
     uint32_t* f;
@@ -63,8 +70,19 @@ int main(void) {
     {
         meshmark_mesh_desc m2 = mesh;
         m2.positions = marked;
+        /* The library's diagnostics arrive at the callback (the registration
+         * of the marked mesh is one), one line each, and stop when it is cleared. */
+        meshmark_set_log_callback(count_log, &log_calls);
         st = meshmark_detect(&m2, rec2, &rep);
+        meshmark_set_log_callback(NULL, NULL);
+        CHECK(log_calls > 0 && log_newlines == 0, "log: %d messages, %d with a newline", log_calls, log_newlines);
         CHECK(st == MESHMARK_OK, "detect: %s", meshmark_last_error());
+        {
+            int seen = log_calls;
+            meshmark_report* again = NULL;
+            CHECK(meshmark_detect(&m2, rec2, &again) == MESHMARK_OK && log_calls == seen, "log after clearing: %d", log_calls - seen);
+            meshmark_report_destroy(again);
+        }
         CHECK(meshmark_report_detected(rep) == 1, "not detected: %s", meshmark_report_json(rep));
         CHECK(strcmp(meshmark_report_bits(rep), "101100111000") == 0, "bits %s", meshmark_report_bits(rep));
         CHECK(meshmark_report_ber(rep) == 0.0, "ber %g", meshmark_report_ber(rep));

@@ -37,6 +37,13 @@ cp "$T/out" "$T/det.json"
 [ "$(json_field "$T/det.json" expected_bits)" = "101100111000" ] && ok || bad "expected_bits"
 [ "$(json_field "$T/det.json" ber)" = "0.0" ] && ok || bad "ber $(json_field "$T/det.json" ber)"
 python3 -c "import json; j=json.load(open('$T/det.json')); assert j['p_value'] < 1e-3 and j['patches'] >= 12" && ok || bad "p_value/patches"
+# --verbose (or MESHMARK_DEBUG) prints the library's diagnostics to stderr; without, stderr stays empty
+expect_exit 0 "detect --verbose" -- "$MM" detect "$T/m.obj" --record "$T/r.json" --verbose
+grep -q '^register centres: scale' "$T/err" && ok || bad "detect --verbose printed no registration: $(head -c 300 "$T/err")"
+"$MM" detect "$T/m.obj" --record "$T/r.json" >/dev/null 2>"$T/err"
+[ ! -s "$T/err" ] && ok || bad "detect without --verbose wrote to stderr: $(head -c 300 "$T/err")"
+MESHMARK_DEBUG=1 "$MM" detect "$T/m.obj" --record "$T/r.json" >/dev/null 2>"$T/err"
+grep -q '^register centres: scale' "$T/err" && ok || bad "MESHMARK_DEBUG did not turn --verbose on"
 expect_exit 1 "detect unmarked (own record)" -- "$MM" detect "$DRAGON" --record "$T/r.json" --json
 [ "$(json_field "$T/out" detected)" = "False" ] && ok || bad "unmarked reads detected"
 expect_exit 0 "recover" -- "$MM" recover "$T/m.obj" "$T/rec.obj" --record "$T/r.json"

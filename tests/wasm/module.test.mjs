@@ -179,3 +179,21 @@ test('the module is under 1 MB gzipped (wasm + JS glue + wrapper)', async () => 
   }
   assert.ok(gz < 1 << 20, `gzipped size ${gz} bytes`);
 });
+
+test('setLogCallback receives the library diagnostics, and null stops them', () => {
+  const bytes = readBytes(corpusFile('classic/euclid/kitten.off'));
+  const got = [];
+  mm.setLogCallback((m) => got.push(m));
+  let out;
+  try {
+    out = mm.embed(bytes, { nbits: 6, seed: '7', global_layer: false });
+  } finally {
+    mm.setLogCallback(null);
+  }
+  assert.ok(got.some((m) => m.startsWith('time: ')), `no stage time among ${got.length} messages`);
+  assert.ok(got.every((m) => typeof m === 'string' && !m.includes('\n')));
+  const seen = got.length;
+  mm.detect(out.bytes, out.record);
+  assert.equal(got.length, seen);
+  assert.throws(() => mm.setLogCallback('not a function'), (e) => e.code === 'invalid_argument');
+});

@@ -25,6 +25,7 @@ from ._errors import (
 )
 from . import _core
 from ._core import set_limits
+from ._log import logger, set_log_callback
 from ._api import (
     PARAM_NAMES,
     Analysis,
@@ -48,6 +49,8 @@ __version__ = _core.__version__
 
 __all__ = [
     "set_limits",
+    "set_log_callback",
+    "logger",
     "embed",
     "detect",
     "recover",

@@ -5,7 +5,7 @@ checks and converts arguments that the extension only accepts in one form."""
 from __future__ import annotations
 
 import os
-from typing import Any, Dict, List, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,7 @@ HAVE_CLI: bool
 HAVE_GLTF: bool
 
 def status_name(code: int) -> str: ...
+def set_log_callback(callback: Optional[Callable[[str], None]]) -> None: ...
 def set_limits(
     max_file_bytes: int = 0,
     max_vertices: int = 0,

@@ -10,6 +10,8 @@
 // meshmark::Error is translated into the exception classes of
 // meshmark/_errors.py (Error and its subclasses, chosen by the Status code).
 
+#include <memory>
+
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -311,6 +313,29 @@ double py_psnr(const py::array& original, const py::array& faces, const py::arra
                      shape_string(other));
     py::gil_scoped_release nogil;
     return meshmark::psnr(mesh, b.data());
+}
+
+// The library's diagnostics to a Python callable, called with the GIL held
+// from whichever thread logs (the core runs with the GIL released). An
+// exception it raises is reported as unraisable, never thrown into the core.
+void set_log_callback(py::object callback) {
+    if (callback.is_none()) {
+        meshmark::set_log_callback(nullptr);
+        return;
+    }
+    if (!PyCallable_Check(callback.ptr())) throw py::type_error("set_log_callback: callback must be callable or None");
+    std::shared_ptr<py::object> held(new py::object(std::move(callback)), [](py::object* o) {
+        py::gil_scoped_acquire gil;
+        delete o;
+    });
+    meshmark::set_log_callback([held](const std::string& message) {
+        py::gil_scoped_acquire gil;
+        try {
+            (*held)(message);
+        } catch (py::error_already_set& e) {
+            e.discard_as_unraisable("meshmark log callback");
+        }
+    });
 }
 
 #if defined(MESHMARK_PY_HAVE_CLI)
@@ -649,6 +674,10 @@ PYBIND11_MODULE(_core, m) {
     m.def("remove_outputs_on_sigterm", &remove_outputs_on_sigterm,
           "In a worker process: SIGTERM first removes the outputs being written (temporary and staged files), "
           "then ends the process, even while the core is running.");
+
+    m.def("set_log_callback", &set_log_callback, py::arg("callback"),
+          "The library's diagnostics, one str each, to callback(message); None turns them off. "
+          "meshmark sets one on import that logs them to the 'meshmark' logger at DEBUG.");
 
 #if defined(MESHMARK_PY_HAVE_GLTF)
     bind_gltf(m);

@@ -133,6 +133,18 @@ export async function createMeshmark(options = {}) {
     analyze(bytes, options) {
       return unwrap(core.analyze(asBytes('analyze', bytes), formatOf('analyze', options)));
     },
+
+    /**
+     * The library's diagnostics (stage times, the embedder's loop, the
+     * reading's registration), one string each, to `callback`; null turns them
+     * off (the default). Called synchronously inside the call that logs.
+     */
+    setLogCallback(callback) {
+      if (callback !== null && callback !== undefined && typeof callback !== 'function') {
+        throw new MeshmarkError('invalid_argument', 'setLogCallback: the callback must be a function or null');
+      }
+      core.setLogCallback(callback ?? null);
+    },
   });
 }
 

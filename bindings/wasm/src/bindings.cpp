@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <exception>
 #include <new>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -347,6 +348,18 @@ val has_gltf() {
 #endif
 }
 
+// The library's diagnostics to a JS function (one string each); null or
+// undefined turns them off. The module runs on the caller's thread, so the
+// function is called synchronously, inside the call that logs.
+void set_log_callback(val fn) {
+    if (fn.isNull() || fn.isUndefined()) {
+        meshmark::set_log_callback(nullptr);
+        return;
+    }
+    auto holder = std::make_shared<val>(fn);
+    meshmark::set_log_callback([holder](const std::string& message) { (*holder)(message); });
+}
+
 }  // namespace
 }  // namespace wasm
 }  // namespace meshmark
@@ -360,4 +373,5 @@ EMSCRIPTEN_BINDINGS(meshmark) {
     emscripten::function("info", &info);
     emscripten::function("embed", &embed);
     emscripten::function("analyze", &analyze_bytes);
+    emscripten::function("setLogCallback", &set_log_callback);
 }
