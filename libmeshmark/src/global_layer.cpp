@@ -75,11 +75,27 @@ int bin_of(const std::vector<double>& edges, double rho) {
     return static_cast<int>(std::upper_bound(edges.begin(), edges.end(), rho) - edges.begin()) - 1;
 }
 
+// The bump's derivative in t (continuous: 0 at the edges and on the plateau).
+double bump_slope(double t) {
+    if (t <= 0 || t >= 1) return 0;
+    const double x = std::min(t, 1 - t) / kRamp;
+    if (x >= 1) return 0;
+    return (t < 0.5 ? 1 : -1) * 6 * x * (1 - x) / kRamp;
+}
+
 // The relative radial displacement at normalised radius rho.
 double radial_factor(const GlobalLayer& g, double rho) {
     const int k = bin_of(g.edges, rho);
     if (k < 0) return 0;
     return g.amplitude[k] * bump((rho - g.edges[k]) / (g.edges[k + 1] - g.edges[k]));
+}
+
+// Its derivative in rho.
+double radial_factor_slope(const GlobalLayer& g, double rho) {
+    const int k = bin_of(g.edges, rho);
+    if (k < 0) return 0;
+    const double w = g.edges[k + 1] - g.edges[k];
+    return g.amplitude[k] * bump_slope((rho - g.edges[k]) / w) / w;
 }
 
 // Carrier j's pair difference: how much more bin 2j's mean moved from the
@@ -245,20 +261,67 @@ Vec3 offset_at(const GlobalLayer& g, const Vec3& c, const Vec3& x, const Vec3& n
     return f != 0 ? nv * (f * d.dot(nv)) : Vec3();
 }
 
+constexpr int kInverseRounds = 8;     // rounds of the inverse on the estimate's normals
+constexpr int kNewtonSteps = 12;      // Newton steps per vertex and round (quadratic: 3-4 reach rounding)
+constexpr double kMinDerivative = 0.05;  // a step's derivative at least this (it is 1 + slope)
+
+// The shift t along unit normal n whose point x = y - t n the layer moves
+// to y: the root of r(t) = t - f(rho(x)) (x - c).n, by Newton steps on
+// r'(t) = 1 + (the offset's slope along n), each halved until |r| falls,
+// from `start` (the last round's). Unique while the slope stays above -1
+// (where the map does not fold).
+double normal_preimage(const GlobalLayer& g, const Vec3& c, const Vec3& y, const Vec3& n, double start) {
+    const Vec3 dy = y - c;
+    const double q = dy.dot(n);
+    auto residual = [&](double t, double& slope) {
+        const Vec3 d = dy - n * t;
+        const double r = d.norm(), rho = r / g.radius, h = q - t;  // h = (x - c).n
+        const double f = radial_factor(g, rho);
+        slope = f + (r > 0 ? radial_factor_slope(g, rho) * h * h / (r * g.radius) : 0.0);
+        return t - f * h;
+    };
+    double t = start, slope = 0, res = residual(t, slope);
+    for (int it = 0; it < kNewtonSteps && res != 0; ++it) {
+        double step = res / std::max(kMinDerivative, 1 + slope), next_slope = 0;
+        double next = residual(t - step, next_slope);
+        for (int half = 0; half < 20 && !(std::fabs(next) < std::fabs(res)); ++half) {
+            step *= 0.5;
+            next = residual(t - step, next_slope);
+        }
+        if (!(std::fabs(next) < std::fabs(res))) break;  // at rounding
+        t -= step;
+        res = next;
+        slope = next_slope;
+    }
+    return t;
+}
+
 }  // namespace
 
 void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert) {
     const Vec3 c(g.centre[0], g.centre[1], g.centre[2]);
     const std::vector<Vec3> Y = surface_positions(s, positions);
     std::vector<Vec3> X = Y;
-    // Forward: one step. Inverse: the fixed point X = Y - offset(X), the
-    // offsets being small against the edges, so a few rounds reach rounding.
-    const int rounds = invert ? 8 : 1;
-    for (int r = 0; r < rounds; ++r) {
+    if (!invert) {
         const std::vector<Vec3> n = vertex_normals(s, X);
-        for (std::size_t v = 0; v < X.size(); ++v) {
-            const Vec3 o = offset_at(g, c, X[v], n[v]);
-            X[v] = invert ? Y[v] - o : Y[v] + o;
+        for (std::size_t v = 0; v < X.size(); ++v) X[v] = Y[v] + offset_at(g, c, Y[v], n[v]);
+    } else {
+        // Each vertex moved along its own normal: given the estimate's
+        // normals, a 1-D root per vertex (Newton, exact where the map is
+        // injective, which a fixed point is not where the slope passes 1);
+        // the normals then come from the new estimate, converging to the
+        // original's as it does.
+        std::vector<double> shift(X.size(), 0.0);
+        for (int r = 0; r < kInverseRounds; ++r) {
+            const std::vector<Vec3> n = vertex_normals(s, X);
+            double moved = 0;
+            for (std::size_t v = 0; v < X.size(); ++v) {
+                shift[v] = normal_preimage(g, c, Y[v], n[v], shift[v]);
+                const Vec3 x = Y[v] - n[v] * shift[v];
+                moved = std::max(moved, (x - X[v]).norm());
+                X[v] = x;
+            }
+            if (!(moved > 1e-17 * g.radius)) break;  // at rounding: the normals no longer change
         }
     }
     for (std::size_t i = 0; i < s.welded_of_input.size(); ++i) {

@@ -44,7 +44,8 @@ std::vector<double> radial_edges(const std::vector<Vec3>& P, const std::vector<s
 // the radial displacement f(rho) (x - c) (the tangential part would cost
 // distortion and change no area statistic), f = sum_k amplitude[k] bump_k,
 // the bumps smooth and zero at the bin edges. `invert` undoes it (same frame
-// and amplitudes) by a fixed point on the normals of the estimate.
+// and amplitudes): per vertex a Newton root along the estimate's normal,
+// the normals then taken again from the estimate.
 void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert);
 
 // The keyed assignment: carrier j carries code bit code_bit[j] (every one of
