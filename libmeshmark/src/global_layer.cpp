@@ -263,13 +263,13 @@ Vec3 offset_at(const GlobalLayer& g, const Vec3& c, const Vec3& x, const Vec3& n
 
 constexpr int kInverseRounds = 8;     // rounds of the inverse on the estimate's normals
 constexpr int kNewtonSteps = 12;      // Newton steps per vertex and round (quadratic: 3-4 reach rounding)
-constexpr double kMinDerivative = 0.05;  // a step's derivative at least this (it is 1 + slope)
+constexpr double kMinDerivative = 0.05;  // a step's derivative at least this (it is 1 + slope: 0.3-1.7 within the fold bound)
 
 // The shift t along unit normal n whose point x = y - t n the layer moves
 // to y: the root of r(t) = t - f(rho(x)) (x - c).n, by Newton steps on
 // r'(t) = 1 + (the offset's slope along n), each halved until |r| falls,
 // from `start` (the last round's). Unique while the slope stays above -1
-// (where the map does not fold).
+// (the fold bound keeps it within +-kGlobalMaxSlope).
 double normal_preimage(const GlobalLayer& g, const Vec3& c, const Vec3& y, const Vec3& n, double start) {
     const Vec3 dy = y - c;
     const double q = dy.dot(n);
@@ -330,6 +330,21 @@ void displace(const Surface& s, std::vector<double>& positions, const GlobalLaye
         positions[3 * i + 1] = q.y;
         positions[3 * i + 2] = q.z;
     }
+}
+
+double largest_fold_slope(const Surface& s, const std::vector<double>& positions, const GlobalLayer& g) {
+    const Vec3 c(g.centre[0], g.centre[1], g.centre[2]);
+    const std::vector<Vec3> X = surface_positions(s, positions);
+    const std::vector<Vec3> n = vertex_normals(s, X);
+    double largest = 0;
+    for (std::size_t v = 0; v < X.size(); ++v) {
+        const Vec3 d = X[v] - c;
+        const double r = d.norm(), rho = r / g.radius, h = d.dot(n[v]);
+        if (!(r > 0)) continue;
+        const double slope = radial_factor(g, rho) + radial_factor_slope(g, rho) * h * h / (r * g.radius);
+        largest = std::max(largest, std::fabs(slope));
+    }
+    return largest;
 }
 
 GlobalReading read_global(const Surface& s, const Record& rec) {
@@ -453,6 +468,41 @@ double worst_reading(const std::vector<double>& d, const std::vector<int>& sign,
     return worst;
 }
 
+// Per carrier, the largest amplitude that keeps the offset's slope along a
+// vertex normal within kGlobalMaxSlope on both of its bins: there |slope| <=
+// a (1 + max|bump'| rho / w) (f plus f' (x - c).n^2 / (|x - c| R)), rho at
+// most the bin's outer edge, w its width. Within it the map is injective and
+// recovery's Newton inverse exact.
+std::vector<double> fold_caps(const GlobalLayer& g) {
+    const int C = static_cast<int>(g.edges.size() - 1) / 2;
+    const double steepest = 1.5 / kRamp;  // smoothstep's largest slope over a ramp of kRamp
+    std::vector<double> cap(C);
+    for (int j = 0; j < C; ++j) {
+        double c = std::numeric_limits<double>::infinity();
+        for (int k = 2 * j; k <= 2 * j + 1; ++k) {
+            const double w = g.edges[k + 1] - g.edges[k];
+            c = std::min(c, tuning::kGlobalMaxSlope / (1 + steepest * g.edges[k + 1] / w));
+        }
+        cap[j] = c;
+    }
+    return cap;
+}
+
+// The amplitudes within the fold bound (each carrier's pair shares one).
+void clamp_to_caps(std::vector<double>& alpha, const std::vector<double>& cap) {
+    for (std::size_t j = 0; j < alpha.size(); ++j) alpha[j] = std::max(-cap[j], std::min(cap[j], alpha[j]));
+}
+
+// The median over the carriers of the pair difference each reaches at its
+// cap (the linearised response's diagonal): the target the fold bound allows.
+double fold_reach(const Matrix& J, const std::vector<double>& cap) {
+    std::vector<double> reach(cap.size());
+    for (std::size_t j = 0; j < cap.size(); ++j) reach[j] = std::fabs(J[j][j]) * cap[j];
+    std::sort(reach.begin(), reach.end());
+    const std::size_t n = reach.size();
+    return n ? 0.5 * (reach[(n - 1) / 2] + reach[n / 2]) : 0.0;
+}
+
 // One closed loop at pair target `target`: the amplitudes solved from the
 // linearised response, then corrected by what the detector's own statistic
 // reads (Newton steps on the measured response, halved when a step reads
@@ -463,7 +513,10 @@ std::vector<double> embed_at(const Surface& marked, const std::vector<double>& p
     const int C = static_cast<int>(sign.size());
     std::vector<double> want(C);
     for (int j = 0; j < C; ++j) want[j] = target - sign[j] * base[j];
-    std::vector<double> alpha = solve_dense(J, want), best_alpha = alpha, best_out, out, step(C, 0.0);
+    const std::vector<double> cap = fold_caps(g);
+    std::vector<double> alpha = solve_dense(J, want), best_alpha, best_out, out, step(C, 0.0);
+    clamp_to_caps(alpha, cap);
+    best_alpha = alpha;
     double best = -1e300, damping = 1;
     for (int it = 0; it < kLoopIterations; ++it) {
         set_amplitudes(sign, alpha, g);
@@ -478,6 +531,7 @@ std::vector<double> embed_at(const Surface& marked, const std::vector<double>& p
             damping *= 0.5;  // back from the best, a shorter step
             alpha = best_alpha;
             for (int j = 0; j < C; ++j) alpha[j] += damping * step[j];
+            clamp_to_caps(alpha, cap);
             continue;
         }
         if (worst >= 0.8 - 1e-12) break;
@@ -485,6 +539,7 @@ std::vector<double> embed_at(const Surface& marked, const std::vector<double>& p
         for (int j = 0; j < C; ++j) miss[j] = target - sign[j] * d[j];
         step = solve_dense(J, miss);
         for (int j = 0; j < C; ++j) alpha[j] += damping * step[j];
+        clamp_to_caps(alpha, cap);
     }
     set_amplitudes(sign, best_alpha, g);
     return best_out;
@@ -570,6 +625,9 @@ bool add_global_layer(const MeshView& original, const Surface& os, double share,
     const double t = (-lg + std::sqrt(lg * lg + gg * (budget - local_se))) / gg;
     double target = std::min(kMaxTarget, t * kProbeTarget);
     if (debug) log_message("global: the budget of %.2f dB allows a target of %.3g\n", db(budget), target);
+    const double foldable = fold_reach(J, fold_caps(g));
+    if (debug) log_message("global: the fold bound allows a target of %.3g\n", foldable);
+    target = std::min(target, foldable);
     // Up to three rounds towards the share; where none reaches it (the
     // closed loop's PSNR is not monotonic in the target), the round that
     // came nearest is kept: the caller checks the total against its floor.

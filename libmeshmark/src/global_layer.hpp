@@ -48,6 +48,11 @@ std::vector<double> radial_edges(const std::vector<Vec3>& P, const std::vector<s
 // the normals then taken again from the estimate.
 void displace(const Surface& s, std::vector<double>& positions, const GlobalLayer& g, bool invert);
 
+// The largest |slope| of g's offset along the vertex normals of s at
+// `positions` (a vertex's 1-D map has derivative 1 + slope: injective above
+// -1; embedding keeps it within tuning::kGlobalMaxSlope).
+double largest_fold_slope(const Surface& s, const std::vector<double>& positions, const GlobalLayer& g);
+
 // The keyed assignment: carrier j carries code bit code_bit[j] (every one of
 // code_length in turn, shuffled) and embeds its value xor mask[j] (iid keyed
 // bits, so that a reading that does not depend on the key agrees with each

@@ -62,6 +62,8 @@ constexpr double kGlobalIntactLow = 0.3;
 constexpr double kGlobalIntactHigh = 3.0;
 // The default mark's global displacement alone, in dB PSNR (the patches' own mark at 73-87 dB on the goal models).
 constexpr double kGlobalPsnr = 72.0;
+// The largest |slope| of the layer's offset along a vertex normal, so that the map stays injective and recover exact (demo model: 0.5 leaves it no layer; development models recover to 132-148 dB at 0.5-0.9).
+constexpr double kGlobalMaxSlope = 0.7;
 // Under a --target-psnr budget each layer first marks at the target plus this (half the squared error each).
 constexpr double kLayerShareDb = 3.0;
 
