@@ -25,3 +25,14 @@ add_executable(meshmark_stages stage_bench.cpp)
 set_target_properties(meshmark_stages PROPERTIES OUTPUT_NAME meshmark-stages)
 target_include_directories(meshmark_stages PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${PROJECT_SOURCE_DIR}/tools)
 target_link_libraries(meshmark_stages PRIVATE meshmark::meshmark Eigen3::Eigen)
+
+# meshmark-fold: the global layer's largest offset slope, the face normals'
+# turn and the recovered PSNR per model (docs/method.md §8); uses the
+# library's internal global-layer functions.
+add_executable(meshmark_fold global_fold.cpp)
+set_target_properties(meshmark_fold PROPERTIES OUTPUT_NAME meshmark-fold)
+target_include_directories(meshmark_fold PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${PROJECT_SOURCE_DIR}/tools)
+target_link_libraries(meshmark_fold PRIVATE meshmark::meshmark Eigen3::Eigen)
+if(MESHMARK_WITH_GLTF)
+  target_compile_definitions(meshmark_fold PRIVATE MESHMARK_BENCH_WITH_GLTF=1)
+endif()
