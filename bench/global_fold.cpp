@@ -1,7 +1,7 @@
 // meshmark-fold: how far the global layer's displacement is from folding, and
 // how well recover undoes it (docs/method.md §8; a benchmark, not a test).
 //
-//   meshmark-fold [--seed N] [--bits B] MODEL|demo [MODEL ...]
+//   meshmark-fold [--seed N] [--bits B] [--no-global-layer] MODEL|demo [MODEL ...]
 //
 // Per model (OBJ/PLY/OFF/STL, or the first usable mesh of a .glb/.gltf;
 // `demo` is the generated demo model of `make demo`): the mark of both
@@ -9,6 +9,7 @@
 // offset along the vertex normals (the map folds where a slope reaches -1),
 // the largest and 99th-percentile turn of the face normals (degrees), the
 // marked PSNR and the PSNR recover reaches. One markdown row each.
+// --no-global-layer marks the patches alone (what they turn and recover).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -62,11 +63,12 @@ std::vector<double> normal_turns(const Mesh& m, const std::vector<double>& after
     return turn;
 }
 
-void row(const std::string& path, std::uint64_t seed, const std::string& bits) {
+void row(const std::string& path, std::uint64_t seed, const std::string& bits, bool global_layer) {
     const Mesh m = load(path);
     EmbedOptions o;
     o.seed = seed;
     o.bits = bits;
+    o.global_layer = global_layer;
     const EmbedResult r = embed(m, o);
     const std::string name = path.substr(path.find_last_of('/') + 1);
     const GlobalLayer& g = r.record.global;
@@ -91,24 +93,27 @@ void row(const std::string& path, std::uint64_t seed, const std::string& bits) {
 int main(int argc, char** argv) {
     std::uint64_t seed = 7;
     std::string bits = "101100111000";
+    bool global_layer = true;
     std::vector<std::string> models;
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
         if (a == "--seed" && i + 1 < argc) seed = std::strtoull(argv[++i], nullptr, 10);
         else if (a == "--bits" && i + 1 < argc) bits = argv[++i];
+        else if (a == "--no-global-layer") global_layer = false;
         else models.push_back(a);
     }
     if (models.empty()) {
-        std::fprintf(stderr, "usage: meshmark-fold [--seed N] [--bits B] MODEL|demo [MODEL ...]\n");
+        std::fprintf(stderr, "usage: meshmark-fold [--seed N] [--bits B] [--no-global-layer] MODEL|demo [MODEL ...]\n");
         return 2;
     }
-    std::printf("seed %llu, bits %s\n\n", static_cast<unsigned long long>(seed), bits.c_str());
+    std::printf("seed %llu, bits %s%s\n\n", static_cast<unsigned long long>(seed), bits.c_str(),
+                global_layer ? "" : ", the patches alone");
     std::printf("| model | vertices | global layer | largest slope | normal turn max (°) | p99 (°) | marked PSNR (dB) | recovered PSNR (dB) |\n");
     std::printf("|---|---|---|---|---|---|---|---|\n");
     int failed = 0;
     for (const std::string& p : models) {
         try {
-            row(p, seed, bits);
+            row(p, seed, bits, global_layer);
         } catch (const std::exception& e) {
             std::printf("| %s | | failed: %s | | | | | |\n", p.c_str(), e.what());
             ++failed;
