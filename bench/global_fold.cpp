@@ -8,7 +8,9 @@
 // layers (default seed 7, 12 bits), the largest |slope| of the global
 // offset along the vertex normals (the map folds where a slope reaches -1),
 // the largest and 99th-percentile turn of the face normals (degrees), the
-// marked PSNR and the PSNR recover reaches. One markdown row each.
+// marked PSNR, the PSNR recover reaches, and the PSNR of the global
+// displacement alone applied to the original and inverted (what the layer's
+// own inverse leaves, the patches aside). One markdown row each.
 // --no-global-layer marks the patches alone (what they turn and recover).
 #include <algorithm>
 #include <cmath>
@@ -72,19 +74,24 @@ void row(const std::string& path, std::uint64_t seed, const std::string& bits, b
     const EmbedResult r = embed(m, o);
     const std::string name = path.substr(path.find_last_of('/') + 1);
     const GlobalLayer& g = r.record.global;
-    double slope = 0;
+    double slope = 0, round_trip = 0;
     if (g.present()) {
+        // The global displacement alone, forward from the original and back.
         const Surface s = build_surface(m);
         slope = largest_fold_slope(s, m.positions, g);
+        std::vector<double> x = m.positions;
+        displace(s, x, g, false);
+        displace(s, x, g, true);
+        round_trip = psnr(m, x.data());
     }
     const std::vector<double> turn = normal_turns(m, r.positions);
     const double p99 = turn.empty() ? 0 : turn[static_cast<std::size_t>(0.99 * (turn.size() - 1))];
     Mesh w = m;
     w.positions = r.positions;
     const RecoverResult back = recover(w, r.record);
-    std::printf("| %s | %zu | %s | %.2f | %.1f | %.1f | %.2f | %.2f |\n", name.c_str(), m.vertex_count(),
+    std::printf("| %s | %zu | %s | %.2f | %.1f | %.1f | %.2f | %.2f | %.1f |\n", name.c_str(), m.vertex_count(),
                 g.present() ? "yes" : "no", slope, turn.empty() ? 0 : turn.back(), p99, r.psnr,
-                psnr(m, back.positions.data()));
+                psnr(m, back.positions.data()), round_trip);
     std::fflush(stdout);
 }
 
@@ -108,14 +115,14 @@ int main(int argc, char** argv) {
     }
     std::printf("seed %llu, bits %s%s\n\n", static_cast<unsigned long long>(seed), bits.c_str(),
                 global_layer ? "" : ", the patches alone");
-    std::printf("| model | vertices | global layer | largest slope | normal turn max (°) | p99 (°) | marked PSNR (dB) | recovered PSNR (dB) |\n");
-    std::printf("|---|---|---|---|---|---|---|---|\n");
+    std::printf("| model | vertices | global layer | largest slope | normal turn max (°) | p99 (°) | marked PSNR (dB) | recovered PSNR (dB) | global layer alone, there and back (dB) |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|\n");
     int failed = 0;
     for (const std::string& p : models) {
         try {
             row(p, seed, bits, global_layer);
         } catch (const std::exception& e) {
-            std::printf("| %s | | failed: %s | | | | | |\n", p.c_str(), e.what());
+            std::printf("| %s | | failed: %s | | | | | | |\n", p.c_str(), e.what());
             ++failed;
         }
     }
