@@ -13,6 +13,7 @@
 #include "global_layer.hpp"
 #include "internal.hpp"
 #include "record_edit.hpp"
+#include "tuning.hpp"
 
 using namespace meshmark;
 using namespace meshmark::detail;
@@ -233,4 +234,53 @@ TEST(GlobalLayer, TargetPsnrIsSharedByBothLayers) {
     EXPECT_EQ(rep.carriers_correct, r.record.patches.size());
     o.global_layer = false;
     EXPECT_FALSE(embed(m, o).record.global.present());
+}
+
+TEST(GlobalLayer, InverseIsExactWhereTheSlopeIsSteep) {
+    // A layer written by hand with offset slopes up to about +-0.9 along the
+    // normals: the map is injective, but a fixed point contracts by only
+    // about 0.9 a round there (8 rounds of X = Y - offset(X): 98.7 dB);
+    // recovery's per-vertex Newton root undoes it (203 dB).
+    const Mesh m = ellipsoid();
+    const Surface s = build_surface(m);
+    const RadialFrame f = radial_frame(s.P, s.T);
+    GlobalLayer g;
+    g.edges = radial_edges(s.P, s.T, f);
+    g.centre[0] = f.centre.x;
+    g.centre[1] = f.centre.y;
+    g.centre[2] = f.centre.z;
+    g.radius = f.radius;
+    g.amplitude.assign(kGlobalBins, 0.0);
+    for (int k = 0; k < kGlobalBins; ++k) {
+        const double w = g.edges[k + 1] - g.edges[k];
+        g.amplitude[k] = (k % 2 ? -0.9 : 0.9) / (1 + 6 * g.edges[k + 1] / w);  // |slope| <= 0.9
+    }
+    std::vector<double> x = m.positions;
+    displace(s, x, g, false);
+    const double steepest = largest_fold_slope(s, m.positions, g);
+    EXPECT_GT(steepest, 0.6);
+    EXPECT_LT(steepest, 0.9);
+    EXPECT_LT(psnr(m, x.data()), 80.0);  // a displacement far above what rounding leaves
+    displace(s, x, g, true);
+    EXPECT_GE(psnr(m, x.data()), 180.0);
+}
+
+TEST(GlobalLayer, DemoModelRecoversBothLayers) {
+    // The demo model (make demo: bumpy_sphere(6, 20), seed 2026) had steep
+    // global profiles: its offset slope reached 3.98, so the map folded and
+    // recover stopped at 70.8 dB. Within the fold bound it is undone too.
+    const Mesh m = fixtures::bumpy_sphere(6, 20);
+    EmbedOptions o;
+    o.seed = 2026;
+    o.bits = "101100111000";
+    const EmbedResult r = embed(m, o);
+    ASSERT_TRUE(r.record.global.present());
+    EXPECT_GE(r.psnr, 70.0);
+    EXPECT_LE(largest_fold_slope(build_surface(m), m.positions, r.record.global), tuning::kGlobalMaxSlope);
+    Mesh w = m;
+    w.positions = r.positions;
+    const RecoverResult back = recover(w, r.record);
+    EXPECT_TRUE(back.report.detected);
+    EXPECT_EQ(back.report.global_carriers_correct, r.record.global.carriers());
+    EXPECT_GE(psnr(m, back.positions.data()), 90.0);
 }
