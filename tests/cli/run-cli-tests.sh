@@ -57,10 +57,14 @@ expect_exit 0 "detect kitten" -- "$MM" detect "$T/k.obj" --record "$T/k.json"
 grep -q "re-posed" "$T/out" && bad "the marked file reads as a re-posed copy: $(cat "$T/out")" || ok
 # Half the marked kitten stretched by 25 % along x, in the file's vertex order:
 # a deformed copy whose windows there changed their shape (docs/method.md §5).
-# They are left unread, not misread, and the text says so.
-python3 "$(dirname "$0")/deform_obj.py" "$T/k.obj" "$T/ks.obj" 0.5 1.25
-"$MM" detect "$T/ks.obj" --record "$T/k.json" >"$T/ks.txt" 2>"$T/err"
-"$MM" detect "$T/ks.obj" --record "$T/k.json" --json >"$T/ks.json" 2>"$T/err"
+# They are left unread, not misread, and the text says so. The rule is the
+# patches' and this case was written for their mark alone: marked with both
+# layers the windows are drawn on the globally marked surface, and which of
+# them the stretch reshapes then depends on the global layer's amplitudes.
+expect_exit 0 "patches-only kitten" -- "$MM" embed "$KITTEN" "$T/kp.obj" --record "$T/kp.json" --seed 9 --no-global-layer
+python3 "$(dirname "$0")/deform_obj.py" "$T/kp.obj" "$T/ks.obj" 0.5 1.25
+"$MM" detect "$T/ks.obj" --record "$T/kp.json" >"$T/ks.txt" 2>"$T/err"
+"$MM" detect "$T/ks.obj" --record "$T/kp.json" --json >"$T/ks.json" 2>"$T/err"
 python3 -c "import json; j=json.load(open('$T/ks.json')); assert j['reshaped'] >= 1 and j['carriers_correct'] == j['carriers_read'], j" && ok || bad "stretched copy: $(head -c 300 "$T/ks.json")"
 grep -q "left unread (reshaped by the pose)" "$T/ks.txt" && ok || bad "stretched copy text: $(cat "$T/ks.txt")"
 # The whole kitten a little out of shape (y by 3 %, z by -3 %) and its top fifth

@@ -230,9 +230,11 @@ void expect_crop_reads(const Marked& mk, const double dir[3], double fraction, b
 // from +x, the registration not chosen (the pattern one) locks where the
 // chosen one does not (before: 7 read, 1 wrong, not detected). (One carrier
 // fewer reads in the first two since windows within 0.7 r of a cut are left
-// unread: 12 and 7 before, all right.)
+// unread: 12 and 7 before, all right.) The patches' mark alone, as these
+// cases were written for: with both layers the windows are drawn on the
+// globally marked surface and the cuts meet other windows.
 TEST(Corpus, CropKeepsTheLockedRegistration) {
-    Marked mk = mark("classic/correspondence/dragon.obj", 12345);
+    Marked mk = mark("classic/correspondence/dragon.obj", 12345, 0, false);
     struct Cut { double dir[3]; double fraction; bool detected; int min_read; };
     const Cut cuts[3] = {{{0, 1, 0}, 0.1, true, 11}, {{0, 0, 1}, 0.2, false, 6}, {{1, 0, 0}, 0.3, true, 11}};
     for (const Cut& c : cuts) expect_crop_reads(mk, c.dir, c.fraction, c.detected, c.min_read);
