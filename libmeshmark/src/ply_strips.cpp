@@ -193,17 +193,14 @@ bool is_index_list(const Prop& p) {
     return p.list && (p.name == "vertex_indices" || p.name == "vertex_index");
 }
 
-}  // namespace
 
-StripFile read(const std::string& path, std::string bytes, const Limits& limits) {
-    StripFile f;
-    f.path = path;
-    f.bytes = std::move(bytes);
+// The header: the format (into f), the elements with their properties, and
+// where the data starts (data). Counts are checked against the limits.
+std::vector<Elem> read_header(StripFile& f, const Limits& limits, std::size_t& data) {
+    const std::string& path = f.path;
     const std::string& s = f.bytes;
-
-    // ---- header
     std::vector<Elem> elems;
-    std::size_t pos = 0, data = std::string::npos;
+    std::size_t pos = 0;
     int lineno = 0;
     bool have_format = false;
     while (pos < s.size()) {
@@ -256,22 +253,36 @@ StripFile read(const std::string& path, std::string bytes, const Limits& limits)
             }
             elems.back().props.push_back(p);
         } else if (w[0] == "end_header") {
+            if (!have_format) fail(path, "PLY header has no format line");
             data = pos;
-            break;
+            return elems;
         } else {
             bad("unknown keyword '" + guard::printable(w[0].substr(0, 40)) + "'");
         }
     }
-    if (data == std::string::npos) fail(path, "PLY header is truncated (no end_header)");
-    if (!have_format) fail(path, "PLY header has no format line");
+    fail(path, "PLY header is truncated (no end_header)");
+}
 
-    // ---- data
-    Cursor c(f, data);
+// The element data as read: the vertex count, each face's index list and
+// its size, each strip's values (-1 restarts) with the element number of each.
+struct RawLists {
     std::uint64_t nv = 0;
-    bool have_vertices = false;
-    std::vector<double> strip_idx, face_idx;  // raw lists, -1 restarts (strips) / list sizes (faces)
-    std::vector<std::size_t> strip_elem;      // element number of each strip value, for messages
+    std::vector<double> strip_idx, face_idx;
+    std::vector<std::size_t> strip_elem;
     std::vector<std::uint32_t> face_sizes;
+};
+
+// The data of every element: the vertices' positions and where each
+// coordinate is stored into f, the face and strip lists into raw.
+void read_data(StripFile& f, const std::vector<Elem>& elems, std::size_t data, const Limits& limits, RawLists& raw) {
+    const std::string& path = f.path;
+    Cursor c(f, data);
+    bool have_vertices = false;
+    std::uint64_t& nv = raw.nv;
+    std::vector<double>& strip_idx = raw.strip_idx;
+    std::vector<double>& face_idx = raw.face_idx;
+    std::vector<std::size_t>& strip_elem = raw.strip_elem;
+    std::vector<std::uint32_t>& face_sizes = raw.face_sizes;
     for (const Elem& el : elems) {
         const bool vertex = el.name == "vertex", strips = el.name == "tristrips", faces = el.name == "face";
         int xyz_prop[3] = {-1, -1, -1};
@@ -360,39 +371,50 @@ StripFile read(const std::string& path, std::string bytes, const Limits& limits)
     if (!have_vertices) fail(path, "PLY header declares no vertex element");
     if (nv == 0) fail(path, "no vertices");
     if (nv > std::numeric_limits<std::uint32_t>::max()) fail(path, "too many vertices");
+}
 
-    // ---- faces: fan-triangulated polygons
-    auto check = [&](double v, const std::string& where) {
-        if (v < 0 || v >= static_cast<double>(nv))
-            fail(path, where + " refers to vertex " + std::to_string(static_cast<long long>(v)) + ", out of range (" +
-                           std::to_string(nv) + " vertices)");
-        return static_cast<std::uint32_t>(v);
-    };
+// A list value as a vertex index, refused where out of range.
+std::uint32_t vertex_index(const std::string& path, double v, std::uint64_t nv, const std::string& where) {
+    if (v < 0 || v >= static_cast<double>(nv))
+        fail(path, where + " refers to vertex " + std::to_string(static_cast<long long>(v)) + ", out of range (" +
+                       std::to_string(nv) + " vertices)");
+    return static_cast<std::uint32_t>(v);
+}
+
+// The faces, fan-triangulated.
+void triangulate_faces(StripFile& f, const RawLists& raw, const Limits& limits) {
+    const std::string& path = f.path;
     std::size_t at = 0;
-    for (std::size_t q = 0; q < face_sizes.size(); ++q) {
-        const std::uint32_t n = face_sizes[q];
+    for (std::size_t q = 0; q < raw.face_sizes.size(); ++q) {
+        const std::uint32_t n = raw.face_sizes[q];
         if (n < 3) fail(path, "face " + std::to_string(q) + " has fewer than 3 vertices");
         const std::string where = "face " + std::to_string(q);
-        std::uint32_t v0 = check(face_idx[at], where);
+        std::uint32_t v0 = vertex_index(path, raw.face_idx[at], raw.nv, where);
         for (std::uint32_t k = 1; k + 1 < n; ++k) {
-            f.triangles.insert(f.triangles.end(), {v0, check(face_idx[at + k], where), check(face_idx[at + k + 1], where)});
+            const std::uint32_t b = vertex_index(path, raw.face_idx[at + k], raw.nv, where);
+            const std::uint32_t c = vertex_index(path, raw.face_idx[at + k + 1], raw.nv, where);
+            f.triangles.insert(f.triangles.end(), {v0, b, c});
             guard::at_most(f.triangles.size() / 3, limits.max_faces, "max_faces", path + ": the triangle count");
         }
         at += n;
     }
+}
 
-    // ---- strips
+// The triangle strips, each element's list a strip of its own (restarts at
+// -1), odd triangles wound the other way; degenerate ones counted.
+void triangulate_strips(StripFile& f, const RawLists& raw) {
+    const std::string& path = f.path;
     std::uint32_t s0 = 0, s1 = 0;
     std::size_t in_strip = 0, entry = 0, last_elem = static_cast<std::size_t>(-1);
-    for (std::size_t k = 0; k < strip_idx.size(); ++k) {
-        if (strip_elem[k] != last_elem) { last_elem = strip_elem[k]; entry = 0; }
-        const double v = strip_idx[k];
+    for (std::size_t k = 0; k < raw.strip_idx.size(); ++k) {
+        if (raw.strip_elem[k] != last_elem) { last_elem = raw.strip_elem[k]; entry = 0; }
+        const double v = raw.strip_idx[k];
         if (v == -1) {
             in_strip = 0;
             ++entry;
             continue;
         }
-        const std::uint32_t i = check(v, "tristrips " + std::to_string(strip_elem[k]) + ", entry " + std::to_string(entry));
+        const std::uint32_t i = vertex_index(path, v, raw.nv, "tristrips " + std::to_string(raw.strip_elem[k]) + ", entry " + std::to_string(entry));
         ++entry;
         if (in_strip == 0) ++f.strips;
         if (in_strip >= 2) {
@@ -405,6 +427,20 @@ StripFile read(const std::string& path, std::string bytes, const Limits& limits)
         s1 = i;
         ++in_strip;
     }
+}
+
+}  // namespace
+
+StripFile read(const std::string& path, std::string bytes, const Limits& limits) {
+    StripFile f;
+    f.path = path;
+    f.bytes = std::move(bytes);
+    std::size_t data = 0;
+    const std::vector<Elem> elems = read_header(f, limits, data);
+    RawLists raw;
+    read_data(f, elems, data, limits, raw);
+    triangulate_faces(f, raw, limits);
+    triangulate_strips(f, raw);
     if (f.triangles.empty()) fail(path, "no faces (the triangle strips hold no non-degenerate triangle)");
     guard::at_most(f.triangles.size() / 3, limits.max_faces, "max_faces", path + ": the triangle count");
     return f;

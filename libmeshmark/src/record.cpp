@@ -239,9 +239,10 @@ const json& object_section(const json& j, const char* key) {
     if (!s.is_object()) bad_record(std::string("'") + key + "' is not an object");
     return s;
 }
-}  // namespace
 
-Record Record::from_json(const std::string& text) {
+// The record's JSON parsed and checked: the format, a version this library
+// reads (version) and the checksum over the rest (the body without it).
+json checked_record_json(const std::string& text, int& version, json& body) {
     const Limits limits = current_limits();
     guard::json_text(text, limits.max_record_bytes, "max_record_bytes", limits.max_json_depth, "record",
                      Status::invalid_record);
@@ -255,7 +256,7 @@ Record Record::from_json(const std::string& text) {
     auto fmt = j.find("format");
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
-    int version = get<int>(j, "format_version", "the record");
+    version = get<int>(j, "format_version", "the record");
     if (version != 4 && version != 5)
         bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 4 and 5" +
                    (version >= 1 && version <= 3 ? "; versions 1 to 3 came from development builds before 0.1.0: embed again)"
@@ -263,36 +264,41 @@ Record Record::from_json(const std::string& text) {
     auto cs = j.find("checksum");
     if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
     std::string claimed = cs->get<std::string>();
-    json body = j;
+    body = j;
     body.erase("checksum");
     std::string computed = "crc32:" + hex32(detail::crc32(body.dump()));
     if (claimed != computed)
         bad_record("checksum mismatch (the file says " + claimed + ", its content gives " + computed +
                    "): the record is damaged or was edited");
+    return j;
+}
 
-    Record r;
-    r.format_version = version;
-    read_signature(body, r);
+// The embedding's parameters (alpha_detect is not read: the decision's
+// threshold is the detector's, so a record cannot choose it).
+void read_params(const json& j, Params& params) {
     const json& p = object_section(j, "params");
-    r.params.sigma = get_num(p, "sigma", "params");
-    r.params.growing_fraction = get_num(p, "growing_fraction", "params");
-    r.params.min_patch = get_num(p, "min_patch", "params");
-    r.params.h = get_num(p, "h", "params");
-    r.params.alpha = get_num(p, "alpha", "params");
-    r.params.beta = get_num(p, "beta", "params");
-    r.params.max_iterations = static_cast<int>(get_num(p, "max_iterations", "params"));
-    r.params.min_psnr = get_num(p, "min_psnr", "params");
-    // alpha_detect is not read: the decision's threshold is the detector's
-    // (DetectOptions), so a record cannot choose it.
+    params.sigma = get_num(p, "sigma", "params");
+    params.growing_fraction = get_num(p, "growing_fraction", "params");
+    params.min_patch = get_num(p, "min_patch", "params");
+    params.h = get_num(p, "h", "params");
+    params.alpha = get_num(p, "alpha", "params");
+    params.beta = get_num(p, "beta", "params");
+    params.max_iterations = static_cast<int>(get_num(p, "max_iterations", "params"));
+    params.min_psnr = get_num(p, "min_psnr", "params");
     // Optional (records before 2026-12-15 lack it; they were embedded jointly).
-    r.params.deformation = Deformation::joint;
+    params.deformation = Deformation::joint;
     if (p.contains("deformation")) {
         const std::string d = get<std::string>(p, "deformation", "params");
-        if (d == "superposed") r.params.deformation = Deformation::superposed;
+        if (d == "superposed") params.deformation = Deformation::superposed;
         else if (d != "joint") bad_record("params.deformation must be \"superposed\" or \"joint\", not \"" + d + "\"");
     }
-    if (!(r.params.sigma > 0) || !(r.params.h > 0) || !(r.params.growing_fraction > 0 && r.params.growing_fraction <= 1))
+    if (!(params.sigma > 0) || !(params.h > 0) || !(params.growing_fraction > 0 && params.growing_fraction <= 1))
         bad_record("parameters out of range");
+}
+
+// The payload, the keyed mask, the seed and (format_version 5) the parity
+// checks the carriers beyond one per payload bit carry (docs/method.md §6).
+void read_payload(const json& j, int version, Record& r) {
     r.bits = get<std::string>(j, "bits", "the record");
     r.mask = get<std::string>(j, "mask", "the record");
     try {
@@ -305,8 +311,6 @@ Record Record::from_json(const std::string& text) {
     for (char c : r.bits + r.mask)
         if (c != '0' && c != '1') bad_record("bits and mask must be strings of '0' and '1'");
     if (r.bits.empty()) bad_record("no bits");
-    // Parity checks (format_version 5, docs/method.md §6): the carriers
-    // beyond one per payload bit carry them.
     auto par = j.find("parity");
     if (version == 4 && par != j.end()) bad_record("'parity' needs format_version 5");
     if (version == 5) {
@@ -328,8 +332,10 @@ Record Record::from_json(const std::string& text) {
             r.parity.push_back(text);
         }
     }
-    const std::string code = r.codeword();
+}
 
+// The anchors, the original's reference figures and its mesh counts.
+void read_reference(const json& j, Record& r) {
     const json& a = section(j, "anchors");
     if (!a.is_array() || a.size() != 3) bad_record("'anchors' must be an array of 3 indices");
     for (int k = 0; k < 3; ++k) {
@@ -351,6 +357,94 @@ Record Record::from_json(const std::string& text) {
     // vertex count, which the vertex-order hints' indices refer to.
     if (mesh.contains("welded_vertices")) r.welded_vertex_count = get<std::size_t>(mesh, "welded_vertices", "mesh");
     r.psnr = get_num(j, "psnr", "the record");
+}
+
+// A window's shape (docs/method.md §5, "a window's shape").
+void read_shape(const json& q, const std::string& where, RecordPatch& rp) {
+    const json& sh = section(q, "shape");
+    if (!sh.is_object()) bad_record(where + ": 'shape' must be an object");
+    auto hops = sh.find("hops");
+    auto count = sh.find("count");
+    auto sums = sh.find("sums");
+    if (hops == sh.end() || !hops->is_number_integer() || hops->get<long long>() < 1 || hops->get<long long>() > 64)
+        bad_record(where + ": shape 'hops' must be an integer from 1 to 64");
+    if (count == sh.end() || !count->is_number_integer() || count->get<long long>() < 2 ||
+        count->get<long long>() > 0xffffffffLL)
+        bad_record(where + ": shape 'count' must be a vertex count of at least 2");
+    if (sums == sh.end() || !sums->is_array() || sums->size() != RecordPatch::kShapeSums)
+        bad_record(where + ": shape 'sums' must hold " + std::to_string(RecordPatch::kShapeSums) + " numbers");
+    for (int k = 0; k < RecordPatch::kShapeSums; ++k) {
+        if (!(*sums)[k].is_number() || !std::isfinite((*sums)[k].get<double>()))
+            bad_record(where + ": shape 'sums' must hold finite numbers");
+        rp.shape_sums[k] = (*sums)[k].get<double>();
+    }
+    rp.shape_hops = static_cast<int>(hops->get<long long>());
+    rp.shape_count = static_cast<long>(count->get<long long>());
+}
+
+// Patch i of the record, checked against the code (r's bits, parity and mask).
+RecordPatch read_patch(const json& q, std::size_t i, const Record& r, const std::string& code) {
+    std::string where = "patch " + std::to_string(i);
+    if (!q.is_object()) bad_record(where + " is not an object");
+    RecordPatch rp;
+    rp.salient = get_num(q, "salient", where.c_str());
+    rp.salient_marked = get_num(q, "salient_marked", where.c_str());
+    rp.gain = get_num(q, "gain", where.c_str());
+    rp.area = get_num(q, "area", where.c_str());
+    const json& d = section(q, "dist");
+    if (!d.is_array() || d.size() != 3) bad_record(where + ": 'dist' must hold 3 numbers");
+    for (int k = 0; k < 3; ++k) {
+        if (!d[k].is_number()) bad_record(where + ": 'dist' must hold 3 numbers");
+        rp.dist[k] = dec(d[k].get<double>());
+    }
+    const json& c = section(q, "centre");
+    if (!c.is_array() || c.size() != 3) bad_record(where + ": 'centre' must hold 3 numbers");
+    for (int k = 0; k < 3; ++k) {
+        if (!c[k].is_number() || !std::isfinite(c[k].get<double>())) bad_record(where + ": 'centre' must hold 3 finite numbers");
+        rp.centre[k] = c[k].get<double>();
+    }
+    rp.radius = get_num(q, "radius", where.c_str());
+    if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
+    rp.window_area = get_num(q, "window_area", where.c_str());
+    if (!(rp.window_area > 0)) bad_record(where + ": window_area must be positive");
+    if (q.contains("boundary_clearance")) {  // optional: written since 2026-12-15
+        rp.boundary_clearance = get_num(q, "boundary_clearance", where.c_str());
+        if (!(rp.boundary_clearance >= 0 && rp.boundary_clearance <= 1))
+            bad_record(where + ": boundary_clearance must be between 0 and 1");
+    }
+    if (q.contains("shape")) read_shape(q, where, rp);  // optional: written since 2026-12-15
+    auto cv = q.find("centre_vertex");
+    if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
+        bad_record(where + ": 'centre_vertex' must be a vertex index or -1");
+    rp.centre_vertex = static_cast<long>(cv->get<long long>());
+    rp.embedded = get<int>(q, "embedded", where.c_str());
+    if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
+    if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
+    auto pb = q.find("payload_bit");
+    if (pb == q.end() || !pb->is_number_integer() || pb->get<long long>() < 0 ||
+        pb->get<long long>() >= static_cast<long long>(code.size()))
+        bad_record(where + ": 'payload_bit' must index the " + (r.parity.empty() ? "payload" : "payload and its parity checks") +
+                   " (0 to " + std::to_string(code.size() - 1) + ")");
+    rp.payload_bit = static_cast<int>(pb->get<long long>());
+    int expect = (code[rp.payload_bit] - '0') ^ (r.mask[i] - '0');
+    if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with the code bit xor mask");
+    return rp;
+}
+
+}  // namespace
+
+Record Record::from_json(const std::string& text) {
+    const Limits limits = current_limits();
+    int version = 0;
+    json body;
+    const json j = checked_record_json(text, version, body);
+    Record r;
+    r.format_version = version;
+    read_signature(body, r);
+    read_params(j, r.params);
+    read_payload(j, version, r);
+    const std::string code = r.codeword();
+    read_reference(j, r);
     const json& ps = section(j, "patches");
     if (!ps.is_array()) bad_record("'patches' is not an array");
     guard::at_most(ps.size(), limits.max_record_patches, "max_record_patches", "record: its patch count",
@@ -361,73 +455,9 @@ Record Record::from_json(const std::string& text) {
         bad_record("has a mask of " + std::to_string(r.mask.size()) + " for " + std::to_string(ps.size()) + " patches");
     std::vector<int> carried(r.bits.size(), 0);
     for (std::size_t i = 0; i < ps.size(); ++i) {
-        const json& q = ps[i];
-        std::string where = "patch " + std::to_string(i);
-        if (!q.is_object()) bad_record(where + " is not an object");
-        RecordPatch rp;
-        rp.salient = get_num(q, "salient", where.c_str());
-        rp.salient_marked = get_num(q, "salient_marked", where.c_str());
-        rp.gain = get_num(q, "gain", where.c_str());
-        rp.area = get_num(q, "area", where.c_str());
-        const json& d = section(q, "dist");
-        if (!d.is_array() || d.size() != 3) bad_record(where + ": 'dist' must hold 3 numbers");
-        for (int k = 0; k < 3; ++k) {
-            if (!d[k].is_number()) bad_record(where + ": 'dist' must hold 3 numbers");
-            rp.dist[k] = dec(d[k].get<double>());
-        }
-        const json& c = section(q, "centre");
-        if (!c.is_array() || c.size() != 3) bad_record(where + ": 'centre' must hold 3 numbers");
-        for (int k = 0; k < 3; ++k) {
-            if (!c[k].is_number() || !std::isfinite(c[k].get<double>())) bad_record(where + ": 'centre' must hold 3 finite numbers");
-            rp.centre[k] = c[k].get<double>();
-        }
-        rp.radius = get_num(q, "radius", where.c_str());
-        if (!(rp.radius > 0)) bad_record(where + ": radius must be positive");
-        rp.window_area = get_num(q, "window_area", where.c_str());
-        if (!(rp.window_area > 0)) bad_record(where + ": window_area must be positive");
-        if (q.contains("boundary_clearance")) {  // optional: written since 2026-12-15
-            rp.boundary_clearance = get_num(q, "boundary_clearance", where.c_str());
-            if (!(rp.boundary_clearance >= 0 && rp.boundary_clearance <= 1))
-                bad_record(where + ": boundary_clearance must be between 0 and 1");
-        }
-        if (q.contains("shape")) {  // optional: written since 2026-12-15
-            const json& sh = section(q, "shape");
-            if (!sh.is_object()) bad_record(where + ": 'shape' must be an object");
-            auto hops = sh.find("hops");
-            auto count = sh.find("count");
-            auto sums = sh.find("sums");
-            if (hops == sh.end() || !hops->is_number_integer() || hops->get<long long>() < 1 || hops->get<long long>() > 64)
-                bad_record(where + ": shape 'hops' must be an integer from 1 to 64");
-            if (count == sh.end() || !count->is_number_integer() || count->get<long long>() < 2 ||
-                count->get<long long>() > 0xffffffffLL)
-                bad_record(where + ": shape 'count' must be a vertex count of at least 2");
-            if (sums == sh.end() || !sums->is_array() || sums->size() != RecordPatch::kShapeSums)
-                bad_record(where + ": shape 'sums' must hold " + std::to_string(RecordPatch::kShapeSums) + " numbers");
-            for (int k = 0; k < RecordPatch::kShapeSums; ++k) {
-                if (!(*sums)[k].is_number() || !std::isfinite((*sums)[k].get<double>()))
-                    bad_record(where + ": shape 'sums' must hold finite numbers");
-                rp.shape_sums[k] = (*sums)[k].get<double>();
-            }
-            rp.shape_hops = static_cast<int>(hops->get<long long>());
-            rp.shape_count = static_cast<long>(count->get<long long>());
-        }
-        auto cv = q.find("centre_vertex");
-        if (cv == q.end() || !cv->is_number_integer() || cv->get<long long>() < -1 || cv->get<long long>() > 0xffffffffLL)
-            bad_record(where + ": 'centre_vertex' must be a vertex index or -1");
-        rp.centre_vertex = static_cast<long>(cv->get<long long>());
-        rp.embedded = get<int>(q, "embedded", where.c_str());
-        if (rp.embedded != 0 && rp.embedded != 1) bad_record(where + ": 'embedded' must be 0 or 1");
-        if (!(rp.salient > 0)) bad_record(where + ": salient value must be positive");
-        auto pb = q.find("payload_bit");
-        if (pb == q.end() || !pb->is_number_integer() || pb->get<long long>() < 0 ||
-            pb->get<long long>() >= static_cast<long long>(code.size()))
-            bad_record(where + ": 'payload_bit' must index the " + (r.parity.empty() ? "payload" : "payload and its parity checks") +
-                       " (0 to " + std::to_string(code.size() - 1) + ")");
-        rp.payload_bit = static_cast<int>(pb->get<long long>());
-        if (rp.payload_bit < static_cast<int>(r.bits.size())) ++carried[rp.payload_bit];
-        int expect = (code[rp.payload_bit] - '0') ^ (r.mask[i] - '0');
-        if (expect != rp.embedded) bad_record(where + ": 'embedded' disagrees with the code bit xor mask");
-        r.patches.push_back(rp);
+        r.patches.push_back(read_patch(ps[i], i, r, code));
+        const int b = r.patches.back().payload_bit;
+        if (b < static_cast<int>(r.bits.size())) ++carried[b];
     }
     for (std::size_t b = 0; b < carried.size(); ++b)
         if (!carried[b]) bad_record("payload bit " + std::to_string(b) + " has no patch carrying it");

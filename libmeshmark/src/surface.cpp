@@ -42,17 +42,12 @@ void counting_pass(std::vector<std::uint32_t>& order, const std::vector<std::uin
     for (std::uint32_t i : order) tmp[start[key[i]]++] = i;
     order.swap(tmp);
 }
-}  // namespace
-
-Surface build_surface(const MeshView& mesh) {
+// Refuses a mesh the surface cannot be built from, naming the first bad element.
+void check_input(const MeshView& mesh) {
     if (mesh.vertex_count == 0) bad_mesh("mesh has no vertices");
     if (mesh.face_count == 0) bad_mesh("mesh has no triangles");
     if (!mesh.positions || !mesh.faces) bad_mesh("mesh arrays are null");
     if (mesh.vertex_count >= 0xffffffffu) bad_mesh("mesh has too many vertices");
-
-    Surface s;
-    s.input_vertex_count = mesh.vertex_count;
-    s.input_face_count = mesh.face_count;
     const std::size_t nv = mesh.vertex_count;
     for (std::size_t i = 0; i < nv * 3; ++i) {
         if (!std::isfinite(mesh.positions[i])) {
@@ -73,17 +68,16 @@ Surface build_surface(const MeshView& mesh) {
             }
         }
     }
+}
 
-    // Vertices at one position become one, numbered in input order.
+// Vertices at one position become one, numbered in input order; faces with a
+// repeated welded index are dropped.
+void weld_faces(const MeshView& mesh, Surface& s) {
     const double* p = mesh.positions;
-    Weld weld = weld_exact(p, nv);
+    Weld weld = weld_exact(p, mesh.vertex_count);
     s.welded_of_input = std::move(weld.welded_of);
     s.P.reserve(weld.first_of.size());
     for (std::uint32_t r : weld.first_of) s.P.emplace_back(p[3 * r], p[3 * r + 1], p[3 * r + 2]);
-
-    // Faces: drop degenerate (repeated welded index) and duplicate ones.
-    std::vector<std::array<std::uint32_t, 3>> keys;
-    keys.reserve(mesh.face_count);
     s.T.reserve(mesh.face_count);
     for (std::size_t f = 0; f < mesh.face_count; ++f) {
         std::array<std::uint32_t, 3> t = {s.welded_of_input[mesh.faces[3 * f]],
@@ -95,97 +89,95 @@ Surface build_surface(const MeshView& mesh) {
         }
         s.T.push_back(t);
     }
-    {
-        std::vector<std::uint32_t> fo(s.T.size());
-        std::iota(fo.begin(), fo.end(), 0u);
-        std::vector<std::array<std::uint32_t, 3>> sorted(s.T.size());
-        for (std::size_t f = 0; f < s.T.size(); ++f) {
-            sorted[f] = s.T[f];
-            std::sort(sorted[f].begin(), sorted[f].end());
-        }
-        // fo: faces by their sorted corners, then by position (three stable
-        // counting passes, last corner first).
-        {
-            std::vector<std::uint32_t> key(s.T.size()), tmp;
-            for (int c = 2; c >= 0; --c) {
-                for (std::size_t f = 0; f < s.T.size(); ++f) key[f] = sorted[f][c];
-                counting_pass(fo, key, s.P.size(), tmp);
-            }
-        }
-        // Of a run of duplicates one is kept. Which one must not depend on the
-        // order of the faces (a reordered copy of a scan must give the same
-        // surface), and the kept winding enters the vertex normals: the
-        // majority winding; on a tie, the winding its neighbours (faces that
-        // are not duplicated) agree with across its edges; on a tie again,
-        // the face is kept without a normal contribution.
-        auto even = [](const std::array<std::uint32_t, 3>& t) {  // winding class of a triangle
-            std::array<std::uint32_t, 3> r = t;
-            while (r[0] != std::min({t[0], t[1], t[2]})) r = {r[1], r[2], r[0]};
-            return r[1] < r[2];
-        };
-        std::vector<std::uint8_t> keep(s.T.size(), 1), flat(s.T.size(), 0);
-        std::vector<std::uint8_t> duplicated(s.T.size(), 0);
-        for (std::size_t i = 1; i < fo.size(); ++i)
-            if (sorted[fo[i]] == sorted[fo[i - 1]]) duplicated[fo[i]] = duplicated[fo[i - 1]] = 1;
-        const bool any_duplicate = std::find(duplicated.begin(), duplicated.end(), 1) != duplicated.end();
-        std::vector<std::uint64_t> directed;  // half-edges of the faces that are not duplicated (only needed if any is)
-        for (std::size_t f = 0; any_duplicate && f < s.T.size(); ++f)
-            if (!duplicated[f])
-                for (int k = 0; k < 3; ++k)
-                    directed.push_back(std::uint64_t(s.T[f][k]) << 32 | s.T[f][(k + 1) % 3]);
-        std::sort(directed.begin(), directed.end());
-        auto count_he = [&](std::uint32_t a, std::uint32_t b) {
-            std::uint64_t key = std::uint64_t(a) << 32 | b;
-            auto r = std::equal_range(directed.begin(), directed.end(), key);
-            return static_cast<long>(r.second - r.first);
-        };
-        for (std::size_t i = 0; i < fo.size();) {
-            std::size_t j = i + 1;
-            while (j < fo.size() && sorted[fo[j]] == sorted[fo[i]]) ++j;
-            if (j - i > 1) {
-                long ne = 0, no = 0;
-                std::uint32_t first_even = 0xffffffffu, first_odd = 0xffffffffu;  // lowest input position of each
-                for (std::size_t q = i; q < j; ++q) {
-                    std::uint32_t f = fo[q];  // ascending within the run
-                    if (even(s.T[f])) { ++ne; if (first_even == 0xffffffffu) first_even = f; }
-                    else { ++no; if (first_odd == 0xffffffffu) first_odd = f; }
-                }
-                int choice = ne > no ? 1 : no > ne ? -1 : 0;
-                if (choice == 0) {
-                    // neighbours' vote for the even winding: an edge a->b of it agrees with a face holding b->a
-                    const auto& t = s.T[first_even];
-                    long vote = 0;
-                    for (int k = 0; k < 3; ++k) {
-                        std::uint32_t a = t[k], b = t[(k + 1) % 3];
-                        vote += count_he(b, a) - count_he(a, b);
-                    }
-                    choice = vote > 0 ? 1 : vote < 0 ? -1 : 0;
-                }
-                std::uint32_t kept = choice >= 0 ? first_even : first_odd;
-                for (std::size_t q = i; q < j; ++q)
-                    if (fo[q] != kept) keep[fo[q]] = 0;
-                if (choice == 0) flat[kept] = 1;
-            }
-            i = j;
-        }
-        std::vector<std::array<std::uint32_t, 3>> T2;
-        T2.reserve(s.T.size());
-        for (std::size_t f = 0; f < s.T.size(); ++f) {
-            if (keep[f]) { T2.push_back(s.T[f]); s.unoriented.push_back(flat[f]); }
-            else ++s.dropped_duplicate;
-        }
-        s.T.swap(T2);
+}
+
+// Of a run of duplicate faces one is kept. Which one must not depend on the
+// order of the faces (a reordered copy of a scan must give the same
+// surface), and the kept winding enters the vertex normals: the majority
+// winding; on a tie, the winding its neighbours (faces that are not
+// duplicated) agree with across its edges; on a tie again, the face is kept
+// without a normal contribution (Surface::unoriented).
+void drop_duplicate_faces(Surface& s) {
+    std::vector<std::uint32_t> fo(s.T.size());
+    std::iota(fo.begin(), fo.end(), 0u);
+    std::vector<std::array<std::uint32_t, 3>> sorted(s.T.size());
+    for (std::size_t f = 0; f < s.T.size(); ++f) {
+        sorted[f] = s.T[f];
+        std::sort(sorted[f].begin(), sorted[f].end());
     }
-    if (s.T.empty()) bad_mesh("mesh has no non-degenerate triangles");
-    check_vertex_faces(s.T, s.P.size());
+    // fo: faces by their sorted corners, then by position (three stable
+    // counting passes, last corner first).
+    {
+        std::vector<std::uint32_t> key(s.T.size()), tmp;
+        for (int c = 2; c >= 0; --c) {
+            for (std::size_t f = 0; f < s.T.size(); ++f) key[f] = sorted[f][c];
+            counting_pass(fo, key, s.P.size(), tmp);
+        }
+    }
+    auto even = [](const std::array<std::uint32_t, 3>& t) {  // winding class of a triangle
+        std::array<std::uint32_t, 3> r = t;
+        while (r[0] != std::min({t[0], t[1], t[2]})) r = {r[1], r[2], r[0]};
+        return r[1] < r[2];
+    };
+    std::vector<std::uint8_t> keep(s.T.size(), 1), flat(s.T.size(), 0);
+    std::vector<std::uint8_t> duplicated(s.T.size(), 0);
+    for (std::size_t i = 1; i < fo.size(); ++i)
+        if (sorted[fo[i]] == sorted[fo[i - 1]]) duplicated[fo[i]] = duplicated[fo[i - 1]] = 1;
+    const bool any_duplicate = std::find(duplicated.begin(), duplicated.end(), 1) != duplicated.end();
+    std::vector<std::uint64_t> directed;  // half-edges of the faces that are not duplicated (only needed if any is)
+    for (std::size_t f = 0; any_duplicate && f < s.T.size(); ++f)
+        if (!duplicated[f])
+            for (int k = 0; k < 3; ++k)
+                directed.push_back(std::uint64_t(s.T[f][k]) << 32 | s.T[f][(k + 1) % 3]);
+    std::sort(directed.begin(), directed.end());
+    auto count_he = [&](std::uint32_t a, std::uint32_t b) {
+        std::uint64_t key = std::uint64_t(a) << 32 | b;
+        auto r = std::equal_range(directed.begin(), directed.end(), key);
+        return static_cast<long>(r.second - r.first);
+    };
+    for (std::size_t i = 0; i < fo.size();) {
+        std::size_t j = i + 1;
+        while (j < fo.size() && sorted[fo[j]] == sorted[fo[i]]) ++j;
+        if (j - i > 1) {
+            long ne = 0, no = 0;
+            std::uint32_t first_even = 0xffffffffu, first_odd = 0xffffffffu;  // lowest input position of each
+            for (std::size_t q = i; q < j; ++q) {
+                std::uint32_t f = fo[q];  // ascending within the run
+                if (even(s.T[f])) { ++ne; if (first_even == 0xffffffffu) first_even = f; }
+                else { ++no; if (first_odd == 0xffffffffu) first_odd = f; }
+            }
+            int choice = ne > no ? 1 : no > ne ? -1 : 0;
+            if (choice == 0) {
+                // neighbours' vote for the even winding: an edge a->b of it agrees with a face holding b->a
+                const auto& t = s.T[first_even];
+                long vote = 0;
+                for (int k = 0; k < 3; ++k) {
+                    std::uint32_t a = t[k], b = t[(k + 1) % 3];
+                    vote += count_he(b, a) - count_he(a, b);
+                }
+                choice = vote > 0 ? 1 : vote < 0 ? -1 : 0;
+            }
+            std::uint32_t kept = choice >= 0 ? first_even : first_odd;
+            for (std::size_t q = i; q < j; ++q)
+                if (fo[q] != kept) keep[fo[q]] = 0;
+            if (choice == 0) flat[kept] = 1;
+        }
+        i = j;
+    }
+    std::vector<std::array<std::uint32_t, 3>> T2;
+    T2.reserve(s.T.size());
+    for (std::size_t f = 0; f < s.T.size(); ++f) {
+        if (keep[f]) { T2.push_back(s.T[f]); s.unoriented.push_back(flat[f]); }
+        else ++s.dropped_duplicate;
+    }
+    s.T.swap(T2);
+}
 
+// The undirected edges with face counts: the faces' sides as (lower, higher)
+// vertex, in lexicographic order (two stable counting passes); boundary and
+// non-manifold edges counted, boundary vertices marked.
+void build_edges(Surface& s) {
     const std::size_t n = s.P.size();
-    s.used.assign(n, 0);
-    for (auto& t : s.T) s.used[t[0]] = s.used[t[1]] = s.used[t[2]] = 1;
-    for (std::size_t i = 0; i < n; ++i) s.unreferenced += s.used[i] ? 0 : 1;
-
-    // Edges with face counts: the faces' sides as (lower, higher) vertex,
-    // in lexicographic order (two stable counting passes).
     std::vector<std::uint32_t> he_lo, he_hi;
     he_lo.reserve(s.T.size() * 3);
     he_hi.reserve(s.T.size() * 3);
@@ -217,7 +209,12 @@ Surface build_surface(const MeshView& mesh) {
         s.edges.push_back({a, b});
         i = j;
     }
-    // CSR adjacency from edges.
+}
+
+// The CSR vertex adjacency from the edges, each vertex's neighbours sorted
+// by index.
+void build_adjacency(Surface& s) {
+    const std::size_t n = s.P.size();
     s.adj_start.assign(n + 1, 0);
     for (auto& e : s.edges) { ++s.adj_start[e[0] + 1]; ++s.adj_start[e[1] + 1]; }
     for (std::size_t i = 0; i < n; ++i) s.adj_start[i + 1] += s.adj_start[i];
@@ -242,6 +239,10 @@ Surface build_surface(const MeshView& mesh) {
             s.edge_of_adj[q] = ed;
         }
     }
+}
+
+// Per face, the edge index of the side opposite each corner.
+void build_face_edges(Surface& s) {
     s.face_edges.resize(s.T.size());
     for (std::size_t f = 0; f < s.T.size(); ++f)
         for (int k = 0; k < 3; ++k) {
@@ -250,7 +251,11 @@ Surface build_surface(const MeshView& mesh) {
             auto it = std::lower_bound(s.adj.begin() + lo, s.adj.begin() + hi, b);
             s.face_edges[f][k] = s.edge_of_adj[static_cast<std::size_t>(it - s.adj.begin())];
         }
-    // Components (over used vertices).
+}
+
+// The connected components over the used vertices.
+void count_components(Surface& s) {
+    const std::size_t n = s.P.size();
     std::vector<std::uint32_t> comp(n, 0xffffffffu), stack;
     for (std::uint32_t v = 0; v < n; ++v) {
         if (!s.used[v] || comp[v] != 0xffffffffu) continue;
@@ -264,6 +269,27 @@ Surface build_surface(const MeshView& mesh) {
                 if (comp[s.adj[k]] == 0xffffffffu) { comp[s.adj[k]] = c; stack.push_back(s.adj[k]); }
         }
     }
+}
+
+}  // namespace
+
+Surface build_surface(const MeshView& mesh) {
+    check_input(mesh);
+    Surface s;
+    s.input_vertex_count = mesh.vertex_count;
+    s.input_face_count = mesh.face_count;
+    weld_faces(mesh, s);
+    drop_duplicate_faces(s);
+    if (s.T.empty()) bad_mesh("mesh has no non-degenerate triangles");
+    check_vertex_faces(s.T, s.P.size());
+    const std::size_t n = s.P.size();
+    s.used.assign(n, 0);
+    for (auto& t : s.T) s.used[t[0]] = s.used[t[1]] = s.used[t[2]] = 1;
+    for (std::size_t i = 0; i < n; ++i) s.unreferenced += s.used[i] ? 0 : 1;
+    build_edges(s);
+    build_adjacency(s);
+    build_face_edges(s);
+    count_components(s);
     return s;
 }
 
