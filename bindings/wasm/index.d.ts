@@ -59,6 +59,8 @@ export interface GlobalLayerReport {
   p_value: number;
   /** The pairs moved as a mark moves them (decided without the key); if not, the decision is the local layer's. */
   intact: boolean;
+  /** Half the L1 distance of the bins' area shares from the original's equal shares (a crop moves it; part of intact). */
+  area_shift: number;
   /** Each global carrier's reading, '?' where it gives no sign. */
   carrier_bits: string;
   carriers: number;

@@ -150,7 +150,7 @@ RadialFrame radial_frame(const std::vector<Vec3>& P, const Triangles& T) {
 }
 
 std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, const RadialFrame& f,
-                              const std::vector<double>& edges) {
+                              const std::vector<double>& edges, std::vector<double>* area_share) {
     const int K = static_cast<int>(edges.size()) - 1;
     // Each edge is a linear ramp of membership kSoftEdge x the narrower of its
     // bins to either side, so that the statistic moves continuously with the
@@ -185,9 +185,12 @@ std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, co
         wr[k] += wt * m * rho;
     };
     int j = 0;  // the bin of the last point: the next one is near it
+    double total = 0;
     for (const auto& t : T) {
         const Vec3 &a = P[t[0]], &b = P[t[1]], &c = P[t[2]];
-        quadrature(a, b, c, triangle_area(a, b, c), cell_for(t), [&](const Vec3& x, double wt) {
+        const double area = triangle_area(a, b, c);
+        total += area;
+        quadrature(a, b, c, area, cell_for(t), [&](const Vec3& x, double wt) {
             const double rho = (x - f.centre).norm() * inv_r;
             j = bin_below(edges, rho, j);
             // A ramp spans at most a quarter of either bin beside its edge, so
@@ -204,6 +207,10 @@ std::vector<double> bin_means(const std::vector<Vec3>& P, const Triangles& T, co
     std::vector<double> mean(K, std::nan(""));
     for (int k = 0; k < K; ++k)
         if (w[k] > 0) mean[k] = wr[k] / w[k];
+    if (area_share) {
+        area_share->assign(K, 0.0);
+        for (int k = 0; k < K && total > 0; ++k) (*area_share)[k] = w[k] / total;
+    }
     return mean;
 }
 
@@ -347,6 +354,30 @@ double largest_fold_slope(const Surface& s, const std::vector<double>& positions
     return largest;
 }
 
+namespace {
+
+// Half the L1 distance between the area shares of runs of kShiftRun bins
+// (and of the area outside the bins) and the equal shares their quantile
+// edges gave the original. The mark and resampling leave it near 0, noise
+// moves area only between neighbouring bins (mostly within a run), and a
+// crop (which moves the centroid and cuts the distribution) moves it far.
+double area_shift(const std::vector<double>& share) {
+    constexpr std::size_t kShiftRun = 8;
+    if (share.empty() || share.size() % kShiftRun != 0) return 1;
+    const double nominal = (kGlobalHighQuantile - kGlobalLowQuantile) / static_cast<double>(share.size());
+    double sum = 0, inside = 0;
+    for (std::size_t k = 0; k < share.size(); k += kShiftRun) {
+        double run = 0;
+        for (std::size_t i = k; i < k + kShiftRun; ++i) run += share[i];
+        sum += std::fabs(run - nominal * kShiftRun);
+        inside += run;
+    }
+    sum += std::fabs((1 - inside) - (1 - (kGlobalHighQuantile - kGlobalLowQuantile)));
+    return 0.5 * sum;
+}
+
+}  // namespace
+
 GlobalReading read_global(const Surface& s, const Record& rec) {
     const GlobalLayer& g = rec.global;
     GlobalReading out;
@@ -355,7 +386,9 @@ GlobalReading read_global(const Surface& s, const Record& rec) {
     out.bits.assign(C, '?');
     out.confidence.assign(C, 0.0);
     if (!(f.radius > 0) || !g.present()) return out;
-    const std::vector<double> d = pair_differences(bin_means(s.P, s.T, f, g.edges), g.stats);
+    std::vector<double> share;
+    const std::vector<double> d = pair_differences(bin_means(s.P, s.T, f, g.edges, &share), g.stats);
+    out.area_shift = area_shift(share);
     const std::string code = rec.codeword();
     for (int j = 0; j < C; ++j) {
         if (!(d[j] != 0) || !std::isfinite(d[j])) continue;  // no area in a bin, or exactly the original's
@@ -370,7 +403,8 @@ GlobalReading read_global(const Surface& s, const Record& rec) {
     for (double x : d) size.push_back(std::isfinite(x) ? std::fabs(x) : std::numeric_limits<double>::infinity());
     std::sort(size.begin(), size.end());
     const double median = size.empty() ? 0.0 : 0.5 * (size[(size.size() - 1) / 2] + size[size.size() / 2]);
-    out.intact = median >= tuning::kGlobalIntactLow * g.target && median <= tuning::kGlobalIntactHigh * g.target;
+    out.intact = median >= tuning::kGlobalIntactLow * g.target && median <= tuning::kGlobalIntactHigh * g.target &&
+                 out.area_shift <= tuning::kGlobalIntactShift;
     return out;
 }
 
@@ -381,6 +415,7 @@ void combine_decision(Report& rep, const GlobalReading& g) {
     rep.global_carriers_read = static_cast<std::size_t>(g.read);
     rep.global_carriers_correct = static_cast<std::size_t>(g.correct);
     rep.global_intact = g.intact;
+    rep.global_area_shift = g.area_shift;
     if (g.intact) rep.p_value = std::min(1.0, 2 * std::min(rep.local_p_value, g.p_value));
 }
 

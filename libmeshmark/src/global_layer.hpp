@@ -32,8 +32,10 @@ RadialFrame radial_frame(const std::vector<Vec3>& P, const std::vector<std::arra
 // Per bin of `edges` (normalised radius): the area-weighted mean normalised
 // radius over the part of the surface in the bin (a triangle is split among
 // bins by a midpoint quadrature fine enough for the narrowest bin it spans).
+// `area_share`, if given, receives each bin's share of the whole surface's area.
 std::vector<double> bin_means(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T,
-                              const RadialFrame& f, const std::vector<double>& edges);
+                              const RadialFrame& f, const std::vector<double>& edges,
+                              std::vector<double>* area_share = nullptr);
 
 // kGlobalBins + 1 edges at equal-area quantiles of the normalised radius.
 std::vector<double> radial_edges(const std::vector<Vec3>& P, const std::vector<std::array<std::uint32_t, 3>>& T,
@@ -73,6 +75,9 @@ struct GlobalReading {
     // crop (the centroid moves) or the unmarked original (no change) is not;
     // it is decided without the key, so the decision may depend on it.
     bool intact = false;
+    // Half the L1 distance of the area shares of runs of bins from the
+    // original's equal shares (0: the same distribution; a crop moves it): part of intact.
+    double area_shift = 1;
 };
 GlobalReading read_global(const Surface& s, const Record& rec);
 

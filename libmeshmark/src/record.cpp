@@ -496,6 +496,7 @@ std::string Report::to_json() const {
     if (global_layer)
         j["global"] = json{{"p_value", global_p_value},
                            {"intact", global_intact},
+                           {"area_shift", global_area_shift},
                            {"carrier_bits", global_carrier_bits},
                            {"carriers", global_carrier_bits.size()},
                            {"carriers_read", global_carriers_read},

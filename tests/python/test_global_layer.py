@@ -38,7 +38,22 @@ def test_resampled_copy_reads_through_the_global_layer(mm, kitten, attack):
     assert r.local_p_value > rec.params.alpha_detect  # the patches alone do not find it
     assert r.global_carriers_correct >= r.global_carriers_read - 1
     assert r.detected and r.bits == BITS and r.ber == 0
+    assert r.global_intact and r.global_area_shift <= 0.02
     assert r.p_value == pytest.approx(min(1.0, 2 * min(r.local_p_value, r.global_p_value)), rel=1e-12)
+
+
+@pytest.mark.parametrize("direction", [3, 4])
+def test_a_crop_is_decided_by_the_patches_alone(mm, kitten, direction):
+    """A 10 % crop moves the area centroid: the global pairs read noise, and
+    the key-blind intact test must say so, or Bonferroni doubles the patches'
+    p-value past alpha (these two crops: local 5.6e-4 and 5.1e-4)."""
+    m, marked, rec = kitten
+    V, F = attacks.crop_plane(marked, m.faces, 0.1, direction)
+    r = mm.detect(np.asarray(V), np.asarray(F), rec)
+    assert r.global_layer and not r.global_intact
+    assert r.global_area_shift > 0.02
+    assert r.p_value == r.local_p_value
+    assert r.detected and r.ber_read == 0
 
 
 def test_report_and_record_carry_the_layer(mm, kitten):

@@ -130,6 +130,9 @@ class Report:
     def global_intact(self) -> bool:
         """Its pairs moved as a mark moves them (decided without the key); if not, p_value is local_p_value."""
     @property
+    def global_area_shift(self) -> float:
+        """Half the L1 distance of its bins' area shares from the original's equal shares (a crop moves it)."""
+    @property
     def global_p_value(self) -> float:
         """P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)."""
     @property

@@ -221,6 +221,7 @@ py::dict report_dict(const meshmark::Report& r) {
     d["local_p_value"] = r.local_p_value;
     d["global_layer"] = r.global_layer;
     d["global_intact"] = r.global_intact;
+    d["global_area_shift"] = r.global_area_shift;
     d["global_p_value"] = r.global_p_value;
     d["global_carrier_bits"] = r.global_carrier_bits;
     d["global_carriers_read"] = r.global_carriers_read;
@@ -505,6 +506,7 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("local_p_value", &meshmark::Report::local_p_value)
         .def_readonly("global_layer", &meshmark::Report::global_layer)
         .def_readonly("global_intact", &meshmark::Report::global_intact)
+        .def_readonly("global_area_shift", &meshmark::Report::global_area_shift)
         .def_readonly("global_p_value", &meshmark::Report::global_p_value)
         .def_readonly("global_carrier_bits", &meshmark::Report::global_carrier_bits)
         .def_readonly("global_carriers_read", &meshmark::Report::global_carriers_read)

@@ -279,6 +279,7 @@ struct MESHMARK_CXX_API Report {
     double local_p_value = 1;   // the patches' own p-value (pattern tail over the carriers read)
     bool global_layer = false;  // the record has a global layer (the fields below are its reading)
     bool global_intact = false; // its pairs moved as a mark moves them (key-blind); else the decision is the local layer's
+    double global_area_shift = 1; // half the L1 distance of its bins' area shares from the original's (key-blind)
     double global_p_value = 1;  // P(Bin(global_carriers_read, 1/2) >= global_carriers_correct)
     std::string global_carrier_bits;   // each global carrier's reading ('?': no sign), in record order
     std::size_t global_carriers_read = 0;
