@@ -24,36 +24,43 @@ CROPS = [("crop%02d.%d" % (round(100 * f), s), (lambda f, s: lambda V, F: A.crop
 KEPT = [a for a in ATTACKS if not a[0].startswith("crop")]
 
 
-def shifts(reports):
-    """{attack: area shift} of one model's readings that have a global layer."""
-    return {name: j["global"]["area_shift"] for name, j in reports.items() if j and "global" in j}
+def readable(j):
+    """The global layer reads this trial on its own (its p-value at most alpha)."""
+    return j["global"]["p_value"] <= j.get("alpha", 1e-3)
 
 
 def main():
     run_dir = os.environ.get("GLOBAL_RUN_DIR") or tempfile.mkdtemp(prefix="meshmark-intact-")
-    kept_worst, crop_least = [], {}
+    kept_worst, crops, kept_n, kept_intact = [], {}, 0, 0
     for model in sys.argv[1:]:
         tag, reports = run(model, run_dir, KEPT + CROPS)
-        s = shifts(reports)
-        if not s:
+        got = {k: j for k, j in reports.items() if j and "global" in j}
+        if not got:
             print("%s: no global layer" % tag)
             continue
-        kept = {k: v for k, v in s.items() if not k.startswith("crop")}
-        worst = max(kept, key=kept.get)
-        kept_worst.append((kept[worst], tag, worst))
-        for k, v in s.items():
+        kept = {k: j["global"]["area_shift"] for k, j in got.items() if not k.startswith("crop") and readable(j)}
+        kept_n += len(kept)
+        kept_intact += sum(1 for k in kept if got[k]["global"]["intact"])
+        if kept:
+            worst = max(kept, key=kept.get)
+            kept_worst.append((kept[worst], tag, worst))
+        for k, j in got.items():
             if k.startswith("crop"):
-                size = k.split(".")[0]
-                crop_least.setdefault(size, []).append((v, tag, k))
-        print("%s: largest kept shift %.4f (%s); crops %s" % (
-            tag, kept[worst], worst, ", ".join("%s %.4f" % (k, v) for k, v in s.items() if k.startswith("crop"))))
-    print("\n| | area shift | where |\n|---|---|---|")
+                crops.setdefault(k.split(".")[0], []).append((j["global"]["area_shift"], tag, k, j))
+        print("%s: largest shift where the global layer reads %s; crops %s" % (
+            tag, "%.4f (%s)" % (kept[worst], worst) if kept else "-",
+            ", ".join("%s %.4f" % (k, j["global"]["area_shift"]) for k, j in got.items() if k.startswith("crop"))))
+    print("\nTrials the global layer reads (p_global <= alpha), not cropped: %d, intact %d" % (kept_n, kept_intact))
     if kept_worst:
         v, tag, k = max(kept_worst)
-        print("| largest, attacks a mark reads through | %.4f | %s, %s |" % (v, tag, k))
-    for size in sorted(crop_least):
-        v, tag, k = min(crop_least[size])
-        print("| smallest, %s | %.4f | %s, %s |" % (size, v, tag, k))
+        print("Largest area shift among them: %.4f (%s, %s)" % (v, tag, k))
+    print("\n| crop | trials | smallest area shift | intact | detected | p_local <= alpha |\n|---|---|---|---|---|---|")
+    for size in sorted(crops):
+        rows = crops[size]
+        v, tag, k, _ = min(rows, key=lambda r: r[0])
+        print("| %s | %d | %.4f (%s) | %d | %d | %d |" % (
+            size, len(rows), v, tag, sum(1 for r in rows if r[3]["global"]["intact"]),
+            sum(1 for r in rows if r[3]["detected"]), sum(1 for r in rows if r[3]["local_p_value"] <= 1e-3)))
 
 
 if __name__ == "__main__":

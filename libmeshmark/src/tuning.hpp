@@ -60,8 +60,8 @@ constexpr double kGlobalMinTarget = 5e-5;
 // The layer reads intact where the median |pair difference| lies within these multiples of the target (crops, unmarked).
 constexpr double kGlobalIntactLow = 0.3;
 constexpr double kGlobalIntactHigh = 3.0;
-// ... and its bins' area shares lie within this half-L1 distance of the original's (crops move them).
-constexpr double kGlobalIntactShift = 1.0;
+// ... and its area shares lie within this half-L1 distance of the original's (dev: reads 0.007, crops 0.020).
+constexpr double kGlobalIntactShift = 0.012;
 // The default mark's global displacement alone, in dB PSNR (the patches' own mark at 73-87 dB on the goal models).
 constexpr double kGlobalPsnr = 72.0;
 // The largest |slope| of the layer's offset along a vertex normal, so that the map stays injective and recover exact (demo model: 0.5 leaves it no layer; development models recover to 132-148 dB at 0.5-0.9).
