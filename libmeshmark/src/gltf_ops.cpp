@@ -343,6 +343,18 @@ json whole_asset_entry(const std::vector<MeshPart>& parts, const SceneSurface& s
     return e;
 }
 
+// A mesh's outcome with what the asset says of it filled in (the marking
+// fields are the caller's).
+MeshOutcome outcome_of(const MeshPart& part) {
+    MeshOutcome o;
+    o.mesh = part.mesh_index;
+    o.name = part.name;
+    o.stored_vertices = part.stored_vertices;
+    o.welded_vertices = part.surface.vertex_count();
+    o.faces = part.surface.face_count();
+    return o;
+}
+
 bool uses_order_hints(const std::vector<MeshPart>& parts) {
     return std::none_of(parts.begin(), parts.end(), [](const MeshPart& p) { return p.draco_edgebreaker; });
 }
@@ -389,12 +401,7 @@ AssetEmbedResult embed_whole_asset(const Asset& asset, const AssetEmbedOptions& 
     res.output = std::move(bytes);
     res.meshes.clear();
     for (const MeshPart& part : parts) {
-        MeshOutcome o;
-        o.mesh = part.mesh_index;
-        o.name = part.name;
-        o.stored_vertices = part.stored_vertices;
-        o.welded_vertices = part.surface.vertex_count();
-        o.faces = part.surface.face_count();
+        MeshOutcome o = outcome_of(part);
         o.marked = !positions[static_cast<std::size_t>(part.mesh_index)].empty();
         if (o.marked) {
             o.psnr = er.psnr;
@@ -452,12 +459,7 @@ meshmark::EmbedOptions mesh_embed_options(const AssetEmbedOptions& opt, const Me
 // One mesh of the asset marked on its own (positions and record set), or
 // the reason it is not.
 MeshOutcome mark_mesh(const MeshPart& part, const AssetEmbedOptions& opt, std::vector<double>& positions, Record& record) {
-    MeshOutcome o;
-    o.mesh = part.mesh_index;
-    o.name = part.name;
-    o.stored_vertices = part.stored_vertices;
-    o.welded_vertices = part.surface.vertex_count();
-    o.faces = part.surface.face_count();
+    MeshOutcome o = outcome_of(part);
     if (!part.unusable.empty()) {
         o.reason = part.unusable;
         return o;
