@@ -99,3 +99,24 @@ def test_runs_of_one_set_are_joined(tmp_path):
     _write_report(tmp_path / "dev", "development", [], [])
     with pytest.raises(ValueError, match="different sets"):
         sidebyside.SplitReport([str(tmp_path / "models"), str(tmp_path / "dev")])
+
+
+def _crop(label, left, ber_read, ber, located=10, error=""):
+    return run.Trial(model="m", attack="crop", family="cropping", strength=0.1, label=label, rep=0, seed=0,
+                     ber=ber, ber_read=ber_read, detected=True, patches_left=left, located=located, error=error)
+
+
+def test_the_crop_summary_counts_the_trials_of_crops_csv():
+    trials = [_crop("10%", 0.8, 0.0, 0.0), _crop("10%", 0.9, 0.0, 0.25), _crop("10%", 0.7, 0.5, 0.5),
+              _crop("20%", 0.5, 0.0, 0.5), _crop("20%", 0.8, 0.0, 1.0, located=0)]
+    rows = run.crop_summary(trials)
+    assert rows == [["10%", 3, "0.70–0.90", 2, 0, 1, "2/2"], ["20%", 2, "0.50–0.80", 1, 1, 0, "0/1"]]
+    assert all(len(r) == len(run.CROP_SUMMARY_HEADER) for r in rows)
+
+
+def test_a_model_not_marked_has_a_cell_per_column():
+    results = [{"name": "a", "error": "", "trials": [], "info": {"embed_error": "CapacityError: 8 bits", "vertices": 9,
+                                                               "faces": 14, "closed": True, "embed_seconds": 0.5}}]
+    row, = run.imperceptibility_rows(results)
+    assert len(row) == len(run.IMPERCEPTIBILITY_HEADER)
+    assert dict(zip(run.IMPERCEPTIBILITY_HEADER, row))["embed (s)"] == "0.50"

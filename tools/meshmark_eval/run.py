@@ -677,6 +677,50 @@ def library_versions() -> Dict[str, str]:
 
 
 # --------------------------------------------------------------- the report
+CROP_SUMMARY_HEADER = ["removed", "trials", "patches left", "BER 0 of read bits", "nothing read (N/E)",
+                       "all bits right (unread = wrong)", ">= 75 % of patches left: BER 0 of read bits"]
+
+
+def crop_summary(crops: Sequence[Trial]) -> List[list]:
+    """One row per area removed, in the order first met: the counts of the crop
+    trials behind the per-trial rows of crops.csv."""
+    rows = []
+    for label in dict.fromkeys(t.label for t in crops):
+        ts = [t for t in crops if t.label == label]
+        left = [t.patches_left for t in ts]
+        read = [t for t in ts if not t.error and t.located > 0]
+        big = [t for t in read if t.patches_left >= 0.75]
+        rows.append([label, len(ts), f"{_f(min(left))}–{_f(max(left))}", sum(t.ber_read == 0 for t in read),
+                     len(ts) - len(read), sum(t.ber == 0 for t in read),
+                     f"{sum(t.ber_read == 0 for t in big)}/{sum(t.patches_left >= 0.75 for t in ts)}"])
+    return rows
+
+
+IMPERCEPTIBILITY_HEADER = ["model", "vertices", "faces", "closed", "goal model", "strength h", "PSNR marked (dB)",
+                           "MRMS marked (%)", "Hausdorff marked (%)", "PSNR recovered (dB)", "MRMS recovered (%)",
+                           "Hausdorff recovered (%)", "BER unattacked", "embed (s)", "detect (s)"]
+
+
+def imperceptibility_rows(results: List[dict]) -> List[list]:
+    """One row of IMPERCEPTIBILITY_HEADER per model; a model not marked says why."""
+    imp_rows = []
+    for r in results:
+        i = r["info"]
+        base = next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None)
+        if "embed_error" in i or r["error"]:
+            why = i.get("embed_error") or r["error"]
+            imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
+                             i.get("goal_model", False), "–", "not marked: " + why.replace("|", "/")]
+                            + ["–"] * 6 + [_f(i.get("embed_seconds")), "–"])
+            continue
+        imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
+                         i.get("goal_model", False), _f(i.get("h"), 4), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
+                         _f(i.get("hausdorff_pct"), 4), _f(i.get("rec_psnr")), _f(i.get("rec_mrms_pct"), 5),
+                         _f(i.get("rec_hausdorff_pct"), 4), base.cell if base else "E: " + r["error"],
+                         _f(i.get("embed_seconds")), _f(base.detect_seconds if base else None)])
+    return imp_rows
+
+
 def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: Output) -> dict:
     trials = [Trial(**t) for r in results for t in r["trials"]]
     models = [r for r in results if r["kind"] == "model"]
@@ -754,24 +798,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     out.csv("paper_comparison.csv", cmp_header, cmp_rows)
 
     # ---- imperceptibility
-    imp_header = ["model", "vertices", "faces", "closed", "goal model", "strength h", "PSNR marked (dB)", "MRMS marked (%)",
-                  "Hausdorff marked (%)", "PSNR recovered (dB)", "MRMS recovered (%)", "Hausdorff recovered (%)",
-                  "BER unattacked", "embed (s)", "detect (s)"]
-    imp_rows = []
-    for r in results:
-        i = r["info"]
-        base = next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None)
-        if "embed_error" in i or r["error"]:
-            why = i.get("embed_error") or r["error"]
-            imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
-                             i.get("goal_model", False), "–", "not marked: " + why.replace("|", "/")]
-                            + ["–"] * 7 + [_f(i.get("embed_seconds")), "–"])
-            continue
-        imp_rows.append([r["name"], i.get("vertices", "–"), i.get("faces", "–"), i.get("closed", "–"),
-                         i.get("goal_model", False), _f(i.get("h"), 4), _f(i.get("psnr")), _f(i.get("mrms_pct"), 5),
-                         _f(i.get("hausdorff_pct"), 4), _f(i.get("rec_psnr")), _f(i.get("rec_mrms_pct"), 5),
-                         _f(i.get("rec_hausdorff_pct"), 4), base.cell if base else "E: " + r["error"],
-                         _f(i.get("embed_seconds")), _f(base.detect_seconds if base else None)])
+    imp_header, imp_rows = IMPERCEPTIBILITY_HEADER, imperceptibility_rows(results)
     out.csv("imperceptibility.csv", imp_header, imp_rows)
 
     # ---- poses (pairs, skinned)
@@ -968,9 +995,9 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                md_table(["window strain", "trials", "BER 0", "detected", "mean BER"], strain_bins), ""]
     if crop_rows:
         md += ["## Crops", "", "Patches left: fraction of the original's significant patches (meshmark.info) "
-               "with at least half their vertices kept.", "",
-               md_table(["model", "removed", "direction seed #", "patches left", "BER of read bits",
-                         "BER (unread = wrong)", "matched"], crop_rows), ""]
+               "with at least half their vertices kept. All models, by the area removed; every trial "
+               "(model, plane direction, BER, patches matched) is in [crops.csv](crops.csv).", "",
+               md_table(CROP_SUMMARY_HEADER, crop_summary([t for t in trials if t.attack == "crop"])), ""]
     md += ["## False positives", "",
            "Unmarked models against their own would-be records (a real embed with another seed, not applied) "
            "and against other models' records, and marked models against records made with another key, at "
