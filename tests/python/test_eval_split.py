@@ -120,3 +120,14 @@ def test_a_model_not_marked_has_a_cell_per_column():
     row, = run.imperceptibility_rows(results)
     assert len(row) == len(run.IMPERCEPTIBILITY_HEADER)
     assert dict(zip(run.IMPERCEPTIBILITY_HEADER, row))["embed (s)"] == "0.50"
+
+
+def test_the_pose_summary_keeps_each_poses_reading_in_order():
+    def pose(model, family, ber, detected, error=""):
+        return run.Trial(model=model, attack="skin_pose", family=family, strength=0.5, label="p", rep=0, seed=0,
+                         ber=ber, ber_read=ber, detected=detected, located=0 if error else 12, error=error)
+    trials = [pose("c", "skinned", 0.5, False), pose("m", "skinned", 0.0, True), pose("c", "skinned", 0.0, True),
+              pose("f", "glTF", 0.0, False, "CapacityError: 11 bits")]
+    assert run.pose_summary(trials) == [["c", "skinned", 2, "50%, 0%", "1 of 2", ""],
+                                        ["m", "skinned", 1, "0%", "1 of 1", ""],
+                                        ["f", "glTF", 1, "E", "0 of 1", "CapacityError: 11 bits"]]

@@ -696,6 +696,22 @@ def crop_summary(crops: Sequence[Trial]) -> List[list]:
     return rows
 
 
+POSE_ATTACKS = ("pose_pair", "skin_pose", "skin_pose_asset")
+POSE_SUMMARY_HEADER = ["model", "family", "poses", "BER per pose", "detected", "error"]
+
+
+def pose_summary(poses: Sequence[Trial]) -> List[list]:
+    """One row per model and family of the re-posing trials of poses.csv, in
+    the order first met: the poses, their BERs in order, how many were
+    detected, and the first error."""
+    rows = []
+    for key in dict.fromkeys((t.model, t.family) for t in poses):
+        ts = [t for t in poses if (t.model, t.family) == key]
+        rows.append([key[0], key[1], len(ts), ", ".join(t.cell for t in ts),
+                     f"{sum(bool(t.detected) for t in ts)} of {len(ts)}", next((t.error for t in ts if t.error), "")])
+    return rows
+
+
 IMPERCEPTIBILITY_HEADER = ["model", "vertices", "faces", "closed", "goal model", "strength h", "PSNR marked (dB)",
                            "MRMS marked (%)", "Hausdorff marked (%)", "PSNR recovered (dB)", "MRMS recovered (%)",
                            "Hausdorff recovered (%)", "BER unattacked", "embed (s)", "detect (s)"]
@@ -804,7 +820,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
     # ---- poses (pairs, skinned)
     pose_rows = []
     for t in trials:
-        if t.attack in ("pose_pair", "skin_pose", "skin_pose_asset"):
+        if t.attack in POSE_ATTACKS:
             pose_rows.append([t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error])
     out.csv("poses.csv", ["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows)
 
@@ -983,8 +999,9 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "the character's first animation (linear blend skinning, baked positions; the fraction is of "
                "the animation's duration). 'glTF path': the same through the asset path: the .glb marked by "
                "meshmark.gltf.embed_bytes, posed, written back as a .glb and read by meshmark.gltf.detect_bytes "
-               "(its first row is the marked file unposed).", "",
-               md_table(["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows), ""]
+               "(its first row is the marked file unposed). One row per model and family, the poses in the "
+               "order run; every trial with its p-value is in [poses.csv](poses.csv).", "",
+               md_table(POSE_SUMMARY_HEADER, pose_summary([t for t in trials if t.attack in POSE_ATTACKS])), ""]
     if strain_bins:
         md += ["## Strain of the pose deformations", "",
                "A pose that bends a limb at a joint keeps the rest of the surface's edge lengths; the salient "
