@@ -1,5 +1,6 @@
 """The corpus split and the side-by-side page of the two sets' reports."""
 import csv
+import dataclasses
 import json
 import os
 
@@ -131,3 +132,34 @@ def test_the_pose_summary_keeps_each_poses_reading_in_order():
     assert run.pose_summary(trials) == [["c", "skinned", 2, "50%, 0%", "1 of 2", ""],
                                         ["m", "skinned", 1, "0%", "1 of 1", ""],
                                         ["f", "glTF", 1, "E", "0 of 1", "CapacityError: 11 bits"]]
+
+
+def test_the_report_summarises_crops_and_poses_and_keeps_every_trial_in_its_csv(tmp_path):
+    """build_report on two made-up models: the report's crop and re-posing
+    sections are summaries, the CSVs keep one row per trial, and a model not
+    marked has as many imperceptibility cells as the header."""
+    def trial(attack, label, ber, **kw):
+        base = dict(model="a", attack=attack, family=attack, strength=0.1, label=label, rep=0, seed=1, ber=ber,
+                    ber_read=ber, detected=ber == 0, p_value=2.4e-4, located=12, carriers=12)
+        base.update(kw)
+        return dataclasses.asdict(run.Trial(**base))
+    trials = [trial("none", "–", 0.0), trial("crop", "10%", 0.25, ber_read=0.0, patches_left=0.8),
+              trial("crop", "10%", 0.5, ber_read=0.0, patches_left=0.7, rep=1),
+              trial("skin_pose", "walk @ 0.5", 0.5, model="c", family="pose (skinned)")]
+    results = [{"kind": "model", "name": "a", "error": "", "trials": trials[:3],
+                "info": {"goal_model": True, "psnr": 75.0, "h": 0.02}},
+               {"kind": "model", "name": "b", "error": "", "trials": [],
+                "info": {"goal_model": False, "embed_error": "CapacityError: 8 bits", "embed_seconds": 0.25}},
+               {"kind": "skinned", "name": "c", "error": "", "trials": trials[3:], "info": {}}]
+    settings = {"mode": "quick", "split": "development", "started": "now", "seconds": 1.0, "cpus": 1, "jobs": 1,
+                "command": "test", "corpus": "-", "nbits": 12, "target_psnr": None, "seed": 1, "fp_seeds": 0,
+                "big_fp_seeds": 0, "cross_records": 0, "source": "-", "versions": {}}
+    run.build_report(results, [], settings, run.Output(str(tmp_path)))
+    text = (tmp_path / "report.md").read_text()
+    assert "| 10% | 2 | 0.70–0.80 | 2 | 0 | 0 | 1/1 |" in text and "[crops.csv](crops.csv)" in text
+    assert "| c | pose (skinned) | 1 | 50% | 0 of 1 |  |" in text and "[poses.csv](poses.csv)" in text
+    with open(tmp_path / "crops.csv") as fh:
+        assert len(list(csv.reader(fh))) == 3
+    with open(tmp_path / "imperceptibility.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["embed (s)"] for r in rows if r["model"] == "b"] == ["0.25"] and all(None not in r for r in rows)
