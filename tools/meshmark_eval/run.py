@@ -737,225 +737,250 @@ def imperceptibility_rows(results: List[dict]) -> List[list]:
     return imp_rows
 
 
-def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: Output) -> dict:
-    trials = [Trial(**t) for r in results for t in r["trials"]]
-    models = [r for r in results if r["kind"] == "model"]
-    names = [r["name"] for r in models]
-    goal_names = [r["name"] for r in models if r["info"].get("goal_model")]
-    infos = {r["name"]: r["info"] for r in results}
+def _value(t: Trial) -> float:
+    """A trial's BER in % for plots and comparisons; N and E count as 100 %."""
+    if t.error or t.located == 0:
+        return 100.0
+    return 100.0 * (t.ber_read if t.attack == "crop" else t.ber)
 
-    # ---- raw trials
-    fields = list(Trial.__dataclass_fields__)
-    out.csv("trials.csv", fields, [[getattr(t, f) for f in fields] for t in trials])
 
-    # ---- robustness table: rows attack + strength, columns models (worst over reps)
-    rows_key: List[Tuple[str, object]] = []
+def _worst(ts: Sequence[Trial]) -> Trial:
+    """The worst of a cell's repetitions: N or E above any BER, the first of equals."""
+    return max(ts, key=lambda t: 2.0 if t.error or t.located == 0 else (t.ber_read if t.attack == "crop" else t.ber))
+
+
+def robustness_table(trials: Sequence[Trial], names: Sequence[str]) -> Tuple[list, List[list]]:
+    """Rows attack + strength in the order run, columns the models: the worst
+    cell over the repetitions, and the paper's best–worst at that row."""
     cell: Dict[Tuple[str, object, str], List[Trial]] = {}
     for t in trials:
-        if t.model not in names:
-            continue
-        key = (t.attack, t.strength)
-        if key not in rows_key:
-            rows_key.append(key)
-        cell.setdefault((t.attack, t.strength, t.model), []).append(t)
-
-    def worst(ts: List[Trial]) -> Trial:
-        def score(t):
-            if t.error or t.located == 0:
-                return 2.0
-            return t.ber_read if t.attack == "crop" else t.ber
-        return max(ts, key=score)
-
-    def value(t: Trial) -> float:   # % for plots and comparisons; N/E count as 100 %
-        if t.error or t.located == 0:
-            return 100.0
-        return 100.0 * (t.ber_read if t.attack == "crop" else t.ber)
-
-    header = ["attack", "strength"] + names + ["paper (best–worst)"]
-    rob_rows = []
+        if t.model in names:
+            cell.setdefault((t.attack, t.strength, t.model), []).append(t)
+    rows_key = list(dict.fromkeys((a, s) for a, s, _ in cell))
+    header = ["attack", "strength"] + list(names) + ["paper (best–worst)"]
+    rows = []
     for attack, s in rows_key:
         label = next(t.label for t in trials if t.attack == attack and t.strength == s)
         row = [attack, label]
         for n in names:
             ts = cell.get((attack, s, n))
-            row.append(worst(ts).cell if ts else "–")
+            row.append(_worst(ts).cell if ts else "–")
         ps = PAPER.get((attack, s))
         st = _paper_stats(ps) if ps else None
         row.append(f"{st[0]:.0f}–{st[1]:.0f}%" if st else "")
-        rob_rows.append(row)
-    out.csv("robustness.csv", header, rob_rows)
+        rows.append(row)
+    return header, rows
 
-    # ---- paper comparison
-    cmp_rows, cmp_goal = [], []
+
+def _ours_for_paper_row(trials: Sequence[Trial], goal_names: Sequence[str], attack: str, s) -> List[float]:
+    """Our goal-model trials that answer one row of the paper's tables, in %."""
+    if attack == "crop":
+        return [_value(t) for t in trials if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75]
+    if attack == "pose":
+        return [_value(t) for t in trials if t.attack in ("arap_bend", "arap_twist") and t.model in goal_names]
+    return [_value(t) for t in trials if t.attack == attack and t.strength == s and t.model in goal_names]
+
+
+PAPER_HEADER = (["attack", "strength"] + [f"paper {i + 1}" for i in range(8)]
+                + ["ours (worst)", "as good, better where paper > 0"])
+
+
+def paper_comparison(trials: Sequence[Trial], goal_names: Sequence[str]) -> Tuple[List[list], List[bool]]:
+    """One row per row of the paper's Tables 2-3: its cells, our worst goal
+    model, and whether ours is as good; and the verdicts of the rows run."""
+    rows, verdicts = [], []
     for (attack, s), vals in PAPER.items():
-        ours = []
-        if attack == "crop":
-            for t in trials:
-                if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75:
-                    ours.append(value(t))
-        elif attack == "pose":
-            for t in trials:
-                if t.attack in ("arap_bend", "arap_twist") and t.model in goal_names:
-                    ours.append(value(t))
-        else:
-            ours = [value(t) for t in trials if t.attack == attack and t.strength == s and t.model in goal_names]
+        ours = _ours_for_paper_row(trials, goal_names, attack, s)
         best, wst = _paper_stats(vals)
         label = s if isinstance(s, str) else A.ATTACKS[attack].label(s)
         if ours:
             our_worst = max(ours)
             ok = our_worst <= best and (wst == 0 or our_worst < wst)
-            cmp_goal.append(ok)
+            verdicts.append(ok)
             verdict = "yes" if ok else "NO"
         else:
             our_worst, verdict = float("nan"), "not run"
-        cmp_rows.append([attack, label] + [_fmt_paper(v) for v in vals] + [""] * (8 - len(vals))
-                        + [_f(our_worst, 0) + ("%" if ours else ""), verdict])
-    cmp_header = ["attack", "strength"] + [f"paper {i + 1}" for i in range(8)] + ["ours (worst)", "as good, better where paper > 0"]
-    out.csv("paper_comparison.csv", cmp_header, cmp_rows)
+        rows.append([attack, label] + [_fmt_paper(v) for v in vals] + [""] * (8 - len(vals))
+                    + [_f(our_worst, 0) + ("%" if ours else ""), verdict])
+    return rows, verdicts
 
-    # ---- imperceptibility
-    imp_header, imp_rows = IMPERCEPTIBILITY_HEADER, imperceptibility_rows(results)
-    out.csv("imperceptibility.csv", imp_header, imp_rows)
 
-    # ---- poses (pairs, skinned)
-    pose_rows = []
-    for t in trials:
-        if t.attack in POSE_ATTACKS:
-            pose_rows.append([t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error])
-    out.csv("poses.csv", ["model", "family", "pose", "BER", "p-value", "detected", "error"], pose_rows)
+POSES_HEADER = ["model", "family", "pose", "BER", "p-value", "detected", "error"]
+STRAIN_HEADER = ["model", "attack", "strength", "rep", "edge strain p95 (%)", "window strain max (%)", "BER", "detected"]
+STRAIN_BINS_HEADER = ["window strain", "trials", "BER 0", "detected", "mean BER"]
+CROPS_HEADER = ["model", "removed", "direction seed #", "patches left", "BER of read bits", "BER (unread = wrong)",
+                "matched"]
 
-    # ---- strain of the pose attacks: how far each is from an isometry, against the reading
-    strain_header = ["model", "attack", "strength", "rep", "edge strain p95 (%)", "window strain max (%)", "BER",
-                     "detected"]
-    strain_trials = [t for t in trials if t.attack in STRAIN_ATTACKS and not math.isnan(t.window_strain)]
-    strain_rows = [[t.model, t.attack, t.label, t.rep, _f(100 * t.strain_p95, 3), _f(100 * t.window_strain, 3),
-                    t.cell, t.detected] for t in strain_trials]
-    out.csv("strain.csv", strain_header, strain_rows)
-    strain_bins = []
+
+def pose_rows(trials: Sequence[Trial]) -> List[list]:
+    return [[t.model, t.family, t.label, t.cell, _f(t.p_value, 6), t.detected, t.error]
+            for t in trials if t.attack in POSE_ATTACKS]
+
+
+def strain_tables(trials: Sequence[Trial]) -> Tuple[List[list], List[list]]:
+    """The pose attacks' strain against their reading: one row per trial, and
+    the trials binned by window strain."""
+    ts_all = [t for t in trials if t.attack in STRAIN_ATTACKS and not math.isnan(t.window_strain)]
+    rows = [[t.model, t.attack, t.label, t.rep, _f(100 * t.strain_p95, 3), _f(100 * t.window_strain, 3),
+             t.cell, t.detected] for t in ts_all]
+    bins = []
     edges = STRAIN_BINS + (math.inf,)
     for lo, hi in zip(edges[:-1], edges[1:]):
-        ts = [t for t in strain_trials if lo <= t.window_strain < hi and not t.error]
+        ts = [t for t in ts_all if lo <= t.window_strain < hi and not t.error]
         if not ts:
             continue
         name = f">= {100 * lo:g} %" if hi == math.inf else f"{100 * lo:g}-{100 * hi:g} %"
-        strain_bins.append([name, len(ts), sum(t.ber == 0 for t in ts), sum(t.detected for t in ts),
-                            _f(float(np.mean([t.ber for t in ts])), 3)])
+        bins.append([name, len(ts), sum(t.ber == 0 for t in ts), sum(t.detected for t in ts),
+                     _f(float(np.mean([t.ber for t in ts])), 3)])
+    return rows, bins
 
-    # ---- crops
-    crop_rows = [[t.model, t.label, t.rep, _f(t.patches_left, 2), t.cell, f"{100 * t.ber:.0f}%", t.matched]
-                 for t in trials if t.attack == "crop"]
-    out.csv("crops.csv", ["model", "removed", "direction seed #", "patches left", "BER of read bits",
-                          "BER (unread = wrong)", "matched"], crop_rows)
 
-    # ---- false positives
-    fp_header = ["model", "record of", "mesh", "seed", "detected", "p-value", "BER", "error"]
-    out.csv("false_positives.csv", fp_header,
-            [[r["model"], r["record_of"], r["mesh"], r["seed"], r["detected"], r["p_value"], r["ber"], r["error"]]
-             for r in fp_rows])
+def crop_rows(trials: Sequence[Trial]) -> List[list]:
+    return [[t.model, t.label, t.rep, _f(t.patches_left, 2), t.cell, f"{100 * t.ber:.0f}%", t.matched]
+            for t in trials if t.attack == "crop"]
+
+
+FP_HEADER = ["model", "record of", "mesh", "seed", "detected", "p-value", "BER", "error"]
+FP_SUMMARY_HEADER = ["trials", "count", "errors", "detected", "rate", "min p", "1 % quantile p", "median p"]
+
+
+def _fp_group(r: dict) -> str:
+    if r["mesh"] == "unmarked":
+        return "own record, unmarked" if r["record_of"] == r["model"] else "other model's record, unmarked"
+    return "own mesh marked with another key"
+
+
+def fp_summary(fp_rows: Sequence[dict]) -> Tuple[List[list], int, int]:
+    """One row per kind of false-positive trial, and the unmarked trials and
+    detections among them."""
     groups: Dict[str, List[dict]] = {}
     for r in fp_rows:
-        g = ("own record, unmarked" if r["record_of"] == r["model"] and r["mesh"] == "unmarked" else
-             "other model's record, unmarked" if r["mesh"] == "unmarked" else "own mesh marked with another key")
-        groups.setdefault(g, []).append(r)
-    fp_summary = []
+        groups.setdefault(_fp_group(r), []).append(r)
+    rows = []
     unmarked_trials = unmarked_hits = 0
     for g, rs in groups.items():
         ok = [r for r in rs if not r["error"]]
         hits = sum(bool(r["detected"]) for r in ok)
         ps = np.array([r["p_value"] for r in ok], dtype=float)
-        fp_summary.append([g, len(ok), len(rs) - len(ok), hits, _f(hits / len(ok), 4) if ok else "–",
-                           _f(float(ps.min()), 6) if ok else "–",
-                           _f(float(np.quantile(ps, 0.01)), 6) if ok else "–",
-                           _f(float(np.median(ps)), 4) if ok else "–"])
+        rows.append([g, len(ok), len(rs) - len(ok), hits, _f(hits / len(ok), 4) if ok else "–",
+                     _f(float(ps.min()), 6) if ok else "–",
+                     _f(float(np.quantile(ps, 0.01)), 6) if ok else "–",
+                     _f(float(np.median(ps)), 4) if ok else "–"])
         if g.endswith("unmarked"):
             unmarked_trials += len(ok)
             unmarked_hits += hits
+    return rows, unmarked_trials, unmarked_hits
 
-    # ---- goals
-    goals = []
 
-    def goal(text, ok, detail):
-        goals.append({"goal": text, "pass": bool(ok), "detail": detail})
+def _goal(text: str, ok, detail: str) -> dict:
+    return {"goal": text, "pass": bool(ok), "detail": detail}
 
+
+def _zero_ber_goal(text: str, ts: Sequence[Trial], bad: Sequence[Trial], describe) -> dict:
+    """A goal that every trial of ts reads BER 0; bad are the ones that do not."""
+    return _goal(text, not bad, f"{len(ts) - len(bad)}/{len(ts)} trials at 0"
+                 + ("; failing: " + ", ".join(describe(t) for t in bad[:6]) if bad else ""))
+
+
+def marking_goals(models: Sequence[dict], goal_names: Sequence[str], nbits: int) -> List[dict]:
+    """Issue 4's goals on marking: every goal model marked at >= 70 dB, and read at BER 0 unattacked."""
+    infos = {r["name"]: r["info"] for r in models}
     psnrs = {n: infos[n].get("psnr", float("nan")) for n in goal_names}
     unmarked = {n: infos[n]["embed_error"] for n in goal_names if "embed_error" in infos[n]}
-    goal(f"every goal model marked with {settings['nbits']} bits at PSNR >= 70 dB",
-         bool(goal_names) and not unmarked and all(p >= 70 for p in psnrs.values()),
-         ", ".join(f"{n} {_f(p)} dB" if n not in unmarked else f"{n} not marked ({unmarked[n]})"
-                   for n, p in psnrs.items()) or "no goal model")
-    base_ok = [next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None) for r in models]
-    goal("BER 0 on the unattacked marked goal models",
-         all(b is not None and not b.error and b.ber == 0 for b, r in zip(base_ok, models)
-             if r["name"] in goal_names) and goal_names,
-         ", ".join(f"{r['name']} {b.cell if b else 'E'}" for b, r in zip(base_ok, models) if r["name"] in goal_names))
+    goals = [_goal(f"every goal model marked with {nbits} bits at PSNR >= 70 dB",
+                   bool(goal_names) and not unmarked and all(p >= 70 for p in psnrs.values()),
+                   ", ".join(f"{n} {_f(p)} dB" if n not in unmarked else f"{n} not marked ({unmarked[n]})"
+                             for n, p in psnrs.items()) or "no goal model")]
+    base = [(r["name"], next((Trial(**t) for t in r["trials"] if t["attack"] == "none"), None)) for r in models]
+    base = [(n, b) for n, b in base if n in goal_names]
+    goals.append(_goal("BER 0 on the unattacked marked goal models",
+                       all(b is not None and not b.error and b.ber == 0 for _, b in base) and goal_names,
+                       ", ".join(f"{n} {b.cell if b else 'E'}" for n, b in base)))
+    return goals
+
+
+def attack_goals(trials: Sequence[Trial], goal_names: Sequence[str]) -> List[dict]:
+    """Issue 4's goals of BER 0 under the attacks of ZERO_BER, crops leaving
+    >= 75 % of the patches and re-posing, for those run."""
+    goals = []
     for attack, cond in ZERO_BER.items():
         ts = [t for t in trials if t.attack == attack and t.model in goal_names and (cond is None or cond(t.strength))]
-        if not ts:
-            continue
-        bad = [t for t in ts if t.error or t.ber != 0]
-        goal(f"BER 0 under {attack}" + (" at >= 11 bits" if attack == "draco" else ""), not bad,
-             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
-                 f"{t.model} {t.label} {t.cell}" for t in bad[:6]) if bad else ""))
+        if ts:
+            goals.append(_zero_ber_goal(f"BER 0 under {attack}" + (" at >= 11 bits" if attack == "draco" else ""), ts,
+                                        [t for t in ts if t.error or t.ber != 0],
+                                        lambda t: f"{t.model} {t.label} {t.cell}"))
     ts = [t for t in trials if t.attack == "crop" and t.model in goal_names and t.patches_left >= 0.75]
     if ts:
-        bad = [t for t in ts if t.error or t.located == 0 or t.ber_read != 0]
-        goal("BER 0 (of read bits) under crops leaving >= 75 % of the patches", not bad,
-             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
-                 f"{t.model} {t.label} {t.cell} (left {t.patches_left:.2f})" for t in bad[:6]) if bad else ""))
-    ts = [t for t in trials if t.attack in ("pose_pair", "skin_pose", "skin_pose_asset")]
+        goals.append(_zero_ber_goal("BER 0 (of read bits) under crops leaving >= 75 % of the patches", ts,
+                                    [t for t in ts if t.error or t.located == 0 or t.ber_read != 0],
+                                    lambda t: f"{t.model} {t.label} {t.cell} (left {t.patches_left:.2f})"))
+    ts = [t for t in trials if t.attack in POSE_ATTACKS]
     if ts:
-        bad = [t for t in ts if t.error or t.ber != 0]
-        goal("BER 0 under re-posing (pose pairs, skinned characters)", not bad,
-             f"{len(ts) - len(bad)}/{len(ts)} trials at 0" + ("; failing: " + ", ".join(
-                 f"{t.model} {t.label} {t.cell}" for t in bad[:6]) if bad else ""))
-    if cmp_goal:
+        goals.append(_zero_ber_goal("BER 0 under re-posing (pose pairs, skinned characters)", ts,
+                                    [t for t in ts if t.error or t.ber != 0],
+                                    lambda t: f"{t.model} {t.label} {t.cell}"))
+    return goals
+
+
+def comparison_goals(cmp_rows: Sequence[list], verdicts: Sequence[bool], unmarked_trials: int,
+                     unmarked_hits: int) -> List[dict]:
+    """Issue 4's goals against the paper's tables and on false positives."""
+    goals = []
+    if verdicts:
         failing = [f"{r[0]} {r[1]} (ours {r[-2]})" for r in cmp_rows if r[-1] == "NO"]
-        goal("at least as good as the paper's best model at each strength of Tables 2-3 it reports, "
-             "better where it shows N or BER > 0", all(cmp_goal),
-             f"{sum(cmp_goal)}/{len(cmp_goal)} rows" + ("; failing: " + ", ".join(failing) if failing else ""))
+        goals.append(_goal("at least as good as the paper's best model at each strength of Tables 2-3 it reports, "
+                           "better where it shows N or BER > 0", all(verdicts),
+                           f"{sum(verdicts)}/{len(verdicts)} rows" + ("; failing: " + ", ".join(failing) if failing else "")))
     if unmarked_trials:
         rate = unmarked_hits / unmarked_trials
-        goal("false-positive rate below 1/1000 on unmarked models", rate < 1e-3,
-             f"{unmarked_hits} detections in {unmarked_trials} trials"
-             + ("" if unmarked_trials >= 1000 else f" (fewer than 1000 trials: the bound is only {1 / unmarked_trials:.3g})"))
+        goals.append(_goal("false-positive rate below 1/1000 on unmarked models", rate < 1e-3,
+                           f"{unmarked_hits} detections in {unmarked_trials} trials"
+                           + ("" if unmarked_trials >= 1000 else
+                              f" (fewer than 1000 trials: the bound is only {1 / unmarked_trials:.3g})")))
+    return goals
 
-    # ---- weakest attack: the highest mean BER over goal models among the attacks run
+
+def weakest_attacks(trials: Sequence[Trial], goal_names: Sequence[str]) -> List[Tuple[float, Tuple[str, object]]]:
+    """The five attack + strength rows of highest mean BER over the goal models."""
     by_key: Dict[Tuple[str, object], List[float]] = {}
     for t in trials:
         if t.model in goal_names and t.attack not in ("none", "fp"):
-            by_key.setdefault((t.attack, t.strength), []).append(value(t))
-    weakest = sorted(((np.mean(v), k) for k, v in by_key.items()), key=lambda x: -x[0])[:5]
+            by_key.setdefault((t.attack, t.strength), []).append(_value(t))
+    return sorted(((np.mean(v), k) for k, v in by_key.items()), key=lambda x: -x[0])[:5]
 
-    # ---- where the bits go, per attack (goal models)
-    loss_rows = []
+
+LOSS_HEADER = ["attack", "trials", "carrier readings lost", "window not located", "located, unread", "read wrong",
+               "patch not matched (window still read if located)", "median salient drift (h)"]
+
+
+def bit_losses(trials: Sequence[Trial], goal_names: Sequence[str]) -> List[list]:
+    """Per attack over the goal models: where the carrier readings were lost."""
     loss: Dict[str, List[Trial]] = {}
     for t in trials:
         if t.model in goal_names and t.attack not in ("none", "fp") and not t.error:
             loss.setdefault(t.attack, []).append(t)
+    rows = []
     for attack, ts in loss.items():
-        bits = sum(t.unlocated + t.unread + t.wrong for t in ts)
         d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
-        loss_rows.append([attack, len(ts), bits, sum(t.unlocated for t in ts), sum(t.unread for t in ts),
-                          sum(t.wrong for t in ts), sum(t.unmatched for t in ts),
-                          _f(float(np.median(d)) if d else float("nan"), 2)])
-    loss_header = ["attack", "trials", "carrier readings lost", "window not located", "located, unread", "read wrong",
-                   "patch not matched (window still read if located)", "median salient drift (h)"]
-    out.csv("bit_losses.csv", loss_header, loss_rows)
+        rows.append([attack, len(ts), sum(t.unlocated + t.unread + t.wrong for t in ts), sum(t.unlocated for t in ts),
+                     sum(t.unread for t in ts), sum(t.wrong for t in ts), sum(t.unmatched for t in ts),
+                     _f(float(np.median(d)) if d else float("nan"), 2)])
+    return rows
 
-    # ---- plots
-    plots = make_plots(trials, names, out)
 
-    # ---- markdown
-    md = [f"# meshmark robustness report ({settings['mode']} mode, {settings.get('split', 'development')} set)", ""]
+def md_run(settings: dict, goals: Sequence[dict], goal_names: Sequence[str]) -> List[str]:
+    """The report's title, how it was run, and the goals."""
+    nbits, split = settings["nbits"], settings.get("split", "development")
+    params = (f"defaults (`meshmark.embed(V, F, nbits={nbits}, seed=...)`)" if not settings.get("target_psnr") else
+              f"defaults with a PSNR budget (`meshmark.embed(V, F, nbits={nbits}, seed=..., "
+              f"target_psnr={settings['target_psnr']:g})`: the strongest h = 0.02 x 1.5^k keeping it, or a weaker one)")
+    md = [f"# meshmark robustness report ({settings['mode']} mode, {split} set)", ""]
     md += ["## Run", ""]
     md += [f"- started {settings['started']}, took {settings['seconds']:.0f} s on {settings['cpus']} CPU(s), "
            f"{settings['jobs']} worker process(es)"]
     md += [f"- command: `{settings['command']}`", f"- corpus: `{settings['corpus']}`",
-           f"- payload: {settings['nbits']} bits, random per model from its embed seed; core parameters: the "
-           + (f"defaults (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=...)`)" if not settings.get("target_psnr") else
-              f"defaults with a PSNR budget (`meshmark.embed(V, F, nbits={settings['nbits']}, seed=..., "
-              f"target_psnr={settings['target_psnr']:g})`: the strongest h = 0.02 x 1.5^k keeping it, or a weaker one)")
-           + ("" if settings["nbits"] == NBITS else f" — **not the paper's {NBITS} bits: the goals do not apply as stated**"),
+           f"- payload: {nbits} bits, random per model from its embed seed; core parameters: the " + params
+           + ("" if nbits == NBITS else f" — **not the paper's {NBITS} bits: the goals do not apply as stated**"),
            f"- master seed {settings['seed']}; every other seed is derived from it and the trial's labels "
            "(listed in trials.csv and false_positives.csv)",
            f"- false-positive trials: {settings['fp_seeds']} would-be records per model "
@@ -965,17 +990,22 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            "- library versions: " + ", ".join(f"{k} {v}" for k, v in settings["versions"].items()), ""]
     md += ["## Goals (issue 4)", "", md_table(["goal", "met", "numbers"],
                                              [[g["goal"], "yes" if g["pass"] else "**NO**", g["detail"]] for g in goals]), ""]
-    split = settings.get("split", "development")
     md += [(f"Models of the {split} set (tools/meshmark_eval/splits.py); "
             + ("the goals are judged on every one of them: " if split == "validation" else
                "goal models are the closed ones of 10 k vertices or more: ")
             + (", ".join(goal_names) or "none") + "."), ""]
-    md += ["## Imperceptibility", "",
-           "PSNR as in the paper (§4.4): 20 log10(bbox diagonal / RMSE over vertices); MRMS: the benchmark's "
-           "maximum of the two one-sided RMS surface distances; Hausdorff: maximum of the two one-sided "
-           "maximum distances; both in % of the bbox diagonal, from the vertices plus 20 000 surface samples. "
-           "'Recovered' is `meshmark.recover` applied to the marked model.", "",
-           md_table(imp_header, imp_rows), ""]
+    return md
+
+
+def md_tables(imp_rows: Sequence[list], rob_header: Sequence[str], rob_rows: Sequence[list],
+              cmp_rows: Sequence[list]) -> List[str]:
+    """The imperceptibility, robustness and paper-comparison sections."""
+    md = ["## Imperceptibility", "",
+          "PSNR as in the paper (§4.4): 20 log10(bbox diagonal / RMSE over vertices); MRMS: the benchmark's "
+          "maximum of the two one-sided RMS surface distances; Hausdorff: maximum of the two one-sided "
+          "maximum distances; both in % of the bbox diagonal, from the vertices plus 20 000 surface samples. "
+          "'Recovered' is `meshmark.recover` applied to the marked model.", "",
+          md_table(IMPERCEPTIBILITY_HEADER, imp_rows), ""]
     md += ["## Robustness (layout of the paper's Tables 2-3)", "",
            "Cells: BER (wrong or unread bits / 12), the worst over the repetitions (different seeds; crops: "
            "different plane directions); N: no record window could be placed (extraction failed); E: the attack or the "
@@ -985,14 +1015,21 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
            "smoothing: fraction of the differential coordinate removed in one step (paper) or iterations of "
            "λ = 0.03 (benchmark); simplification: fraction of vertices removed (paper, MeshLab quadric collapse) "
            "or of edges (benchmark, fast-simplification); crop: fraction of the surface area removed.", "",
-           md_table(header, rob_rows), ""]
+           md_table(rob_header, rob_rows), ""]
     md += ["## Against the paper's published numbers", "",
            "The paper's Tables 2-3 list 8 and 6 models whose names its text lost; ours are the goal models. "
            "'as good' means our worst goal model is no worse than the paper's best model at that row, and "
            "strictly better where the paper's worst is N or above 0 % (N counted as 100 %). Crop rows: all our "
            "crops that leave >= 75 % of the patches; P.D. rows: our ARAP bends and twists.", "",
-           md_table(cmp_header, cmp_rows), ""]
-    if pose_rows:
+           md_table(PAPER_HEADER, cmp_rows), ""]
+    return md
+
+
+def md_poses_and_crops(trials: Sequence[Trial], strain_bins: Sequence[list]) -> List[str]:
+    """The re-posing, strain and crop sections, for the attacks run."""
+    md = []
+    poses = [t for t in trials if t.attack in POSE_ATTACKS]
+    if poses:
         md += ["## Re-posing", "",
                "Pose pairs: the marked first pose carried into the second (displacements rotated by each vertex's "
                "one-ring rotation). Skinned: the marked bind pose skinned with a frame of "
@@ -1001,7 +1038,7 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "meshmark.gltf.embed_bytes, posed, written back as a .glb and read by meshmark.gltf.detect_bytes "
                "(its first row is the marked file unposed). One row per model and family, the poses in the "
                "order run; every trial with its p-value is in [poses.csv](poses.csv).", "",
-               md_table(POSE_SUMMARY_HEADER, pose_summary([t for t in trials if t.attack in POSE_ATTACKS])), ""]
+               md_table(POSE_SUMMARY_HEADER, pose_summary(poses)), ""]
     if strain_bins:
         md += ["## Strain of the pose deformations", "",
                "A pose that bends a limb at a joint keeps the rest of the surface's edge lengths; the salient "
@@ -1009,18 +1046,22 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "the strain. Per trial (ARAP bends and twists, pose pairs, skinned poses; all models): the mean "
                "|edge length ratio / its median - 1| over the edges inside each of the record's windows, its "
                "largest over the windows ('window strain'), binned; per-trial values in strain.csv.", "",
-               md_table(["window strain", "trials", "BER 0", "detected", "mean BER"], strain_bins), ""]
-    if crop_rows:
+               md_table(STRAIN_BINS_HEADER, strain_bins), ""]
+    crops = [t for t in trials if t.attack == "crop"]
+    if crops:
         md += ["## Crops", "", "Patches left: fraction of the original's significant patches (meshmark.info) "
                "with at least half their vertices kept. All models, by the area removed; every trial "
                "(model, plane direction, BER, patches matched) is in [crops.csv](crops.csv).", "",
-               md_table(CROP_SUMMARY_HEADER, crop_summary([t for t in trials if t.attack == "crop"])), ""]
-    md += ["## False positives", "",
-           "Unmarked models against their own would-be records (a real embed with another seed, not applied) "
-           "and against other models' records, and marked models against records made with another key, at "
-           "the default decision threshold.", "",
-           md_table(["trials", "count", "errors", "detected", "rate", "min p", "1 % quantile p", "median p"],
-                    fp_summary), ""]
+               md_table(CROP_SUMMARY_HEADER, crop_summary(crops)), ""]
+    return md
+
+
+def md_losses(fp_sum: Sequence[list], loss_rows: Sequence[list], plots: Sequence[str]) -> List[str]:
+    """The false-positive, bit-loss and plot sections."""
+    md = ["## False positives", "",
+          "Unmarked models against their own would-be records (a real embed with another seed, not applied) "
+          "and against other models' records, and marked models against records made with another key, at "
+          "the default decision threshold.", "", md_table(FP_SUMMARY_HEADER, fp_sum), ""]
     if loss_rows:
         md += ["## Where the bits go", "",
                "Per attack over the goal models (all strengths and repetitions), the carrier readings lost (each "
@@ -1030,39 +1071,86 @@ def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: 
                "salient change outside every bit's band; read as the other bit. For reference, the record "
                "patches the matching missed (their window is still read when the registration places it), and "
                "the median distance of the located windows' salient change from its value on the marked mesh, "
-               "in units of h (the embedding amplitude).", "", md_table(loss_header, loss_rows), ""]
+               "in units of h (the embedding amplitude).", "", md_table(LOSS_HEADER, loss_rows), ""]
     if plots:
         md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
-    md += ["## Closing note", ""]
+    return md
+
+
+def _attack_label(k: Tuple[str, object]) -> str:
+    return A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else str(k[1])
+
+
+def md_weakest_cause(trials: Sequence[Trial], goal_names: Sequence[str], k: Tuple[str, object]) -> List[str]:
+    """Where the weakest attack's bits went and what limits it; nothing if it lost none."""
+    ts = [t for t in trials if (t.attack, t.strength) == k and t.model in goal_names and not t.error]
+    lost = sum(t.unlocated + t.unread + t.wrong for t in ts)
+    if not lost:
+        return []
+    d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
+    um, ur, wr = (sum(t.unlocated for t in ts), sum(t.unread for t in ts), sum(t.wrong for t in ts))
+    med = float(np.median(d)) if d else float("nan")
+    cause = ("the marked windows are not located on the suspect (no registration and no matched patch)"
+             if um >= max(ur, wr) else
+             "the windows read are misplaced or the attack changes their curvature wholesale: their "
+             "salient values moved by more than h" if med >= 1 else
+             "the salient values move out of the bit bands: the attack changes curvature by more than "
+             "the mark's margin")
+    return ["", f"The weakest, {k[0]} at {_attack_label(k)}, loses "
+            f"{lost} bits over {len(ts)} trial(s): {um} windows not located, {ur} located but unread, {wr} "
+            f"read wrong; median salient drift {_f(med)} h. What limits it: {cause}."]
+
+
+def md_closing(goals: Sequence[dict], weakest: Sequence, trials: Sequence[Trial], goal_names: Sequence[str],
+               note: str) -> List[str]:
+    """The closing note: the goals not met, the weakest attacks and what limits the weakest."""
     failed = [g for g in goals if not g["pass"]]
+    md = ["## Closing note", ""]
     md += ["Goals not met: " + ("; ".join(f"{g['goal']} ({g['detail']})" for g in failed) if failed else "none") + ".", ""]
     if weakest:
         md += ["Weakest attacks (mean BER over the goal models, N/E as 100 %): "
-               + ", ".join(f"{k[0]} {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}: {v:.0f}%"
-                           for v, k in weakest) + "."]
-    if weakest:
-        k = weakest[0][1]
-        ts = [t for t in trials if (t.attack, t.strength) == k and t.model in goal_names and not t.error]
-        lost = sum(t.unlocated + t.unread + t.wrong for t in ts)
-        if lost:
-            d = [t.drift_h for t in ts if not math.isnan(t.drift_h)]
-            um, ur, wr = (sum(t.unlocated for t in ts), sum(t.unread for t in ts), sum(t.wrong for t in ts))
-            med = float(np.median(d)) if d else float("nan")
-            cause = ("the marked windows are not located on the suspect (no registration and no matched patch)"
-                     if um >= max(ur, wr) else
-                     "the windows read are misplaced or the attack changes their curvature wholesale: their "
-                     "salient values moved by more than h" if med >= 1 else
-                     "the salient values move out of the bit bands: the attack changes curvature by more than "
-                     "the mark's margin")
-            md += ["", f"The weakest, {k[0]} at {A.ATTACKS[k[0]].label(k[1]) if k[0] in A.ATTACKS else k[1]}, loses "
-                   f"{lost} bits over {len(ts)} trial(s): {um} windows not located, {ur} located but unread, {wr} "
-                   f"read wrong; median salient drift {_f(float(np.median(d)) if d else float('nan'))} h. What limits "
-                   f"it: {cause}."]
-    if settings.get("note"):
-        md += ["", settings["note"]]
-    md += [""]
+               + ", ".join(f"{k[0]} {_attack_label(k)}: {v:.0f}%" for v, k in weakest) + "."]
+        md += md_weakest_cause(trials, goal_names, weakest[0][1])
+    if note:
+        md += ["", note]
+    return md + [""]
+
+
+def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: Output) -> dict:
+    """Writes every CSV, the plots and report.md of a run into out; returns the
+    goals, the trials, the models' infos, the false-positive summary and the files."""
+    trials = [Trial(**t) for r in results for t in r["trials"]]
+    models = [r for r in results if r["kind"] == "model"]
+    names = [r["name"] for r in models]
+    goal_names = [r["name"] for r in models if r["info"].get("goal_model")]
+
+    fields = list(Trial.__dataclass_fields__)
+    out.csv("trials.csv", fields, [[getattr(t, f) for f in fields] for t in trials])
+    rob_header, rob_rows = robustness_table(trials, names)
+    out.csv("robustness.csv", rob_header, rob_rows)
+    cmp_rows, verdicts = paper_comparison(trials, goal_names)
+    out.csv("paper_comparison.csv", PAPER_HEADER, cmp_rows)
+    imp_rows = imperceptibility_rows(results)
+    out.csv("imperceptibility.csv", IMPERCEPTIBILITY_HEADER, imp_rows)
+    out.csv("poses.csv", POSES_HEADER, pose_rows(trials))
+    strain_rows, strain_bins = strain_tables(trials)
+    out.csv("strain.csv", STRAIN_HEADER, strain_rows)
+    out.csv("crops.csv", CROPS_HEADER, crop_rows(trials))
+    out.csv("false_positives.csv", FP_HEADER, [[r[k] for k in ("model", "record_of", "mesh", "seed", "detected",
+                                                                "p_value", "ber", "error")] for r in fp_rows])
+    fp_sum, unmarked_trials, unmarked_hits = fp_summary(fp_rows)
+    loss_rows = bit_losses(trials, goal_names)
+    out.csv("bit_losses.csv", LOSS_HEADER, loss_rows)
+    plots = make_plots(trials, names, out)
+
+    goals = (marking_goals(models, goal_names, settings["nbits"]) + attack_goals(trials, goal_names)
+             + comparison_goals(cmp_rows, verdicts, unmarked_trials, unmarked_hits))
+    md = (md_run(settings, goals, goal_names) + md_tables(imp_rows, rob_header, rob_rows, cmp_rows)
+          + md_poses_and_crops(trials, strain_bins) + md_losses(fp_sum, loss_rows, plots)
+          + md_closing(goals, weakest_attacks(trials, goal_names), trials, goal_names, settings.get("note")))
     out.write("report.md", "\n".join(md))
-    return {"goals": goals, "trials": trials, "infos": infos, "fp_summary": fp_summary, "files": out.written}
+    return {"goals": goals, "trials": trials, "infos": {r["name"]: r["info"] for r in results},
+            "fp_summary": fp_sum, "files": out.written}
 
 
 def make_plots(trials: List[Trial], names: List[str], out: Output) -> List[str]:
