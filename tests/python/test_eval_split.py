@@ -163,3 +163,33 @@ def test_the_report_summarises_crops_and_poses_and_keeps_every_trial_in_its_csv(
     with open(tmp_path / "imperceptibility.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["embed (s)"] for r in rows if r["model"] == "b"] == ["0.25"] and all(None not in r for r in rows)
+
+
+def test_the_report_summarises_the_robustness_and_paper_tables_and_keeps_every_cell_in_csv(tmp_path):
+    """build_report on two made-up goal models under Gaussian noise: the
+    report has one row per attack for the robustness table and for the
+    comparison with the paper, robustness.csv and paper_comparison.csv every row."""
+    def trial(model, strength, label, ber, **kw):
+        base = dict(model=model, attack="noise_gaussian", family="noise", strength=strength, label=label, rep=0,
+                    seed=1, ber=ber, ber_read=ber, located=12)
+        return dataclasses.asdict(run.Trial(**{**base, **kw}))
+    a = [trial("a", 0.0002, "0.02%", 0.0), trial("a", 0.0004, "0.04%", 0.5)]
+    b = [trial("b", 0.0002, "0.02%", 0.25), trial("b", 0.0004, "0.04%", 1.0, located=0)]
+    results = [{"kind": "model", "name": n, "error": "", "trials": ts, "info": {"goal_model": True, "psnr": 75.0}}
+               for n, ts in (("a", a), ("b", b))]
+    settings = {"mode": "quick", "split": "development", "started": "now", "seconds": 1.0, "cpus": 1, "jobs": 1,
+                "command": "test", "corpus": "-", "nbits": 12, "target_psnr": None, "seed": 1, "fp_seeds": 0,
+                "big_fp_seeds": 0, "cross_records": 0, "source": "-", "versions": {}}
+    run.build_report(results, [], settings, run.Output(str(tmp_path)))
+    text = (tmp_path / "report.md").read_text()
+    # 4 cells: 0 %, 25 %, 50 % and N (as 100 %): median 37.5 %, the worst b's N
+    assert "| noise_gaussian | 0.02% … 0.04% (2) | 4 | 1 | 1 | 38% | N (b, 0.04%) |" in text
+    assert "[robustness.csv](robustness.csv)" in text and "| 0.04% | 50% | N |" not in text
+    # the paper's six noise rows, two of them run (ours 25 % and N): neither as good
+    assert "| noise_gaussian | 6 | 0 of 2 | 0–100% | 25–100% |" in text and "| reorder | 1 | not run | 0% | – |" in text
+    assert "[paper_comparison.csv](paper_comparison.csv)" in text
+    with open(tmp_path / "robustness.csv") as fh:
+        assert [r[:4] for r in csv.reader(fh)][1:] == [["noise_gaussian", "0.02%", "0%", "25%"],
+                                                       ["noise_gaussian", "0.04%", "50%", "N"]]
+    with open(tmp_path / "paper_comparison.csv") as fh:
+        assert len(list(csv.reader(fh))) == 1 + len(run.PAPER)

@@ -805,6 +805,57 @@ def paper_comparison(trials: Sequence[Trial], goal_names: Sequence[str]) -> Tupl
     return rows, verdicts
 
 
+def _cell_pct(cell: str) -> Optional[float]:
+    """A table cell in %: '17%' is 17, N and E count as 100, anything else None."""
+    if cell in ("N", "E"):
+        return 100.0
+    return float(cell[:-1]) if cell.endswith("%") and cell[:-1].replace(".", "").isdigit() else None
+
+
+ROBUSTNESS_SUMMARY_HEADER = ["attack", "strengths", "cells", "BER 0", "N or E", "median", "worst (model, strength)"]
+
+
+def robustness_summary(header: Sequence[str], rows: Sequence[list]) -> List[list]:
+    """One row per attack of robustness.csv's rows, in the order run: its
+    strengths, how many cells (model x strength) read BER 0 or nothing, the
+    median cell (N and E as 100 %) and the worst."""
+    models = header[2:-1]
+    out = []
+    for attack in dict.fromkeys(r[0] for r in rows):
+        group = [r for r in rows if r[0] == attack]
+        labels = [r[1] for r in group]
+        cells = [(c, m, r[1]) for r in group for m, c in zip(models, r[2:-1]) if _cell_pct(c) is not None]
+        if not cells:
+            continue
+        pct = [_cell_pct(c) for c, _, _ in cells]
+        worst = cells[int(np.argmax(pct))]
+        out.append([attack, labels[0] if len(labels) == 1 else f"{labels[0]} … {labels[-1]} ({len(labels)})",
+                    len(cells), sum(c == "0%" for c, _, _ in cells), sum(c in ("N", "E") for c, _, _ in cells),
+                    f"{float(np.median(pct)):.0f}%", f"{worst[0]} ({worst[1]}, {worst[2]})"])
+    return out
+
+
+def _pct_range(vals: Sequence[float]) -> str:
+    return f"{min(vals):.0f}%" if min(vals) == max(vals) else f"{min(vals):.0f}–{max(vals):.0f}%"
+
+
+PAPER_SUMMARY_HEADER = ["attack", "rows", "as good", "paper (best–worst cell)", "ours (worst goal model)"]
+
+
+def paper_summary(rows: Sequence[list]) -> List[list]:
+    """One row per attack of paper_comparison.csv's rows: how many rows ours
+    is as good at, and the range of the paper's cells and of ours."""
+    out = []
+    for attack in dict.fromkeys(r[0] for r in rows):
+        group = [r for r in rows if r[0] == attack]
+        paper = [v for r in group for v in map(_cell_pct, r[2:10]) if v is not None]
+        ours = [v for v in (_cell_pct(r[-2]) for r in group) if v is not None]
+        run_rows = [r for r in group if r[-1] != "not run"]
+        out.append([attack, len(group), f"{sum(r[-1] == 'yes' for r in run_rows)} of {len(run_rows)}"
+                    if run_rows else "not run", _pct_range(paper) if paper else "–", _pct_range(ours) if ours else "–"])
+    return out
+
+
 POSES_HEADER = ["model", "family", "pose", "BER", "p-value", "detected", "error"]
 STRAIN_HEADER = ["model", "attack", "strength", "rep", "edge strain p95 (%)", "window strain max (%)", "BER", "detected"]
 STRAIN_BINS_HEADER = ["window strain", "trials", "BER 0", "detected", "mean BER"]
@@ -1014,14 +1065,16 @@ def md_tables(imp_rows: Sequence[list], rob_header: Sequence[str], rob_rows: Seq
            "diagonal (paper) or uniform amplitude as a fraction of the mean centre distance (benchmark); "
            "smoothing: fraction of the differential coordinate removed in one step (paper) or iterations of "
            "λ = 0.03 (benchmark); simplification: fraction of vertices removed (paper, MeshLab quadric collapse) "
-           "or of edges (benchmark, fast-simplification); crop: fraction of the surface area removed.", "",
-           md_table(rob_header, rob_rows), ""]
+           "or of edges (benchmark, fast-simplification); crop: fraction of the surface area removed. "
+           "One row per attack over all models and strengths; every cell is in [robustness.csv](robustness.csv).", "",
+           md_table(ROBUSTNESS_SUMMARY_HEADER, robustness_summary(rob_header, rob_rows)), ""]
     md += ["## Against the paper's published numbers", "",
            "The paper's Tables 2-3 list 8 and 6 models whose names its text lost; ours are the goal models. "
            "'as good' means our worst goal model is no worse than the paper's best model at that row, and "
            "strictly better where the paper's worst is N or above 0 % (N counted as 100 %). Crop rows: all our "
-           "crops that leave >= 75 % of the patches; P.D. rows: our ARAP bends and twists.", "",
-           md_table(PAPER_HEADER, cmp_rows), ""]
+           "crops that leave >= 75 % of the patches; P.D. rows: our ARAP bends and twists. One row per attack; "
+           "every row with the paper's cells is in [paper_comparison.csv](paper_comparison.csv).", "",
+           md_table(PAPER_SUMMARY_HEADER, paper_summary(cmp_rows)), ""]
     return md
 
 
@@ -1106,7 +1159,8 @@ def md_closing(goals: Sequence[dict], weakest: Sequence, trials: Sequence[Trial]
     """The closing note: the goals not met, the weakest attacks and what limits the weakest."""
     failed = [g for g in goals if not g["pass"]]
     md = ["## Closing note", ""]
-    md += ["Goals not met: " + ("; ".join(f"{g['goal']} ({g['detail']})" for g in failed) if failed else "none") + ".", ""]
+    md += ["Goals not met (their numbers under Goals): " + ("; ".join(g["goal"] for g in failed) if failed else "none")
+           + ".", ""]
     if weakest:
         md += ["Weakest attacks (mean BER over the goal models, N/E as 100 %): "
                + ", ".join(f"{k[0]} {_attack_label(k)}: {v:.0f}%" for v, k in weakest) + "."]
