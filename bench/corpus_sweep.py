@@ -7,8 +7,10 @@ model against its own would-be record, and against another model's record).
 
     python3 bench/corpus_sweep.py [--cli build/bin/meshmark] [--corpus DIR] [--min-vertices 5000] [--out FILE.md]
 
-Needs numpy. This is an evaluation (docs/corpus-results.md), not a test."""
-import argparse, json, os, subprocess, sys, tempfile, time
+--out writes FILE.md, a summary (the counts and ranges, and the models refused),
+and FILE.csv beside it with one row per model. Needs numpy. This is an
+evaluation (docs/corpus-results.md, docs/corpus-results.csv), not a test."""
+import argparse, csv, json, os, subprocess, sys, tempfile, time
 import numpy as np
 
 def read_obj(p):
@@ -123,17 +125,47 @@ def main():
         other = keys[(i + 1) % len(keys)]
         code, out, _, _ = run([args.cli, 'detect', src, '--record', records[other], '--json'])
         row['unmarked_other'] = json.loads(out)['detected'] if out.strip() else 'error'
-    lines = ['| model | V | closed | capacity | result | PSNR marked | PSNR recovered | BER | BER sim+perm | unmarked own rec. | unmarked other rec. | embed s | detect s |',
-             '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
-    for r in rows:
-        lines.append('| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |' % (
-            r['model'], r['V'], 'yes' if r.get('closed') else 'no', r.get('capacity', ''), r['status'],
-            r.get('psnr_marked', ''), r.get('psnr_recovered', ''), r.get('ber', ''), r.get('ber_similarity', ''),
-            r.get('unmarked_own', ''), r.get('unmarked_other', ''), r.get('embed_s', ''), r.get('detect_s', '')))
-    text = '\n'.join(lines) + '\n'
+    text = summary_md(rows)
     print(text)
     if args.out:
         open(args.out, 'w').write(text)
+        write_csv(rows, os.path.splitext(args.out)[0] + '.csv')
+
+HEADER = ['model', 'V', 'closed', 'capacity', 'result', 'PSNR marked', 'PSNR recovered', 'BER', 'BER sim+perm',
+          'unmarked own rec.', 'unmarked other rec.', 'embed s', 'detect s']
+
+def table_row(r):
+    """A model's row of HEADER; blank where the sweep did not get that far."""
+    return [r['model'], r['V'], 'yes' if r.get('closed') else 'no', r.get('capacity', ''), r['status'],
+            r.get('psnr_marked', ''), r.get('psnr_recovered', ''), r.get('ber', ''), r.get('ber_similarity', ''),
+            r.get('unmarked_own', ''), r.get('unmarked_other', ''), r.get('embed_s', ''), r.get('detect_s', '')]
+
+def write_csv(rows, path):
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f, lineterminator='\n')
+        w.writerow(HEADER)
+        w.writerows(table_row(r) for r in rows)
+
+def _span(xs, unit=''):
+    return '%g–%g%s' % (min(xs), max(xs), unit) if xs else '–'
+
+def summary_md(rows):
+    """The sweep in two tables: counts and ranges over the models, and one row per model refused or unreadable."""
+    marked = [r for r in rows if r.get('status') == 'marked']
+    paired = [r['psnr_recovered'] for r in marked if r.get('psnr_recovered', '') != '']
+    checks = [r.get(k) for r in marked for k in ('unmarked_own', 'unmarked_other') if r.get(k, '') != '']
+    lines = ['| sweep | result |', '|---|---|',
+             '| models | %d, %d marked with 12 bits |' % (len(rows), len(marked)),
+             '| capacity (bits) | %s |' % _span([r['capacity'] for r in rows if r.get('capacity', '') != '']),
+             '| PSNR marked | %s |' % _span([r['psnr_marked'] for r in marked], ' dB'),
+             '| PSNR recovered | %s on the %d models paired with their source |' % (_span(paired, ' dB'), len(paired)),
+             '| BER 0 unattacked, after similarity + permutation | %d, %d of %d |' % (
+                 sum(r.get('ber') == 0 for r in marked), sum(r.get('ber_similarity') == 0 for r in marked), len(marked)),
+             '| never marked: detected | %d of %d checks |' % (sum(c is True for c in checks), len(checks)),
+             '', '| model not marked | V | capacity | why |', '|---|---|---|---|']
+    lines += ['| %s | %s | %s | %s |' % (r['model'], r['V'], r.get('capacity', ''), r['status'])
+              for r in rows if r.get('status') != 'marked']
+    return '\n'.join(lines) + '\n'
 
 def load_positions(path):
     if path.endswith('.obj'):
