@@ -4,8 +4,8 @@
 at 0.25, 0.5 and 0.75 of its first animation by linear blend skinning (the
 evaluation's skinning code), written back into a .glb beside it, and read by
 `meshmark detect --json` with the asset's record. Prints a line per pose:
-asset, fraction of the animation, detected, BER, and each entry's BER. The
-re-posing table of docs/robustness/gltf-measurements.md (G-table 1).
+asset, fraction of the animation, detected, BER, and each entry's BER: the
+"Re-posed" sentence under G-table 1 of docs/robustness/gltf-measurements.md.
 
     python3 bench/gltf_repose.py out/sweep build/bin/meshmark
 
