@@ -75,7 +75,10 @@ def test_side_by_side_counts_each_sets_clean_readings(tmp_path):
     assert dev.false_positives()[:2] == (2, 1)
     page = sidebyside.compare(dev, val)
     assert "| noise_gaussian | 0.1% | 1 / 1 / 2 | 1 / 2 / 2 |" in page
-    assert "| crop | 20% | 0 / 0 / 1 | – |" in page
+    # one row per attack: its weakest and strongest strength; every strength in the CSV rows
+    assert "| crop | 10% → 20% | 1 / 1 / 1 → 0 / 0 / 1 | – |" in page and "| crop | 20% |" not in page
+    assert sidebyside.strength_rows(dev, val)[1:] == [["crop", "10%", 1, 1, 1, "", "", ""],
+                                                      ["crop", "20%", 1, 0, 0, "", "", ""]]
 
 
 def test_side_by_side_refuses_reports_given_in_the_wrong_order(tmp_path, capsys):
@@ -89,6 +92,9 @@ def test_side_by_side_refuses_reports_given_in_the_wrong_order(tmp_path, capsys)
     right = ["--development", str(tmp_path / "dev"), "--validation", str(tmp_path / "val"), "--out", str(out)]
     assert sidebyside.main(right) == 0
     assert out.read_text().startswith("# Development and validation sets side by side")
+    assert "[page.csv](page.csv)" in out.read_text()
+    with open(tmp_path / "page.csv") as fh:
+        assert next(csv.reader(fh)) == sidebyside.CSV_HEADER
 
 
 def test_runs_of_one_set_are_joined(tmp_path):

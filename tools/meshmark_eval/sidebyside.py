@@ -7,8 +7,9 @@ Each DIR is an output folder of ``python tools/meshmark_eval`` run with that
 settings.json); either option may be repeated to join runs of one set (the
 models in one run, the characters in another). Per attack and
 strength, each set's row counts the trials of its reported models that read
-BER 0 (crops: of the bits read) and that were detected. FILE.md gets the
-table, the imperceptibility range and the false-positive counts of both sets.
+BER 0 (crops: of the bits read) and that were detected. FILE.md gets those
+counts summed per attack, the imperceptibility range and the false-positive
+counts of both sets; FILE.csv beside it one row per attack and strength.
 """
 from __future__ import annotations
 
@@ -81,19 +82,55 @@ def reads_clean(t: dict) -> bool:
     return _num(value) == 0
 
 
-def compare(dev: SplitReport, val: SplitReport) -> str:
-    """The side-by-side page (markdown)."""
+CSV_HEADER = ["attack", "strength", "development trials", "development BER 0", "development detected",
+              "validation trials", "validation BER 0", "validation detected"]
+
+
+def strength_rows(dev: SplitReport, val: SplitReport) -> List[list]:
+    """One row of CSV_HEADER per attack and strength of either set, the development set's first."""
     a, b = dev.rows(), val.rows()
     keys = list(a) + [k for k in b if k not in a]
-    rows = [[attack, label, _cell(a.get((attack, label))), _cell(b.get((attack, label)))] for attack, label in keys]
+    return [[attack, label] + list(a.get((attack, label), ("", "", ""))) + list(b.get((attack, label), ("", "", "")))
+            for attack, label in keys]
+
+
+def _set_cell(rows: Sequence[list], at: int, summed: bool) -> str:
+    """A set's cell over rows (its counts from column at): summed, or its first
+    and last strength; '–' if it ran none."""
+    run = [tuple(r[at:at + 3]) for r in rows if r[at] != ""]
+    if not run:
+        return "–"
+    if summed or len(run) == 1:
+        return _cell(tuple(sum(r[i] for r in run) for i in range(3)))
+    return f"{_cell(run[0])} → {_cell(run[-1])}"
+
+
+def attack_rows(rows: Sequence[list]) -> List[list]:
+    """strength_rows per attack, in the order first met: the weakest and the
+    strongest strength's counts of each set (the pose attacks' rows, one per
+    character and frame, summed)."""
+    out = []
+    for attack in dict.fromkeys(r[0] for r in rows):
+        group = [r for r in rows if r[0] == attack]
+        labels = [r[1] for r in group]
+        summed = attack in POSE_ATTACKS
+        what = (f"{len(labels)} poses, summed" if summed and len(labels) > 1 else
+                labels[0] if len(labels) == 1 else f"{labels[0]} → {labels[-1]}")
+        out.append([attack, what, _set_cell(group, 2, summed), _set_cell(group, 5, summed)])
+    return out
+
+
+def compare(dev: SplitReport, val: SplitReport, csv_name: str = "sidebyside.csv") -> str:
+    """The side-by-side page (markdown); csv_name is where strength_rows are."""
     joined = " ".join([f"--development {f}" for f in dev.folders] + [f"--validation {f}" for f in val.folders])
     md = ["# Development and validation sets side by side", "",
           f"Development: {dev.commands()}.", "", f"Validation: {val.commands()}.", "",
           f"Side by side: `python -m meshmark_eval.sidebyside {joined} --out FILE`.", "",
           "Each cell: trials reading BER 0 (crops: no wrong bit among those read) / detected / trials, over the "
           "set's reported models (development: the closed goal models of 10 k vertices or more; validation: every "
-          "model) and, on the pose rows, its pose pairs and characters.", ""]
-    md += [md_table(["attack", "strength", "development", "validation"], rows), ""]
+          "model) and, on the pose rows, its pose pairs and characters: at the weakest → the strongest strength "
+          f"run; every strength has its row in [{csv_name}]({csv_name}).", ""]
+    md += [md_table(["attack", "strengths", "development", "validation"], attack_rows(strength_rows(dev, val))), ""]
     md += ["| set | models | refused | PSNR marked (dB) | unmarked trials | false positives | smallest p |",
            "|---|---|---|---|---|---|---|"]
     for rep in (dev, val):
@@ -145,11 +182,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             print(f"meshmark_eval.sidebyside: error: {', '.join(rep.folders)}: a report of the {rep.split} set, "
                   f"expected {want}", file=sys.stderr)
             return 2
-    tmp = a.out + ".tmp"
-    with open(tmp, "w") as fh:
-        fh.write(compare(dev, val))
-    os.replace(tmp, a.out)
-    print(f"wrote {a.out}")
+    table = os.path.splitext(a.out)[0] + ".csv"
+    for path, write in ((table, lambda fh: csv.writer(fh, lineterminator="\n").writerows(
+                            [CSV_HEADER] + strength_rows(dev, val))),
+                        (a.out, lambda fh: fh.write(compare(dev, val, os.path.basename(table))))):
+        with open(path + ".tmp", "w", newline="") as fh:
+            write(fh)
+        os.replace(path + ".tmp", path)
+    print(f"wrote {a.out} and {table}")
     return 0
 
 
