@@ -164,6 +164,10 @@ def test_the_report_summarises_crops_and_poses_and_keeps_every_trial_in_its_csv(
     text = (tmp_path / "report.md").read_text()
     assert "| 10% | 2 | 0.70–0.80 | 2 | 0 | 0 | 1/1 |" in text and "[crops.csv](crops.csv)" in text
     assert "| c | pose (skinned) | 1 | 50% | 0 of 1 |  |" in text and "[poses.csv](poses.csv)" in text
+    # imperceptibility: ranges over the marked models (c has no unattacked trial), a line for the one not
+    # marked, every row in the CSV
+    assert "| PSNR marked (dB) | 75.00 | 75.00 |" in text and "| BER unattacked 0 | 1 of 1 | 1 of 2 |" in text
+    assert "- b: not marked: CapacityError: 8 bits" in text and "[imperceptibility.csv](imperceptibility.csv)" in text
     with open(tmp_path / "crops.csv") as fh:
         assert len(list(csv.reader(fh))) == 3
     with open(tmp_path / "imperceptibility.csv") as fh:

@@ -1051,12 +1051,14 @@ def md_run(settings: dict, goals: Sequence[dict], goal_names: Sequence[str]) -> 
 def md_tables(imp_rows: Sequence[list], rob_header: Sequence[str], rob_rows: Sequence[list],
               cmp_rows: Sequence[list]) -> List[str]:
     """The imperceptibility, robustness and paper-comparison sections."""
+    summary, unmarked = imperceptibility_summary(imp_rows)
     md = ["## Imperceptibility", "",
           "PSNR as in the paper (§4.4): 20 log10(bbox diagonal / RMSE over vertices); MRMS: the benchmark's "
           "maximum of the two one-sided RMS surface distances; Hausdorff: maximum of the two one-sided "
           "maximum distances; both in % of the bbox diagonal, from the vertices plus 20 000 surface samples. "
-          "'Recovered' is `meshmark.recover` applied to the marked model.", "",
-          md_table(IMPERCEPTIBILITY_HEADER, imp_rows), ""]
+          "'Recovered' is `meshmark.recover` applied to the marked model. Ranges over the models; every "
+          "model's row is in [imperceptibility.csv](imperceptibility.csv).", "",
+          md_table(IMPERCEPTIBILITY_SUMMARY_HEADER, summary), ""] + unmarked + ([""] if unmarked else [])
     md += ["## Robustness (layout of the paper's Tables 2-3)", "",
            "Cells: BER (wrong or unread bits / 12), the worst over the repetitions (different seeds; crops: "
            "different plane directions); N: no record window could be placed (extraction failed); E: the attack or the "
@@ -1168,6 +1170,28 @@ def md_closing(goals: Sequence[dict], weakest: Sequence, trials: Sequence[Trial]
     if note:
         md += ["", note]
     return md + [""]
+
+
+IMPERCEPTIBILITY_SUMMARY_HEADER = ["measure", "goal models", "every model marked"]
+
+
+def _span(vals: Sequence[str]) -> str:
+    """The range of a column's cells that are numbers, as written; '–' if none."""
+    xs = sorted((float(v), v) for v in map(str, vals) if v.replace(".", "", 1).isdigit())
+    return "–" if not xs else xs[0][1] if xs[0][0] == xs[-1][0] else f"{xs[0][1]}–{xs[-1][1]}"
+
+
+def imperceptibility_summary(imp_rows: Sequence[list]) -> Tuple[List[list], List[str]]:
+    """The range of each measure of imperceptibility.csv over the goal models
+    and over every model marked; and a line per model not marked, with why."""
+    marked = [r for r in imp_rows if not str(r[6]).startswith("not marked")]
+    goal = [r for r in marked if r[4] is True or r[4] == "True"]
+    rows = [["models", str(len(goal)), str(len(marked))]]
+    for i in [1] + list(range(5, 12)) + [13, 14]:
+        rows.append([IMPERCEPTIBILITY_HEADER[i], _span([r[i] for r in goal]), _span([r[i] for r in marked])])
+    rows.append(["BER unattacked 0", f"{sum(r[12] == '0%' for r in goal)} of {len(goal)}",
+                 f"{sum(r[12] == '0%' for r in marked)} of {len(marked)}"])
+    return rows, [f"- {r[0]}: {r[6]}" for r in imp_rows if str(r[6]).startswith("not marked")]
 
 
 def build_report(results: List[dict], fp_rows: List[dict], settings: dict, out: Output) -> dict:
