@@ -1063,11 +1063,8 @@ def md_tables(imp_rows: Sequence[list], rob_header: Sequence[str], rob_rows: Seq
            "Cells: BER (wrong or unread bits / 12), the worst over the repetitions (different seeds; crops: "
            "different plane directions); N: no record window could be placed (extraction failed); E: the attack or the "
            "detector raised an error (trials.csv says which). Crop rows give the BER of the bits read, as the "
-           "paper does (removed patches are not counted). Strength units: noise σ as a fraction of the bbox "
-           "diagonal (paper) or uniform amplitude as a fraction of the mean centre distance (benchmark); "
-           "smoothing: fraction of the differential coordinate removed in one step (paper) or iterations of "
-           "λ = 0.03 (benchmark); simplification: fraction of vertices removed (paper, MeshLab quadric collapse) "
-           "or of edges (benchmark, fast-simplification); crop: fraction of the surface area removed. "
+           "paper does (removed patches are not counted). Strengths: the attack table of "
+           "docs/robustness/README.md. "
            "One row per attack over all models and strengths; every cell is in [robustness.csv](robustness.csv).", "",
            md_table(ROBUSTNESS_SUMMARY_HEADER, robustness_summary(rob_header, rob_rows)), ""]
     md += ["## Against the paper's published numbers", "",
@@ -1119,14 +1116,11 @@ def md_losses(fp_sum: Sequence[list], loss_rows: Sequence[list], plots: Sequence
           "the default decision threshold.", "", md_table(FP_SUMMARY_HEADER, fp_sum), ""]
     if loss_rows:
         md += ["## Where the bits go", "",
-               "Per attack over the goal models (all strengths and repetitions), the carrier readings lost (each "
-               "payload bit has one or more carriers, record patches, and is decoded from their votes): "
-               "record patches whose window the detector could not place on the suspect (neither by the "
-               "registration of the record's window centres nor at a matched patch); windows placed but with a "
-               "salient change outside every bit's band; read as the other bit. For reference, the record "
-               "patches the matching missed (their window is still read when the registration places it), and "
-               "the median distance of the located windows' salient change from its value on the marked mesh, "
-               "in units of h (the embedding amplitude).", "", md_table(LOSS_HEADER, loss_rows), ""]
+               "Per attack over the goal models (all strengths and repetitions), the carrier readings lost "
+               "(record patches; each bit is decoded from its carriers' votes): windows not placed on the suspect "
+               "(by registration or at a matched patch), placed but outside every bit's band, or read as the other "
+               "bit; and, for reference, the patches the matching missed and the median drift of the located "
+               "windows' salient change from the marked mesh's, in units of h.", "", md_table(LOSS_HEADER, loss_rows), ""]
     if plots:
         md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     return md
