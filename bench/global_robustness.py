@@ -4,14 +4,17 @@ docs/robustness/global-layer.md): marks each model with the native CLI
 fast-simplification, pymeshlab, DracoPy: not meshmark's code), detects with
 the CLI and prints one line per attack with each layer's reading, then a
 table over the models (markdown): per attack, the trials reading BER 0, the
-trials detected, and each model's agreeing global carriers.
+trials detected, and the fewest, median and most agreeing global carriers;
+GLOBAL_CSV=FILE writes each model's agreeing global carriers per attack.
 
     python bench/global_robustness.py MODEL [MODEL ...]
     MESHMARK_CLI=path/to/meshmark   (default build/bin/meshmark)
     GLOBAL_RUN_DIR=dir              (default a temporary directory)
     GLOBAL_ATTACKS=name,name        (default every attack below)
     GLOBAL_EMBED_FLAGS="--no-global-layer"  (extra embed flags: the patches alone)
+    GLOBAL_CSV=file.csv             (rows attack, columns the models: agreeing global carriers)
 """
+import csv
 import json
 import os
 import re
@@ -103,20 +106,42 @@ def run(model, run_dir, attacks):
     return tag, reports
 
 
+def _carriers(j):
+    """A report's agreeing global carriers, '-' where no global layer was read."""
+    return str(j["global"]["carriers_correct"]) if j and "global" in j else "-"
+
+
+def _spread(cells):
+    """'fewest–most (median m)' of the numbers among cells (one number if all agree), with how many read none."""
+    xs = sorted(int(c) for c in cells if c != "-")
+    if not xs:
+        return "-"
+    text = "%d" % xs[0] if xs[0] == xs[-1] else "%d–%d (median %g)" % (xs[0], xs[-1], float(np.median(xs)))
+    return text + ("; %d not read" % (len(cells) - len(xs)) if len(xs) < len(cells) else "")
+
+
 def summary(results, attacks):
     """The markdown table over the models: BER 0, detected, the patches' own
-    p-value at most 1e-3, each model's agreeing global carriers."""
+    p-value at most 1e-3, the spread of the models' agreeing global carriers."""
     n = len(results)
-    lines = ["| attack | BER 0 | detected | p_local <= 1e-3 | global carriers agreeing (per model) |",
+    lines = ["| attack | BER 0 | detected | p_local <= 1e-3 | global carriers agreeing |",
              "|---|---|---|---|---|"]
     for name, _ in attacks:
         got = [reports.get(name) for _, reports in results]
         ber0 = sum(1 for j in got if j and j["ber"] == 0)
         det = sum(1 for j in got if j and j["detected"])
         local = sum(1 for j in got if j and j.get("local_p_value", j["p_value"]) <= 1e-3)
-        carriers = ", ".join(str(j["global"]["carriers_correct"]) if j and "global" in j else "-" for j in got)
-        lines.append("| %s | %d / %d | %d / %d | %d / %d | %s |" % (name, ber0, n, det, n, local, n, carriers))
+        lines.append("| %s | %d / %d | %d / %d | %d / %d | %s |" % (
+            name, ber0, n, det, n, local, n, _spread([_carriers(j) for j in got])))
     return "\n".join(lines)
+
+
+def write_carriers(path, results, attacks):
+    """Rows attack, columns the models: each model's agreeing global carriers."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["attack"] + [tag for tag, _ in results])
+        w.writerows([name] + [_carriers(reports.get(name)) for _, reports in results] for name, _ in attacks)
 
 
 def main():
@@ -126,6 +151,8 @@ def main():
     results = [run(model, run_dir, attacks) for model in sys.argv[1:]]
     print("models: " + ", ".join(tag for tag, _ in results))
     print(summary(results, attacks))
+    if os.environ.get("GLOBAL_CSV"):
+        write_carriers(os.environ["GLOBAL_CSV"], results, attacks)
 
 
 if __name__ == "__main__":
