@@ -930,7 +930,8 @@ def _goal(text: str, ok, detail: str) -> dict:
 def _zero_ber_goal(text: str, ts: Sequence[Trial], bad: Sequence[Trial], describe) -> dict:
     """A goal that every trial of ts reads BER 0; bad are the ones that do not."""
     return _goal(text, not bad, f"{len(ts) - len(bad)}/{len(ts)} trials at 0"
-                 + ("; failing: " + ", ".join(describe(t) for t in bad[:6]) if bad else ""))
+                 + ("; failing: " + ", ".join(describe(t) for t in bad[:3]) + (", ..." if len(bad) > 3 else "")
+                    if bad else ""))
 
 
 def marking_goals(models: Sequence[dict], goal_names: Sequence[str], nbits: int) -> List[dict]:
@@ -978,10 +979,9 @@ def comparison_goals(cmp_rows: Sequence[list], verdicts: Sequence[bool], unmarke
     """Issue 4's goals against the paper's tables and on false positives."""
     goals = []
     if verdicts:
-        failing = [f"{r[0]} {r[1]} (ours {r[-2]})" for r in cmp_rows if r[-1] == "NO"]
         goals.append(_goal("at least as good as the paper's best model at each strength of Tables 2-3 it reports, "
                            "better where it shows N or BER > 0", all(verdicts),
-                           f"{sum(verdicts)}/{len(verdicts)} rows" + ("; failing: " + ", ".join(failing) if failing else "")))
+                           f"{sum(verdicts)}/{len(verdicts)} rows (per attack below, per row in paper_comparison.csv)"))
     if unmarked_trials:
         rate = unmarked_hits / unmarked_trials
         goals.append(_goal("false-positive rate below 1/1000 on unmarked models", rate < 1e-3,
