@@ -203,3 +203,11 @@ def test_the_report_summarises_the_robustness_and_paper_tables_and_keeps_every_c
                                                        ["noise_gaussian", "0.04%", "50%", "N"]]
     with open(tmp_path / "paper_comparison.csv") as fh:
         assert len(list(csv.reader(fh))) == 1 + len(run.PAPER)
+
+
+def test_the_bit_loss_summary_adds_each_cause_over_the_attacks_of_bit_losses_csv():
+    rows = [["noise", 10, 9, 0, 5, 4, 3, "0.5"], ["crop", 8, 7, 6, 1, 0, 9, "0.01"], ["draco", 4, 0, 0, 0, 0, 1, "0.1"]]
+    assert run.loss_summary(rows) == [["window not located", 6, "crop: 6"],
+                                      ["located, unread", 6, "noise: 5, crop: 1"],
+                                      ["read wrong", 4, "noise: 4"],
+                                      ["all", 16, "noise: 9, crop: 7"]]

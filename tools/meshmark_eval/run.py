@@ -1108,6 +1108,20 @@ def md_poses_and_crops(trials: Sequence[Trial], strain_bins: Sequence[list]) -> 
     return md
 
 
+LOSS_SUMMARY_HEADER = ["where lost", "carrier readings", "most under (attack: readings)"]
+
+
+def loss_summary(loss_rows: Sequence[list]) -> List[list]:
+    """bit_losses.csv's rows by cause: the readings lost to each over every
+    attack, and the three attacks that lost most to it."""
+    out = []
+    for i, cause in ((3, "window not located"), (4, "located, unread"), (5, "read wrong"), (2, "all")):
+        top = sorted(loss_rows, key=lambda r: -int(r[i]))[:3]
+        out.append([cause, sum(int(r[i]) for r in loss_rows),
+                    ", ".join(f"{r[0]}: {r[i]}" for r in top if int(r[i]) > 0) or "–"])
+    return out
+
+
 def md_losses(fp_sum: Sequence[list], loss_rows: Sequence[list], plots: Sequence[str]) -> List[str]:
     """The false-positive, bit-loss and plot sections."""
     md = ["## False positives", "",
@@ -1120,7 +1134,8 @@ def md_losses(fp_sum: Sequence[list], loss_rows: Sequence[list], plots: Sequence
                "(record patches; each bit is decoded from its carriers' votes): windows not placed on the suspect "
                "(by registration or at a matched patch), placed but outside every bit's band, or read as the other "
                "bit; and, for reference, the patches the matching missed and the median drift of the located "
-               "windows' salient change from the marked mesh's, in units of h.", "", md_table(LOSS_HEADER, loss_rows), ""]
+               "windows' salient change from the marked mesh's, in units of h: per attack in "
+               "[bit_losses.csv](bit_losses.csv); by cause:", "", md_table(LOSS_SUMMARY_HEADER, loss_summary(loss_rows)), ""]
     if plots:
         md += ["## Plots", ""] + [f"![{p}]({p})" for p in plots] + [""]
     return md
