@@ -97,3 +97,10 @@ def test_a_wrong_anchor_or_file_is_reported(tmp_path, monkeypatch):
                    "```\n[fenced](y.md)\n```\n\n# B\n[bad](../README.md#three) [gone](z.md)\n")
     monkeypatch.setattr(sys.modules[__name__], "ROOT", str(tmp_path))
     assert broken() == ["docs/a.md:8: ../README.md#three: no such heading", "docs/a.md:8: z.md: no such file"]
+
+
+def test_the_readme_fits_two_screens_before_the_command_line():
+    # issue 22: what meshmark is, the two commands and what the mark survives, in 48 lines at most
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+        lines = f.read().split("\n")
+    assert "## Command line" in lines and lines.index("## Command line") <= 48
