@@ -94,8 +94,8 @@ def study_model(rel, root, master):
             Va, Fa, _ = A.crop_plane_map(marked, F, s, seed_a)
             rep_ = R._detect(Va, Fa, record)
             pp = list(rep_.per_patch)
-            lost = [p["record_index"] for p in pp if not p["located"] or p["bit"] == "?"]
-            wrong = [p["record_index"] for p in pp if p["located"] and p["bit"] not in ("?", p["expected"])]
+            lost = [p["index"] for p in pp if not p["located"] or p["bit"] == "?"]
+            wrong = [p["index"] for p in pp if p["located"] and p["bit"] not in ("?", p["expected"])]
             model["trials"].append({"crop": s, "rep": rep, "lost": sorted(lost), "wrong": sorted(wrong),
                                     "bits": rep_.bits, "expected": rep_.expected_bits, "ber": float(rep_.ber),
                                     "detected": bool(rep_.detected), "p_value": float(rep_.p_value)})

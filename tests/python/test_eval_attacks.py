@@ -448,7 +448,7 @@ def test_bit_accounting_counts_windows_read_without_a_matched_patch():
         (3, 5, True, "?", "0", 0.05),     # located, outside every band (drift 2.5 h)
         (4, -1, False, "?", "1", 0.0),    # not located: lost
     ]
-    pp = [{"record_index": i, "found_patch": f, "located": loc, "bit": b, "expected": e, "relative_change": c}
+    pp = [{"index": i, "found_patch": f, "located": loc, "bit": b, "expected": e, "relative_change": c}
           for i, f, loc, b, e, c in per]
     report = NS(per_patch=pp, ber=3 / 5)
     t = R.Trial("m", "a", "f", 0, "", 0, 1)

@@ -5,6 +5,7 @@ then Loop-subdivided (MeshLab) and QEM-simplified by half (fast-simplification):
 the patches alone read no mark on either copy, the global layer does, and the
 decision (Bonferroni over both layers) detects it with the payload exact.
 """
+import json
 import os
 
 import numpy as np
@@ -60,10 +61,9 @@ def test_report_and_record_carry_the_layer(mm, kitten):
     m, marked, rec = kitten
     r = mm.detect(marked, m.faces, rec)
     d = r.to_dict()
-    for key in ("local_p_value", "global_layer", "global_p_value", "global_carrier_bits",
-                "global_carriers_read", "global_carriers_correct"):
-        assert key in d
-    assert d["global_carriers_correct"] == len(d["global_carrier_bits"]) == 24
+    assert d == json.loads(r.to_json())  # one shape: the CLI's --json and WASM's
+    assert d["local_p_value"] == r.local_p_value and d["global"]["p_value"] == r.global_p_value
+    assert d["global"]["carriers_correct"] == len(d["global"]["carrier_bits"]) == 24
     assert '"global"' in rec.to_json()
     unmarked = mm.detect(m.vertices, m.faces, rec)
     assert not unmarked.detected and unmarked.global_carriers_read == 0

@@ -27,6 +27,20 @@ def asset_marked(gl, corpus, tmp_path_factory):
     return src, out, rec, result, d
 
 
+def test_reports_have_the_shape_of_the_cli_json(gl, asset_marked):
+    """Python's dicts are the core's JSON (what --json and WASM give), not a second field list."""
+    src, out, rec, result, d = asset_marked
+    report = gl.detect_file(out, rec)
+    entries = json.loads(report.to_json())["meshes"]
+    assert len(report.meshes) == len(entries) == 1
+    assert {k: v for k, v in report.meshes[0].items() if k != "report"} == \
+        {k: v for k, v in entries[0].items() if k != "report"}
+    assert report.meshes[0]["report"].to_dict() == entries[0]["report"]
+    info = gl.info_file(src)
+    assert {k: v for k, v in info.items() if k != "json"} == json.loads(info["json"])
+    assert info["kind"] == "meshmark-asset-info" and info["meshes"][0]["capacity"] > 0
+
+
 def test_embed_detect_recover_asset(mm, gl, asset_marked):
     src, out, rec, result, d = asset_marked
     assert [m["marked"] for m in result["meshes"]] == [True]

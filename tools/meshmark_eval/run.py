@@ -318,7 +318,7 @@ def _diagnose(trial: Trial, report, record) -> None:
     trial.wrong = sum(p["bit"] not in ("?",) and p["bit"] != p["expected"] for p in found)
     drift = []
     for p in found:
-        q = rp[p["record_index"]] if 0 <= p["record_index"] < len(rp) else None
+        q = rp[p["index"]] if 0 <= p["index"] < len(rp) else None
         if q and q["salient"]:
             drift.append(abs(p["relative_change"] - (q["salient_marked"] / q["salient"] - 1)) / h)
     if drift and h > 0:

@@ -168,10 +168,11 @@ class Report:
     def offset(self) -> float: ...
     @property
     def per_patch(self) -> List[Dict[str, Any]]:
-        """Per record patch (carrier): record_index, found_patch, salient_record, salient_found,
-        relative_change, match_cost, located, payload_bit, bit, expected."""
+        """Per record patch (carrier): index, found_patch, salient_record, salient_found,
+        relative_change, match_cost, located, payload_bit, bit, expected (as in to_json)."""
     def to_json(self) -> str: ...
-    def to_dict(self) -> Dict[str, Any]: ...
+    def to_dict(self) -> Dict[str, Any]:
+        """The report as the CLI's --json and WASM give it (the global layer under "global")."""
 
 class Analysis:
     """meshmark::Analysis: intermediate results for info, plots and debugging."""

@@ -1,6 +1,7 @@
 // meshmark._core internals shared by module.cpp and gltf_bindings.cpp: the
 // C++ -> numpy conversions of positions, faces and per-vertex vectors (one
-// copy, so the two halves of the module hand out the same array types).
+// copy, so the two halves of the module hand out the same array types), and
+// reports as Python values of the core's own JSON.
 #pragma once
 
 #include <pybind11/numpy.h>
@@ -8,9 +9,17 @@
 
 #include <cstdint>
 #include <cstring>
+#include <string>
 #include <vector>
 
 namespace meshmark_py {
+
+// The Python value of a JSON text the core wrote (a report's to_json): one
+// definition of each report's fields and nesting, shared with the CLI's
+// --json, the C ABI and WASM.
+inline pybind11::object from_json(const std::string& text) {
+    return pybind11::module_::import("json").attr("loads")(text);
+}
 
 // Interleaved positions (x0 y0 z0 x1 ...) as a new float64 (n, 3) array.
 inline pybind11::array_t<double> positions_array(const std::vector<double>& p) {

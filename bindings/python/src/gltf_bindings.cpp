@@ -134,6 +134,15 @@ py::dict embed_result_dict(const gltf::AssetEmbedResult& r, bool with_output) {
     return d;
 }
 
+// Each record mesh's entry as in the report's to_json, with its reading as a
+// Report object (entry["report"].detected).
+py::list asset_report_meshes(const gltf::AssetReport& r) {
+    py::list entries = meshmark_py::from_json(r.to_json())["meshes"];
+    for (std::size_t k = 0; k < r.meshes.size() && k < entries.size(); ++k)
+        entries[k]["report"] = py::cast(r.meshes[k].report);
+    return entries;
+}
+
 gltf::AssetEmbedOptions embed_options(const std::string& bits, int nbits, std::uint64_t seed,
                                       const meshmark::Params& params, int draco_qp, bool no_draco, bool verify,
                                       double target_psnr, bool whole_asset) {
@@ -242,30 +251,7 @@ void bind_gltf(py::module_& m) {
         .def_readonly("tests", &gltf::AssetReport::tests)
         .def_readonly("alpha", &gltf::AssetReport::alpha)
         .def_readonly("independent", &gltf::AssetReport::independent)
-        .def_property_readonly("meshes",
-                               [](const gltf::AssetReport& r) {
-                                   py::list l;
-                                   for (const auto& d : r.meshes) {
-                                       py::dict e;
-                                       e["entry"] = d.entry;
-                                       e["record_mesh"] = d.record_mesh;
-                                       e["whole_asset"] = d.whole_asset;
-                                       e["record_name"] = d.record_name;
-                                       e["matched_mesh"] = d.matched_mesh;
-                                       e["matched_name"] = d.matched_name;
-                                       e["by_index"] = d.by_index;
-                                       e["tolerant_weld"] = d.tolerant_weld;
-                                       e["chosen_by"] = d.chosen_by;
-                                       e["meshes_considered"] = d.meshes_considered;
-                                       e["welds_considered"] = d.welds_considered;
-                                       e["tests"] = d.tests;
-                                       e["detected"] = d.detected;
-                                       e["p_value_corrected"] = d.p_value_corrected;
-                                       e["report"] = py::cast(d.report);
-                                       l.append(e);
-                                   }
-                                   return l;
-                               })
+        .def_property_readonly("meshes", &asset_report_meshes)
         .def("to_json", &gltf::AssetReport::to_json)
         .def("__repr__", [](const gltf::AssetReport& r) {
             return std::string("<meshmark.AssetReport detected=") + (r.detected ? "True" : "False") +
@@ -368,29 +354,11 @@ void bind_gltf(py::module_& m) {
         },
         py::arg("data"), py::arg("record_json"), py::arg("format") = "glb");
 
+    // The asset's JSON (as the CLI's inspect --json writes it) and its text.
     auto info_to_py = [](const gltf::AssetInfo& a) {
-        py::dict d;
-        py::list meshes;
-        for (const auto& mi : a.meshes) {
-            py::dict e;
-            e["mesh"] = mi.mesh;
-            e["name"] = mi.name;
-            e["primitives"] = mi.primitives;
-            e["stored_vertices"] = mi.stored_vertices;
-            e["vertices"] = mi.vertices;
-            e["faces"] = mi.faces;
-            e["draco"] = mi.draco;
-            e["quantized"] = mi.quantized;
-            e["skinned"] = mi.skinned;
-            e["draco_position_bits"] = mi.draco_position_bits;
-            e["patches"] = mi.patches;
-            e["capacity"] = mi.capacity;
-            e["unusable"] = mi.unusable;
-            e["warnings"] = mi.warnings;
-            meshes.append(e);
-        }
-        d["meshes"] = meshes;
-        d["json"] = a.to_json();
+        std::string text = a.to_json();
+        py::object d = meshmark_py::from_json(text);
+        d["json"] = text;
         return d;
     };
     m.def(

@@ -169,22 +169,6 @@ py::dict record_patch_dict(const meshmark::RecordPatch& p) {
     return d;
 }
 
-py::dict patch_report_dict(const meshmark::PatchReport& p) {
-    py::dict d;
-    d["record_index"] = p.record_index;
-    d["found_patch"] = p.found_patch;
-    d["salient_record"] = p.salient_record;
-    d["salient_found"] = p.salient_found;
-    d["relative_change"] = p.relative_change;
-    d["match_cost"] = p.match_cost;
-    d["located"] = p.located;
-    d["payload_bit"] = p.payload_bit;
-    d["bit"] = std::string(1, p.bit);
-    d["expected"] = std::string(1, p.expected);
-    d["shape_change"] = p.shape_change;
-    return d;
-}
-
 py::dict patch_dict(const meshmark::Patch& p) {
     py::dict d;
     d["vertices"] = vector_array(p.vertices);
@@ -194,41 +178,10 @@ py::dict patch_dict(const meshmark::Patch& p) {
     return d;
 }
 
-py::list report_per_patch(const meshmark::Report& r) {
-    py::list l;
-    for (const auto& p : r.per_patch) l.append(patch_report_dict(p));
-    return l;
-}
+// A report's per-carrier readings, as in its to_json.
+py::object report_per_patch(const meshmark::Report& r) { return meshmark_py::from_json(r.to_json())["per_patch"]; }
 
-py::dict report_dict(const meshmark::Report& r) {
-    py::dict d;
-    d["detected"] = r.detected;
-    d["bits"] = r.bits;
-    d["expected_bits"] = r.expected_bits;
-    d["ber"] = r.ber;
-    d["ber_read"] = r.ber_read;
-    d["p_value"] = r.p_value;
-    d["patches"] = r.patches;
-    d["matched"] = r.matched;
-    d["located"] = r.located;
-    d["registered"] = r.registered;
-    d["offset"] = r.offset;
-    d["carrier_bits"] = r.carrier_bits;
-    d["carriers_read"] = r.carriers_read;
-    d["carriers_correct"] = r.carriers_correct;
-    d["hinted"] = r.hinted;
-    d["reshaped"] = r.reshaped;
-    d["local_p_value"] = r.local_p_value;
-    d["global_layer"] = r.global_layer;
-    d["global_intact"] = r.global_intact;
-    d["global_area_shift"] = r.global_area_shift;
-    d["global_p_value"] = r.global_p_value;
-    d["global_carrier_bits"] = r.global_carrier_bits;
-    d["global_carriers_read"] = r.global_carriers_read;
-    d["global_carriers_correct"] = r.global_carriers_correct;
-    d["per_patch"] = report_per_patch(r);
-    return d;
-}
+py::object report_dict(const meshmark::Report& r) { return meshmark_py::from_json(r.to_json()); }
 
 // ------------------------------------------------------------ errors
 
