@@ -71,6 +71,24 @@ bool leading_long(const std::string& tok, long long& v) {
 
 }  // namespace
 
+namespace {
+// OpenMesh reads the values after a vertex's x y z as a colour in [0, 1] and
+// casts it to 8 bits, which is undefined outside that range: a tail with such
+// a value is blanked in OpenMesh's copy (the vertex then has no colour; the
+// document keeps its own text). tail points into the line, at offset in out.
+void blank_bad_colour(std::string& out, std::size_t offset, const char* tail) {
+    const char* c = tail;
+    for (;;) {
+        char* end = nullptr;
+        double d = std::strtod(c, &end);
+        if (end == c) return;  // every value in range
+        if (!(d >= 0.0 && d <= 1.0)) break;
+        c = end;
+    }
+    for (std::size_t k = offset; k < out.size() && out[k] != '\n' && out[k] != '\r'; ++k) out[k] = ' ';
+}
+}  // namespace
+
 std::string checked_obj(const std::string& path, const std::string& text, const Limits& limits) {
     std::string out = text;
     Lines lines(text);
@@ -97,6 +115,7 @@ std::string checked_obj(const std::string& path, const std::string& text, const 
                 if (!std::isfinite(d)) bad("vertex " + std::to_string(nv) + " has a non-finite coordinate");
                 c = end;
             }
+            blank_bad_colour(out, lines.start() + static_cast<std::size_t>(c - line.c_str()), c);
             ++nv;
             guard::at_most(nv, limits.max_vertices, "max_vertices", path + ":" + std::to_string(lines.number()) + ": the vertex count");
         } else if (face) {

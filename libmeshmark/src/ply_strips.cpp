@@ -218,7 +218,8 @@ std::vector<Elem> read_header(StripFile& f, const Limits& limits, std::size_t& d
         }
         if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
         if (w[0] == "format") {
-            if (w.size() < 2) bad("format line without a format");
+            if (w.size() != 3 || std::strtod(w[2].c_str(), nullptr) != 1.0 || w[2].find_first_not_of("0123456789.") != std::string::npos)
+                bad("the format line must be 'format ascii|binary_little_endian|binary_big_endian 1.0'");
             if (w[1] == "ascii") f.format = StripFile::Format::ascii;
             else if (w[1] == "binary_little_endian") f.format = StripFile::Format::binary_le;
             else if (w[1] == "binary_big_endian") f.format = StripFile::Format::binary_be;

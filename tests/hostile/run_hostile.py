@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Every file in the hostile-input cases (../shared/hostile, or $MESHMARK_HOSTILE)
+"""Every file in the hostile-input cases (../shared/hostile, or $MESHMARK_HOSTILE) and the fuzz regressions (tests/fuzz/regressions)
 through the meshmark CLI: each gives the exit code the table says, a refusal
 is one 'meshmark: error:' line naming the file, and no case takes more than
 10 s or 1 GB. Usage: run_hostile.py path/to/meshmark [wrapper...]
@@ -14,6 +14,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 HOSTILE = os.environ.get("MESHMARK_HOSTILE") or os.path.join(HERE, "..", "..", "..", "shared", "hostile")
+REGRESSIONS = os.path.join(HERE, "..", "fuzz", "regressions")
 CORPUS = os.environ.get("MESHMARK_CORPUS") or os.path.join(HERE, "..", "..", "..", "shared", "corpus")
 SECONDS = 10
 MAX_RSS_KB = 1 << 20  # 1 GB
@@ -40,6 +41,9 @@ CASES = [
     ("gltf_fan_mode6/spot.gltf", "detect", ["gltf_fan_mode6/spot.rec.json"], 1, None),
     ("record_4800_patches.json", "detect-record", [], 3, "max_record_patches"),
     ("stl_spot_b.stl", "info", [], 0, None),
+    # what `make fuzz` found (tests/fuzz/regressions, also run under the sanitizers)
+    ("fuzz:obj/vertex_colour_out_of_range.obj", "info", [], 3, "no faces"),
+    ("fuzz:ply/format_line_without_version.ply", "info", [], 3, "the format line must be"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
 # (claims), stl_spot_b.stl's write failure (the writers, issue 24).
@@ -47,7 +51,7 @@ CASES = [
 
 def command(mm, case, tmp):
     name, cmd, extra, _, _ = case
-    path = os.path.join(HOSTILE, name)
+    path = os.path.join(REGRESSIONS, name[5:]) if name.startswith("fuzz:") else os.path.join(HOSTILE, name)
     if cmd == "info":
         return [mm, "info", path]
     if cmd == "embed":
