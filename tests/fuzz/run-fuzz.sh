@@ -13,6 +13,7 @@ seconds=${FUZZ_SECONDS:-60}
 corpus=${MESHMARK_CORPUS:-$here/../../../shared/corpus}
 hostile=${MESHMARK_HOSTILE:-$here/../../../shared/hostile}
 . "$here/targets.sh"
+mkdir -p "$build"
 [ $# -gt 0 ] && TARGETS="$*"
 "$here/build.sh" libfuzzer "$build/fuzz-libfuzzer" >"$build/fuzz-libfuzzer.log" 2>&1 || { tail -30 "$build/fuzz-libfuzzer.log"; exit 1; }
 work=$(mktemp -d)
@@ -32,12 +33,14 @@ for t in $TARGETS; do
       n=$((n + 1)); draco_encoder -i "$f" -o "$seeds/$n.drc" >/dev/null 2>&1 || true
     done
   fi
+  t0=$(date +%s)
   "$build/fuzz-libfuzzer/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -max_len=65536 \
       -print_final_stats=1 -artifact_prefix="$build/fuzz-findings/$t/" "$work/out-$t" "$seeds" >"$build/fuzz-$t.log" 2>&1
   rc=$?
+  ran=$(( $(date +%s) - t0 ))
   execs=$(grep -m1 'stat::number_of_executed_units' "$build/fuzz-$t.log" | awk '{print $2}')
   found=$(ls "$build/fuzz-findings/$t" | wc -l)
-  echo "fuzz_$t: ${execs:-?} executions in ${seconds} s from $n seeds, exit $rc, findings $found"
+  echo "fuzz_$t: ${execs:-?} executions in ${ran} s (of ${seconds}) from $n seeds, exit $rc, findings $found"
   [ $rc = 0 ] && [ "$found" = 0 ] || status=1
 done
 exit $status
