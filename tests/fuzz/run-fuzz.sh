@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # make fuzz: each reader's libFuzzer target for FUZZ_SECONDS (default 60)
 # under ASan + UBSan. Seeds are taken at run time (never copied into the
-# repository): corpus files of the target's format up to 64 KB
+# repository): small files of each variant made by make_seeds.py, corpus files of the target's format up to 64 KB
 # ($MESHMARK_CORPUS or ../shared/corpus), the hostile cases, the regressions,
 # and for Draco a few corpus meshes encoded with draco_encoder. Findings are
 # written to BUILD/fuzz-findings/TARGET/; the summary gives each target's
@@ -18,6 +18,7 @@ mkdir -p "$build"
 "$here/build.sh" libfuzzer "$build/fuzz-libfuzzer" >"$build/fuzz-libfuzzer.log" 2>&1 || { tail -30 "$build/fuzz-libfuzzer.log"; exit 1; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+python3 "$here/make_seeds.py" "$work/made"  # small valid files of every reader's variants
 status=0
 for t in $TARGETS; do
   seeds="$work/seeds-$t"; mkdir -p "$seeds" "$work/out-$t" "$build/fuzz-findings/$t"
@@ -26,7 +27,7 @@ for t in $TARGETS; do
     [ "$(stat -c %s "$f")" -le 65536 ] || continue
     n=$((n + 1)); ln -s "$(readlink -f "$f")" "$seeds/$n-$(basename "$f")"
     [ $n -ge 300 ] && break
-  done < <({ target_files "$t" "$corpus"; target_files "$t" "$hostile"; [ -d "$here/regressions/$t" ] && find "$here/regressions/$t" -type f; } | sort)
+  done < <({ target_files "$t" "$work/made"; target_files "$t" "$corpus"; target_files "$t" "$hostile"; [ -d "$here/regressions/$t" ] && find "$here/regressions/$t" -type f; } | sort)
   if [ "$t" = draco ] && command -v draco_encoder >/dev/null; then
     for f in $(target_files obj "$corpus" | head -40); do
       [ "$(stat -c %s "$f")" -le 65536 ] || continue
