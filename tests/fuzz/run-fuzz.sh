@@ -10,6 +10,7 @@ set -u
 here=$(cd "$(dirname "$0")" && pwd)
 build=${1:?usage: run-fuzz.sh BUILD [TARGET...]}; shift
 seconds=${FUZZ_SECONDS:-60}
+hang=${FUZZ_TIMEOUT:-10}  # seconds one input may take; raise it on a loaded machine
 corpus=${MESHMARK_CORPUS:-$here/../../../shared/corpus}
 hostile=${MESHMARK_HOSTILE:-$here/../../../shared/hostile}
 . "$here/targets.sh"
@@ -35,13 +36,18 @@ for t in $TARGETS; do
     done
   fi
   t0=$(date +%s)
-  "$build/fuzz-libfuzzer/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 -max_len=65536 \
+  "$build/fuzz-libfuzzer/fuzz_$t" -max_total_time="$seconds" -timeout="$hang" -rss_limit_mb=1024 -max_len=65536 \
       -print_final_stats=1 -artifact_prefix="$build/fuzz-findings/$t/" "$work/out-$t" "$seeds" >"$build/fuzz-$t.log" 2>&1
   rc=$?
   ran=$(( $(date +%s) - t0 ))
   execs=$(grep -m1 'stat::number_of_executed_units' "$build/fuzz-$t.log" | awk '{print $2}')
   found=$(ls "$build/fuzz-findings/$t" | wc -l)
   echo "fuzz_$t: ${execs:-?} executions in ${ran} s (of ${seconds}) from $n seeds, exit $rc, findings $found"
+  for a in "$build/fuzz-findings/$t"/timeout-*; do  # a hang, or a stall of a loaded machine?
+    [ -e "$a" ] || continue
+    s0=$(date +%s%N); timeout "$hang" "$build/fuzz-libfuzzer/fuzz_$t" "$a" >/dev/null 2>&1; arc=$?
+    echo "  $(basename "$a") run alone: exit $arc in $(( ($(date +%s%N) - s0) / 1000000 )) ms"
+  done
   [ $rc = 0 ] && [ "$found" = 0 ] || status=1
 done
 exit $status
