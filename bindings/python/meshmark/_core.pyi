@@ -93,9 +93,9 @@ class Record:
     def psnr(self) -> float: ...
     @property
     def patches(self) -> List[Dict[str, Any]]:
-        """Per carrier: salient, salient_marked, gain, area, dist (3-tuple), centre (3-tuple), radius,
-        window_area, boundary_clearance (-1 in records made before it), centre_vertex, payload_bit, embedded,
-        shape ({hops, count, sums}: the window's shape, docs/record-format.md; None in records made before it)."""
+        """Per carrier, as in the record's JSON (docs/record-format.md): salient, salient_marked, gain, area,
+        dist, centre, radius, window_area, boundary_clearance, centre_vertex, payload_bit, embedded and
+        shape ({hops, count, sums}); the optional fields are absent where the record has none."""
     def __eq__(self, other: object) -> bool: ...
 
 class Report:

@@ -141,34 +141,6 @@ py::dict params_dict(const meshmark::Params& p) {
     return d;
 }
 
-py::dict record_patch_dict(const meshmark::RecordPatch& p) {
-    py::dict d;
-    d["salient"] = p.salient;
-    d["salient_marked"] = p.salient_marked;
-    d["gain"] = p.gain;
-    d["area"] = p.area;
-    d["dist"] = py::make_tuple(p.dist[0], p.dist[1], p.dist[2]);
-    d["centre"] = py::make_tuple(p.centre[0], p.centre[1], p.centre[2]);
-    d["radius"] = p.radius;
-    d["window_area"] = p.window_area;
-    d["boundary_clearance"] = p.boundary_clearance;  // -1: not recorded (records before 2026-12-15)
-    d["centre_vertex"] = p.centre_vertex;
-    d["payload_bit"] = p.payload_bit;
-    d["embedded"] = p.embedded;
-    if (p.shape_hops > 0) {  // records before 2026-12-15 have none
-        py::list sums;
-        for (double x : p.shape_sums) sums.append(x);
-        py::dict shape;
-        shape["hops"] = p.shape_hops;
-        shape["count"] = p.shape_count;
-        shape["sums"] = sums;
-        d["shape"] = shape;
-    } else {
-        d["shape"] = py::none();
-    }
-    return d;
-}
-
 py::dict patch_dict(const meshmark::Patch& p) {
     py::dict d;
     d["vertices"] = vector_array(p.vertices);
@@ -406,12 +378,8 @@ PYBIND11_MODULE(_core, m) {
         .def_readonly("vertex_count", &meshmark::Record::vertex_count)
         .def_readonly("face_count", &meshmark::Record::face_count)
         .def_readonly("psnr", &meshmark::Record::psnr)
-        .def_property_readonly("patches",
-                               [](const meshmark::Record& r) {
-                                   py::list l;
-                                   for (const auto& p : r.patches) l.append(record_patch_dict(p));
-                                   return l;
-                               })
+        .def_property_readonly("patches",  // as in the record's JSON (docs/record-format.md)
+                               [](const meshmark::Record& r) { return py::object(meshmark_py::from_json(r.to_json())["patches"]); })
         .def_static(
             "load",
             [](const std::filesystem::path& path) {
