@@ -24,9 +24,12 @@ public:
         if (pos_ >= s_.size()) return false;
         std::size_t end = s_.find('\n', pos_);
         if (end == std::string::npos) end = s_.size();
-        line.assign(s_, pos_, end - pos_);
+        // leading blanks skipped as OpenMesh's OBJ reader skips them (" v 1 2 3" is a vertex)
+        std::size_t first = pos_;
+        while (first < end && (s_[first] == ' ' || s_[first] == '\t' || s_[first] == '\r')) ++first;
+        line.assign(s_, first, end - first);
         if (!line.empty() && line.back() == '\r') line.pop_back();
-        start_ = pos_;
+        start_ = first;
         pos_ = end + 1;
         ++number_;
         return true;

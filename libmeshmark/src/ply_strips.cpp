@@ -376,9 +376,11 @@ void read_data(StripFile& f, const std::vector<Elem>& elems, std::size_t data, c
 
 // A list value as a vertex index, refused where out of range.
 std::uint32_t vertex_index(const std::string& path, double v, std::uint64_t nv, const std::string& where) {
-    if (v < 0 || v >= static_cast<double>(nv))
-        fail(path, where + " refers to vertex " + std::to_string(static_cast<long long>(v)) + ", out of range (" +
-                       std::to_string(nv) + " vertices)");
+    if (!(v >= 0 && v < static_cast<double>(nv))) {  // NaN included; v printed as read, never cast out of range
+        char text[32];
+        std::snprintf(text, sizeof text, "%.17g", v);
+        fail(path, where + " refers to vertex " + text + ", out of range (" + std::to_string(nv) + " vertices)");
+    }
     return static_cast<std::uint32_t>(v);
 }
 
