@@ -88,7 +88,7 @@ void blank_bad_colour(std::string& out, std::size_t offset, const char* tail) {
         if (!(d >= 0.0 && d <= 1.0)) break;
         c = end;
     }
-    for (std::size_t k = offset; k < out.size() && out[k] != '\n' && out[k] != '\r'; ++k) out[k] = ' ';
+    for (std::size_t k = offset; k < out.size() && out[k] != '\n'; ++k) out[k] = ' ';  // a '\r' inside is a blank to OpenMesh
 }
 }  // namespace
 

@@ -194,6 +194,14 @@ bool is_index_list(const Prop& p) {
 }
 
 
+// A number from the file as it was read, for an error message (never cast:
+// 9e18, 7e83 and NaN do not fit an integer).
+std::string as_read(double v) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.17g", v);
+    return text;
+}
+
 // The header: the format (into f), the elements with their properties, and
 // where the data starts (data). Counts are checked against the limits.
 std::vector<Elem> read_header(StripFile& f, const Limits& limits, std::size_t& data) {
@@ -343,7 +351,7 @@ void read_data(StripFile& f, const std::vector<Elem>& elems, std::size_t data, c
                 double n = c.value(p.count_type, where);
                 if (n < 0 || n != std::floor(n) || (is_unsigned(p.count_type) && n > max_unsigned(p.count_type)) ||
                     (!is_unsigned(p.count_type) && n > max_signed(p.count_type)))
-                    fail(path, where.str() + ": invalid list length " + std::to_string(static_cast<long long>(n)) +
+                    fail(path, where.str() + ": invalid list length " + as_read(n) +
                                    " for its count type " + type_name(p.count_type));
                 const std::uint64_t count = static_cast<std::uint64_t>(n);
                 if (&p == list && faces)
@@ -376,11 +384,8 @@ void read_data(StripFile& f, const std::vector<Elem>& elems, std::size_t data, c
 
 // A list value as a vertex index, refused where out of range.
 std::uint32_t vertex_index(const std::string& path, double v, std::uint64_t nv, const std::string& where) {
-    if (!(v >= 0 && v < static_cast<double>(nv))) {  // NaN included; v printed as read, never cast out of range
-        char text[32];
-        std::snprintf(text, sizeof text, "%.17g", v);
-        fail(path, where + " refers to vertex " + text + ", out of range (" + std::to_string(nv) + " vertices)");
-    }
+    if (!(v >= 0 && v < static_cast<double>(nv)))  // NaN included
+        fail(path, where + " refers to vertex " + as_read(v) + ", out of range (" + std::to_string(nv) + " vertices)");
     return static_cast<std::uint32_t>(v);
 }
 

@@ -46,6 +46,8 @@ CASES = [
     ("fuzz:ply/format_line_without_version.ply", "info", [], 3, "the format line must be"),
     ("fuzz:obj/indented_vertex_colour.obj", "info", [], 3, "no faces"),
     ("fuzz:ply/strip_index_beyond_int64.ply", "info", [], 3, "out of range (4 vertices)"),
+    ("fuzz:obj/colour_after_carriage_return.obj", "info", [], 0, None),
+    ("fuzz:ply/list_length_beyond_int64.ply", "info", [], 3, "invalid list length"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
 # (claims), stl_spot_b.stl's write failure (the writers, issue 24).
