@@ -2,8 +2,10 @@
 #include "mesh_checks.hpp"
 
 #include <cerrno>
+#include <cfloat>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <functional>
@@ -17,6 +19,9 @@ namespace io {
 namespace {
 
 // The lines of a text, one at a time, without copying it.
+// The blanks OpenMesh's OBJ reader skips between words (a stream's whitespace).
+bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
 class Lines {
 public:
     explicit Lines(const std::string& text) : s_(text) {}
@@ -26,7 +31,7 @@ public:
         if (end == std::string::npos) end = s_.size();
         // leading blanks skipped as OpenMesh's OBJ reader skips them (" v 1 2 3" is a vertex)
         std::size_t first = pos_;
-        while (first < end && (s_[first] == ' ' || s_[first] == '\t' || s_[first] == '\r')) ++first;
+        while (first < end && is_blank(s_[first])) ++first;
         line.assign(s_, first, end - first);
         if (!line.empty() && line.back() == '\r') line.pop_back();
         start_ = first;
@@ -47,9 +52,9 @@ std::vector<std::string> tokens(const std::string& line) {
     std::vector<std::string> out;
     std::size_t i = 0;
     while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+        while (i < line.size() && is_blank(line[i])) ++i;
         std::size_t j = i;
-        while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
+        while (j < line.size() && !is_blank(line[j])) ++j;
         if (j > i) out.push_back(line.substr(i, j - i));
         i = j;
     }
@@ -75,19 +80,41 @@ bool leading_long(const std::string& tok, long long& v) {
 }  // namespace
 
 namespace {
-// OpenMesh reads the values after a vertex's x y z as a colour in [0, 1] and
-// casts it to 8 bits, which is undefined outside that range: a tail with such
-// a value is blanked in OpenMesh's copy (the vertex then has no colour; the
+// Reads n numbers of an OBJ line from c as OpenMesh's stream reads floats: each
+// a whole decimal word (no hex, no trailing letters, finite, within float range),
+// so that OpenMesh reads every line we counted. Moves c past them; returns "" or why not.
+std::string obj_numbers(const char*& c, int n, double lo = -FLT_MAX, double hi = FLT_MAX) {
+    for (int k = 0; k < n; ++k) {
+        while (is_blank(*c)) ++c;
+        const char* word = c;
+        while (*c && !is_blank(*c)) ++c;
+        if (word == c) return "has fewer than " + std::to_string(n) + " numbers";
+        const std::string w(word, c);
+        char* end = nullptr;
+        const double d = std::strtod(w.c_str(), &end);
+        if (*end || w.find_first_of("xX") != std::string::npos)
+            return "has '" + guard::printable(w.substr(0, 40)) + "', which is not a decimal number";
+        if (!(d >= lo && d <= hi)) {
+            char range[64];
+            std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
+            return "has " + guard::printable(w.substr(0, 40)) + ", outside " + range + " (OpenMesh reads floats)";
+        }
+    }
+    return "";
+}
+
+// OpenMesh reads the words after a vertex's x y z as a colour in [0, 1] and
+// casts it to 8 bits, which is undefined outside that range: a tail with any
+// other word is blanked in OpenMesh's copy (the vertex then has no colour; the
 // document keeps its own text). tail points into the line, at offset in out.
 void blank_bad_colour(std::string& out, std::size_t offset, const char* tail) {
-    const char* c = tail;
-    for (;;) {
-        char* end = nullptr;
-        double d = std::strtod(c, &end);
-        if (end == c) return;  // every value in range
-        if (!(d >= 0.0 && d <= 1.0)) break;
-        c = end;
+    int words = 0;
+    for (const char* c = tail; *c;) {
+        while (is_blank(*c)) ++c;
+        if (*c) { ++words; while (*c && !is_blank(*c)) ++c; }
     }
+    const char* c = tail;
+    if (obj_numbers(c, words, 0.0, 1.0).empty()) return;
     for (std::size_t k = offset; k < out.size() && out[k] != '\n'; ++k) out[k] = ' ';  // a '\r' inside is a blank to OpenMesh
 }
 }  // namespace
@@ -102,27 +129,28 @@ std::string checked_obj(const std::string& path, const std::string& text, const 
     };
     while (lines.next(line)) {
         if (line.size() < 2) continue;
-        if (line.compare(0, 6, "mtllib") == 0 && (line.size() == 6 || line[6] == ' ' || line[6] == '\t')) {
+        std::size_t kw = 0;  // the keyword: the first word, as OpenMesh reads it
+        while (kw < line.size() && !is_blank(line[kw])) ++kw;
+        const std::string keyword = line.substr(0, kw);
+        if (keyword == "mtllib") {
             std::memset(&out[lines.start()], ' ', line.size());  // same lines, no material library
             out[lines.start()] = '#';
             continue;
         }
-        const bool vertex = line[0] == 'v' && (line[1] == ' ' || line[1] == '\t');
-        const bool face = line[0] == 'f' && (line[1] == ' ' || line[1] == '\t');
-        if (vertex) {
-            const char* c = line.c_str() + 2;
-            for (int k = 0; k < 3; ++k) {
-                char* end = nullptr;
-                double d = std::strtod(c, &end);
-                if (end == c) bad("vertex " + std::to_string(nv) + " has fewer than 3 coordinates");
-                if (!std::isfinite(d)) bad("vertex " + std::to_string(nv) + " has a non-finite coordinate");
-                c = end;
-            }
+        const bool face = keyword == "f";
+        if (keyword == "vt" || keyword == "vn") {
+            const char* c = line.c_str() + kw;
+            const std::string why = obj_numbers(c, keyword == "vt" ? 2 : 3);
+            if (!why.empty()) bad((keyword == "vt" ? "texture coordinate " : "normal ") + why);
+        } else if (keyword == "v") {
+            const char* c = line.c_str() + kw;
+            const std::string why = obj_numbers(c, 3);
+            if (!why.empty()) bad("vertex " + std::to_string(nv) + " " + why);
             blank_bad_colour(out, lines.start() + static_cast<std::size_t>(c - line.c_str()), c);
             ++nv;
             guard::at_most(nv, limits.max_vertices, "max_vertices", path + ":" + std::to_string(lines.number()) + ": the vertex count");
         } else if (face) {
-            std::vector<std::string> toks = tokens(line.substr(2));
+            std::vector<std::string> toks = tokens(line.substr(kw));
             guard::at_most(toks.size(), limits.max_polygon_vertices, "max_polygon_vertices",
                            path + ":" + std::to_string(lines.number()) + ": the face's vertex count");
             if (toks.size() < 3) bad("face has fewer than 3 vertices");

@@ -48,6 +48,7 @@ CASES = [
     ("fuzz:ply/strip_index_beyond_int64.ply", "info", [], 3, "out of range (4 vertices)"),
     ("fuzz:obj/colour_after_carriage_return.obj", "info", [], 0, None),
     ("fuzz:ply/list_length_beyond_int64.ply", "info", [], 3, "invalid list length"),
+    ("fuzz:obj/coordinate_beyond_float.obj", "info", [], 3, "outside [-3.40282e+38, 3.40282e+38]"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
 # (claims), stl_spot_b.stl's write failure (the writers, issue 24).
