@@ -8,6 +8,7 @@ reading BER 0 and the trials detected: meshmark's own decision; for Cho the
 binomial p of the bits read at most 1e-3 (at 12 bits: every bit right).
 
     python bench/cho_baseline.py [--model REL ...] [--csv FILE] [--table FILE] [--plot FILE]
+    python bench/cho_baseline.py --from-csv FILE [--table FILE] [--plot FILE]   (redraws, runs nothing)
     MESHMARK_CORPUS=dir  (default ../shared/corpus)   MESHMARK_CLI=path/to/meshmark
 """
 import argparse
@@ -91,18 +92,29 @@ def columns():
     return ["meshmark"] + ["Cho %s %s" % (METHOD_NAME[m], l) for m in cho.METHODS for l in ["="] + ["%g" % t for t in LEVELS]]
 
 
+def counts(results, column, attack, among=None):
+    """(BER 0, detected, trials) of a column under an attack, over the models
+    where its mark exists (and, given ``among``, where that column's does too)."""
+    among = among or column
+    got = [res[column][2] for res in results.values() if res[column][2] is not None and res[among][2] is not None]
+    b = sum(1 for r in got if r.get(attack) and r[attack][0])
+    d = sum(1 for r in got if r.get(attack) and r[attack][1])
+    return b, d, len(got)
+
+
 def table(results):
-    """Rows = attacks; cells = BER 0 / detected, of the models where the column's mark exists."""
+    """Rows = attacks; cells = BER 0 / detected of the models where the
+    column's mark exists; at equal PSNR also meshmark's on those models."""
     cols = columns()
     head = "| attack | " + " | ".join(cols) + " |"
     lines = [head, "|---" * (len(cols) + 1) + "|"]
     for name, _ in G.ATTACKS:
         cells = []
         for c in cols:
-            got = [res[c][2] for res in results.values() if res[c][2] is not None]
-            b = sum(1 for r in got if r.get(name) and r[name][0])
-            d = sum(1 for r in got if r.get(name) and r[name][1])
-            cells.append("%d / %d of %d" % (b, d, len(got)))
+            cell = "%d / %d of %d" % counts(results, c, name)
+            if c.endswith("="):
+                cell += " (meshmark %d / %d)" % counts(results, "meshmark", name, among=c)[:2]
+            cells.append(cell)
         lines.append("| %s | %s |" % (name, " | ".join(cells)))
     return "\n".join(lines)
 
@@ -132,27 +144,46 @@ def write_csv(path, results):
                                 "" if x is None else int(x[0]), "" if x is None else int(x[1])])
 
 
+def read_csv(path):
+    """The results a run wrote with --csv, so that the tables and the plot can be redrawn."""
+    results = {}
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            cols = results.setdefault(row["model"], {})
+            db, alpha, r = cols.get(row["column"], (float(row["psnr_db"]), None if row["alpha"] == "" else float(row["alpha"]), {}))
+            r[row["attack"]] = None if row["ber0"] == "" else (row["ber0"] == "1", row["detected"] == "1")
+            cols[row["column"]] = (db, alpha, r)
+    for cols in results.values():  # a column with no reading at all was not reachable
+        for c, (db, alpha, r) in cols.items():
+            cols[c] = (db, alpha, r if any(x is not None for x in r.values()) else None)
+    return results
+
+
 def plot(path, results):
-    """Detected count against attack, one line per column."""
+    """Share of the models detected against attack: one panel per Cho method,
+    meshmark in both; a column whose mark exists on fewer than half of the
+    models is left out of the plot (the tables give it)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = [n for n, _ in G.ATTACKS]
-    fig, ax = plt.subplots(figsize=(11, 4.8))
-    for c in columns():
-        got = [res[c][2] for res in results.values() if res[c][2] is not None]
-        if not got:
-            continue
-        y = [sum(1 for r in got if r.get(n) and r[n][1]) / len(got) for n in names]
-        style = dict(lw=2.5, color="black") if c == "meshmark" else dict(lw=1.2, ls="--" if " II " in c else "-")
-        ax.plot(range(len(names)), y, marker="o", ms=3, label="%s (%d models)" % (c, len(got)), **style)
-    ax.set_xticks(range(len(names)))
-    ax.set_xticklabels(names, rotation=60, ha="right")
-    ax.set_ylabel("share of models detected")
-    ax.set_ylim(-0.03, 1.03)
-    ax.set_title("meshmark (default mark) and the Cho-style blind baseline, validation set, 12 bits")
-    ax.legend(fontsize=7, ncol=2, loc="lower left")
+    fig, axes = plt.subplots(2, 1, figsize=(11, 7.5), sharex=True)
+    for ax, method in zip(axes, cho.METHODS):
+        for c in [c for c in columns() if c == "meshmark" or c.startswith("Cho %s " % METHOD_NAME[method])]:
+            n = counts(results, c, names[0])[2]
+            if n < len(results) / 2:
+                continue
+            y = [counts(results, c, a)[1] / n for a in names]
+            style = dict(lw=2.5, color="black") if c == "meshmark" else dict(lw=1.3)
+            ax.plot(range(len(names)), y, marker="o", ms=3, label="%s (%d models)" % (c, n), **style)
+        ax.set_ylabel("share of models detected")
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_title("meshmark (default mark) and Cho method %s, validation set, 12 bits" % METHOD_NAME[method], fontsize=10)
+        ax.legend(fontsize=8, loc="lower left")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xticks(range(len(names)))
+    axes[-1].set_xticklabels(names, rotation=60, ha="right")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
@@ -163,9 +194,13 @@ def main():
     ap.add_argument("--csv", help="every trial as CSV")
     ap.add_argument("--table", help="the markdown tables")
     ap.add_argument("--plot", help="the detected-count plot (PNG)")
+    ap.add_argument("--from-csv", help="redraw the tables and the plot from a run's --csv instead of running")
     a = ap.parse_args()
-    run_dir = os.environ.get("GLOBAL_RUN_DIR") or tempfile.mkdtemp(prefix="meshmark-cho-")
-    results = {rel: run_model(rel, run_dir) for rel in (a.model or splits.VALIDATION_MODELS)}
+    if a.from_csv:
+        results = read_csv(a.from_csv)
+    else:
+        run_dir = os.environ.get("GLOBAL_RUN_DIR") or tempfile.mkdtemp(prefix="meshmark-cho-")
+        results = {rel: run_model(rel, run_dir) for rel in (a.model or splits.VALIDATION_MODELS)}
     text = table(results) + "\n\n" + psnr_table(results) + "\n"
     print(text)
     if a.table:
