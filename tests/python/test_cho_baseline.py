@@ -53,3 +53,26 @@ def test_the_binomial_p_value_is_the_chance_reading():
     assert cho.binomial_p(12, 12) == 1 / 4096
     assert cho.binomial_p(11, 12) == 13 / 4096  # > 1e-3: 12 bits are detected only at BER 0
     assert cho.binomial_p(0, 12) == 1.0
+
+
+def test_the_bench_tables_count_only_the_models_a_column_reached(tmp_path):
+    sys.path.insert(0, os.path.join(HERE, "..", "..", "bench"))
+    import cho_baseline as C
+
+    names = [n for n, _ in C.G.ATTACKS]
+    hit = {n: (True, True) for n in names}
+    results = {
+        "a.obj": {c: (60.0, 0.1, dict(hit)) for c in C.columns()},
+        "b.obj": {c: (58.0, 0.0, None) for c in C.columns()},  # no Cho mark reached on b
+    }
+    results["a.obj"]["meshmark"] = (71.0, None, dict(hit, crop20=(False, True)))
+    results["b.obj"]["meshmark"] = (70.5, None, dict(hit, loop=None))
+    assert C.counts(results, "meshmark", "crop20") == (1, 2, 2)
+    assert C.counts(results, "meshmark", "loop") == (1, 1, 2)  # a refused attack is not read
+    assert C.counts(results, "Cho II =", "loop") == (1, 1, 1)
+    assert C.counts(results, "meshmark", "loop", among="Cho II =") == (1, 1, 1)
+    C.write_csv(tmp_path / "t.csv", results)
+    back = C.read_csv(tmp_path / "t.csv")
+    assert back["b.obj"]["Cho I 51"][2] is None and back["b.obj"]["meshmark"][2]["loop"] is None
+    assert C.table(back) == C.table(results)
+    assert "(meshmark 1 / 1)" in C.table(results) and "- (floor 58.0)" in C.psnr_table(results)
