@@ -94,6 +94,7 @@ std::string obj_numbers(const char*& c, int n, double lo = -FLT_MAX, double hi =
         const double d = std::strtod(w.c_str(), &end);
         if (*end || w.find_first_of("xX") != std::string::npos)
             return "has '" + guard::printable(w.substr(0, 40)) + "', which is not a decimal number";
+        if (!std::isfinite(d)) return "has a non-finite number '" + guard::printable(w.substr(0, 40)) + "'";
         if (!(d >= lo && d <= hi)) {
             char range[64];
             std::snprintf(range, sizeof range, "[%g, %g]", lo, hi);
