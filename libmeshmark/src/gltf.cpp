@@ -859,6 +859,57 @@ std::vector<std::uint32_t> triangulate(int mode, const std::vector<std::uint32_t
     return t;
 }
 
+// Draco's decoder allocates from the counts in its own header (a 300-byte blob
+// asked for 4 GB): they are read here first, as the bitstream lays them out
+// (header; then for edgebreaker a traversal byte, in versions before 2.2 a
+// 32-bit count; vertex and face counts as 32-bit words before version 2.0,
+// varints since), and checked against the limits before the decoder runs.
+class DracoCounts {
+public:
+    DracoCounts(const std::string& b, const std::string& where) : b_(b), where_(where) {}
+    void check(const Limits& limits) {
+        const int major = byte(5), minor = byte(6), method = byte(8);
+        const bool v20 = major >= 2, v22 = major > 2 || (major == 2 && minor >= 2);
+        if (byte(10) & 0x80) bad(where_ + ": Draco data with metadata is not read");
+        at_ = 11;
+        std::uint64_t vertices = 0, faces = 0;
+        if (method == 1) {  // edgebreaker
+            (void)byte(at_++);
+            if (!v22) word32();
+            vertices = v20 ? varint() : word32();
+            faces = v20 ? varint() : word32();
+        } else {  // sequential
+            faces = v22 ? varint() : word32();
+            vertices = v22 ? varint() : word32();
+        }
+        guard::at_most(vertices, limits.max_vertices, "max_vertices", where_ + ": the Draco header's vertex count");
+        guard::at_most(faces, limits.max_faces, "max_faces", where_ + ": the Draco header's face count");
+    }
+
+private:
+    int byte(std::size_t k) const {
+        if (k >= b_.size()) bad(where_ + ": Draco data is truncated in its header");
+        return static_cast<unsigned char>(b_[k]);
+    }
+    std::uint64_t word32() {
+        std::uint64_t v = 0;
+        for (int k = 0; k < 4; ++k) v |= static_cast<std::uint64_t>(byte(at_++)) << (8 * k);
+        return v;
+    }
+    std::uint64_t varint() {
+        std::uint64_t v = 0;
+        for (int shift = 0; shift < 64; shift += 7) {
+            const int c = byte(at_++);
+            v |= static_cast<std::uint64_t>(c & 0x7f) << shift;
+            if (!(c & 0x80)) return v;
+        }
+        bad(where_ + ": Draco header has a count longer than 64 bits");
+    }
+    const std::string& b_;
+    const std::string& where_;
+    std::size_t at_ = 0;
+};
+
 void decode_draco(DracoBlob& blob, const std::string& bytes) {
     draco::DecoderBuffer db;
     db.Init(bytes.data(), bytes.size());
@@ -867,6 +918,7 @@ void decode_draco(DracoBlob& blob, const std::string& bytes) {
     auto type = draco::Decoder::GetEncodedGeometryType(&db);
     if (!type.ok()) bad(blob.where + ": Draco header: " + type.status().error_msg_string());
     if (type.value() != draco::TRIANGULAR_MESH) bad(blob.where + ": Draco data is a point cloud, not a mesh");
+    DracoCounts(bytes, blob.where).check(current_limits());
     {
         draco::DecoderBuffer b2;
         b2.Init(bytes.data(), bytes.size());

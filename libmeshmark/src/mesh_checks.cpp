@@ -139,6 +139,10 @@ std::string checked_obj(const std::string& path, const std::string& text, const 
             continue;
         }
         const bool face = keyword == "f";
+        if (keyword == "vc") {  // OpenMesh's own vertex-colour line: the same 8-bit cast
+            blank_bad_colour(out, lines.start(), line.c_str() + kw);
+            continue;
+        }
         if (keyword == "vt" || keyword == "vn") {
             const char* c = line.c_str() + kw;
             const std::string why = obj_numbers(c, keyword == "vt" ? 2 : 3);

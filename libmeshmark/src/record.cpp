@@ -249,7 +249,7 @@ json checked_record_json(const std::string& text, int& version, json& body) {
     json j;
     try {
         j = json::parse(text);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // a syntax error, or a number beyond double (out_of_range 406)
         bad_record(std::string("not valid JSON (") + e.what() + ")");
     }
     if (!j.is_object()) bad_record("not a JSON object");

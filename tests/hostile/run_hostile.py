@@ -49,6 +49,8 @@ CASES = [
     ("fuzz:obj/colour_after_carriage_return.obj", "info", [], 0, None),
     ("fuzz:ply/list_length_beyond_int64.ply", "info", [], 3, "invalid list length"),
     ("fuzz:obj/coordinate_beyond_float.obj", "info", [], 3, "outside [-3.40282e+38, 3.40282e+38]"),
+    ("fuzz:obj/vc_line_colour_out_of_range.obj", "info", [], 3, "no faces"),
+    ("fuzz:record/number_beyond_double.json", "detect-record", [], 3, "number overflow"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
 # (claims), stl_spot_b.stl's write failure (the writers, issue 24).
