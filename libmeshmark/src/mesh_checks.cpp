@@ -29,9 +29,9 @@ public:
         if (pos_ >= s_.size()) return false;
         std::size_t end = s_.find('\n', pos_);
         if (end == std::string::npos) end = s_.size();
-        // leading blanks skipped as OpenMesh's OBJ reader skips them (" v 1 2 3" is a vertex)
+        // leading " \t\r" skipped as OpenMesh's OBJ reader trims them (" v 1 2 3" is a vertex)
         std::size_t first = pos_;
-        while (first < end && is_blank(s_[first])) ++first;
+        while (first < end && (s_[first] == ' ' || s_[first] == '\t' || s_[first] == '\r')) ++first;
         line.assign(s_, first, end - first);
         if (!line.empty() && line.back() == '\r') line.pop_back();
         start_ = first;
@@ -129,7 +129,7 @@ std::string checked_obj(const std::string& path, const std::string& text, const 
         throw Error(Status::invalid_mesh, path + ":" + std::to_string(lines.number()) + ": " + what);
     };
     while (lines.next(line)) {
-        if (line.size() < 2) continue;
+        if (line.size() < 2 || is_blank(line[0])) continue;  // OpenMesh skips a line that starts with \f or \v
         std::size_t kw = 0;  // the keyword: the first word, as OpenMesh reads it
         while (kw < line.size() && !is_blank(line[kw])) ++kw;
         const std::string keyword = line.substr(0, kw);

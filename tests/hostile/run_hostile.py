@@ -50,6 +50,7 @@ CASES = [
     ("fuzz:ply/list_length_beyond_int64.ply", "info", [], 3, "invalid list length"),
     ("fuzz:obj/coordinate_beyond_float.obj", "info", [], 3, "outside [-3.40282e+38, 3.40282e+38]"),
     ("fuzz:obj/vc_line_colour_out_of_range.obj", "info", [], 3, "no faces"),
+    ("fuzz:obj/line_starting_with_vertical_tab.obj", "info", [], 3, "only 4 vertices precede it"),
     ("fuzz:record/number_beyond_double.json", "detect-record", [], 3, "number overflow"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
