@@ -52,7 +52,8 @@ const char* kHelp =
     "        mark IN, write the marked mesh to OUT and the record to REC.json\n"
     "  detect IN --record REC.json [--alpha P] [--json]\n"
     "        look for the record's watermark in IN (exit 0 detected, 1 not detected):\n"
-    "        detected iff the p-value is at most P (default 0.001; the record cannot set it)\n"
+    "        detected iff the p-value is at most P (default 0.001; the record cannot set it);\n"
+    "        \"probable\" (exit 1) when it is at most 10 P\n"
     "        --trust KEY.pub: also say whether the record's signer is that key (exit 0 only if it is)\n"
     "  keygen SECRET_KEY [PUBLIC_KEY] [--force]\n"
     "        make an Ed25519 key pair: the secret key file (readable by you only) and the public\n"
@@ -424,6 +425,19 @@ std::string with_trust(const std::string& report_json, const std::string& signer
            (report_json.size() > 2 ? "," : "") + report_json.substr(1);
 }
 
+// detect's headline: the graded verdict (meshmark::verdict_of), with the
+// false-positive rate a "probable" reading stands at.
+std::string headline(const std::string& verdict, double p_value, double alpha) {
+    if (verdict == "detected") return "watermark DETECTED";
+    if (verdict != "probable") return "no watermark found";
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "watermark PROBABLE (p-value %.3g above alpha %g, within %g alpha: an unmarked copy reads so with "
+                  "probability at most %g)",
+                  p_value, alpha, kProbableFactor, kProbableFactor * alpha);
+    return buf;
+}
+
 int cmd_detect(const Args& a) {
     need_positional(a, 1, "IN");
     if (!a.has("--record")) throw Usage("detect needs --record REC.json");
@@ -442,7 +456,7 @@ int cmd_detect(const Args& a) {
         if (a.has("--json")) {
             std::printf("%s\n", with_trust(rep.to_json(), rep.signer, trusted).c_str());
         } else {
-            std::printf("%s: %s\n", in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found");
+            std::printf("%s: %s\n", in.c_str(), headline(rep.overall.verdict, rep.overall.p_value, rep.alpha).c_str());
             print_signer(rep.signer, trusted);
             for (const auto& md : rep.meshes) {
                 const std::string which = md.whole_asset ? md.matched_name
@@ -466,7 +480,7 @@ int cmd_detect(const Args& a) {
         std::printf("%s\n", with_trust(rep.to_json(), rep.signer, trusted).c_str());
     } else {
         std::printf("%s: %s\n  bits     %s\n  expected %s\n  BER %.3f (read bits: %.3f), p-value %.3g, %zu patches, %zu matched\n",
-                    in.c_str(), rep.detected ? "watermark DETECTED" : "no watermark found", rep.bits.c_str(),
+                    in.c_str(), headline(rep.verdict, rep.p_value, opts.alpha).c_str(), rep.bits.c_str(),
                     rep.expected_bits.c_str(), rep.ber, rep.ber_read, rep.p_value, rep.patches, rep.matched);
         print_signer(rep.signer, trusted);
         // The carriers behind the verdict, and how many carry parity checks

@@ -101,6 +101,11 @@ sed -n 's/^key \([^:]*:[0-9a-f]*\):.*/\1/p' "$fixtures/keygen.txt" > "$fixtures/
 # quantised to 16 bits: what a pipeline would do to a model after marking
 draco_transcoder -i "$fixtures/marked.glb" -o "$fixtures/marked-draco.glb" -qp 16 >/dev/null \
     || die "draco_transcoder failed on the marked asset"
+# a mark every bit of which reads right but whose p-value is just above the
+# default alpha: 8 bits on 8 carriers, patches only (p = 1/182 = 5.5e-3), the
+# graded verdict "probable"
+"$cli" embed "$fixtures/original.glb" "$fixtures/probable.glb" --record "$fixtures/probable.json" --seed 7 \
+    --nbits 8 --carriers 8 --alpha-detect 0.01 --no-global-layer >&2 || die "meshmark embed (8 carriers) failed"
 # the marked asset through gltfpack -cc (EXT_meshopt_compression, quantized
 # positions): what a web pipeline's one-shot optimisation does to it
 "$root/tests/pipeline/setup.sh" >&2

@@ -185,22 +185,35 @@ async function run(modelChanged) {
   if (modelChanged || report) await showView(colourCount);
   if (id !== state.runId) return;
   if (report) {
-    setState(report.detected ? 'detected' : 'not-detected');
+    setState(verdictState(report));
   } else if (document.body.dataset.state === 'working') {
     setState('model');
   }
 }
 
+// The page's state for the module's graded verdict (report.verdict):
+// 'detected', 'probable' or 'not-detected'.
+function verdictState(r) {
+  if (r.verdict === 'probable') return 'probable';
+  return r.detected ? 'detected' : 'not-detected';
+}
+
+const VERDICT_TEXT = { detected: 'Watermark detected', probable: 'Watermark probable', 'not-detected': 'Watermark not detected' };
+
 function showReport(r, ms) {
-  const detected = !!r.detected;
+  const verdict = verdictState(r);
   const v = $('verdict');
-  v.className = `verdict ${detected ? 'detected' : 'not-detected'}`;
-  v.replaceChildren(document.createTextNode(detected ? 'Watermark detected' : 'Watermark not detected'));
+  v.className = `verdict ${verdict}`;
+  v.replaceChildren(document.createTextNode(VERDICT_TEXT[verdict]));
   const small = document.createElement('small');
   const bitsRead = String(r.bits || '');
   const unread = [...bitsRead].filter((c) => c !== '0' && c !== '1').length;
-  small.textContent = detected
+  const alpha = typeof r.alpha === 'number' ? r.alpha : 1e-3;
+  small.textContent = verdict === 'detected'
     ? `The model carries the mark of ${state.record.name}.`
+    : verdict === 'probable'
+      ? `The model reads like the mark of ${state.record.name}, but its p-value is above ${alpha}: ` +
+        `an unmarked model reads this well with probability at most ${10 * alpha}.`
     : unread * 2 > bitsRead.length
       ? `Most bits of ${state.record.name} could not be read from this model: it is likely another model, or one changed beyond recognition.`
       : `The bits read from this model do not match ${state.record.name} better than chance.`;

@@ -69,8 +69,12 @@ export interface GlobalLayerReport {
 }
 
 /** The report of one mesh (meshmark::Report::to_json, the CLI's `detect --json`). */
+/** The graded verdict: 'detected' (p <= alpha), 'probable' (p <= 10 alpha, a false-positive rate of at most 10 alpha), else 'not found'. */
+export type Verdict = 'detected' | 'probable' | 'not found';
+
 export interface DetectReport {
   detected: boolean;
+  verdict: Verdict;
   /** The record's signer ('ed25519:' + 16 hex digits of its key's SHA-512), or 'unsigned' (docs/claims.md). */
   signer: string;
   /** The CLI's `detect --trust KEY.pub` only: whether the signer is that key. */
@@ -134,6 +138,7 @@ export interface AssetReport {
   detected: boolean;
   /** The entries' signer, 'unsigned', or 'mixed: A, B' where they differ (docs/claims.md). */
   signer: string;
+  verdict: Verdict;
   /** The CLI's `detect --trust KEY.pub` only: whether the signer is that key. */
   trusted?: boolean;
   bits: string;
@@ -145,7 +150,7 @@ export interface AssetReport {
   alpha: number;
   /** How the entries' readings were combined. */
   overall: {
-    detected: boolean; bits: string; expected_bits: string; ber: number; ber_read: number; p_value: number;
+    detected: boolean; verdict: Verdict; bits: string; expected_bits: string; ber: number; ber_read: number; p_value: number;
     patches: number; matched: number; located: number; carriers_read: number; carriers_correct: number;
     hinted: number; reshaped: number; entries: number; tests: number; alpha: number;
     correction: "simes-hochberg" | "bonferroni";

@@ -173,6 +173,7 @@ meshmark_status meshmark_detect_with(const meshmark_mesh_desc* mesh, const meshm
 }
 
 int meshmark_report_detected(const meshmark_report* r) { return r && r->report.detected ? 1 : 0; }
+const char* meshmark_report_verdict(const meshmark_report* r) { return r ? r->report.verdict.c_str() : "not found"; }
 double meshmark_report_ber(const meshmark_report* r) { return r ? r->report.ber : 1.0; }
 double meshmark_report_p_value(const meshmark_report* r) { return r ? r->report.p_value : 1.0; }
 size_t meshmark_report_patches(const meshmark_report* r) { return r ? r->report.patches : 0; }

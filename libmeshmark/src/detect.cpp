@@ -1161,6 +1161,7 @@ Report decode_reading(const Analyzed& a, const Record& rec, const Match& match, 
     rep.local_p_value = local_p;
     if (global) combine_decision(rep, *global);
     rep.detected = rep.p_value <= rec.params.alpha_detect;
+    rep.verdict = verdict_of(rep.p_value, rec.params.alpha_detect);
     return rep;
 }
 
@@ -1269,6 +1270,12 @@ Reading read_mesh(const MeshView& mesh, const Record& rec, const ReadingOptions&
 }
 
 }  // namespace detail
+
+const char* verdict_of(double p_value, double alpha) {
+    if (p_value <= alpha) return "detected";
+    if (p_value <= kProbableFactor * alpha) return "probable";
+    return "not found";
+}
 
 // The decision's threshold is the detector's: the record's copy of the
 // parameters is given the caller's alpha before anything is read.

@@ -13,6 +13,7 @@ struct meshmark_gltf_result {
     std::string json;
     std::string summary;
     int detected = 0;
+    std::string verdict;  // detect/recover: the asset report's
 };
 
 #include "c_api_common.hpp"
@@ -80,6 +81,7 @@ meshmark_gltf_result* report_result(const meshmark::gltf::AssetReport& r) {
     res->json = r.to_json();
     res->summary = res->json;
     res->detected = r.detected ? 1 : 0;
+    res->verdict = r.overall.verdict;
     return res;
 }
 
@@ -159,6 +161,7 @@ meshmark_status meshmark_gltf_recover(const void* data, size_t size, const char*
         res->json = r.report.to_json();
         res->summary = res->json;
         res->detected = r.report.detected ? 1 : 0;
+        res->verdict = r.report.overall.verdict;
         *out = res;
         return MESHMARK_OK;
     });
@@ -187,6 +190,7 @@ const uint8_t* meshmark_gltf_result_data(const meshmark_gltf_result* r, size_t* 
 const char* meshmark_gltf_result_json(const meshmark_gltf_result* r) { return r ? r->json.c_str() : ""; }
 const char* meshmark_gltf_result_summary(const meshmark_gltf_result* r) { return r ? r->summary.c_str() : ""; }
 int meshmark_gltf_result_detected(const meshmark_gltf_result* r) { return r ? r->detected : 0; }
+const char* meshmark_gltf_result_verdict(const meshmark_gltf_result* r) { return r ? r->verdict.c_str() : ""; }
 void meshmark_gltf_result_destroy(meshmark_gltf_result* r) { delete r; }
 
 int meshmark_gltf_is_asset_record(const char* json, size_t length) {

@@ -1016,6 +1016,7 @@ void overall_report(AssetReport& rep, double asset_p) {
     o.p_value = std::min(1.0, asset_p);
     rep.detected = rep.tests > 0 && o.p_value <= rep.alpha;
     o.detected = rep.detected;
+    o.verdict = rep.tests > 0 ? verdict_of(o.p_value, rep.alpha) : "not found";
     o.ber = total > 0 ? wrong / total : 1;
     o.ber_read = decoded > 0 ? decoded_wrong / decoded : 1;
 }
@@ -1068,6 +1069,7 @@ std::string AssetReport::to_json() const {
     json j = json::object();
     j["kind"] = "meshmark-asset-report";
     j["detected"] = detected;
+    j["verdict"] = overall.verdict;
     // the asset's reading at the top, named as in a mesh's report, so that
     // code reading report.ber or report.p_value reads either kind
     j["bits"] = overall.bits;
@@ -1080,6 +1082,7 @@ std::string AssetReport::to_json() const {
     j["signer"] = signer;
     json ov = json::object();
     ov["detected"] = overall.detected;
+    ov["verdict"] = overall.verdict;
     ov["bits"] = overall.bits;
     ov["expected_bits"] = overall.expected_bits;
     ov["ber"] = overall.ber;

@@ -484,7 +484,7 @@ std::string Report::to_json() const {
                           {"expected", std::string(1, p.expected)},
                           {"shape_change", p.shape_change}});
     }
-    json j{{"detected", detected}, {"bits", bits},         {"expected_bits", expected_bits},
+    json j{{"detected", detected}, {"verdict", verdict}, {"bits", bits},         {"expected_bits", expected_bits},
            {"ber", ber},           {"ber_read", ber_read}, {"p_value", p_value},
            {"patches", patches},   {"matched", matched},   {"located", located},
            {"registered", registered}, {"offset", offset},

@@ -84,6 +84,7 @@ int main(void) {
             meshmark_report_destroy(again);
         }
         CHECK(meshmark_report_detected(rep) == 1, "not detected: %s", meshmark_report_json(rep));
+        CHECK(strcmp(meshmark_report_verdict(rep), "detected") == 0, "verdict %s", meshmark_report_verdict(rep));
         CHECK(strcmp(meshmark_report_bits(rep), "101100111000") == 0, "bits %s", meshmark_report_bits(rep));
         CHECK(meshmark_report_ber(rep) == 0.0, "ber %g", meshmark_report_ber(rep));
         CHECK(meshmark_report_p_value(rep) < 1e-3, "p %g", meshmark_report_p_value(rep));
@@ -97,6 +98,15 @@ int main(void) {
             st = meshmark_detect_with(&m2, rec2, &dopt, &strict);
             CHECK(st == MESHMARK_OK && meshmark_report_detected(strict) == 0, "alpha %g: %s", dopt.alpha,
                   strict ? meshmark_report_json(strict) : meshmark_last_error());
+            /* ... but within 10 alpha: the graded verdict says "probable" */
+            CHECK(strict && strcmp(meshmark_report_verdict(strict), "probable") == 0, "verdict %s",
+                  strict ? meshmark_report_verdict(strict) : "(none)");
+            meshmark_report_destroy(strict);
+            strict = NULL;
+            dopt.alpha = meshmark_report_p_value(rep) / 20;
+            st = meshmark_detect_with(&m2, rec2, &dopt, &strict);
+            CHECK(st == MESHMARK_OK && strcmp(meshmark_report_verdict(strict), "not found") == 0, "alpha %g: %s",
+                  dopt.alpha, strict ? meshmark_report_json(strict) : meshmark_last_error());
             meshmark_report_destroy(strict);
             strict = NULL;
             dopt.alpha = 1.5;

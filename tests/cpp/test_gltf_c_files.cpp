@@ -61,9 +61,11 @@ TEST(GltfCApiFiles, GltfWithExternalBinIsMarkedAndDetected) {
     ASSERT_EQ(meshmark_gltf_detect_file((dir + "/marked.gltf").c_str(), record.c_str(), 0, &report), MESHMARK_OK)
         << meshmark_last_error();
     EXPECT_EQ(meshmark_gltf_result_detected(report), 1);
+    EXPECT_STREQ(meshmark_gltf_result_verdict(report), "detected");
     meshmark_gltf_result_destroy(report);
     ASSERT_EQ(meshmark_gltf_detect_file((dir + "/bust.gltf").c_str(), record.c_str(), 0, &report), MESHMARK_OK);
     EXPECT_EQ(meshmark_gltf_result_detected(report), 0);  // the unmarked original
+    EXPECT_STREQ(meshmark_gltf_result_verdict(report), "not found");
     meshmark_gltf_result_destroy(report);
 
     // the .bin missing: a clear error naming it, and no output

@@ -130,6 +130,11 @@ test('embed then detect in WASM reads the payload back; the original does not ca
   assert.ok(miss.p_value > hit.p_value);
   // the detector's own threshold decides, never the record's
   assert.equal(mm.detect(out.bytes, out.record, { alpha: hit.p_value / 2 }).detected, false);
+  // the graded verdict: detected at p <= alpha, probable at p <= 10 alpha, else not found
+  assert.equal(hit.verdict, 'detected');
+  assert.equal(mm.detect(out.bytes, out.record, { alpha: hit.p_value / 2 }).verdict, 'probable');
+  assert.equal(mm.detect(out.bytes, out.record, { alpha: hit.p_value / 20 }).verdict, 'not found');
+  assert.equal(miss.verdict, miss.p_value <= 1e-2 ? 'probable' : 'not found');
   assert.throws(() => mm.detect(out.bytes, out.record, { alpha: 1 }), (e) => e.code === 'invalid_argument');
 });
 

@@ -5,7 +5,8 @@
 //   MESHMARK_WEB_DIST        the built page with its module (web-demo/build.sh)
 //   MESHMARK_WEB_DIST_BARE   the same page built --without-module
 //   MESHMARK_WEB_FIXTURES    folder with marked.glb, marked.json, marked-draco.glb,
-//                            marked-meshopt.glb (gltfpack -cc), original.glb,
+//                            marked-meshopt.glb (gltfpack -cc), probable.glb and
+//                            probable.json (8 carriers: p 5.5e-3), original.glb,
 //                            corrupt.glb, tampered.json, other.glb, stretched.glb and
 //                            stretched-native.json (made by run-web.sh with the native CLI,
 //                            draco_transcoder, gltfpack and stretch.js)
@@ -290,6 +291,20 @@ test('a 50 k-vertex Draco scan marked natively shows "detected"; browser and nat
     `${wall ? `${(Number(wall[1]) * 1000).toFixed(0)} ms wall` : ''}`);
   await waitForView(page);
   await shot(page, 'detected-50k-draco');
+  assertOnlyOwnRequests(page, servers.full);
+  assert.deepEqual(page.problems, []);
+  await page.close();
+});
+
+test('a mark read in full at p just above alpha shows "probable" with its p-value', { skip: noFixtures }, async () => {
+  const page = await open(servers.full);
+  await pick(page, fix('probable.glb'), fix('probable.json'));
+  assert.equal(await waitForState(page, ['detected', 'probable', 'not-detected', 'error']), 'probable', await errorText(page));
+  const shown = await bitsShown(page);
+  assert.match(shown.verdict, /^Watermark probable/);
+  assert.match(shown.verdict, /at most 0\.01/);
+  assert.equal(shown.read, shown.expected);
+  await shot(page, 'probable');
   assertOnlyOwnRequests(page, servers.full);
   assert.deepEqual(page.problems, []);
   await page.close();

@@ -102,7 +102,11 @@ class Report:
     """meshmark::Report: the detector's verdict (the same fields as `meshmark detect --json`)."""
 
     @property
-    def detected(self) -> bool: ...
+    def detected(self) -> bool:
+        """p_value <= the detector's alpha (verdict "detected")."""
+    @property
+    def verdict(self) -> str:
+        """"detected" (p <= alpha), "probable" (p <= 10 alpha: at most 10 alpha for an unmarked mesh) or "not found"."""
     @property
     def signer(self) -> str:
         """The record's signer (Record.signer), whose signature verified."""
@@ -280,6 +284,9 @@ class GltfAsset:
 class AssetReport:
     @property
     def detected(self) -> bool: ...
+    @property
+    def verdict(self) -> str:
+        """The asset's graded verdict, as Report.verdict, on overall.p_value and alpha."""
     @property
     def signer(self) -> str: ...
     @property

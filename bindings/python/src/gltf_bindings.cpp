@@ -241,6 +241,7 @@ void bind_gltf(py::module_& m) {
     py::class_<gltf::AssetReport>(m, "AssetReport")
         .def_readonly("signer", &gltf::AssetReport::signer)
         .def_readonly("detected", &gltf::AssetReport::detected)
+        .def_property_readonly("verdict", [](const gltf::AssetReport& r) { return r.overall.verdict; })
         .def_readonly("overall", &gltf::AssetReport::overall)
         // the asset's reading, named as in a mesh's Report
         .def_property_readonly("bits", [](const gltf::AssetReport& r) { return r.overall.bits; })
@@ -254,7 +255,7 @@ void bind_gltf(py::module_& m) {
         .def_property_readonly("meshes", &asset_report_meshes)
         .def("to_json", &gltf::AssetReport::to_json)
         .def("__repr__", [](const gltf::AssetReport& r) {
-            return std::string("<meshmark.AssetReport detected=") + (r.detected ? "True" : "False") +
+            return std::string("<meshmark.AssetReport verdict='") + r.overall.verdict + "' detected=" + (r.detected ? "True" : "False") +
                    " meshes=" + std::to_string(r.meshes.size()) + " bits='" + r.overall.bits + "'>";
         });
 

@@ -413,6 +413,7 @@ PYBIND11_MODULE(_core, m) {
     // ---------------------------------------------------------------- Report
     py::class_<meshmark::Report>(m, "Report")
         .def_readonly("detected", &meshmark::Report::detected)
+        .def_readonly("verdict", &meshmark::Report::verdict)
         .def_readonly("signer", &meshmark::Report::signer)
         .def_readonly("bits", &meshmark::Report::bits)
         .def_readonly("expected_bits", &meshmark::Report::expected_bits)

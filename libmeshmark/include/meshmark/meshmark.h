@@ -164,6 +164,10 @@ MESHMARK_API meshmark_status meshmark_detect_with(const meshmark_mesh_desc* mesh
                                                   const meshmark_detect_options* options,
                                                   meshmark_report** out_report);
 MESHMARK_API int meshmark_report_detected(const meshmark_report* report);
+/* The graded verdict, owned by the report: "detected" (p <= alpha),
+ * "probable" (p <= 10 alpha, a false-positive rate of at most 10 alpha) or
+ * "not found". */
+MESHMARK_API const char* meshmark_report_verdict(const meshmark_report* report);
 MESHMARK_API double meshmark_report_ber(const meshmark_report* report);
 MESHMARK_API double meshmark_report_p_value(const meshmark_report* report);
 MESHMARK_API size_t meshmark_report_patches(const meshmark_report* report);

@@ -269,7 +269,8 @@ struct PatchReport {
 };
 
 struct MESHMARK_CXX_API Report {
-    bool detected = false;
+    bool detected = false;      // p_value <= the detector's alpha (verdict "detected")
+    std::string verdict = "not found";  // verdict_of(p_value, alpha): "detected", "probable" or "not found"
     std::string bits;           // payload bits decoded from the carriers' soft votes, '?' where undecided
     std::string expected_bits;
     double ber = 1;             // (wrong + unread) payload bits / payload bits
@@ -303,6 +304,14 @@ struct MESHMARK_CXX_API Report {
 struct DetectOptions {
     double alpha = 1e-3;        // "detected" iff the p-value is at most this; in (0, 1)
 };
+
+// The graded verdict of a reading: "detected" when p_value <= alpha (an
+// unmarked mesh reads so with probability <= alpha), "probable" when
+// p_value <= kProbableFactor * alpha (probability <= 10 alpha: the reading
+// just above the threshold that a LOD or a re-encode leaves), else
+// "not found". `detected` stays p_value <= alpha alone.
+constexpr double kProbableFactor = 10;
+MESHMARK_CXX_API const char* verdict_of(double p_value, double alpha);
 
 MESHMARK_CXX_API Report detect(const MeshView& mesh, const Record& record,
                                const DetectOptions& options = DetectOptions());

@@ -89,6 +89,9 @@ MESHMARK_API const char* meshmark_gltf_result_json(const meshmark_gltf_result* r
 MESHMARK_API const char* meshmark_gltf_result_summary(const meshmark_gltf_result* result);
 /* detect/recover: 1 if any mesh's mark was detected; embed: number of marked meshes. */
 MESHMARK_API int meshmark_gltf_result_detected(const meshmark_gltf_result* result);
+/* detect/recover: the asset's graded verdict, "detected", "probable" or
+ * "not found" (as meshmark_report_verdict); embed/info: "". */
+MESHMARK_API const char* meshmark_gltf_result_verdict(const meshmark_gltf_result* result);
 MESHMARK_API void meshmark_gltf_result_destroy(meshmark_gltf_result* result);
 
 /* 1 if the JSON text is an asset record, else 0. length 0: NUL-terminated. */
