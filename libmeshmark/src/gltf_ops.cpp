@@ -616,7 +616,7 @@ std::string asset_summary_json(const AssetEmbedOptions& opt, const std::vector<M
 // Marks the asset's meshes, encodes, verifies. `encode` turns per-mesh
 // positions into the output bytes.
 template <class Encode>
-AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
+AssetEmbedResult embed_asset_as_asked(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
     const auto& parts = asset.meshes();
     AssetEmbedResult res;
     if (opt.whole_asset) return embed_whole_asset(asset, opt, encode, std::move(res));
@@ -661,6 +661,62 @@ AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, E
     res.record_json = asset_record_json(parts.size(), res.meshes, records);
     res.summary_json = asset_summary_json(opt, res.meshes, res.stats);
     return res;
+}
+
+// The largest payload of fewer than `asked` bits the asset takes at the
+// options' PSNR floor (mark, encode and read back), found by bisection over
+// [kMinProbeBits, asked - 1] (at most four tries for 12 bits); 0 if none of
+// the sizes tried marks. `tried` gets the sizes tried, in order.
+const std::size_t kMinProbeBits = 3;  // the core's smallest generated payload
+
+template <class Encode>
+std::size_t bits_the_asset_holds(const Asset& asset, AssetEmbedOptions opt, std::size_t asked, Encode encode,
+                                 std::vector<std::size_t>& tried) {
+    opt.embed.bits.clear();
+    opt.record_path.clear();
+    std::size_t lo = kMinProbeBits, hi = asked, best = 0;  // try n in [lo, hi)
+    while (lo < hi) {
+        const std::size_t n = lo + (hi - lo) / 2;
+        opt.embed.nbits = static_cast<int>(n);
+        tried.push_back(n);
+        try {
+            embed_asset_as_asked(asset, opt, encode);
+            best = n;
+            lo = n + 1;
+        } catch (const Error& e) {
+            if (e.code() != Status::capacity) throw;
+            hi = n;
+        }
+    }
+    return best;
+}
+
+// Marks the asset as asked; when it cannot hold the payload at the PSNR
+// floor, the refusal says how many bits it does hold there.
+template <class Encode>
+AssetEmbedResult embed_asset(const Asset& asset, const AssetEmbedOptions& opt, Encode encode) {
+    try {
+        return embed_asset_as_asked(asset, opt, encode);
+    } catch (const Error& e) {
+        const std::size_t asked = wanted_bits(opt.embed);
+        if (e.code() != Status::capacity || asked <= kMinProbeBits) throw;
+        std::vector<std::size_t> tried;
+        const std::size_t n = bits_the_asset_holds(asset, opt, asked, encode, tried);
+        std::ostringstream os;
+        os.setf(std::ios::fixed);
+        os.precision(1);
+        const double floor = opt.embed.params.min_psnr;
+        std::string sizes;
+        for (std::size_t t : tried) sizes += (sizes.empty() ? "" : ", ") + std::to_string(t);
+        if (n > 0)
+            os << "the asset holds " << n << " bits at " << floor << " dB (the largest of the sizes tried: " << sizes
+               << "), not the " << asked << " asked for: ask for " << n << " bits (--nbits " << n << ", nbits=" << n
+               << ") or lower the PSNR floor (--min-psnr)";
+        else
+            os << "the asset holds no payload at " << floor << " dB (" << asked << " bits asked for; also tried: " << sizes
+               << " bits): it is too coarse to mark there; lower the PSNR floor (--min-psnr) to mark it";
+        throw Error(Status::capacity, os.str() + ". " + e.what());
+    }
 }
 
 struct Entry {

@@ -1,5 +1,6 @@
 """glTF assets through meshmark.gltf and meshmark.load/save, against the CLI."""
 import json
+import re
 import os
 import subprocess
 
@@ -137,3 +138,57 @@ def test_asset_and_mesh_reports_share_their_top_fields(gl, asset_marked, native_
     for key in ("detected", "bits", "expected_bits", "ber", "p_value"):
         assert cli[key] == cli["overall"][key], key
     assert cli["p_value"] == pytest.approx(report.p_value)
+
+
+def test_the_graded_verdict_in_asset_and_mesh_reports(mm, gl, asset_marked, native_cli):
+    """detected at p <= alpha, probable at p <= 10 alpha (with its p-value),
+    else not found; `detected` keeps meaning p <= alpha."""
+    src, out, rec, result, d = asset_marked
+    hit = gl.detect_file(out, rec)
+    assert hit.verdict == "detected" and hit.overall.verdict == "detected"
+    p = hit.p_value
+    edge = gl.detect_file(out, rec, alpha=p / 2)  # the same reading just above the threshold
+    assert not edge.detected and edge.verdict == "probable"
+    assert json.loads(edge.to_json())["verdict"] == "probable"
+    assert gl.detect_file(out, rec, alpha=p / 20).verdict == "not found"
+    entry = json.loads(rec.read_text())["entries"][0]["record"]
+    marked = gl.read_asset(out)
+    r = mm.detect(marked.mesh_vertices(0), marked.mesh_faces(0), json.dumps(entry), alpha=mesh_p_value(mm, marked, entry) / 2)
+    assert not r.detected and r.verdict == "probable"
+    cli = subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--alpha", repr(p / 2)],
+                         capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 1, cli.stdout + cli.stderr  # probable is not detected
+    assert "watermark PROBABLE" in cli.stdout and "at most" in cli.stdout, cli.stdout
+    js = subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--alpha", repr(p / 2), "--json"],
+                        capture_output=True, text=True, timeout=300)
+    assert json.loads(js.stdout)["verdict"] == "probable"
+
+
+def mesh_p_value(mm, asset, entry):
+    """The mesh report's p-value of the asset's mesh 0 at the default alpha."""
+    r = mm.detect(asset.mesh_vertices(0), asset.mesh_faces(0), json.dumps(entry))
+    assert r.detected and r.verdict == "detected"
+    return r.p_value
+
+
+@pytest.mark.parametrize("name", ["game/kenney_cakeBirthday.glb", "skinned/RiggedFigure.glb"])
+def test_a_coarse_asset_is_refused_with_the_bits_it_holds(mm, gl, corpus, native_cli, tmp_path, name):
+    """Low-poly assets the patches cannot mark at the 70 dB floor: the refusal
+    says how many bits the asset holds there (the sizes tried) and what to do,
+    in Python and in the CLI, and nothing is written."""
+    src = os.path.join(corpus, name)
+    out, rec = tmp_path / "m.glb", tmp_path / "m.json"
+    with pytest.raises(mm.CapacityError) as e:
+        gl.embed_file(src, out, seed=7, record=rec)
+    msg = str(e.value)
+    held = re.search(r"the asset holds (no payload|(\d+) bits) at 70\.0 dB", msg)
+    assert held, msg
+    assert "--min-psnr" in msg and "tried" in msg, msg
+    assert not out.exists() and not rec.exists()
+    cli = subprocess.run([native_cli, "embed", src, str(out), "--record", str(rec), "--seed", "7"],
+                         capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 4 and held.group(0) in cli.stderr, cli.stderr
+    if held.group(2):  # it holds fewer bits: asking for them marks, and reads back
+        n = held.group(2)
+        r = gl.embed_file(src, out, seed=7, record=rec, nbits=int(n))
+        assert gl.detect_file(out, rec).detected, r["summary_json"]
