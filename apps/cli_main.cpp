@@ -459,8 +459,11 @@ int cmd_detect(const Args& a) {
             std::printf("%s: %s\n", in.c_str(), headline(rep.overall.verdict, rep.overall.p_value, rep.alpha).c_str());
             print_signer(rep.signer, trusted);
             for (const auto& md : rep.meshes) {
-                const std::string which = md.whole_asset ? md.matched_name
-                                                         : "mesh " + std::to_string(md.matched_mesh) + " '" + md.matched_name + "'";
+                std::string which = md.whole_asset ? md.matched_name
+                                                   : "mesh " + std::to_string(md.matched_mesh) + " '" + md.matched_name + "'";
+                if (md.run > 1)  // the recorded mesh split into consecutive meshes, read as one
+                    which = "meshes " + std::to_string(md.matched_mesh) + " to " +
+                            std::to_string(md.matched_mesh + static_cast<int>(md.run) - 1) + " as one";
                 std::printf("  %s: %s, bits %s (expected %s), BER %.3f, p-value %.3g (corrected for the record's entries %.3g)\n",
                             which.c_str(), md.detected ? "detected" : "not detected", md.report.bits.c_str(),
                             md.report.expected_bits.c_str(), md.report.ber, md.report.p_value, md.p_value_corrected);

@@ -68,10 +68,10 @@ export interface GlobalLayerReport {
   carriers_correct: number;
 }
 
-/** The report of one mesh (meshmark::Report::to_json, the CLI's `detect --json`). */
 /** The graded verdict: 'detected' (p <= alpha), 'probable' (p <= 10 alpha, a false-positive rate of at most 10 alpha), else 'not found'. */
 export type Verdict = 'detected' | 'probable' | 'not found';
 
+/** The report of one mesh (meshmark::Report::to_json, the CLI's `detect --json`). */
 export interface DetectReport {
   detected: boolean;
   verdict: Verdict;
@@ -120,6 +120,8 @@ export interface AssetEntryReport {
   by_index: boolean;
   tolerant_weld: boolean;
   chosen_by: string;
+  /** Suspect meshes read as one from matched_mesh on (> 1: a tool wrote the recorded mesh's primitives as meshes of their own). */
+  meshes_read: number;
   meshes_considered: number;
   welds_considered: number;
   tests: number;
@@ -136,9 +138,9 @@ export interface AssetEntryReport {
 export interface AssetReport {
   kind: "meshmark-asset-report";
   detected: boolean;
+  verdict: Verdict;
   /** The entries' signer, 'unsigned', or 'mixed: A, B' where they differ (docs/claims.md). */
   signer: string;
-  verdict: Verdict;
   /** The CLI's `detect --trust KEY.pub` only: whether the signer is that key. */
   trusted?: boolean;
   bits: string;

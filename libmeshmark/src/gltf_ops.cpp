@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
 #include <array>
 #include <numeric>
 
@@ -847,9 +848,38 @@ const double kIndexCountTolerance = 0.05;  // the recorded mesh is taken when it
 
 struct Candidate {
     std::size_t mesh = 0;
+    std::size_t run = 1;  // > 1: meshes [mesh, mesh + run) read as one (union_of)
     bool tolerant = false;
     double distance = 0;  // max |log(count / recorded count)| over vertices and faces
 };
+
+// Runs of consecutive meshes are candidates in assets of at most this many meshes.
+const std::size_t kMaxRunMeshes = 64;
+
+// Meshes [first, first + run) as one surface, welded exactly: what is left of
+// a recorded mesh when a tool writes each of its primitives as a mesh of its
+// own (trimesh's .glb export). In the meshes' own frame where their nodes
+// agree, else each placed by its node.
+Mesh union_of(const std::vector<MeshPart>& parts, std::size_t first, std::size_t run) {
+    bool same_frame = true;
+    for (std::size_t k = first; k < first + run; ++k)
+        same_frame = same_frame && parts[k].scene_linear == parts[first].scene_linear &&
+                     parts[k].scene_offset == parts[first].scene_offset;
+    Mesh out;
+    for (std::size_t k = first; k < first + run; ++k) {
+        const Mesh& m = parts[k].surface;
+        const auto base = static_cast<std::uint32_t>(out.vertex_count());
+        const auto& A = parts[k].scene_linear;
+        const auto& t = parts[k].scene_offset;
+        for (std::size_t i = 0; i < m.vertex_count(); ++i) {
+            const double* p = &m.positions[3 * i];
+            for (int r = 0; r < 3; ++r)
+                out.positions.push_back(same_frame ? p[r] : A[3 * r] * p[0] + A[3 * r + 1] * p[1] + A[3 * r + 2] * p[2] + t[r]);
+        }
+        for (std::uint32_t v : m.faces) out.faces.push_back(base + v);
+    }
+    return weld_exact(out);
+}
 
 double count_distance(std::size_t n, std::size_t recorded) {
     double a = static_cast<double>(std::max<std::size_t>(1, n));
@@ -937,6 +967,37 @@ struct SuspectSurfaces {
     const Mesh& of(const Candidate& c) const { return c.tolerant ? welded[c.mesh] : parts[c.mesh].surface; }
 };
 
+// The runs of two or more consecutive usable meshes as candidates, by the
+// counts of their union as union_of welds it (distinct positions, -0 as 0).
+// Each run's counts come from its surfaces alone, never from bits.
+void add_runs(const SuspectSurfaces& sus, std::size_t nv, std::size_t nf, std::vector<Candidate>& cands) {
+    const std::size_t n = sus.parts.size();
+    if (n > kMaxRunMeshes) return;
+    struct PointHash {
+        std::size_t operator()(const std::array<double, 3>& p) const {
+            std::size_t h = 0;
+            for (double c : p) h = h * 1000003u ^ std::hash<double>()(c);
+            return h;
+        }
+    };
+    for (std::size_t first = 0; first < n; ++first) {
+        std::unordered_set<std::array<double, 3>, PointHash> points;
+        std::size_t sf = 0;
+        for (std::size_t k = first; k < n && sus.usable[k]; ++k) {
+            const Mesh& m = sus.parts[k].surface;
+            for (std::size_t i = 0; i < m.vertex_count(); ++i)
+                points.insert({m.positions[3 * i] + 0.0, m.positions[3 * i + 1] + 0.0, m.positions[3 * i + 2] + 0.0});
+            sf += m.face_count();
+            if (k == first) continue;
+            Candidate c;
+            c.mesh = first;
+            c.run = k - first + 1;
+            c.distance = std::max(count_distance(points.size(), nv), count_distance(sf, nf));
+            cands.push_back(c);
+        }
+    }
+}
+
 // One entry's single test: the recorded mesh first when its counts agree;
 // then by count distance, the recorded mesh, the exact weld and the lower
 // index breaking ties; a candidate the core refuses as a mesh passes to the next.
@@ -962,6 +1023,7 @@ MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size
             cands.push_back(c);
         }
     }
+    add_runs(sus, nv, nf, cands);
     auto is_index = [&](const Candidate& c) { return e.mesh >= 0 && static_cast<int>(c.mesh) == e.mesh; };
     double index_best = std::numeric_limits<double>::infinity();
     for (const Candidate& c : cands)
@@ -972,13 +1034,15 @@ MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size
         if (ia != ib) return ia;
         if (a.distance != b.distance) return a.distance < b.distance;
         if (is_index(a) != is_index(b)) return is_index(a);
+        if (a.run != b.run) return a.run < b.run;
         if (a.tolerant != b.tolerant) return !a.tolerant;
         return a.mesh < b.mesh;
     });
     for (const Candidate& c : cands) {
         Report r;
         try {
-            r = detect_on(sus.parts[c.mesh], sus.of(c), e.record);
+            r = c.run > 1 ? detect_on(sus.parts[c.mesh], union_of(sus.parts, c.mesh, c.run), e.record)
+                          : detect_on(sus.parts[c.mesh], sus.of(c), e.record);
         } catch (const Error& err) {
             if (err.code() != Status::invalid_mesh) throw;
             continue;  // the core refuses this surface as a mesh: a property of the geometry, not of bits
@@ -987,6 +1051,7 @@ MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size
         d.matched_mesh = static_cast<int>(c.mesh);
         d.tolerant_weld = c.tolerant;
         d.chosen_by = by_index_rule && is_index(c) ? "index" : "counts";
+        d.run = c.run;
         d.tests = 1;
         break;
     }
@@ -995,8 +1060,12 @@ MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size
         d.report.expected_bits = e.record.bits;
         d.report.bits = std::string(e.record.bits.size(), '?');
     }
-    d.by_index = d.matched_mesh == e.mesh;
+    d.by_index = d.matched_mesh == e.mesh && d.run == 1;
     if (d.matched_mesh >= 0) d.matched_name = sus.parts[static_cast<std::size_t>(d.matched_mesh)].name;
+    if (d.run > 1) {
+        d.chosen_by = "counts, meshes " + std::to_string(d.matched_mesh) + " to " +
+                      std::to_string(d.matched_mesh + static_cast<int>(d.run) - 1) + " as one";
+    }
     return d;
 }
 
@@ -1168,6 +1237,7 @@ std::string AssetReport::to_json() const {
         m["by_index"] = d.by_index;
         m["tolerant_weld"] = d.tolerant_weld;
         m["chosen_by"] = d.chosen_by;
+        m["meshes_read"] = d.run;
         m["meshes_considered"] = d.meshes_considered;
         m["welds_considered"] = d.welds_considered;
         m["tests"] = d.tests;

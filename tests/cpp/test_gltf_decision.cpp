@@ -86,6 +86,23 @@ void expect_consistent(const gltf::AssetReport& d) {
     // the verdict is the asset's p-value against the threshold
     EXPECT_EQ(d.detected, d.overall.p_value <= d.alpha);
     EXPECT_EQ(d.overall.detected, d.detected);
+    EXPECT_EQ(d.overall.verdict, d.tests > 0 ? verdict_of(d.overall.p_value, d.alpha) : "not found");
+}
+
+// The faces [begin, end) of a mesh with the vertices they use, in first-use order.
+Mesh faces_of(const Mesh& m, std::size_t begin, std::size_t end) {
+    Mesh out;
+    std::vector<std::int64_t> to(m.vertex_count(), -1);
+    for (std::size_t f = begin; f < end; ++f)
+        for (int c = 0; c < 3; ++c) {
+            const std::uint32_t v = m.faces[3 * f + static_cast<std::size_t>(c)];
+            if (to[v] < 0) {
+                to[v] = static_cast<std::int64_t>(out.vertex_count());
+                out.positions.insert(out.positions.end(), &m.positions[3 * v], &m.positions[3 * v] + 3);
+            }
+            out.faces.push_back(static_cast<std::uint32_t>(to[v]));
+        }
+    return out;
 }
 
 }  // namespace
@@ -250,4 +267,71 @@ TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
         EXPECT_EQ(di.meshes[i].report.ber, 1.0);  // every bit read, every bit wrong
     }
     EXPECT_FALSE(di.detected);
+}
+
+// The graded verdict: detected at p <= alpha, probable up to 10 alpha, else
+// not found; `detected` is the first grade alone.
+TEST(GltfDecision, TheGradedVerdictOfAPValue) {
+    EXPECT_STREQ(verdict_of(1e-3, 1e-3), "detected");
+    EXPECT_STREQ(verdict_of(1.0001e-3, 1e-3), "probable");
+    EXPECT_STREQ(verdict_of(1.35e-3, 1e-3), "probable");  // the LOD of issue 20
+    EXPECT_STREQ(verdict_of(1e-2, 1e-3), "probable");
+    EXPECT_STREQ(verdict_of(1.0001e-2, 1e-3), "not found");
+    EXPECT_STREQ(verdict_of(0.5, 0.05), "probable");
+    EXPECT_STREQ(verdict_of(1.0, 0.05), "not found");
+
+    std::vector<Mesh> ms = two_corpus_meshes();
+    if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    std::string in = asset_of(ms, 3.0);
+    gltf::AssetEmbedResult r = embed(in, 12, 11);
+    ASSERT_TRUE(r.meshes[0].marked && r.meshes[1].marked);
+    gltf::AssetReport d = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json);
+    ASSERT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.verdict, "detected");
+    DetectOptions o;
+    o.alpha = d.overall.p_value / 2;  // the same reading just above a stricter threshold
+    gltf::AssetReport strict = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json, o);
+    EXPECT_FALSE(strict.detected);
+    EXPECT_EQ(strict.overall.verdict, "probable");
+    EXPECT_NE(strict.to_json().find("\"verdict\":\"probable\""), std::string::npos);
+    gltf::AssetReport none = gltf::detect_memory(in.data(), in.size(), r.record_json);
+    EXPECT_EQ(none.overall.verdict, verdict_of(none.overall.p_value, none.alpha));
+}
+
+// A tool that writes each primitive of a mesh as a mesh of its own (trimesh's
+// .glb export): the recorded mesh is found as the run of consecutive meshes
+// whose summed counts are the record's, read as one surface (one test).
+TEST(GltfDecision, AMeshSplitIntoMeshesIsReadAsOne) {
+    std::vector<Mesh> ms = two_corpus_meshes();
+    if (ms.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
+    std::string in = asset_of(ms, 3.0);
+    gltf::AssetEmbedResult r = embed(in, 12, 11);
+    ASSERT_TRUE(r.meshes[0].marked && r.meshes[1].marked);
+    gltf::Asset marked = gltf::Asset::read_memory(r.output.data(), r.output.size());
+    const Mesh& spot = marked.meshes()[0].surface;
+    const std::size_t nf = spot.face_count();
+    std::vector<Mesh> split = {faces_of(spot, 0, nf / 3), faces_of(spot, nf / 3, 2 * nf / 3),
+                               faces_of(spot, 2 * nf / 3, nf), marked.meshes()[1].surface};
+    std::string suspect = asset_of(split, 0.0);
+    gltf::AssetReport d = gltf::detect_memory(suspect.data(), suspect.size(), r.record_json);
+    expect_consistent(d);
+    ASSERT_EQ(d.meshes.size(), 2u);
+    EXPECT_EQ(d.meshes[0].matched_mesh, 0);
+    EXPECT_EQ(d.meshes[0].run, 3u);
+    EXPECT_EQ(d.meshes[0].tests, 1u);
+    EXPECT_EQ(d.meshes[0].report.ber, 0.0) << d.meshes[0].report.bits;
+    EXPECT_EQ(d.meshes[1].matched_mesh, 3);  // bunny, by its counts
+    EXPECT_EQ(d.meshes[1].run, 1u);
+    EXPECT_TRUE(d.detected);
+    EXPECT_EQ(d.overall.ber, 0.0);
+    // the unmarked original split the same way: the same choice, not detected
+    gltf::Asset orig = gltf::Asset::read_memory(in.data(), in.size());
+    const Mesh& ospot = orig.meshes()[0].surface;
+    std::vector<Mesh> osplit = {faces_of(ospot, 0, nf / 3), faces_of(ospot, nf / 3, 2 * nf / 3),
+                                faces_of(ospot, 2 * nf / 3, nf), orig.meshes()[1].surface};
+    std::string unmarked = asset_of(osplit, 0.0);
+    gltf::AssetReport d0 = gltf::detect_memory(unmarked.data(), unmarked.size(), r.record_json);
+    expect_consistent(d0);
+    EXPECT_EQ(d0.meshes[0].run, 3u);
+    EXPECT_FALSE(d0.detected);
 }

@@ -157,3 +157,31 @@ def test_multi_mesh_asset_as_one_obj(mm, marked_multi, native_cli):
     cli = subprocess.run([native_cli, "detect", str(out), "--record", str(rec), "--json"], capture_output=True, text=True)
     assert cli.returncode == 0, f"OBJ export of the scene: exit {cli.returncode}: {cli.stderr or cli.stdout[-500:]}"
     assert json.loads(cli.stdout)["overall"]["ber"] == 0.0
+
+
+# A mesh of five primitives (the Stag's body) marked on its own: trimesh's
+# .glb export writes each primitive as a mesh of its own.
+SPLIT_ASSET = "game/quaternius_Stag.gltf"
+
+
+def test_trimesh_glb_that_splits_a_mesh_into_its_primitives(mm, corpus, native_cli, tmp_path):
+    """The record's mesh 0 is read on the run of the export's meshes whose
+    summed counts are its own (one test, chosen before any bit is read)."""
+    import trimesh
+
+    out, rec = tmp_path / "stag.glb", tmp_path / "stag.record.json"
+    r = mm.gltf.embed_file(os.path.join(corpus, SPLIT_ASSET), out, seed=SEED, record=rec)
+    assert not r["whole_asset"] and r["meshes"][0]["marked"], r["summary_json"]
+    split = tmp_path / "stag-trimesh.glb"
+    trimesh.load(str(out)).export(str(split))
+    n = int.from_bytes(split.read_bytes()[12:16], "little")
+    meshes = json.loads(split.read_bytes()[20 : 20 + n])["meshes"]
+    assert len(meshes) == 6 and all(len(m["primitives"]) == 1 for m in meshes), [m.get("name") for m in meshes]
+    report = mm.gltf.detect_file(split, rec)
+    e0 = next(m for m in report.meshes if m["record_mesh"] == 0)
+    assert e0["meshes_read"] == 5 and e0["matched_mesh"] == 0 and e0["tests"] == 1, e0["chosen_by"]
+    assert e0["report"].ber == 0.0, e0["report"].bits
+    assert_detected(report, "trimesh .glb export of the Stag")
+    cli = subprocess.run([native_cli, "detect", str(split), "--record", str(rec), "--json"], capture_output=True, text=True)
+    assert cli.returncode == 0, cli.stdout[-500:] + cli.stderr
+    assert json.loads(cli.stdout)["meshes"][0]["meshes_read"] == 5

@@ -229,12 +229,15 @@ struct MeshDetection {
                                    // the suspect's meshes together (matched_mesh -1)
     std::string record_name;
     int matched_mesh = -1;         // asset mesh the report is about (-1: none usable)
+    std::size_t run = 1;           // meshes read as one from matched_mesh on: > 1 where a tool
+                                   // wrote the recorded mesh's primitives as meshes of their own
     std::string matched_name;
     bool by_index = true;          // matched_mesh == record_mesh
     bool tolerant_weld = false;    // tested after welding vertices within 1e-3 of the
                                    // diagonal (per-primitive Draco quantization by other tools)
     std::string chosen_by;         // "index": the recorded mesh, its counts within 5 % of the
-                                   // record's; "counts": the closest counts; "": nothing usable
+                                   // record's; "counts": the closest counts (of a mesh, or of a
+                                   // run of consecutive meshes read as one); "": nothing usable
     std::size_t meshes_considered = 0;  // usable meshes the choice looked at (counts only)
     std::size_t welds_considered = 0;   // tolerant welds among the candidates (counts only)
     std::size_t tests = 0;         // core detections whose p-value was read (0 or 1)
