@@ -968,7 +968,8 @@ struct SuspectSurfaces {
 };
 
 // The runs of two or more consecutive usable meshes as candidates, by the
-// counts of their union as union_of welds it (distinct positions, -0 as 0).
+// counts of their union as union_of welds it (distinct positions, -0 as 0);
+// added where no mesh alone has the record's counts.
 // Each run's counts come from its surfaces alone, never from bits.
 void add_runs(const SuspectSurfaces& sus, std::size_t nv, std::size_t nf, std::vector<Candidate>& cands) {
     const std::size_t n = sus.parts.size();
@@ -1023,7 +1024,10 @@ MeshDetection detect_entry(const SuspectSurfaces& sus, const Entry& e, std::size
             cands.push_back(c);
         }
     }
-    add_runs(sus, nv, nf, cands);
+    // runs only where no mesh alone has the record's counts (within 5 %)
+    double single_best = std::numeric_limits<double>::infinity();
+    for (const Candidate& c : cands) single_best = std::min(single_best, c.distance);
+    if (!(single_best <= std::log1p(kIndexCountTolerance))) add_runs(sus, nv, nf, cands);
     auto is_index = [&](const Candidate& c) { return e.mesh >= 0 && static_cast<int>(c.mesh) == e.mesh; };
     double index_best = std::numeric_limits<double>::infinity();
     for (const Candidate& c : cands)
