@@ -58,8 +58,11 @@ const char* kHelp =
     "  keygen SECRET_KEY [PUBLIC_KEY] [--force]\n"
     "        make an Ed25519 key pair: the secret key file (readable by you only) and the public\n"
     "        key file (default SECRET_KEY.pub); embed --sign SECRET_KEY signs the record with it\n"
-    "  recover IN OUT --record REC.json [--force]\n"
-    "        undo the mark: write the recovered mesh to OUT\n"
+    "  recover IN OUT --record REC.json [--alpha P] [--force]\n"
+    "        undo the mark: write the recovered mesh to OUT (if detected at P, as detect decides)\n"
+    "  verify-original ORIGINAL REC.json\n"
+    "        a dispute's check: whether ORIGINAL is the mesh REC.json was made from (its geometry's\n"
+    "        hash and the record's measurements of it; exit 0 it is, 1 it is not)\n"
     "  info IN [--json]\n"
     "        vertices, faces, significant patches and capacity in bits\n"
     "  compare ORIGINAL OTHER\n"
@@ -474,8 +477,8 @@ int cmd_detect(const Args& a) {
 #endif
     const DetectOptions opts = detect_options_from(a);
     const std::string trusted = trusted_signer(a);
+    io::Document doc = io::Document::read(in);  // the mesh first: its limits are checked whatever the record
     Record rec = load_record(a.get("--record"));
-    io::Document doc = io::Document::read(in);
     t.lap("read");
     Report rep = detect(doc.mesh(), rec, opts);
     t.lap("detect");
@@ -522,10 +525,11 @@ int cmd_recover(const Args& a) {
         return 0;
     }
 #endif
+    const DetectOptions opts = detect_options_from(a);
     Record rec = load_record(a.get("--record"));
     io::Document doc = io::Document::read(in);
     t.lap("read");
-    RecoverResult r = recover(doc.mesh(), rec);
+    RecoverResult r = recover(doc.mesh(), rec, opts);
     t.lap("recover");
     io::OutputSet outputs(a.has("--force"));
     outputs.protect(in);
@@ -534,6 +538,22 @@ int cmd_recover(const Args& a) {
     t.lap("write");
     std::printf("recovered %s -> %s (mark read with BER %.3f)\n", in.c_str(), out.c_str(), r.report.ber);
     return 0;
+}
+
+// A dispute's check (docs/claims.md): the original's geometry against the
+// record's commitment to it.
+int cmd_verify_original(const Args& a) {
+    need_positional(a, 2, "ORIGINAL REC.json");
+    const std::string in = a.positional[0];
+    const Record rec = load_record(a.positional[1]);
+    const std::string differs = verify_original(io::Document::read(in).mesh(), rec);
+    if (differs.empty()) {
+        std::printf("%s: the original of this record (sha512 %s...; signer %s)\n", in.c_str(), rec.original.substr(0, 16).c_str(),
+                    rec.signer().c_str());
+        return 0;
+    }
+    std::printf("%s: NOT the original of this record: %s\n", in.c_str(), differs.c_str());
+    return 1;
 }
 
 int cmd_info(const Args& a) {
@@ -822,6 +842,7 @@ extern "C" int meshmark_cli_main(int argc, char** argv) {
         if (a.command == "info") return cmd_info(a);
         if (a.command == "compare") return cmd_compare(a);
         if (a.command == "keygen") return cmd_keygen(a);
+        if (a.command == "verify-original") return cmd_verify_original(a);
         throw Usage("unknown command '" + a.command + "'");
     } catch (const Usage& e) {
         std::fprintf(stderr, "meshmark: error: %s (see meshmark --help)\n", one_line(e.what()).c_str());

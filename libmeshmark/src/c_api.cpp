@@ -188,12 +188,21 @@ const char* meshmark_report_json(const meshmark_report* r) { return r ? r->json.
 void meshmark_report_destroy(meshmark_report* r) { delete r; }
 
 meshmark_status meshmark_recover(const meshmark_mesh_desc* mesh, const meshmark_record* record, double* out_positions) {
+    return meshmark_recover_with(mesh, record, nullptr, out_positions);
+}
+
+meshmark_status meshmark_recover_with(const meshmark_mesh_desc* mesh, const meshmark_record* record,
+                                      const meshmark_detect_options* options, double* out_positions) {
     return guard([&] {
         if (!out_positions || !record) return fail(MESHMARK_INVALID_ARGUMENT, "record or out_positions is NULL");
         meshmark::Mesh m;
         meshmark_status st = read_desc(mesh, m);
         if (st != MESHMARK_OK) return st;
-        meshmark::RecoverResult r = meshmark::recover(m, record->record);
+        meshmark::DetectOptions o;
+        if (options && options->size != 0 && options->size < sizeof(std::size_t))
+            return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_detect_options.size is too small");
+        if (options && meshmark::capi::has_field(options, &options->alpha, sizeof(double)) && options->alpha != 0) o.alpha = options->alpha;
+        meshmark::RecoverResult r = meshmark::recover(m, record->record, o);
         std::memcpy(out_positions, r.positions.data(), r.positions.size() * sizeof(double));
         return MESHMARK_OK;
     });

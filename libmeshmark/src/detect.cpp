@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include "global_layer.hpp"
+#include "commitment.hpp"
 #include "internal.hpp"
 #include "similarity.hpp"
 #include "tuning.hpp"
@@ -1278,8 +1279,11 @@ const char* verdict_of(double p_value, double alpha) {
 }
 
 // The decision's threshold is the detector's: the record's copy of the
-// parameters is given the caller's alpha before anything is read.
+// parameters is given the caller's alpha before anything is read. The
+// record's keyed fields must be those derived from its commitment
+// (commitment.hpp), however it was made.
 Report detect(const MeshView& mesh, const Record& rec, const DetectOptions& options) {
+    detail::check_derived_keys(rec);
     Record decided = rec;
     decided.params.alpha_detect = detail::checked_alpha(options.alpha);
     Report rep = detail::read_mesh(mesh, decided, detail::ReadingOptions::detection()).report;

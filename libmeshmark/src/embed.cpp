@@ -20,6 +20,7 @@
 #include <functional>
 #include <map>
 
+#include "commitment.hpp"
 #include "deform.hpp"
 #include "global_layer.hpp"
 #include "internal.hpp"
@@ -44,26 +45,32 @@ std::string make_bits(std::uint64_t seed, int n) {
     return b;
 }
 
-// A nearly balanced pattern chosen by the seed, independent of the payload:
-// uniform among the patterns whose count of ones is in pattern_ones_range
-// (iid keyed bits, drawn again until the count is in range; integers only,
-// so every build draws the same). Exactly balanced patterns are too few at
-// 12 carriers: another key read in full would agree in all 12 with
-// probability 1/924 > 1e-3 (docs/method.md §6).
-std::string balanced_pattern(std::uint64_t seed, int n) {
-    std::uint64_t st = seed ^ 0x62616c616e636564ull;  // "balanced"
-    int lo = 0, hi = 0;
-    pattern_ones_range(n, &lo, &hi);
-    std::string e(n, '0');
-    for (;;) {
-        int ones = 0;
-        for (int i = 0; i < n; ++i) {
-            const bool one = (splitmix64(st) >> 63) != 0;
-            e[i] = one ? '1' : '0';
-            ones += one;
-        }
-        if (ones >= lo && ones <= hi) return e;
+// What a mark's keyed choices are drawn from (commitment.hpp): the key
+// root, and what the record carries to let a reader derive it again.
+struct KeyInfo {
+    KeyRoot root{};
+    std::uint64_t seed = 0;
+    std::string original;   // Record::original
+    std::string key_proof;  // Record::key_proof (signed embeds)
+};
+
+// The key of an original (its digest and, if any, its global measurements
+// in g) for the options' seed, or the options' signing key.
+KeyInfo derive_key(const std::string& original, const GlobalLayer& g, const EmbedOptions& opt) {
+    KeyInfo k;
+    k.seed = opt.seed;
+    k.original = original;
+    Record r;
+    r.original = original;
+    r.global = g;
+    const crypto::Digest c = original_commitment(r);
+    if (opt.sign) {
+        k.key_proof = crypto::sign(opt.signing_key, key_proof_message(c));
+        k.root = key_root_of_proof(k.key_proof);
+    } else {
+        k.root = key_root_of_seed(opt.seed, c);
     }
+    return k;
 }
 
 }  // namespace
@@ -456,13 +463,10 @@ CarrierOrder order_carriers(const Analyzed& a, const std::vector<int>& chosen) {
 // dominant-carrier rule may drop. Once the mark is good, its code bits
 // are dealt out over the carriers (place_code_bits_of), which, for the
 // same reason, changes the record only.
-void start_record(Record& rec, const Analyzed& a, const Windows& win, const CarrierOrder& co, const std::string& E,
+void start_record(Record& rec, const Analyzed& a, const Windows& win, const CarrierOrder& co,
                   const std::vector<int>& code_bit) {
     const Surface& s = a.surface;
     const int m = static_cast<int>(co.pid.size());
-    const std::string cw = rec.codeword();
-    rec.mask.resize(m);
-    for (int i = 0; i < m; ++i) rec.mask[i] = static_cast<char>('0' + ((cw[code_bit[i]] - '0') ^ (E[i] - '0')));
     for (int c = 0; c < 3; ++c) rec.anchors[c] = co.anc.a[c];
     const double sqrtA = std::sqrt(a.metrics.area);
     rec.diag_over_sqrt_area = a.metrics.bbox_diag / sqrtA;
@@ -486,9 +490,24 @@ void start_record(Record& rec, const Analyzed& a, const Windows& win, const Carr
         rp.centre_vertex = win.centre_vertex[j];
         rp.area = a.patches.patches[j].area;
         for (int c = 0; c < 3; ++c) rp.dist[c] = co.Go[i][co.anc.a[c]] / co.anc.length;
-        rp.embedded = E[i] - '0';
         rp.payload_bit = code_bit[i];
     }
+}
+
+// The keyed pattern of a started record, derived from the key root and the
+// commitment to its measured fields, and the mask that makes each carrier's
+// code bit: embedded = code bit xor mask = E.
+std::string set_pattern(Record& rec, const KeyInfo& key) {
+    const int m = static_cast<int>(rec.patches.size());
+    const std::string E = balanced_pattern(patch_key(key.root, patch_commitment(rec)), m);
+    const std::string cw = rec.codeword();
+    rec.mask.resize(m);
+    for (int i = 0; i < m; ++i) {
+        RecordPatch& rp = rec.patches[i];
+        rp.embedded = E[i] - '0';
+        rec.mask[i] = static_cast<char>('0' + ((cw[rp.payload_bit] - '0') ^ rp.embedded));
+    }
+    return E;
 }
 
 // What the closed loop of an attempt steers: every carrier's gain, the
@@ -663,7 +682,7 @@ bool verify_gains(const GainLoop& L, Record& rec, const std::vector<int>& code_b
 // patches not excluded: the carriers and their record, the closed loop on
 // their gains (phase 1), then the detector's verification (phase 2).
 Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Diffusion& base, const std::vector<std::uint8_t>& excluded,
-                int m, const std::string& bits, std::uint64_t seed, const Params& p, ResponseCache& cache, bool debug) {
+                int m, const std::string& bits, const KeyInfo& key, const Params& p, ResponseCache& cache, bool debug) {
     const double D = std::log1p(p.h);
     const double unit = gain_unit(a);
     Attempt out;
@@ -674,14 +693,16 @@ Attempt attempt(const Analyzed& a, const Windows& win, const Probe& pr, const Di
     Record& rec = out.rec;
     rec.params = p;
     rec.bits = bits;
-    rec.seed = seed;
+    rec.seed = key.seed;
+    rec.original = key.original;
+    rec.key_proof = key.key_proof;
     const std::vector<int> pb = assign_payload(m, nb, co.Go);
     rec.parity = nb <= kMaxCodedBits ? parity_rows(nb, m - nb) : std::vector<std::string>{};
-    rec.format_version = rec.parity.empty() ? 4 : 5;
+    rec.format_version = 6;
     std::vector<int> code_bit(pb);  // beyond the checks (more than kMaxChecks extra carriers): repeated bits
     for (int i = nb; i < m && i < nb + static_cast<int>(rec.parity.size()); ++i) code_bit[i] = i;  // check i - nb
-    const std::string E = balanced_pattern(seed, m);
-    start_record(rec, a, win, co, E, code_bit);
+    start_record(rec, a, win, co, code_bit);
+    const std::string E = set_pattern(rec, key);
 
     double t0 = cpu_seconds();
     GainLoop L{a, win, pr, base, p, pid, E, {}, D, unit, -0.8 * unit, 3.0 * unit * std::max(1.0, p.h / Params().h), 0.5 * unit};
@@ -736,7 +757,7 @@ struct MarkSetup {
     int probe_usable = 0;
     int m = 0, k = 0;  // payload bits, significant patches
     std::string bits;
-    std::uint64_t seed = 0;
+    KeyInfo key;
     bool debug = false;
 };
 
@@ -779,7 +800,7 @@ void search_carriers(const MarkSetup& S, const Params& q, ResponseCache& cache, 
             capacity_error("the mesh has " + std::to_string(S.k) + " significant patches but only " + std::to_string(c.usable) +
                            " carry a bit that reads back; " + std::to_string(m) + " bits requested" +
                            (c.best.why.empty() ? std::string() : " (last failure: " + c.best.why + ")"));
-        c.best = attempt(S.a, S.win, S.pr, S.base, c.excluded, std::min(c.usable, c.cap), S.bits, S.seed, q, cache, S.debug);
+        c.best = attempt(S.a, S.win, S.pr, S.base, c.excluded, std::min(c.usable, c.cap), S.bits, S.key, q, cache, S.debug);
         c.iterations += c.best.iterations;
         const int n = static_cast<int>(c.best.rec.patches.size());  // the carriers it used
         if (!c.best.ok) {
@@ -821,7 +842,7 @@ void drop_dominant_carriers(const MarkSetup& S, const Params& q, ResponseCache& 
         if (dom < 0 || n <= S.m) break;
         std::vector<std::uint8_t> ex = c.excluded;
         ex[c.best.patch_of[dom]] = 1;
-        Attempt t = attempt(S.a, S.win, S.pr, S.base, ex, n - 1, S.bits, S.seed, q, cache, S.debug);
+        Attempt t = attempt(S.a, S.win, S.pr, S.base, ex, n - 1, S.bits, S.key, q, cache, S.debug);
         c.iterations += t.iterations;
         if (!t.ok) break;
         std::vector<double> pos = input_positions(S.a.surface, t.P);
@@ -937,23 +958,29 @@ void validate_options(const EmbedOptions& opt) {
     }
 }
 
-// The local layer (the paper's patches) alone, on `mesh`.
-EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
-    const Params& p = opt.params;
-    validate_options(opt);
-    std::string bits = opt.bits;
-    const int m = bits.empty() ? opt.nbits : static_cast<int>(bits.size());
-    std::uint64_t seed = opt.seed;
-    if (seed == 0) {
-        seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
-               static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-        if (seed == 0) seed = 1;
-    }
-    if (bits.empty()) bits = make_bits(seed, m);
+// A seed from the clock where the options give none (0).
+std::uint64_t seed_or_clock(std::uint64_t seed) {
+    if (seed != 0) return seed;
+    seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+           static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+    return seed == 0 ? 1 : seed;
+}
+
+// The local layer (the paper's patches) alone, on `mesh`. `given`: the key
+// of the original when `mesh` is the original with the global layer already
+// on it (its bits in options.bits); none: `mesh` is the original.
+EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& options, const KeyInfo* given = nullptr) {
+    const Params& p = options.params;
+    validate_options(options);
+    EmbedOptions opt = options;
+    opt.seed = seed_or_clock(opt.seed);
+    const int m = opt.bits.empty() ? opt.nbits : static_cast<int>(opt.bits.size());
     const bool debug = log_enabled();
 
     Analyzed a;
     a.surface = build_surface(mesh);
+    const KeyInfo key = given ? *given : derive_key(original_digest(a.surface), GlobalLayer(), opt);
+    const std::string bits = opt.bits.empty() ? make_bits(payload_key(key.root), m) : opt.bits;
     a.metrics = compute_metrics(a.surface);
     if (!(a.metrics.area > 0)) throw Error(Status::invalid_mesh, "mesh has zero surface area");
     // The filter factorised once: the analysis of the original takes its
@@ -987,7 +1014,7 @@ EmbedResult embed_local(const MeshView& mesh, const EmbedOptions& opt) {
     // The responses to unit gains do not depend on the strength: kept across
     // the marks of a strength search.
     ResponseCache cache;
-    const MarkSetup setup{mesh, opt, a, win, pr, base, excluded, usable, m, k, bits, seed, debug};
+    const MarkSetup setup{mesh, opt, a, win, pr, base, excluded, usable, m, k, bits, key, debug};
     auto mark = [&](const Params& q) { return mark_at(setup, q, cache); };
     if (!(opt.target_psnr > 0)) return mark(p);
     return strongest_within(p, opt.target_psnr, mark, debug);
@@ -1005,14 +1032,14 @@ namespace {
 constexpr double kFloorMarginDb = 0.3;
 constexpr int kGlobalAttempts = 3;
 
-// The seed and payload both layers share.
-void draw_key(EmbedOptions& o) {
-    if (o.seed == 0) {
-        o.seed = static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
-                 static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
-        if (o.seed == 0) o.seed = 1;
-    }
-    if (o.bits.empty() && o.nbits >= 3 && o.nbits <= 256) o.bits = make_bits(o.seed, o.nbits);
+// The key both layers share, from the original's digest and the global
+// layer's measurements of it (in g), and the payload drawn from it where
+// the options give none.
+KeyInfo draw_key(const Surface& original, const GlobalLayer& g, EmbedOptions& o) {
+    o.seed = seed_or_clock(o.seed);
+    const KeyInfo key = derive_key(original_digest(original), g, o);
+    if (o.bits.empty() && o.nbits >= 3 && o.nbits <= 256) o.bits = make_bits(payload_key(key.root), o.nbits);
+    return key;
 }
 
 // Every global carrier reads its bit on the final mark.
@@ -1035,21 +1062,25 @@ namespace {
 // that the global carriers still read. True with `out` set when a mark keeps
 // `floor` in total and both layers read; `fitted` says whether the global
 // layer alone ever fitted its share.
+// `measured`: the global layer's measurements of the original, which the
+// key (of the original) commits to.
 bool mark_both_layers(const MeshView& mesh, const Surface& s, const EmbedOptions& opt, const EmbedOptions& local,
-                      double share, double floor, bool debug, EmbedResult& out, bool& fitted) {
+                      const GlobalLayer& measured, const KeyInfo& key, double share, double floor, bool debug,
+                      EmbedResult& out, bool& fitted) {
     const std::vector<double> original(mesh.positions, mesh.positions + 3 * mesh.vertex_count);
     fitted = false;
     for (int attempt = 0; attempt < kGlobalAttempts && share > 0; ++attempt) {
         Record grec;
         grec.seed = opt.seed;
         grec.bits = opt.bits;
+        grec.global = measured;
         std::vector<double> pos = original;
-        if (opt.bits.empty() || !add_global_layer(mesh, s, share, pos, grec, debug)) return false;
+        if (opt.bits.empty() || !add_global_layer(mesh, s, share, global_key(key.root), pos, grec, debug)) return false;
         fitted = true;
         const MeshView marked(pos.data(), mesh.vertex_count, mesh.faces, mesh.face_count);
         EmbedResult res;
         try {
-            res = embed_local(marked, local);
+            res = embed_local(marked, local, &key);
         } catch (const Error& e) {
             if (e.code() != Status::capacity) throw;
             if (debug) log_message("global: the patches on the global mark: %s\n", e.what());
@@ -1097,9 +1128,15 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
     if (!options.global_layer) return embed_local(mesh, options);
     validate_options(options);
     EmbedOptions opt = options;
-    draw_key(opt);
     const bool debug = log_enabled();
     const Surface s = build_surface(mesh);
+    GlobalLayer measured;
+    if (!measure_global_layer(s, measured)) {
+        EmbedResult res = embed_local(mesh, options);
+        res.warnings.push_back("the global layer was left out: the mesh's distribution of radii is degenerate");
+        return res;
+    }
+    const KeyInfo key = draw_key(s, measured, opt);
     const bool budget = opt.target_psnr > 0;
     const double floor = budget ? opt.target_psnr : opt.params.min_psnr;
     EmbedOptions local = opt;
@@ -1107,12 +1144,12 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
     EmbedResult res;
     bool fitted = false;
     const double share = squared_error_share_of_psnr(budget ? floor + tuning::kLayerShareDb : tuning::kGlobalPsnr);
-    if (mark_both_layers(mesh, s, opt, local, share, floor, debug, res, fitted)) return res;
+    if (mark_both_layers(mesh, s, opt, local, measured, key, share, floor, debug, res, fitted)) return res;
     if (!budget && fitted) {
         if (debug) log_message("global: both layers share min_psnr, the patches weaker\n");
         local.target_psnr = floor + tuning::kLayerShareDb;
         const double half = squared_error_share_of_psnr(floor + tuning::kLayerShareDb);
-        if (mark_both_layers(mesh, s, opt, local, half, floor, debug, res, fitted)) return res;
+        if (mark_both_layers(mesh, s, opt, local, measured, key, half, floor, debug, res, fitted)) return res;
     }
     res = embed_local(mesh, options);
     res.warnings.push_back("the global layer was left out: the distortion budget leaves it too little, or it did not read back");
@@ -1126,6 +1163,13 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
 EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     EmbedResult res = detail::embed_layers(mesh, options);
     if (options.sign) res.record.sign(options.signing_key);
+    // The record as every reader will check it: its keyed fields are the
+    // ones derived from its commitment.
+    try {
+        detail::check_derived_keys(res.record);
+    } catch (const Error& e) {
+        throw Error(Status::internal, std::string("embed wrote a record its readers refuse: ") + e.what());
+    }
     return res;
 }
 

@@ -605,9 +605,7 @@ double squared_error_share(const MeshView& original, const std::vector<double>& 
     return squared_distance(orig, positions) / (static_cast<double>(original.vertex_count) * diag * diag);
 }
 
-bool add_global_layer(const MeshView& original, const Surface& os, double share, std::vector<double>& positions,
-                      Record& rec, bool debug) {
-    GlobalLayer g;
+bool measure_global_layer(const Surface& os, GlobalLayer& g) {
     const RadialFrame f0 = radial_frame(os.P, os.T);
     if (!(f0.radius > 0)) return false;
     g.edges = radial_edges(os.P, os.T, f0);
@@ -616,20 +614,26 @@ bool add_global_layer(const MeshView& original, const Surface& os, double share,
     g.stats = bin_means(os.P, os.T, f0, g.edges);
     for (double m : g.stats)
         if (!std::isfinite(m)) return false;
+    g.centre[0] = f0.centre.x;
+    g.centre[1] = f0.centre.y;
+    g.centre[2] = f0.centre.z;
+    g.radius = f0.radius;
+    return true;
+}
+
+bool add_global_layer(const MeshView& original, const Surface& os, double share, std::uint64_t key,
+                      std::vector<double>& positions, Record& rec, bool debug) {
+    GlobalLayer g = rec.global;
+    if (!g.present()) return false;
     const int C = kGlobalBins / 2;
     // The global carriers carry payload bits (the parity checks depend on how
     // many patches the local layer finds room for, decided after it).
-    key_carriers(rec.seed, C, static_cast<int>(rec.bits.size()), g);
+    key_carriers(key, C, static_cast<int>(rec.bits.size()), g);
     std::vector<int> sign(C);
     for (int j = 0; j < C; ++j) sign[j] = ((rec.bits[g.code_bit[j]] - '0') ^ (g.mask[j] - '0')) ? 1 : -1;
 
     Surface marked = os;
     marked.P = surface_positions(os, positions);
-    const RadialFrame f1 = radial_frame(marked.P, marked.T);
-    g.centre[0] = f1.centre.x;
-    g.centre[1] = f1.centre.y;
-    g.centre[2] = f1.centre.z;
-    g.radius = f1.radius;
     g.amplitude.assign(kGlobalBins, 0.0);
     std::vector<double> unused;
     const std::vector<double> base = read_pairs(marked, positions, g, unused);  // what the mesh reads before the layer

@@ -94,14 +94,20 @@ void combine_decision(Report& rep, const GlobalReading& g);
 double squared_error_share(const MeshView& original, const std::vector<double>& positions);
 inline double squared_error_share_of_psnr(double db) { return std::pow(10.0, -db / 10); }
 
+// The global layer's measurements of the original surface os, made before
+// anything is embedded (record format 6 commits to them): g's edges, stats,
+// centre and radius. False when the surface has no usable distribution.
+bool measure_global_layer(const Surface& os, GlobalLayer& g);
+
 // Adds the global layer to `positions` (the input vertices of surface os,
-// the original's): the record's global fields are filled (its seed and bits
-// must be set) and the positions moved so that every carrier reads with
+// the original's): the record's global fields are filled from its measured
+// ones (rec.global, measure_global_layer; its bits must be set), the
+// carriers keyed by `key`, and the positions moved so that every carrier reads with
 // margin, keeping the total distortion against `original` within `share`
 // (squared_error_share). Returns false (and leaves both untouched) when that
-// leaves too little for the layer or the surface has no usable distribution.
-bool add_global_layer(const MeshView& original, const Surface& os, double share, std::vector<double>& positions,
-                      Record& rec, bool debug);
+// leaves too little for the layer.
+bool add_global_layer(const MeshView& original, const Surface& os, double share, std::uint64_t key,
+                      std::vector<double>& positions, Record& rec, bool debug);
 
 // After the patches: where the patches' displacement moved some carrier
 // off its target, a second displacement of the same kind (the record's

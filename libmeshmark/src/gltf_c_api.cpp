@@ -50,6 +50,15 @@ meshmark_status check_path(const char* path, const char* what) {
     return MESHMARK_OK;
 }
 
+// The detector's options (NULL: the defaults), as meshmark_detect_with reads them.
+meshmark_status read_detect_options(const meshmark_detect_options* options, meshmark::DetectOptions& o) {
+    if (!options) return MESHMARK_OK;
+    if (options->size != 0 && options->size < sizeof(size_t))
+        return fail(MESHMARK_INVALID_ARGUMENT, "meshmark_detect_options.size is too small");
+    if (has_field(options, &options->alpha, sizeof(double)) && options->alpha != 0) o.alpha = options->alpha;
+    return MESHMARK_OK;
+}
+
 // The embed options a meshmark_gltf_options gives (the format field is the
 // memory call's; the file call takes it from the output's extension).
 meshmark::gltf::AssetEmbedOptions read_gltf_options(const meshmark_gltf_options* options,
@@ -110,13 +119,21 @@ meshmark_status meshmark_gltf_embed(const void* data, size_t size, const meshmar
 
 meshmark_status meshmark_gltf_detect(const void* data, size_t size, const char* record_json, size_t record_length,
                                      meshmark_gltf_result** out) {
+    return meshmark_gltf_detect_with(data, size, record_json, record_length, nullptr, out);
+}
+
+meshmark_status meshmark_gltf_detect_with(const void* data, size_t size, const char* record_json, size_t record_length,
+                                          const meshmark_detect_options* options, meshmark_gltf_result** out) {
     return guard(out, [&] {
         meshmark_status st = check_bytes(data, size);
         if (st != MESHMARK_OK) return st;
         std::string rec;
         st = read_text(record_json, record_length, rec);
         if (st != MESHMARK_OK) return st;
-        *out = report_result(meshmark::gltf::detect_memory(data, size, rec));
+        meshmark::DetectOptions o;
+        st = read_detect_options(options, o);
+        if (st != MESHMARK_OK) return st;
+        *out = report_result(meshmark::gltf::detect_memory(data, size, rec, o));
         return MESHMARK_OK;
     });
 }
@@ -136,13 +153,21 @@ meshmark_status meshmark_gltf_embed_file(const char* in_path, const char* out_pa
 
 meshmark_status meshmark_gltf_detect_file(const char* path, const char* record_json, size_t record_length,
                                           meshmark_gltf_result** out) {
+    return meshmark_gltf_detect_file_with(path, record_json, record_length, nullptr, out);
+}
+
+meshmark_status meshmark_gltf_detect_file_with(const char* path, const char* record_json, size_t record_length,
+                                               const meshmark_detect_options* options, meshmark_gltf_result** out) {
     return guard(out, [&] {
         meshmark_status st = check_path(path, "path");
         if (st != MESHMARK_OK) return st;
         std::string rec;
         st = read_text(record_json, record_length, rec);
         if (st != MESHMARK_OK) return st;
-        *out = report_result(meshmark::gltf::detect_file(path, rec));
+        meshmark::DetectOptions o;
+        st = read_detect_options(options, o);
+        if (st != MESHMARK_OK) return st;
+        *out = report_result(meshmark::gltf::detect_file(path, rec, meshmark::gltf::ReadOptions(), o));
         return MESHMARK_OK;
     });
 }

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "commitment.hpp"
 #include "crypto.hpp"
 #include "input_guard.hpp"
 #include "internal.hpp"
@@ -83,7 +84,7 @@ json body_json(const Record& r) {
         }
     }
     json body{{"format", "meshmark-record"},
-              {"format_version", r.parity.empty() ? 4 : 5},
+              {"format_version", 6},
               {"library_version", MESHMARK_VERSION_STRING},
               {"params", params_json(r.params)},
               {"bits", r.bits},
@@ -100,6 +101,8 @@ json body_json(const Record& r) {
               {"psnr", std::isfinite(r.psnr) ? r.psnr : 999.0},
               {"patches", patches}};
     if (!r.parity.empty()) body["parity"] = r.parity;
+    body["original"] = r.original;
+    if (!r.key_proof.empty()) body["key_proof"] = r.key_proof;
     if (r.global.present()) body["global"] = global_json(r.global);
     return body;
 }
@@ -257,10 +260,12 @@ json checked_record_json(const std::string& text, int& version, json& body) {
     if (fmt == j.end() || !fmt->is_string() || fmt->get<std::string>() != "meshmark-record")
         bad_record("not a meshmark record (field 'format' is not \"meshmark-record\")");
     version = get<int>(j, "format_version", "the record");
-    if (version != 4 && version != 5)
-        bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 4 and 5" +
-                   (version >= 1 && version <= 3 ? "; versions 1 to 3 came from development builds before 0.1.0: embed again)"
-                                                 : ")"));
+    // Records before format 6 chose their keyed pattern freely, so they can be
+    // fitted to any mesh (docs/claims.md): none is read.
+    if (version >= 1 && version < 6)
+        bad_record("format_version " + std::to_string(version) +
+                   " was made before format 6: embed again (older records are not bound to their original)");
+    if (version != 6) bad_record("format_version " + std::to_string(version) + " is not supported (this library reads 6)");
     auto cs = j.find("checksum");
     if (cs == j.end() || !cs->is_string()) bad_record("missing checksum");
     std::string claimed = cs->get<std::string>();
@@ -296,9 +301,9 @@ void read_params(const json& j, Params& params) {
         bad_record("parameters out of range");
 }
 
-// The payload, the keyed mask, the seed and (format_version 5) the parity
-// checks the carriers beyond one per payload bit carry (docs/method.md §6).
-void read_payload(const json& j, int version, Record& r) {
+// The payload, the keyed mask, the seed and (optional) the parity checks
+// the carriers beyond one per payload bit carry (docs/method.md §6).
+void read_payload(const json& j, Record& r) {
     r.bits = get<std::string>(j, "bits", "the record");
     r.mask = get<std::string>(j, "mask", "the record");
     try {
@@ -312,9 +317,8 @@ void read_payload(const json& j, int version, Record& r) {
         if (c != '0' && c != '1') bad_record("bits and mask must be strings of '0' and '1'");
     if (r.bits.empty()) bad_record("no bits");
     auto par = j.find("parity");
-    if (version == 4 && par != j.end()) bad_record("'parity' needs format_version 5");
-    if (version == 5) {
-        if (par == j.end() || !par->is_array() || par->empty()) bad_record("format_version 5 needs a non-empty 'parity' array");
+    if (par != j.end()) {
+        if (!par->is_array() || par->empty()) bad_record("'parity' must be a non-empty array");
         if (r.bits.size() > static_cast<std::size_t>(detail::kMaxCodedBits))
             bad_record("has parity checks over " + std::to_string(r.bits.size()) + " bits (at most " +
                        std::to_string(detail::kMaxCodedBits) + ")");
@@ -331,6 +335,20 @@ void read_payload(const json& j, int version, Record& r) {
                            " '0'/'1' characters with at least one '1'");
             r.parity.push_back(text);
         }
+    }
+}
+
+// What binds the record to its original (docs/claims.md): the hash of the
+// original's welded geometry and, in records embed signed, the key proof.
+void read_commitment(const json& j, Record& r) {
+    std::uint8_t bytes[64];
+    r.original = get<std::string>(j, "original", "the record");
+    if (!crypto::from_hex(r.original, bytes, sizeof bytes)) bad_record("'original' must be 128 hex digits");
+    r.original = crypto::to_hex(bytes, sizeof bytes);
+    if (j.contains("key_proof")) {
+        r.key_proof = get<std::string>(j, "key_proof", "the record");
+        if (!crypto::from_hex(r.key_proof, bytes, sizeof bytes)) bad_record("'key_proof' must be 128 hex digits");
+        r.key_proof = crypto::to_hex(bytes, sizeof bytes);
     }
 }
 
@@ -442,7 +460,7 @@ Record Record::from_json(const std::string& text) {
     r.format_version = version;
     read_signature(body, r);
     read_params(j, r.params);
-    read_payload(j, version, r);
+    read_payload(j, r);
     const std::string code = r.codeword();
     read_reference(j, r);
     const json& ps = section(j, "patches");
@@ -466,6 +484,8 @@ Record Record::from_json(const std::string& text) {
             bad_record("anchor index out of range");
     // Optional: records without the global layer read as before.
     if (j.contains("global")) r.global = parse_global(j.at("global"), code.size());
+    read_commitment(j, r);
+    detail::check_derived_keys(r);
     return r;
 }
 

@@ -20,7 +20,7 @@
 
 namespace meshmark {
 
-RecoverResult recover(const MeshView& mesh, const Record& rec) {
+RecoverResult recover(const MeshView& mesh, const Record& rec, const DetectOptions& options) {
     using namespace detail;
     Analyzed a;
     a.surface = build_surface(mesh);
@@ -45,7 +45,7 @@ RecoverResult recover(const MeshView& mesh, const Record& rec) {
     // operators are read by the same path at the original's vertices
     // (docs/reading.md).
     RecoverResult res;
-    res.report = detect(mesh, rec);
+    res.report = detect(mesh, rec, options);
     // Recovery needs the mark located; a short payload can read perfectly and
     // still not reach the detection threshold, so a perfect read also counts.
     if (!res.report.detected && res.report.ber > 0)

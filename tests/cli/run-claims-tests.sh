@@ -30,9 +30,29 @@ expect_exit 1 "the stranger's mesh with the forger's record" -- "$MM" detect "$T
 python3 "$EDIT" "$T/forger.json" "$T/alpha.json" alpha-one && ok || bad "edit alpha-one"
 expect_exit 1 "alpha_detect 1 in the record" -- "$MM" detect "$T/stranger.obj" --record "$T/alpha.json"
 grep -q "no watermark found" "$T/out" && ok || bad "alpha forgery: $(cat "$T/out")"
+# Forgeries 2 and 3: salient values fitted where a 1 is embedded, or nothing
+# embedded and the mask set to the code bits. Format 6 derives the keyed
+# pattern from a commitment to the recorded values, so both are refused
+# (exit 3, one line naming the field); before it both read DETECTED.
+for edit in divide-salient mask-to-code; do
+  python3 "$EDIT" "$T/forger.json" "$T/$edit.json" "$edit" && ok || bad "edit $edit"
+  expect_exit 3 "$edit on the stranger's mesh" -- "$MM" detect "$T/stranger.obj" --record "$T/$edit.json"
+  grep -q "disagrees with the key derived" "$T/err" && ok || bad "$edit message: $(cat "$T/err")"
+  grep -q "DETECTED" "$T/out" && bad "$edit: the stranger's mesh reads DETECTED" || ok
+done
 # The detector's --alpha decides: the genuine mark is not detected below its p-value.
 expect_exit 1 "--alpha below the mark's p-value" -- "$MM" detect "$T/discarded.obj" --record "$T/forger.json" --alpha 1e-12
 expect_exit 2 "--alpha out of range" -- "$MM" detect "$T/discarded.obj" --record "$T/forger.json" --alpha 1
+
+# A dispute's check: the stranger's mesh is the original of the forger's
+# record (he marked it), the discarded marked copy is not.
+expect_exit 0 "verify-original, the original" -- "$MM" verify-original "$T/stranger.obj" "$T/forger.json"
+grep -q "the original of this record" "$T/out" && ok || bad "verify-original output: $(cat "$T/out")"
+expect_exit 1 "verify-original, another mesh" -- "$MM" verify-original "$T/discarded.obj" "$T/forger.json"
+grep -q "NOT the original" "$T/out" && ok || bad "verify-original other: $(cat "$T/out")"
+# recover takes the detector's --alpha too.
+expect_exit 0 "recover --alpha" -- "$MM" recover "$T/discarded.obj" "$T/recovered.obj" --record "$T/forger.json" --alpha 0.01
+expect_exit 2 "recover --alpha out of range" -- "$MM" recover "$T/discarded.obj" "$T/recovered2.obj" --record "$T/forger.json" --alpha 2
 
 # --- signed records -----------------------------------------------------------
 expect_exit 0 "keygen" -- "$MM" keygen "$T/owner.key"

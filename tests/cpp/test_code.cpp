@@ -127,8 +127,8 @@ TEST(Code, DecodingCorrectsErasuresAndErrors) {
 }
 
 // Every embed with more carriers than payload bits writes a format 5
-// record with its checks; the reader checks them, and old (format 4)
-// records keep reading as before.
+// record with its checks; the reader checks them, and records made before
+// format 6 are refused.
 TEST(Code, RecordCarriesTheChecks) {
     EmbedOptions eo;
     eo.seed = 5;
@@ -136,7 +136,7 @@ TEST(Code, RecordCarriesTheChecks) {
     EmbedResult r = embed(fixtures::bumpy_sphere(5, 16), eo);
     ASSERT_GT(r.record.patches.size(), r.record.bits.size());
     const nlohmann::json j = nlohmann::json::parse(r.record.to_json());
-    EXPECT_EQ(j["format_version"], 5);
+    EXPECT_EQ(j["format_version"], 6);
     ASSERT_TRUE(j.contains("parity"));
     Record back = Record::from_json(r.record.to_json());
     EXPECT_EQ(back.parity, r.record.parity);
@@ -147,11 +147,14 @@ TEST(Code, RecordCarriesTheChecks) {
                   (back.codeword()[static_cast<std::size_t>(back.patches[i].payload_bit)] - '0') ^ (back.mask[i] - '0'));
 
     nlohmann::json v4 = j;
-    v4["format_version"] = 4;
-    record_edit::expect_refused(v4, "needs format_version 5");
+    v4["format_version"] = 5;
+    record_edit::expect_refused(v4, "made before format 6: embed again");
     nlohmann::json none = j;
     none.erase("parity");
-    record_edit::expect_refused(none, "non-empty 'parity'");
+    record_edit::expect_refused(none, "'payload_bit' must index the payload");
+    nlohmann::json empty = j;
+    empty["parity"] = nlohmann::json::array();
+    record_edit::expect_refused(empty, "non-empty array");
     nlohmann::json shortrow = j;
     shortrow["parity"][0] = "0101";
     record_edit::expect_refused(shortrow, "parity check 0");
@@ -178,12 +181,12 @@ TEST(Code, RecordCarriesTheChecks) {
     ASSERT_NE(edited.codeword(), r.record.codeword());
     record_edit::expect_refused(flipped, "disagrees");
 
-    // format 4 (one carrier per payload bit): no parity field
+    // one carrier per payload bit: no parity field
     EmbedOptions one = eo;
     one.carriers = 12;
     EmbedResult r4 = embed(fixtures::bumpy_sphere(5, 16), one);
     const nlohmann::json j4 = nlohmann::json::parse(r4.record.to_json());
-    EXPECT_EQ(j4["format_version"], 4);
+    EXPECT_EQ(j4["format_version"], 6);
     EXPECT_FALSE(j4.contains("parity"));
 }
 

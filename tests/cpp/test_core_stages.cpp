@@ -208,12 +208,11 @@ TEST(Record, DeformationField) {
     const nlohmann::json j = nlohmann::json::parse(r.record.to_json());
     EXPECT_EQ(j["params"]["deformation"], "superposed");
     EXPECT_EQ(Record::from_json(r.record.to_json()).params.deformation, Deformation::superposed);
-    // Without the field (and with its checksum made anew, as an older
-    // writer made it): joint.
+    // Without the field (checksum made anew) it reads joint, which the
+    // record's commitment does not hold: refused (format 6, docs/claims.md).
     nlohmann::json old = j;
     old["params"].erase("deformation");
-    Record legacy = Record::from_json(rechecksum(old));
-    EXPECT_EQ(legacy.params.deformation, Deformation::joint);
+    expect_record_refused(old, "disagrees with the key derived");
     nlohmann::json bad = j;
     bad["params"]["deformation"] = "sideways";
     expect_record_refused(bad, "sideways");
@@ -221,8 +220,8 @@ TEST(Record, DeformationField) {
 
 // patches[i].boundary_clearance: written by every embed (1 on a closed
 // model: no boundary in any window), read back; records made before it
-// existed read -1 (not known: detection does not use it); outside [0, 1]
-// the record is refused, naming the field.
+// existed read -1 (not known), which the commitment of a format 6 record
+// does not hold (refused); outside [0, 1] the record is refused, naming the field.
 TEST(Record, BoundaryClearanceField) {
     EmbedOptions eo;
     eo.seed = 3;
@@ -232,7 +231,7 @@ TEST(Record, BoundaryClearanceField) {
     EXPECT_EQ(Record::from_json(r.record.to_json()).patches[0].boundary_clearance, 1.0);
     nlohmann::json old = j;
     for (auto& p : old["patches"]) p.erase("boundary_clearance");
-    for (const auto& p : Record::from_json(rechecksum(old)).patches) EXPECT_EQ(p.boundary_clearance, -1.0);
+    expect_record_refused(old, "disagrees with the key derived");
     nlohmann::json bad = j;
     bad["patches"][2]["boundary_clearance"] = 1.5;
     expect_record_refused(bad, "boundary_clearance");
@@ -411,17 +410,17 @@ TEST(EmbedDetect, CarriersOutliveALostWindow) {
     const Record& rec = r.record;
     ASSERT_GT(rec.patches.size(), rec.bits.size()) << "the fixture should have room for extra carriers";
     ASSERT_EQ(rec.parity.size(), rec.patches.size() - rec.bits.size());
-    EXPECT_EQ(rec.format_version, 5);
+    EXPECT_EQ(rec.format_version, 6);
     std::vector<int> count(rec.bits.size() + rec.parity.size(), 0);
     for (const RecordPatch& p : rec.patches) ++count[static_cast<std::size_t>(p.payload_bit)];
     for (int c : count) EXPECT_EQ(c, 1) << "one carrier per code bit";
-    // one carrier per bit when asked: no parity, a format 4 record
+    // one carrier per bit when asked: no parity
     EmbedOptions one = eo;
     one.carriers = 12;
     EmbedResult r1 = embed(m, one);
     EXPECT_EQ(r1.record.patches.size(), 12u);
     EXPECT_TRUE(r1.record.parity.empty());
-    EXPECT_EQ(Record::from_json(r1.record.to_json()).format_version, 4);
+    EXPECT_EQ(Record::from_json(r1.record.to_json()).format_version, 6);
     // the carrier of payload bit 0: cut away the far side of its window (a
     // crop through it; its centre stays on the surface)
     int victim = -1;

@@ -185,15 +185,24 @@ TEST(GlobalLayer, OtherKeysAgreeByChance) {
     EXPECT_LE(significant, static_cast<int>(0.0033 * trials + 4 * std::sqrt(0.0033 * trials)));
 }
 
-TEST(GlobalLayer, RecordWithoutTheLayerReadsAsBefore) {
+// The layer cannot be dropped from a record (its measurements are part of
+// the commitment the keys come from, docs/claims.md); a mark made without
+// it reads the patches alone.
+TEST(GlobalLayer, RecordWithoutTheLayerReadsThePatchesAlone) {
     const Mesh m = ellipsoid();
     const EmbedResult r = marked(m, 11);
     nlohmann::json j = nlohmann::json::parse(r.record.to_json());
     j.erase("global");
-    const Record old = Record::from_json(record_edit::rechecksum(j));
+    record_edit::expect_refused(j, "disagrees with the key derived");
+    EmbedOptions o;
+    o.seed = 11;
+    o.bits = "101100111000";
+    o.global_layer = false;
+    const EmbedResult local = embed(m, o);
+    const Record old = Record::from_json(local.record.to_json());
     EXPECT_FALSE(old.global.present());
     Mesh w = m;
-    w.positions = r.positions;
+    w.positions = local.positions;
     const Report rep = detect(w, old);
     EXPECT_FALSE(rep.global_layer);
     EXPECT_EQ(rep.p_value, rep.local_p_value);

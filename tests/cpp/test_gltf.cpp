@@ -781,6 +781,19 @@ TEST(GltfOps, EmbedDetectRecoverOnAnAssetWithTwoMeshes) {
               MESHMARK_OK);
     EXPECT_EQ(meshmark_gltf_result_detected(cr), 1);
     meshmark_gltf_result_destroy(cr);
+    // with the detector's alpha: below the asset's p-value it is not detected
+    const double p = gltf::detect_memory(r.output.data(), r.output.size(), r.record_json).overall.p_value;
+    ASSERT_GT(p, 0.0);
+    meshmark_detect_options strict{sizeof(meshmark_detect_options), p / 2};
+    ASSERT_EQ(meshmark_gltf_detect_with(r.output.data(), r.output.size(), r.record_json.c_str(), r.record_json.size(),
+                                        &strict, &cr),
+              MESHMARK_OK);
+    EXPECT_EQ(meshmark_gltf_result_detected(cr), 0);
+    meshmark_gltf_result_destroy(cr);
+    meshmark_detect_options bad{sizeof(meshmark_detect_options), 1.5};
+    EXPECT_EQ(meshmark_gltf_detect_with(r.output.data(), r.output.size(), r.record_json.c_str(), r.record_json.size(), &bad,
+                                        &cr),
+              MESHMARK_INVALID_ARGUMENT);
 }
 
 TEST(GltfOps, NothingMarkableIsACapacityErrorWithReasons) {

@@ -247,7 +247,9 @@ TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
     }
     // the same record with every embedded bit inverted (mask and per-patch
     // bit, so the payload is the same and the checksum is rewritten by
-    // Record::to_json): same surfaces tested, nothing detected
+    // Record::to_json): the keyed pattern is no longer the one derived from
+    // the record's commitment (format 6, docs/claims.md), so the asset
+    // record is refused, naming the field
     nlohmann::ordered_json rec = nlohmann::ordered_json::parse(r.record_json);
     for (auto& e : rec["entries"]) {
         Record core = Record::from_json(e["record"].dump());
@@ -256,17 +258,13 @@ TEST(GltfDecision, OneTestPerEntryChosenBlindToTheBits) {
         e["record"] = nlohmann::ordered_json::parse(core.to_json());
     }
     std::string inverted = rec.dump();
-    gltf::AssetReport di = gltf::detect_memory(r.output.data(), r.output.size(), inverted);
-    expect_consistent(di);
-    ASSERT_EQ(di.meshes.size(), d.meshes.size());
-    for (std::size_t i = 0; i < d.meshes.size(); ++i) {
-        EXPECT_EQ(di.meshes[i].matched_mesh, d.meshes[i].matched_mesh);
-        EXPECT_EQ(di.meshes[i].tolerant_weld, d.meshes[i].tolerant_weld);
-        EXPECT_EQ(di.meshes[i].chosen_by, d.meshes[i].chosen_by);
-        EXPECT_EQ(di.meshes[i].tests, 1u);
-        EXPECT_EQ(di.meshes[i].report.ber, 1.0);  // every bit read, every bit wrong
+    try {
+        gltf::detect_memory(r.output.data(), r.output.size(), inverted);
+        ADD_FAILURE() << "an inverted record was read";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), Status::invalid_record);
+        EXPECT_NE(std::string(e.what()).find("'embedded' disagrees with the key derived"), std::string::npos) << e.what();
     }
-    EXPECT_FALSE(di.detected);
 }
 
 // The graded verdict: detected at p <= alpha, probable up to 10 alpha, else

@@ -6,11 +6,13 @@ is one 'meshmark: error:' line naming the file, and no case takes more than
 
 A wrapper (e.g. a sanitizer build's environment) is prepended to every
 command; a sanitizer report on stderr fails the case."""
+import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
+import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 HOSTILE = os.environ.get("MESHMARK_HOSTILE") or os.path.join(HERE, "..", "..", "..", "shared", "hostile")
@@ -38,8 +40,9 @@ CASES = [
     ("coff_tet.off", "info", [], 0, None),
     ("ply_250_comments.ply", "info", [], 0, None),
     ("obj_5000gon_decimated-max.obj", "detect", ["obj_5000gon_decimated-max.rec.json"], 3, "max_polygon_vertices"),
-    ("gltf_fan_mode6/spot.gltf", "detect", ["gltf_fan_mode6/spot.rec.json"], 1, None),
+    ("gltf_fan_mode6/spot.gltf", "detect-fresh", ["classic/alecjacobson/spot.obj"], 1, None),
     ("record_4800_patches.json", "detect-record", [], 3, "max_record_patches"),
+    ("record_missing_params_exit5.json", "detect-record-as-is", [], 3, "made before format 6: embed again"),
     ("stl_spot_b.stl", "info", [], 0, None),
     # what `make fuzz` found (tests/fuzz/regressions, also run under the sanitizers)
     ("fuzz:obj/vertex_colour_out_of_range.obj", "info", [], 3, "no faces"),
@@ -54,7 +57,15 @@ CASES = [
     ("fuzz:record/number_beyond_double.json", "detect-record", [], 3, "number overflow"),
 ]
 # Not here: gltf_uri_outside_dir (external URIs are issue 24's), forged-records
-# (claims), stl_spot_b.stl's write failure (the writers, issue 24).
+# (claims: tests/cpp/test_claims.cpp, tests/cli/run-claims-tests.sh),
+# stl_spot_b.stl's write failure (the writers, issue 24).
+#
+# The hostile records were written before record format 6, which every reader
+# now refuses first ("detect-record-as-is" shows it): "detect-record" reads a
+# copy relabelled format 6 (checksum made anew), so that the check the case is
+# about is the one that answers; "detect-fresh" detects the file with a fresh
+# record of the corpus model it was made from (the shared spot.rec.json is
+# format 5; the fan itself cannot be marked: a vertex of 1 025 triangles).
 
 
 def command(mm, case, tmp):
@@ -66,7 +77,43 @@ def command(mm, case, tmp):
         return [mm, "embed", path, os.path.join(tmp, "out.obj"), "--record", os.path.join(tmp, "r.json"), "--force"]
     if cmd == "detect":
         return [mm, "detect", path, "--record", os.path.join(HOSTILE, extra[0])]
+    if cmd == "detect-fresh":
+        return [mm, "detect", path, "--record", fresh_record(mm, os.path.join(CORPUS, extra[0]), tmp)]
+    if cmd == "detect-record":
+        path = as_format_6(path, tmp)
     return [mm, "detect", HORSE, "--record", path]  # detect-record: the record is the hostile file
+
+
+def as_format_6(path, tmp):
+    """A copy of the record at path (same file name) relabelled format 6, its
+    checksum made anew as the library makes it; the file itself if it is not
+    a JSON object (the parser's own limits answer first)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            rec = json.load(f)
+    except (ValueError, RecursionError):
+        return path
+    if not isinstance(rec, dict):
+        return path
+    rec["format_version"] = 6
+    body = {k: v for k, v in rec.items() if k != "checksum"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    rec["checksum"] = "crc32:%08x" % zlib.crc32(text.encode("utf-8"))
+    out = os.path.join(tmp, "v6")
+    os.makedirs(out, exist_ok=True)
+    out = os.path.join(out, os.path.basename(path))
+    with open(out, "w", encoding="utf-8") as f:
+        json.dump(rec, f)
+    return out
+
+
+def fresh_record(mm, path, tmp):
+    """The record of a marked copy of the model at path (the copy discarded)."""
+    rec = os.path.join(tmp, "fresh.rec.json")
+    out = os.path.join(tmp, "fresh" + os.path.splitext(path)[1])
+    subprocess.run([mm, "embed", path, out, "--record", rec, "--seed", "7", "--force"], check=True,
+                   stdout=subprocess.DEVNULL)
+    return rec
 
 
 def run(argv):

@@ -30,7 +30,7 @@ def test_roundtrip(mm, marked_model, rel):
     # dealt out over the carriers (docs/method.md §6, "where the code bits go")
     assert sorted(p["payload_bit"] for p in rec.patches) == list(range(len(rec.patches)))
     assert len(rec.parity) == len(rec.patches) - len(m.bits)
-    assert rec.format_version == (5 if rec.parity else 4)
+    assert rec.format_version == 6
     code = rec.codeword
     assert code[: len(m.bits)] == m.bits and len(code) == len(rec.patches)
     for row, value in zip(rec.parity, code[len(m.bits):]):

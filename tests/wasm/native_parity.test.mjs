@@ -6,11 +6,12 @@
 // builds both from the working tree).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import { spawnSync } from 'node:child_process';
 import { copyFileSync, readFileSync, writeFileSync } from 'node:fs';
 import { basename, extname, join } from 'node:path';
 import {
   REL_TOL, corpusFile, haveNative, loadModule, native, nativeBin, nativeDetect, nativeRequired,
-  readBytes, relDiff, tempDir,
+  readBytes, relDiff, repo, tempDir,
 } from './helpers.mjs';
 
 const ABS_TOL = 1e-12; // for values that are zero up to rounding (e.g. an alignment offset)
@@ -142,3 +143,33 @@ for (const a of assets) {
       `(tol ${REL_TOL}), records ${recordMax.toExponential(2)}; record text identical: ${recordIdentical}`);
   });
 }
+
+// A signed record made natively verifies in WASM and names its signer; the
+// issue's forgery 2 of it (salient values fitted, checksum and signature
+// left as the forger can make them: here unsigned) is refused in WASM as in
+// the native reader, because the keyed pattern no longer derives from it.
+test('a natively signed record verifies in WASM; a fitted one is refused', { skip }, () => {
+  const dir = tempDir('claims');
+  const input = join(dir, 'in.obj');
+  copyFileSync(corpusFile('classic/alecjacobson/spot.obj'), input);
+  const key = join(dir, 'owner.key');
+  const k = native(['keygen', key]);
+  assert.equal(k.status, 0, `keygen failed: ${k.stderr}`);
+  const fingerprint = /key (ed25519:[0-9a-f]{16})/.exec(k.stdout)[1];
+  const out = join(dir, 'marked.obj');
+  const rec = join(dir, 'signed.json');
+  const e = native(['embed', input, out, '--record', rec, '--bits', '110001011010', '--seed', '3', '--sign', key, '--force']);
+  assert.equal(e.status, 0, `native signed embed failed: ${e.stderr}`);
+  const hit = mm.detect(readBytes(out), readFileSync(rec, 'utf8'));
+  assert.equal(hit.detected, true);
+  assert.equal(hit.signer, fingerprint, 'WASM names the signer');
+  const plain = join(dir, 'plain.json');
+  assert.equal(native(['embed', input, join(dir, 'm2.obj'), '--record', plain, '--seed', '3', '--force']).status, 0);
+  const forged = join(dir, 'forged.json');
+  const edit = spawnSync('python3', [join(repo, 'tests', 'cli', 'edit_record.py'), plain, forged, 'divide-salient'],
+    { encoding: 'utf8' });
+  assert.equal(edit.status, 0, `edit_record.py failed: ${edit.stderr}`);
+  assert.throws(() => mm.detect(readBytes(input), readFileSync(forged, 'utf8')),
+    (err) => err.code === 'invalid_record' && /disagrees with the key derived/.test(err.message));
+  assert.equal(native(['detect', input, '--record', forged]).status, 3);
+});

@@ -231,16 +231,17 @@ def detect(vertices: Any, faces: Any = None, record: Any = None, *, alpha: float
 
 
 def recover(
-    vertices: Any, faces: Any = None, record: Any = None, *, return_report: bool = False
+    vertices: Any, faces: Any = None, record: Any = None, *, alpha: float = 1e-3, return_report: bool = False
 ) -> Any:
     """Semi-reversal: the mesh with the watermark taken out, from the marked
     mesh and its record. Raises NotDetectedError when the record's mark is
-    not on the mesh. With return_report=True returns (restored, report)."""
+    not on the mesh (detect's decision at ``alpha``). With
+    return_report=True returns (restored, report)."""
     template = vertices
     if record is None and is_meshlike(vertices) and faces is not None and not _is_array_like(faces):
         faces, record = None, faces
     v, f = mesh_arrays(vertices, faces)
-    positions, report = _core.recover(v, f, as_record(record))
+    positions, report = _core.recover(v, f, as_record(record), float(alpha))
     restored = like_input(template, positions)
     return (restored, report) if return_report else restored
 

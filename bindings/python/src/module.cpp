@@ -213,13 +213,15 @@ meshmark::Report py_detect(const py::array& positions, const py::array& faces, c
     return meshmark::detect(mesh, rec, options);
 }
 
-py::tuple py_recover(const py::array& positions, const py::array& faces, const meshmark::Record& record) {
+py::tuple py_recover(const py::array& positions, const py::array& faces, const meshmark::Record& record, double alpha) {
     meshmark::Mesh mesh = copy_mesh(positions, faces);
     meshmark::Record rec = record;
     meshmark::RecoverResult result;
+    meshmark::DetectOptions options;
+    options.alpha = alpha;
     {
         py::gil_scoped_release nogil;
-        result = meshmark::recover(mesh, rec);
+        result = meshmark::recover(mesh, rec, options);
     }
     return py::make_tuple(positions_array(result.positions), std::move(result.report));
 }
@@ -362,6 +364,10 @@ PYBIND11_MODULE(_core, m) {
                                "The signer's key fingerprint ('ed25519:' + 16 hex digits), or 'unsigned'; a record "
                                "whose signature does not verify is never read")
         .def_readonly("signer_key", &meshmark::Record::signer_key, "The signer's public key (64 hex digits), or ''")
+        .def_readonly("original", &meshmark::Record::original,
+                      "SHA-512 (hex) of the original's welded geometry, which the record's keys are bound to")
+        .def_readonly("key_proof", &meshmark::Record::key_proof,
+                      "The signer's signature of the commitment the keys are derived from (signed embeds), or ''")
         .def_property_readonly("params", [](const meshmark::Record& r) { return r.params; })
         .def_readonly("bits", &meshmark::Record::bits)
         .def_readonly("mask", &meshmark::Record::mask)
@@ -504,7 +510,7 @@ PYBIND11_MODULE(_core, m) {
     m.def("detect", &py_detect, py::arg("positions"), py::arg("faces"), py::arg("record"),
           py::arg("alpha") = meshmark::DetectOptions().alpha);
     m.def("recover", &py_recover, py::arg("positions"), py::arg("faces"), py::arg("record"),
-          "recover(positions, faces, record) -> (positions, Report)");
+          py::arg("alpha") = meshmark::DetectOptions().alpha, "recover(positions, faces, record, alpha) -> (positions, Report)");
     m.def("analyze", &py_analyze, py::arg("positions"), py::arg("faces"), py::arg("params"));
     m.def("psnr", &py_psnr, py::arg("original"), py::arg("faces"), py::arg("other"));
 

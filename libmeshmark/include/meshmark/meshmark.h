@@ -191,6 +191,12 @@ MESHMARK_API void meshmark_report_destroy(meshmark_report* report);
 MESHMARK_API meshmark_status meshmark_recover(const meshmark_mesh_desc* mesh,
                                               const meshmark_record* record,
                                               double* out_positions);
+/* meshmark_recover with the detector's options for the decision it rests on
+ * (NULL: the defaults, as meshmark_recover). */
+MESHMARK_API meshmark_status meshmark_recover_with(const meshmark_mesh_desc* mesh,
+                                                   const meshmark_record* record,
+                                                   const meshmark_detect_options* options,
+                                                   double* out_positions);
 
 /* ---- analysis --------------------------------------------------------------- */
 /* Number of bits the mesh can carry with these parameters (NULL: defaults). */

@@ -154,15 +154,22 @@ struct SigningKey {
 };
 
 struct MESHMARK_CXX_API Record {
-    int format_version = 4;
+    int format_version = 6;
     Params params;
     std::string bits;        // the payload, '0'/'1' characters
     std::string mask;        // one per patch: embedded pattern = codeword()[payload_bit] xor mask (balanced on purpose)
-    // Parity checks carried by the carriers beyond one per payload bit
-    // (format_version 5): row k has '1' at the payload bits whose sum mod 2
-    // check k is. Empty (format_version 4): extra carriers repeat payload bits.
+    // Parity checks carried by the carriers beyond one per payload bit: row
+    // k has '1' at the payload bits whose sum mod 2 check k is. Empty (no
+    // checks, or payloads above 16 bits): extra carriers repeat payload bits.
     std::vector<std::string> parity;
-    std::uint64_t seed = 0;
+    std::uint64_t seed = 0;  // the embedder's seed; the keys are derived (docs/claims.md)
+    // What binds the record to its original (format 6, docs/claims.md): the
+    // SHA-512 (128 hex digits) of the original's welded geometry, and, when
+    // embed signed the record, the key proof: the signer's Ed25519 signature
+    // of the commitment to the original, from which the keys are derived
+    // (empty: they are derived from the seed).
+    std::string original;
+    std::string key_proof;
     int anchors[3] = {0, 1, 2};  // indices (into patches) of the three anchor patches
     double diag_over_sqrt_area = 0;  // bbox diagonal / sqrt(area) of the original, to rebuild sigma
     double anchor_length = 0;    // sum of the three anchor-pair distances / sqrt(area)
@@ -321,7 +328,15 @@ struct RecoverResult {
     Report report;              // the detection the recovery was based on
 };
 
-MESHMARK_CXX_API RecoverResult recover(const MeshView& mesh, const Record& record);
+// The decision recovery rests on is detect's with these options.
+MESHMARK_CXX_API RecoverResult recover(const MeshView& mesh, const Record& record,
+                                       const DetectOptions& options = DetectOptions());
+
+// A dispute's check (docs/claims.md): whether `original` is the mesh the
+// record was made from. Empty when its welded geometry hashes to
+// Record::original and the global layer's measurements of it are the
+// record's; otherwise one line saying what differs.
+MESHMARK_CXX_API std::string verify_original(const MeshView& original, const Record& record);
 
 // ---------------------------------------------------------------- diagnostics
 // The library's diagnostics (stage timings, the closed loop's iterations, the

@@ -56,6 +56,14 @@ MESHMARK_API meshmark_status meshmark_gltf_detect(const void* data, size_t size,
                                                   const char* record_json, size_t record_length,
                                                   meshmark_gltf_result** out);
 
+/* meshmark_gltf_detect with the detector's options (NULL: the defaults, as
+ * meshmark_gltf_detect): the asset is detected iff its p-value is at most
+ * options->alpha, never a record's value. */
+MESHMARK_API meshmark_status meshmark_gltf_detect_with(const void* data, size_t size,
+                                                       const char* record_json, size_t record_length,
+                                                       const meshmark_detect_options* options,
+                                                       meshmark_gltf_result** out);
+
 /* Restores the meshes whose mark is detected; MESHMARK_NOT_DETECTED if none. */
 MESHMARK_API meshmark_status meshmark_gltf_recover(const void* data, size_t size,
                                                    const char* record_json, size_t record_length,
@@ -78,6 +86,10 @@ MESHMARK_API meshmark_status meshmark_gltf_embed_file(const char* in_path, const
 MESHMARK_API meshmark_status meshmark_gltf_detect_file(const char* path,
                                                        const char* record_json, size_t record_length,
                                                        meshmark_gltf_result** out);
+MESHMARK_API meshmark_status meshmark_gltf_detect_file_with(const char* path,
+                                                            const char* record_json, size_t record_length,
+                                                            const meshmark_detect_options* options,
+                                                            meshmark_gltf_result** out);
 
 /* Output bytes of embed/recover (NULL and 0 for detect/info); owned by the result. */
 MESHMARK_API const uint8_t* meshmark_gltf_result_data(const meshmark_gltf_result* result,
