@@ -36,3 +36,12 @@ target_link_libraries(meshmark_fold PRIVATE meshmark::meshmark Eigen3::Eigen)
 if(MESHMARK_WITH_GLTF)
   target_compile_definitions(meshmark_fold PRIVATE MESHMARK_BENCH_WITH_GLTF=1)
 endif()
+
+# meshmark-claims: the cost of a forger's try against a format 6 record and
+# what a search of tries reaches (docs/claims.md); uses the library's
+# internal derivation.
+add_executable(meshmark_claims claims_search.cpp)
+set_target_properties(meshmark_claims PROPERTIES OUTPUT_NAME meshmark-claims)
+target_include_directories(meshmark_claims PRIVATE ${PROJECT_SOURCE_DIR}/libmeshmark/src ${PROJECT_SOURCE_DIR}/tools)
+target_include_directories(meshmark_claims SYSTEM PRIVATE ${MESHMARK_SODIUM_INCLUDE_DIR})
+target_link_libraries(meshmark_claims PRIVATE meshmark::meshmark ${MESHMARK_SODIUM_LIBRARY})
