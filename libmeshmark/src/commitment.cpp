@@ -2,7 +2,9 @@
 // docs/claims.md): exact encodings hashed with SHA-512 (libsodium).
 #include "commitment.hpp"
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "global_layer.hpp"
 
@@ -59,14 +61,18 @@ void encode_params(Encoder& e, const Params& p) {
     e.u64(p.deformation == Deformation::joint ? 1 : 0);
 }
 
+// Each value as the record file keeps it: a distance that is not finite
+// (unreachable, or inf / inf between components) reads back as +inf, a
+// clearance that is not in [0, 1] is not written and reads back as -1.
 void encode_patch(Encoder& e, const RecordPatch& p) {
     e.f64(p.salient);
     e.f64(p.area);
-    e.f64s(p.dist, 3);
+    e.u64(3);
+    for (double d : p.dist) e.f64(std::isfinite(d) ? d : std::numeric_limits<double>::infinity());
     e.f64s(p.centre, 3);
     e.f64(p.radius);
     e.f64(p.window_area);
-    e.f64(p.boundary_clearance);
+    e.f64(p.boundary_clearance >= 0 ? p.boundary_clearance : -1.0);
     e.u64(static_cast<std::uint64_t>(static_cast<std::int64_t>(p.centre_vertex)));
 }
 

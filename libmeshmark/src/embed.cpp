@@ -1163,10 +1163,10 @@ EmbedResult embed_layers(const MeshView& mesh, const EmbedOptions& options) {
 EmbedResult embed(const MeshView& mesh, const EmbedOptions& options) {
     EmbedResult res = detail::embed_layers(mesh, options);
     if (options.sign) res.record.sign(options.signing_key);
-    // The record as every reader will check it: its keyed fields are the
-    // ones derived from its commitment.
+    // The record as every reader will read it (through its JSON): its keyed
+    // fields are the ones derived from its commitment.
     try {
-        detail::check_derived_keys(res.record);
+        detail::check_derived_keys(Record::from_json(res.record.to_json()));
     } catch (const Error& e) {
         throw Error(Status::internal, std::string("embed wrote a record its readers refuse: ") + e.what());
     }

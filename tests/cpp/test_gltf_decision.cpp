@@ -174,14 +174,28 @@ TEST(GltfDecision, TheVerdictIsTheCorrectedPValue) {
         EXPECT_EQ(e.code(), Status::not_detected);
     }
 
-    // equal seeds: Bonferroni
+    // equal seeds: Bonferroni. A format 6 record's seed cannot be edited (the
+    // pattern derives from it, so the edit is refused): the second mesh is
+    // marked alone with the first entry's seed, and both marks go in one asset.
     nlohmann::ordered_json rec = nlohmann::ordered_json::parse(r.record_json);
     Record first = Record::from_json(rec["entries"][0]["record"].dump());
-    Record second = Record::from_json(rec["entries"][1]["record"].dump());
-    second.seed = first.seed;
-    rec["entries"][1]["record"] = nlohmann::ordered_json::parse(second.to_json());
+    {
+        Record second = Record::from_json(rec["entries"][1]["record"].dump());
+        second.seed = first.seed;
+        nlohmann::ordered_json edited = rec;
+        edited["entries"][1]["record"] = nlohmann::ordered_json::parse(second.to_json());
+        EXPECT_THROW(gltf::detect_memory(r.output.data(), r.output.size(), edited.dump()), Error);
+    }
+    Mesh shifted = ms[1];
+    for (std::size_t k = 0; k < shifted.positions.size(); k += 3) shifted.positions[k] += 3.0;  // where asset_of put it
+    const std::string alone = asset_of({shifted}, 0.0);
+    gltf::AssetEmbedResult r1 = embed(alone, 11, first.seed);
+    ASSERT_TRUE(r1.meshes.at(0).marked) << r1.meshes[0].reason;
+    const Mesh marked1 = gltf::Asset::read_memory(r1.output.data(), r1.output.size()).meshes()[0].surface;
+    const std::string both = asset_of({marked0, marked1}, 0.0);
+    rec["entries"][1]["record"] = nlohmann::ordered_json::parse(r1.record_json)["entries"][0]["record"];
     std::string same_seed = rec.dump();
-    gltf::AssetReport db = gltf::detect_memory(r.output.data(), r.output.size(), same_seed);
+    gltf::AssetReport db = gltf::detect_memory(both.data(), both.size(), same_seed);
     expect_consistent(db);
     EXPECT_FALSE(db.independent);
     EXPECT_NEAR(db.overall.p_value, 2 * p10, 1e-15);
