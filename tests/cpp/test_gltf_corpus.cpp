@@ -282,15 +282,19 @@ TEST(GltfCorpus, DracoEinsteinAfterDracoTranscoder) {
 
 // AssetEmbedOptions::drop_fragile: a mesh whose mark fails the
 // re-quantization check is left unmarked when other meshes' marks pass it.
-// BrainStem_threejs-reexport with seed 20261214 has such a mesh (34: BER
+// BrainStem_threejs-reexport with seed 20261214 had such a mesh (34: BER
 // 0.42 on the 11-bit grid, after every round of the check); kept, it made
-// the asset read BER 0.05 after draco_transcoder -qp 11.
+// the asset read BER 0.05 after draco_transcoder -qp 11. Since record
+// format 6 drew its patterns anew, every mark of that seed passes after one
+// round (meshes 22, 23, 31 and 34 read BER 0.17-0.5 at first): the check
+// runs here without rounds, so those stay fragile.
 TEST(GltfCorpus, FragileMarksAreLeftOutWhereOthersSurvive) {
     std::string dir = gltf_test::corpus_dir();
     if (dir.empty()) GTEST_SKIP() << "corpus not found (set MESHMARK_CORPUS)";
     const std::string in = io::read_file(dir + "/skinned/BrainStem_threejs-reexport.glb");
     gltf::AssetEmbedOptions eo;
     eo.embed.seed = 20261214;
+    eo.requantize_rounds = 0;
     eo.drop_fragile = false;
     const gltf::AssetEmbedResult kept = gltf::embed_memory(in.data(), in.size(), eo, gltf::Format::glb);
     eo.drop_fragile = true;
