@@ -170,6 +170,20 @@ std::uint64_t patch_key(const KeyRoot& root, const crypto::Digest& patches) {
     return first_u64(e.digest());
 }
 
+// The global layer's carriers keyed by `seed` (global_layer.hpp): which code
+// bit each carries (a keyed shuffle of 0, 1, ... mod code_length) and its mask.
+void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer& g) {
+    std::uint64_t st = seed ^ 0x676c6f62616c6c79ull;  // "globally"
+    g.code_bit.resize(carriers);
+    for (int j = 0; j < carriers; ++j) g.code_bit[j] = j % code_length;
+    for (int j = carriers - 1; j > 0; --j) {
+        const int r = static_cast<int>(splitmix64(st) % static_cast<std::uint64_t>(j + 1));
+        std::swap(g.code_bit[j], g.code_bit[r]);
+    }
+    g.mask.assign(carriers, '0');
+    for (int j = 0; j < carriers; ++j) g.mask[j] = (splitmix64(st) >> 63) ? '1' : '0';
+}
+
 // Uniform among the patterns whose count of ones is in pattern_ones_range
 // (iid keyed bits, drawn again until the count is in range; integers only,
 // so every build draws the same). Exactly balanced patterns are too few at
@@ -217,43 +231,4 @@ void check_derived_keys(const Record& r) {
 }
 
 }  // namespace detail
-}  // namespace meshmark
-
-namespace meshmark {
-namespace {
-
-// The first of n values where a and b differ exactly, or -1.
-long first_difference(const double* a, const double* b, std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i)
-        if (std::memcmp(&a[i], &b[i], sizeof(double)) != 0) return static_cast<long>(i);
-    return -1;
-}
-
-}  // namespace
-
-std::string verify_original(const MeshView& original, const Record& rec) {
-    using namespace detail;
-    const Surface s = build_surface(original);
-    const std::string digest = original_digest(s);
-    if (digest != rec.original)
-        return "the mesh's welded geometry hashes to sha512 " + digest.substr(0, 16) + "..., the record's original is " +
-               rec.original.substr(0, 16) + "...: not the original of this record";
-    if (!rec.global.present()) return std::string();
-    GlobalLayer g;
-    if (!measure_global_layer(s, g)) return "the global layer cannot be measured on this mesh";
-    const GlobalLayer& r = rec.global;
-    if (g.edges.size() != r.edges.size() || g.stats.size() != r.stats.size())
-        return "global: the mesh gives another number of bins than the record";
-    const std::pair<const char*, long> diffs[] = {
-        {"edges", first_difference(g.edges.data(), r.edges.data(), g.edges.size())},
-        {"stats", first_difference(g.stats.data(), r.stats.data(), g.stats.size())},
-        {"centre", first_difference(g.centre, r.centre, 3)},
-        {"radius", first_difference(&g.radius, &r.radius, 1)}};
-    for (const auto& d : diffs)
-        if (d.second >= 0)
-            return std::string("global.") + d.first + "[" + std::to_string(d.second) +
-                   "] measured on the mesh differs from the record's";
-    return std::string();
-}
-
 }  // namespace meshmark

@@ -30,7 +30,6 @@ constexpr int kLoopIterations = 8;      // closed-loop corrections of the carrie
 constexpr double kProbeTarget = 3e-4;   // the target the budget is measured at (the displacement is linear in it)
 constexpr double kMaxTarget = 2e-2;
 constexpr double kShareSlack = 1.0023052380778996;  // 10^0.001: a share may be missed by 0.01 dB
-constexpr std::uint64_t kKeyStream = 0x676c6f62616c6c79ull;  // "globally"
 
 double triangle_area(const Vec3& a, const Vec3& b, const Vec3& c) { return 0.5 * (b - a).cross(c - a).norm(); }
 
@@ -108,18 +107,6 @@ std::vector<double> pair_differences(const std::vector<double>& means, const std
 }
 
 }  // namespace
-
-void key_carriers(std::uint64_t seed, int carriers, int code_length, GlobalLayer& g) {
-    std::uint64_t st = seed ^ kKeyStream;
-    g.code_bit.resize(carriers);
-    for (int j = 0; j < carriers; ++j) g.code_bit[j] = j % code_length;
-    for (int j = carriers - 1; j > 0; --j) {
-        const int r = static_cast<int>(splitmix64(st) % static_cast<std::uint64_t>(j + 1));
-        std::swap(g.code_bit[j], g.code_bit[r]);
-    }
-    g.mask.assign(carriers, '0');
-    for (int j = 0; j < carriers; ++j) g.mask[j] = (splitmix64(st) >> 63) ? '1' : '0';
-}
 
 std::vector<Vec3> surface_positions(const Surface& s, const std::vector<double>& positions) {
     std::vector<Vec3> P = s.P;

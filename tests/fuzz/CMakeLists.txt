@@ -33,7 +33,7 @@ add_library(meshmark_readers STATIC
   ${ROOT}/libmeshmark/src/limits.cpp ${ROOT}/libmeshmark/src/gltf.cpp ${ROOT}/libmeshmark/src/record.cpp
   ${ROOT}/libmeshmark/src/util.cpp ${ROOT}/libmeshmark/src/gltf_resource.cpp ${ROOT}/libmeshmark/src/output.cpp
   ${ROOT}/libmeshmark/src/gltf_meshopt.cpp ${ROOT}/libmeshmark/src/gltf_scene.cpp ${ROOT}/libmeshmark/src/weld.cpp
-  ${ROOT}/libmeshmark/src/signing.cpp)
+  ${ROOT}/libmeshmark/src/signing.cpp ${ROOT}/libmeshmark/src/commitment.cpp)
 target_include_directories(meshmark_readers PUBLIC ${ROOT}/libmeshmark/include ${CMAKE_CURRENT_BINARY_DIR}/include
   PRIVATE ${ROOT}/libmeshmark/src)
 target_compile_definitions(meshmark_readers PUBLIC MESHMARK_STATIC PRIVATE MESHMARK_BUILDING MESHMARK_WITH_GLTF=1)
