@@ -113,22 +113,29 @@ def test_embed_dir_target_psnr(mm, corpus, tmp_path):
     default mark at about min_psnr (70 dB: the global layer takes what the
     patches leave), so the budget spent here lies above it: a weaker mark,
     the patches' strength lowered to keep it."""
+    # Seed 2: a key whose global layer fits its share of this budget (76.28 dB
+    # allows a pair target of 5.2e-5, above the layer's floor of 5e-5) and
+    # whose patches at h 0.02 cost more than theirs, so both layers mark and
+    # the patches are made weaker. Under many keys (seed 11 among them) the
+    # global layer does not fit a share 3 dB above the total, is left out,
+    # and the patches alone spend the budget (a stronger mark).
+    seed = 2
     src = tree(corpus, tmp_path / "src", {"a.obj": "corpus:" + MODEL})
     dst = tmp_path / "out"
     one = mm.load(src / "a.obj")
-    plain, prec = mm.embed(one, bits=BITS, seed=11)
+    plain, prec = mm.embed(one, bits=BITS, seed=seed)
     target = prec.psnr + 1
-    r = mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False)
+    r = mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=seed, target_psnr=target, progress=False)
     assert (r.marked, r.failed) == (1, 0)
     e = manifest_lines(dst / "manifest.jsonl")[0]
     assert e["psnr"] >= target and e["h"] < prec.params.h and e["settings"]["target_psnr"] == target
-    marked, rec = mm.embed(one, bits=BITS, seed=11, target_psnr=target)
+    marked, rec = mm.embed(one, bits=BITS, seed=seed, target_psnr=target)
     assert '"global"' in rec.to_json()  # the budget is spent across both layers
     assert rec.to_json() == (dst / "a.obj.record.json").read_text()
-    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, target_psnr=target, progress=False).skipped == 1
-    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=11, progress=False).marked == 1
+    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=seed, target_psnr=target, progress=False).skipped == 1
+    assert mm.embed_dir(src, dst, jobs=1, bits=BITS, seed=seed, progress=False).marked == 1
     with pytest.raises(mm.InvalidInputError, match="target_psnr"):
-        mm.embed_dir(src, dst, bits=BITS, seed=11, target_psnr=-1, progress=False)
+        mm.embed_dir(src, dst, bits=BITS, seed=seed, target_psnr=-1, progress=False)
 
 
 def test_record_dir_manifest_and_gltf(mm, corpus, tmp_path):

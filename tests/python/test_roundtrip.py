@@ -124,11 +124,16 @@ def test_target_psnr_spends_the_budget(mm, marked_model):
     (the patches' own ladder, without the global layer)."""
     m = marked_model(ROUNDTRIP_MODELS[0])
     v, f = m.mesh.vertices, m.mesh.faces
-    plain, plain_rec = mm.embed(v, f, m.bits, seed=m.seed, global_layer=False)
+    # Seed 1: a key whose mark one strength step up (h 0.03) keeps the budget
+    # (75.34 dB against 73.07); the step costs about 3.5 dB but varies with
+    # the keyed pattern, and under the session's seed it costs 4.3 dB, so
+    # there 0.02 is the right answer and the search shows nothing.
+    seed = 1
+    plain, plain_rec = mm.embed(v, f, m.bits, seed=seed, global_layer=False)
     base = mm.psnr(v, plain, f)
-    marked, rec = mm.embed(v, f, m.bits, seed=m.seed, target_psnr=base - 4, global_layer=False)
+    marked, rec = mm.embed(v, f, m.bits, seed=seed, target_psnr=base - 4, global_layer=False)
     assert rec.psnr >= base - 4 and rec.params.h > plain_rec.params.h
-    direct, _ = mm.embed(v, f, m.bits, seed=m.seed, h=rec.params.h, global_layer=False)
+    direct, _ = mm.embed(v, f, m.bits, seed=seed, h=rec.params.h, global_layer=False)
     assert np.array_equal(direct, marked)
     r = mm.detect(marked, f, rec)
     assert r.detected and r.bits == m.bits
