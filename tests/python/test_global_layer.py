@@ -43,17 +43,22 @@ def test_resampled_copy_reads_through_the_global_layer(mm, kitten, attack):
     assert r.p_value == pytest.approx(min(1.0, 2 * min(r.local_p_value, r.global_p_value)), rel=1e-12)
 
 
-@pytest.mark.parametrize("direction", [3, 4])
+# The crops' directions are drawn from these seeds: two whose patches read
+# the payload exact at a local p-value between alpha / 2 and alpha, where
+# Bonferroni's doubling alone would lose the mark (format 6's keyed patterns;
+# the format-5 seeds 3 and 4 now read 1.1e-3 and 1.2e-3 locally, above alpha).
+@pytest.mark.parametrize("direction", [28, 29])
 def test_a_crop_is_decided_by_the_patches_alone(mm, kitten, direction):
     """A 10 % crop moves the area centroid: the global pairs read noise, and
     the key-blind intact test must say so, or Bonferroni doubles the patches'
-    p-value past alpha (these two crops: local 5.6e-4 and 5.1e-4)."""
+    p-value past alpha (these two crops: local 5.02e-4 each)."""
     m, marked, rec = kitten
     V, F = attacks.crop_plane(marked, m.faces, 0.1, direction)
     r = mm.detect(np.asarray(V), np.asarray(F), rec)
     assert r.global_layer and not r.global_intact
     assert r.global_area_shift > 0.02
     assert r.p_value == r.local_p_value
+    assert 2 * r.local_p_value > rec.params.alpha_detect  # doubled, it would not be detected
     assert r.detected and r.ber_read == 0
 
 
